@@ -1,0 +1,124 @@
+"""Host-side, map-independent geometry, computed once per (grid size, sensor) and cached.
+
+Line of sight between two cell centres depends only on their offset, and field of view and range
+depend only on the offset and the heading. So everything that does not depend on the obstacle
+layout is computed here once, in exact integer / float64 NumPy arithmetic, and handed to the
+jitted JAX code as constants:
+
+* ``crossed_cells(a, b)``: the cells whose open interior the closed segment from (0, 0) to (a, b)
+  meets (exact integer arithmetic, row-strip by row-strip).
+* ``offset_geometry(H, W)``: for every offset in [-(H-1), H-1] x [-(W-1), W-1] the list of
+  intermediate cells (endpoints excluded) that must be free for the target to be in sight,
+  grouped into buckets of similar list length so padding stays small.
+* ``heading_masks(H, W, cfg)``: per offset, a bit set over headings (uint32 words) of the poses
+  whose field of view and range admit that offset.
+
+This module is an *independent* derivation from :mod:`jaxlidar.reference`, which answers the same
+questions by brute-force rational clipping; the tests compare the two.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+
+FOV_TOLERANCE_RAD = 1e-9
+
+
+def _ceil_div(n: int, d: int) -> int:
+    return -((-n) // d)
+
+
+def crossed_cells(a: int, b: int) -> list[tuple[int, int]]:
+    """Cells (i, j) whose open square (i-1/2, i+1/2) x (j-1/2, j+1/2) meets segment (0,0)-(a,b).
+
+    Works in the first quadrant and reflects: cells are centred on integer points, so the set is
+    symmetric under sign flips of either coordinate. For each row strip i in 0..|a| the segment's
+    column coordinate runs over y in [y_lo, y_hi] with y = x * |b| / |a|; the open squares of that
+    strip it meets are the integers j with y_lo - 1/2 < j < y_hi + 1/2 (strict, because squares are
+    open; the strip's own bounds are open too, except at the segment's end points, which does not
+    change the integer range). All bounds are rationals with denominator 2|a|.
+    """
+    sa, sb = (1 if a >= 0 else -1), (1 if b >= 0 else -1)
+    a, b = abs(a), abs(b)
+    if a == 0:
+        return [(0, sb * j) for j in range(b + 1)]
+    cells = []
+    den = 2 * a
+    for i in range(a + 1):
+        # x range of the strip clipped to [0, a]: [max(i - 1/2, 0), min(i + 1/2, a)]
+        lo_num = 0 if i == 0 else (2 * i - 1) * b  # y_lo * 2a
+        hi_num = 2 * a * b if i == a else (2 * i + 1) * b  # y_hi * 2a
+        # j > y_lo - 1/2  <=>  2a*j > lo_num - a ;  j < y_hi + 1/2  <=>  2a*j < hi_num + a
+        j_min = (lo_num - a) // den + 1
+        j_max = _ceil_div(hi_num + a, den) - 1
+        cells.extend((sa * i, sb * j) for j in range(j_min, j_max + 1))
+    return cells
+
+
+@functools.lru_cache(maxsize=16)
+def offset_geometry(height: int, width: int, n_buckets: int = 12):
+    """Blocking lists of every offset, bucketed by length.
+
+    Returns a tuple ``(n_offsets, buckets)``. Offsets are indexed row-major over
+    ``(dr + H - 1, dc + W - 1)``. Each bucket is ``(offset_ids int32[n], shift_ids int32[n, L])``:
+    the offsets in it and, per offset, the shift index ``(br + H - 1) * (2W - 1) + (bc + W - 1)``
+    of each intermediate cell, padded with the sentinel ``n_shifts`` (a shift that is always free).
+    """
+    n_dr, n_dc = 2 * height - 1, 2 * width - 1
+    n_shifts = n_dr * n_dc
+    lists = []
+    for dr in range(-(height - 1), height):
+        for dc in range(-(width - 1), width):
+            inner = [
+                (i + height - 1) * n_dc + (j + width - 1)
+                for i, j in crossed_cells(dr, dc)
+                if (i, j) != (0, 0) and (i, j) != (dr, dc)
+            ]
+            lists.append(inner)
+    lengths = np.array([len(x) for x in lists])
+    order = np.argsort(lengths, kind="stable")
+    buckets = []
+    for chunk in np.array_split(order, min(n_buckets, len(order))):
+        if len(chunk) == 0:
+            continue
+        width_l = max(1, int(lengths[chunk].max()))
+        ids = np.full((len(chunk), width_l), n_shifts, dtype=np.int32)
+        for row, off in enumerate(chunk):
+            ids[row, : lengths[off]] = lists[off]
+        buckets.append((chunk.astype(np.int32), ids))
+    for _, ids in buckets:
+        ids.setflags(write=False)
+    return n_dr * n_dc, tuple(buckets)
+
+
+def heading_in_fov(dr: np.ndarray, dc: np.ndarray, n_dirs: int, fov_deg: float) -> np.ndarray:
+    """bool[n_dirs, ...]: |wrap(atan2(dr, dc) - theta_d)| <= fov/2 (+1e-9 rad), in float64."""
+    bearing = np.arctan2(dr.astype(np.float64), dc.astype(np.float64))
+    theta = np.arange(n_dirs, dtype=np.float64) * (2.0 * math.pi / n_dirs)
+    diff = bearing[None] - theta.reshape((n_dirs,) + (1,) * bearing.ndim)
+    wrapped = np.remainder(diff + math.pi, 2.0 * math.pi) - math.pi  # wrap to [-pi, pi)
+    return np.abs(wrapped) <= math.radians(fov_deg) / 2.0 + FOV_TOLERANCE_RAD
+
+
+@functools.lru_cache(maxsize=16)
+def heading_masks(height: int, width: int, n_dirs: int, fov_deg: float, max_range: float | None):
+    """uint32[n_dir_words, 2H-1, 2W-1]: bit d of word d // 32 set iff heading d admits the offset.
+
+    Admission = field of view and range; the zero offset (the sensor's own cell) admits all
+    headings. Line of sight and free cells are applied per map by the JAX code.
+    """
+    dr = np.arange(-(height - 1), height)[:, None] * np.ones((1, 2 * width - 1), dtype=np.int64)
+    dc = np.arange(-(width - 1), width)[None, :] * np.ones((2 * height - 1, 1), dtype=np.int64)
+    ok = heading_in_fov(dr, dc, n_dirs, fov_deg)
+    if max_range is not None:
+        ok &= (dr * dr + dc * dc <= max_range * max_range)[None]
+    ok[:, height - 1, width - 1] = True
+    n_words = (n_dirs + 31) // 32
+    masks = np.zeros((n_words,) + dr.shape, dtype=np.uint32)
+    for d in range(n_dirs):
+        masks[d // 32] |= ok[d].astype(np.uint32) << np.uint32(d % 32)
+    masks.setflags(write=False)
+    return masks

@@ -1,0 +1,47 @@
+"""Bit-packing helpers: a bool mask over n cells <-> uint32 words, cell k in bit k % 32 of word k // 32."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+
+def n_words(n_cells: int) -> int:
+    """Number of uint32 words that hold ``n_cells`` bits."""
+    return (n_cells + 31) // 32
+
+
+def pack_bits(mask: jax.Array) -> jax.Array:
+    """bool[..., n] -> uint32[..., ceil(n / 32)]; padding bits are zero."""
+    n = mask.shape[-1]
+    pad = n_words(n) * 32 - n
+    m = jnp.pad(mask, [(0, 0)] * (mask.ndim - 1) + [(0, pad)])
+    m = m.reshape(m.shape[:-1] + (-1, 32)).astype(jnp.uint32)
+    return jnp.sum(m << jnp.arange(32, dtype=jnp.uint32), axis=-1, dtype=jnp.uint32)
+
+
+def unpack_bits(words: jax.Array, n: int) -> jax.Array:
+    """uint32[..., w] -> bool[..., n] (the first n bits)."""
+    bits = (words[..., None] >> jnp.arange(32, dtype=jnp.uint32)) & jnp.uint32(1)
+    return bits.reshape(words.shape[:-1] + (-1,))[..., :n].astype(bool)
+
+
+def popcount(words: jax.Array) -> jax.Array:
+    """int32[...]: number of set bits over the last axis of uint32 words."""
+    return jnp.sum(jax.lax.population_count(words).astype(jnp.int32), axis=-1)
+
+
+def np_pack_bits(mask: np.ndarray) -> np.ndarray:
+    """NumPy twin of :func:`pack_bits` (same layout), for references and baselines."""
+    mask = np.asarray(mask, dtype=bool)
+    n = mask.shape[-1]
+    pad = n_words(n) * 32 - n
+    m = np.pad(mask, [(0, 0)] * (mask.ndim - 1) + [(0, pad)])
+    return np.packbits(m, axis=-1, bitorder="little").view("<u4").astype(np.uint32)
+
+
+def np_unpack_bits(words: np.ndarray, n: int) -> np.ndarray:
+    """NumPy twin of :func:`unpack_bits`."""
+    w = np.ascontiguousarray(words, dtype="<u4")
+    return np.unpackbits(w.view(np.uint8), axis=-1, bitorder="little")[..., :n].astype(bool)

@@ -1,0 +1,180 @@
+"""Obstacle grids: the paper's three fixed maps, random rectangle maps in JAX, text/.npy files.
+
+A grid is ``bool[H, W]`` with True = obstacle; cell (r, c) has r the row (downwards) and c the
+column (rightwards).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import tempfile
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxlidar.validation import check_grid, check_int, check_real
+
+PAPER_SIZE = 60
+
+# (row, col, height, width) of each obstacle, in cells. The paper does not publish its layouts;
+# these are ours: solid blocks that cast long shadows, placed off-centre so no map is symmetric.
+_PAPER_LAYOUTS = {
+    1: [(22, 24, 14, 12)],
+    2: [(12, 14, 10, 16), (36, 32, 12, 10)],
+    4: [(10, 10, 8, 12), (12, 40, 12, 8), (38, 14, 9, 9), (36, 38, 10, 12)],
+}
+
+
+def paper_map(n_obstacles: int) -> np.ndarray:
+    """bool[60, 60]: the fixed evaluation map with 1, 2 or 4 rectangular obstacles."""
+    if n_obstacles not in _PAPER_LAYOUTS:
+        raise ValueError(f"n_obstacles must be one of {sorted(_PAPER_LAYOUTS)}, got {n_obstacles!r}")
+    grid = np.zeros((PAPER_SIZE, PAPER_SIZE), bool)
+    for r, c, h, w in _PAPER_LAYOUTS[n_obstacles]:
+        grid[r : r + h, c : c + w] = True
+    return grid
+
+
+PAPER_OBSTACLE_COUNTS = tuple(sorted(_PAPER_LAYOUTS))
+
+
+@dataclasses.dataclass(frozen=True)
+class RandomMapSpec:
+    """Random maps of ``n_obstacles`` axis-aligned rectangles, sides uniform in [side_min, side_max].
+
+    A rectangle that would push the free fraction below ``min_free_fraction`` is redrawn, up to
+    ``max_tries`` times; if every try fails the slot stays empty, so the free fraction is always
+    guaranteed (and the number of obstacles actually placed is returned alongside).
+    """
+
+    height: int = PAPER_SIZE
+    width: int = PAPER_SIZE
+    n_obstacles: int = 2
+    side_min: int = 5
+    side_max: int = 12
+    min_free_fraction: float = 0.5
+    max_tries: int = 16
+
+    def __post_init__(self):
+        check_int(self.height, "height", 1)
+        check_int(self.width, "width", 1)
+        check_int(self.n_obstacles, "n_obstacles", 0)
+        check_int(self.side_min, "side_min", 1, min(self.height, self.width))
+        check_int(self.side_max, "side_max", self.side_min, min(self.height, self.width))
+        check_real(self.min_free_fraction, "min_free_fraction", 0.0, 1.0, high_open=True)
+        check_int(self.max_tries, "max_tries", 1)
+
+
+def paper_train_spec(n_obstacles: int) -> RandomMapSpec:
+    """The paper's zero-shot pre-training distribution: obstacle sides 5-12 cells."""
+    return RandomMapSpec(n_obstacles=n_obstacles, side_min=5, side_max=12)
+
+
+def paper_test_spec(n_obstacles: int) -> RandomMapSpec:
+    """The paper's zero-shot test distribution: obstacle sides 6-18 cells."""
+    return RandomMapSpec(n_obstacles=n_obstacles, side_min=6, side_max=18)
+
+
+def random_map(key: jax.Array, spec: RandomMapSpec) -> tuple[jax.Array, jax.Array]:
+    """(bool[H, W] grid, int32 number of obstacles placed). Pure; vmap over keys for a batch."""
+    h, w = spec.height, spec.width
+    rr = jnp.arange(h)[:, None]
+    cc = jnp.arange(w)[None, :]
+    min_free = int(np.ceil(spec.min_free_fraction * h * w))
+    if spec.min_free_fraction > 0 and min_free == 0:
+        min_free = 1
+
+    def place(carry, key):
+        grid, placed = carry
+        k_size, k_pos = jax.random.split(key)
+        sides = jax.random.randint(k_size, (spec.max_tries, 2), spec.side_min, spec.side_max + 1)
+        u = jax.random.uniform(k_pos, (spec.max_tries, 2))
+        top = jnp.floor(u[:, 0] * (h - sides[:, 0] + 1)).astype(jnp.int32)
+        left = jnp.floor(u[:, 1] * (w - sides[:, 1] + 1)).astype(jnp.int32)
+        rect = (
+            (rr >= top[:, None, None])
+            & (rr < (top + sides[:, 0])[:, None, None])
+            & (cc >= left[:, None, None])
+            & (cc < (left + sides[:, 1])[:, None, None])
+        )
+        candidate = grid[None] | rect
+        ok = jnp.sum(~candidate, axis=(1, 2)) >= jnp.maximum(min_free, 1)
+        first = jnp.argmax(ok)
+        any_ok = ok[first]
+        grid = jnp.where(any_ok, candidate[first], grid)
+        return (grid, placed + any_ok.astype(jnp.int32)), None
+
+    keys = jax.random.split(key, max(spec.n_obstacles, 1))[: spec.n_obstacles]
+    init = (jnp.zeros((h, w), bool), jnp.int32(0))
+    (grid, placed), _ = jax.lax.scan(place, init, keys)
+    return grid, placed
+
+
+def random_maps(key: jax.Array, spec: RandomMapSpec, n: int) -> tuple[jax.Array, jax.Array]:
+    """A batch: (bool[n, H, W], int32[n]) from ``n`` independent keys split off ``key``."""
+    check_int(n, "n", 1)
+    return jax.vmap(lambda k: random_map(k, spec))(jax.random.split(key, n))
+
+
+# ---------------------------------------------------------------- files
+
+
+def map_to_text(grid) -> str:
+    """'#' = obstacle, '.' = free, one line per row."""
+    grid = check_grid(grid)
+    return "\n".join("".join("#" if v else "." for v in row) for row in grid) + "\n"
+
+
+def map_from_text(text: str) -> np.ndarray:
+    """Parse the text format (blank lines and trailing whitespace ignored)."""
+    lines = [ln.rstrip() for ln in text.splitlines() if ln.strip()]
+    if not lines:
+        raise ValueError("map text is empty; expected rows of '#' (obstacle) and '.' (free)")
+    width = len(lines[0])
+    for i, ln in enumerate(lines):
+        if len(ln) != width:
+            raise ValueError(f"map text row {i} has length {len(ln)}, expected {width} (rows must be equal length)")
+        bad = set(ln) - {"#", "."}
+        if bad:
+            raise ValueError(f"map text row {i} has characters {sorted(bad)}; only '#' and '.' are allowed")
+    return check_grid(np.array([[ch == "#" for ch in ln] for ln in lines], bool))
+
+
+def _atomic_write(path: Path, write) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def save_map(path, grid) -> None:
+    """Write a grid atomically as text (``.txt``/``.map``) or NumPy (``.npy``), by suffix."""
+    path = Path(path)
+    grid = check_grid(grid)
+    if path.suffix == ".npy":
+        _atomic_write(path, lambda f: np.save(f, grid, allow_pickle=False))
+    else:
+        _atomic_write(path, lambda f: f.write(map_to_text(grid).encode()))
+
+
+def load_map(path) -> np.ndarray:
+    """Read a grid saved by :func:`save_map` (``.npy`` or text), validated."""
+    path = Path(path)
+    if path.suffix == ".npy":
+        try:
+            arr = np.load(path, allow_pickle=False)
+        except ValueError as exc:
+            raise ValueError(f"map file {path} is not a plain .npy array: {exc}") from exc
+        return check_grid(arr, name=f"map file {path}")
+    return map_from_text(path.read_text())

@@ -1,0 +1,1 @@
+"""Slow, obvious plain-Python/NumPy references for every fast JAX path. Tests compare them exactly."""

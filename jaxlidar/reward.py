@@ -1,0 +1,133 @@
+"""Coverage, overlap and the team reward (paper Eq. 4, 8-11), on bit-packed visible sets.
+
+All functions are pure and jittable. Visible sets are ``uint32[K, n_words]`` (see
+:mod:`jaxlidar.bits`); counts are exact int32, ratios float32.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+from jaxlidar.bits import popcount
+from jaxlidar.validation import check_real
+
+BAND_EPS = 1e-6  # the paper's epsilon in Eq. 10
+
+
+@struct.dataclass
+class RewardParams:
+    """Traced reward parameters (vmap over them for sweeps). Defaults are the paper's.
+
+    w_move, w_rot, w_invalid, w_collide: penalty weights of Eq. 8 (and Eq. 5).
+    w_prox, d_min: weight and minimum separation (cells) of the proximity penalty, Eq. 11.
+    band_low, band_high: the overlap target band [theta_low, theta_high] of Eq. 10.
+    band_under, band_in, band_over: the three scales of Eq. 10 (0.05, 0.10, 0.10).
+    """
+
+    w_move: float = 0.01
+    w_rot: float = 0.003
+    w_invalid: float = 0.02
+    w_collide: float = 0.02
+    w_prox: float = 0.0
+    d_min: float = 12.0
+    band_low: float = 0.30
+    band_high: float = 0.40
+    band_under: float = 0.05
+    band_in: float = 0.10
+    band_over: float = 0.10
+
+    def validate(self) -> "RewardParams":
+        """Check concrete values on the host; returns self. Raises ValueError naming the field."""
+        inf = float("inf")
+        for name in ("w_move", "w_rot", "w_invalid", "w_collide", "w_prox", "d_min", "band_under", "band_in", "band_over"):
+            check_real(getattr(self, name), name, 0.0, inf, high_open=True)
+        lo = check_real(self.band_low, "band_low", 0.0, 1.0)
+        hi = check_real(self.band_high, "band_high", 0.0, 1.0)
+        if lo > hi:
+            raise ValueError(f"band_low must be <= band_high, got band_low={lo} > band_high={hi}")
+        return self
+
+
+def coverage_counts(masks: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """(covered, multi): int32 numbers of cells seen by >= 1 and by >= 2 of the K masks (uint32[K, w])."""
+    once = masks[0]
+    twice = jnp.zeros_like(once)
+    for k in range(1, masks.shape[0]):  # K is small and static: unrolled, fused by XLA
+        twice = twice | (once & masks[k])
+        once = once | masks[k]
+    return popcount(once), popcount(twice)
+
+
+def coverage_and_overlap(masks: jax.Array, n_free: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """(C, O) of Eq. 4: covered / |F| and multiply-covered / covered (0 when nothing is covered)."""
+    covered, multi = coverage_counts(masks)
+    c = covered.astype(jnp.float32) / jnp.asarray(n_free, jnp.float32)
+    o = jnp.where(covered > 0, multi.astype(jnp.float32) / jnp.maximum(covered, 1).astype(jnp.float32), 0.0)
+    return c, o
+
+
+def band_reward(r_ov: jax.Array, p: RewardParams) -> jax.Array:
+    """Eq. 10, with the band centre (low + high) / 2 and width high - low (0.35 and 0.10 in the paper)."""
+    lo, hi = p.band_low, p.band_high
+    mid = 0.5 * (lo + hi)
+    under = -p.band_under * (lo - r_ov) / jnp.maximum(lo, BAND_EPS)
+    inside = p.band_in * (1.0 - 2.0 * jnp.abs(r_ov - mid) / jnp.maximum(hi - lo, BAND_EPS))
+    over = -p.band_over * (r_ov - hi) / jnp.maximum(1.0 - hi, BAND_EPS)
+    return jnp.where(r_ov < lo, under, jnp.where(r_ov > hi, over, inside)).astype(jnp.float32)
+
+
+def _pairs(k: int):
+    return [(i, j) for i in range(k) for j in range(i + 1, k)]
+
+
+def proximity_penalty(positions: jax.Array, d_min: jax.Array) -> jax.Array:
+    """Eq. 11: mean over pairs i < j of max(0, d_min - ||p_i - p_j||) (cells); 0 for K = 1."""
+    pairs = _pairs(positions.shape[0])
+    if not pairs:
+        return jnp.float32(0.0)
+    r, c = positions[:, 0].astype(jnp.float32), positions[:, 1].astype(jnp.float32)
+    # K is static and small: explicit pairs keep this elementwise (no gathers, no reductions).
+    gaps = [jnp.maximum(0.0, d_min - jnp.sqrt((r[i] - r[j]) ** 2 + (c[i] - c[j]) ** 2)) for i, j in pairs]
+    return sum(gaps) / len(pairs)
+
+
+def colliding_pairs(positions: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """(Xi, collided): number of sensor pairs sharing a cell (int32) and bool[K] 'shares a cell'."""
+    k = positions.shape[0]
+    r, c = positions[:, 0], positions[:, 1]
+    same = {(i, j): (r[i] == r[j]) & (c[i] == c[j]) for i, j in _pairs(k)}
+    xi = sum((v.astype(jnp.int32) for v in same.values()), jnp.int32(0))
+    collided = [
+        jnp.any(jnp.stack([same[min(i, j), max(i, j)] for j in range(k) if j != i])) if k > 1 else jnp.bool_(False)
+        for i in range(k)
+    ]
+    return xi, jnp.stack(collided)
+
+
+def team_reward(
+    delta_coverage: jax.Array,
+    overlap: jax.Array,
+    moved: jax.Array,
+    rotated: jax.Array,
+    invalid: jax.Array,
+    collided: jax.Array,
+    positions: jax.Array,
+    p: RewardParams,
+) -> jax.Array:
+    """Eq. 8: R = dC - (1/K) sum_i sum_j w_j 1_j(a_i) + R_band(O) [K >= 2] - w_prox P_prox.
+
+    moved/rotated/invalid/collided: bool[K] penalty indicators per agent; positions int32[K, 2].
+    """
+    k = moved.shape[0]
+    per_agent = (
+        p.w_move * moved.astype(jnp.float32)
+        + p.w_rot * rotated.astype(jnp.float32)
+        + p.w_invalid * invalid.astype(jnp.float32)
+        + p.w_collide * collided.astype(jnp.float32)
+    )
+    r = delta_coverage - jnp.mean(per_agent)
+    if k >= 2:
+        r = r + band_reward(overlap, p) - p.w_prox * proximity_penalty(positions, p.d_min)
+    return r.astype(jnp.float32)

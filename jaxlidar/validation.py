@@ -1,0 +1,48 @@
+"""Input checks run on the host before any compute, so bad input fails with a clear ValueError."""
+
+from __future__ import annotations
+
+import numbers
+
+import numpy as np
+
+
+def check_grid(grid, name: str = "grid") -> np.ndarray:
+    """A concrete 2-D boolean obstacle grid (True = obstacle) with at least one free cell."""
+    try:
+        arr = np.asarray(grid)
+    except Exception as exc:  # e.g. a tracer: grids are validated outside jit
+        raise ValueError(f"{name} must be a concrete 2-D bool array, got {type(grid).__name__}") from exc
+    if arr.ndim != 2:
+        raise ValueError(f"{name} must be 2-D (H, W), got shape {arr.shape}")
+    if arr.dtype != np.bool_:
+        raise ValueError(f"{name} must have dtype bool (True = obstacle), got {arr.dtype}")
+    if arr.shape[0] < 1 or arr.shape[1] < 1:
+        raise ValueError(f"{name} must have H >= 1 and W >= 1, got shape {arr.shape}")
+    if arr.all():
+        raise ValueError(f"{name} has no free cell; at least one cell must be False (free)")
+    return arr
+
+
+def check_int(value, name: str, low: int, high: int | None = None) -> int:
+    """An integer in [low, high] (high None = unbounded)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    value = int(value)
+    if value < low or (high is not None and value > high):
+        allowed = f">= {low}" if high is None else f"in [{low}, {high}]"
+        raise ValueError(f"{name} must be {allowed}, got {value}")
+    return value
+
+
+def check_real(value, name: str, low: float, high: float, low_open: bool = False, high_open: bool = False) -> float:
+    """A finite real number in the interval given by low/high and their openness."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not np.isfinite(value):
+        raise ValueError(f"{name} must be a finite real number, got {value!r}")
+    value = float(value)
+    bad_low = value <= low if low_open else value < low
+    bad_high = value >= high if high_open else value > high
+    if bad_low or bad_high:
+        interval = f"{'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
+        raise ValueError(f"{name} must be in {interval}, got {value}")
+    return value

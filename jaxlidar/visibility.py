@@ -1,0 +1,203 @@
+"""Exact, jittable visibility of a LiDAR pose on an obstacle grid (the paper's Eq. 1).
+
+Semantics (see README, "Exact semantics"): pose (r, c, d) with heading theta_d = d * 360 / n_dirs
+degrees; the bearing of target (r', c') is atan2(r' - r, c' - c). A **free** target is visible iff it
+is the sensor's own cell, or (a) |wrap(bearing - theta_d)| <= fov / 2 (+1e-9 rad), (b) the squared
+distance is <= max_range**2 (cells; None = unlimited) and (c) the closed segment between the two
+cell centres meets the interior of no obstacle cell (grazing an edge or a corner does not block).
+Obstacle cells are never visible; a pose on an obstacle sees nothing.
+
+Two entry points:
+
+* :func:`visible_mask` - one pose, on the fly (vmap over poses and grids).
+* :func:`visibility_table` - every pose of one map, bit-packed. Layout: ``table[pose_index(r, c, d)]``
+  with ``pose_index = (r * W + c) * n_dirs + d``, row of ``ceil(H * W / 32)`` uint32 words where cell
+  ``k = r' * W + c'`` is bit ``k % 32`` of word ``k // 32``. About 39 MB for 60 x 60 x 24.
+
+Both rest on host-precomputed geometry from :mod:`jaxlidar._geometry` (per-offset blocking lists and
+per-offset heading masks), so the only map-dependent work is ANDing free-cell masks.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxlidar import _geometry
+from jaxlidar.bits import n_words, pack_bits, unpack_bits
+from jaxlidar.validation import check_grid, check_int, check_real
+
+
+@dataclasses.dataclass(frozen=True)
+class SensorConfig:
+    """Static sensor model (hashable: it is baked into tables and compiled code).
+
+    n_dirs: number of discrete headings (paper: 24, i.e. 15 degrees apart), >= 1.
+    fov_deg: field of view in degrees, in (0, 360] (paper: 70.4).
+    max_range: range limit in cells, > 0, or None for unlimited (paper room: 3 m = 60 cells, so the
+        limit never binds; the default is unlimited).
+    """
+
+    n_dirs: int = 24
+    fov_deg: float = 70.4
+    max_range: float | None = None
+
+    def __post_init__(self):
+        check_int(self.n_dirs, "n_dirs", 1)
+        object.__setattr__(self, "fov_deg", check_real(self.fov_deg, "fov_deg", 0.0, 360.0, low_open=True))
+        if self.max_range is not None:
+            object.__setattr__(
+                self, "max_range", check_real(self.max_range, "max_range", 0.0, float("inf"), low_open=True, high_open=True)
+            )
+
+
+def pose_index(pose: jax.Array, width: int, n_dirs: int) -> jax.Array:
+    """int32[...]: table row of pose(s) int32[..., 3] = (r, c, d)."""
+    pose = jnp.asarray(pose, jnp.int32)
+    return (pose[..., 0] * width + pose[..., 1]) * n_dirs + pose[..., 2]
+
+
+def _heading_masks(shape, cfg: SensorConfig) -> np.ndarray:
+    return _geometry.heading_masks(shape[0], shape[1], cfg.n_dirs, cfg.fov_deg, cfg.max_range)
+
+
+def _check_pose(pose, shape, cfg: SensorConfig):
+    try:
+        p = np.asarray(pose)
+    except Exception:  # traced: shape checked only
+        p = None
+    if jnp.shape(pose)[-1:] != (3,):
+        raise ValueError(f"pose must have shape (..., 3) = (r, c, d), got {jnp.shape(pose)}")
+    if p is not None and p.dtype != object:
+        h, w = shape
+        for k, (name, hi) in enumerate((("pose row", h - 1), ("pose column", w - 1), ("pose heading", cfg.n_dirs - 1))):
+            v = p[..., k]
+            if (v < 0).any() or (v > hi).any():
+                raise ValueError(f"{name} must be in [0, {hi}], got values in [{v.min()}, {v.max()}]")
+
+
+def visible_mask(grid: jax.Array, pose: jax.Array, cfg: SensorConfig = SensorConfig()) -> jax.Array:
+    """bool[H, W]: cells visible from one pose, computed on the fly.
+
+    grid: bool[H, W], True = obstacle. pose: int[3] = (r, c, d). Pure and jittable (validation runs
+    only on concrete inputs); vmap over poses and/or grids of one shape.
+    """
+    if not isinstance(grid, jax.core.Tracer):
+        check_grid(grid)
+    _check_pose(pose, jnp.shape(grid), cfg)
+    return _visible_mask(jnp.asarray(grid, bool), jnp.asarray(pose, jnp.int32), cfg)
+
+
+def _gather_los(free: jax.Array, pose: jax.Array, lists: jax.Array) -> jax.Array:
+    h, w = free.shape
+    n_dc = 2 * w - 1
+    r, c = pose[0], pose[1]
+    rr = jnp.arange(h)[:, None]
+    cc = jnp.arange(w)[None, :]
+    off = (rr - r + h - 1) * n_dc + (cc - c + w - 1)  # (H, W)
+    shift = lists[off]  # (H, W, L)
+    br = shift // n_dc - (h - 1)
+    bc = shift % n_dc - (w - 1)
+    sentinel = shift == (2 * h - 1) * n_dc
+    cell_free = free[jnp.clip(r + br, 0, h - 1), jnp.clip(c + bc, 0, w - 1)]
+    return jnp.all(cell_free | sentinel, axis=-1)
+
+
+@functools.lru_cache(maxsize=16)
+def _dense_lists(shape) -> np.ndarray:
+    """int32[n_offsets, L]: every offset's blocking shift list, padded with the sentinel."""
+    n_off, buckets = _geometry.offset_geometry(*shape)
+    width = max(ids.shape[1] for _, ids in buckets)
+    sentinel = (2 * shape[0] - 1) * (2 * shape[1] - 1)
+    out = np.full((n_off, width), sentinel, np.int32)
+    for off_ids, ids in buckets:
+        out[off_ids, : ids.shape[1]] = ids
+    return out
+
+
+@functools.partial(jax.jit, static_argnums=2)
+def _visible_mask(grid: jax.Array, pose: jax.Array, cfg: SensorConfig) -> jax.Array:
+    shape = grid.shape
+    h, w = shape
+    free = ~grid
+    los = _gather_los(free, pose, jnp.asarray(_dense_lists(shape)))
+    hm = jnp.asarray(_heading_masks(shape, cfg))  # (n_dw, 2H-1, 2W-1)
+    r, c, d = pose[0], pose[1], pose[2]
+    heads = jax.lax.dynamic_slice(hm, (d // 32, h - 1 - r, w - 1 - c), (1, h, w))[0]
+    admits = ((heads >> (d % 32).astype(jnp.uint32)) & 1).astype(bool)
+    return los & admits & free & free[r, c]
+
+
+def _shifted_free_rows(free: jax.Array) -> jax.Array:
+    """uint32[(2H-1)(2W-1) + 1, H, ceil(W/32)]: S[s][r] = packed free[r + br, c + bc] over c.
+
+    Shift s = (br + H - 1) * (2W - 1) + (bc + W - 1); cells outside the grid count as free. The last
+    entry is the always-free sentinel used to pad blocking lists.
+    """
+    h, w = free.shape
+    pad = jnp.pad(free, ((h - 1, h - 1), (w - 1, w - 1)), constant_values=True)  # (3H-2, 3W-2)
+    cols = jnp.arange(2 * w - 1)[:, None] + jnp.arange(w)[None, :]  # (2W-1, W)
+    rowpacked = pack_bits(pad[:, cols])  # (3H-2, 2W-1, WW): column shift ci, padded row R
+    rows = jnp.arange(2 * h - 1)[:, None] + jnp.arange(h)[None, :]  # (2H-1, H)
+    shifted = rowpacked[rows]  # (2H-1, H, 2W-1, WW)
+    shifted = jnp.transpose(shifted, (0, 2, 1, 3)).reshape((2 * h - 1) * (2 * w - 1), h, -1)
+    ones = jnp.full((1,) + shifted.shape[1:], 0xFFFFFFFF, jnp.uint32)
+    return jnp.concatenate([shifted, ones], axis=0)
+
+
+def _los_by_offset(free: jax.Array) -> jax.Array:
+    """bool[2H-1, 2W-1, H, W]: L[dr, dc, r, c] = line of sight (r, c) -> (r + dr, c + dc).
+
+    Only entries whose target lies in the grid are meaningful. For each offset the segment's
+    intermediate cells are a fixed list, so the test for all source positions at once is an AND of
+    shifted, bit-packed free masks.
+    """
+    h, w = free.shape
+    n_off, buckets = _geometry.offset_geometry(h, w)
+    shifted = _shifted_free_rows(free)
+    out = jnp.zeros((n_off,) + shifted.shape[1:], jnp.uint32)
+    for off_ids, ids in buckets:
+        anded = jax.lax.reduce(shifted[jnp.asarray(ids)], np.uint32(0xFFFFFFFF), jax.lax.bitwise_and, (1,))
+        out = out.at[jnp.asarray(off_ids)].set(anded)
+    return unpack_bits(out, w).reshape(2 * h - 1, 2 * w - 1, h, w)
+
+
+def visibility_table(grid: jax.Array, cfg: SensorConfig = SensorConfig()) -> jax.Array:
+    """uint32[H * W * n_dirs, ceil(H * W / 32)]: bit-packed visible sets of every pose of one map.
+
+    Row ``pose_index((r, c, d))`` holds the visible set of that pose (see the module docstring for
+    the layout). Pure and jittable; ``jax.jit(visibility_table, static_argnums=1)``.
+    """
+    if not isinstance(grid, jax.core.Tracer):
+        check_grid(grid)
+    return _table(jnp.asarray(grid, bool), cfg)
+
+
+@functools.partial(jax.jit, static_argnums=1)
+def _table(grid: jax.Array, cfg: SensorConfig) -> jax.Array:
+    h, w = grid.shape
+    free = ~grid
+    los = _los_by_offset(free)  # (2H-1, 2W-1, H, W)
+    hm = jnp.asarray(_heading_masks(grid.shape, cfg))  # (n_dw, 2H-1, 2W-1)
+    r = jnp.arange(h)[:, None, None, None]
+    c = jnp.arange(w)[None, :, None, None]
+    r2 = jnp.arange(h)[None, None, :, None]
+    c2 = jnp.arange(w)[None, None, None, :]
+    odr, odc = r2 - r + h - 1, c2 - c + w - 1
+    seen = los[odr, odc, r, c] & free[None, None] & free[:, :, None, None]  # (H, W, H, W)
+    heads = jnp.where(seen[None], hm[:, odr, odc], jnp.uint32(0))  # (n_dw, H, W, H, W)
+    heads = heads.reshape(hm.shape[0], h * w, h * w)
+    d = np.arange(cfg.n_dirs)
+    bits = (heads[d // 32] >> jnp.asarray(d % 32, jnp.uint32)[:, None, None]) & jnp.uint32(1)  # (n_dirs, HW, HW)
+    packed = pack_bits(bits.astype(bool))  # (n_dirs, HW, words)
+    return jnp.transpose(packed, (1, 0, 2)).reshape(h * w * cfg.n_dirs, n_words(h * w))
+
+
+def table_mask(table: jax.Array, index: jax.Array, shape: tuple[int, int]) -> jax.Array:
+    """bool[H, W]: the visible set stored in row ``index`` of a table built for a grid of ``shape``."""
+    h, w = shape
+    return unpack_bits(table[index], h * w).reshape(h, w)

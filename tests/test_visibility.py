@@ -1,0 +1,206 @@
+"""Visibility: JAX paths against the plain-Python reference, exactly, plus hand-worked cases."""
+
+import chex
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxlidar.bits import np_unpack_bits
+from jaxlidar.reference import visibility as ref
+from jaxlidar.visibility import SensorConfig, pose_index, table_mask, visibility_table, visible_mask
+from tests.conftest import random_grid
+
+CONFIGS = [
+    SensorConfig(n_dirs=8, fov_deg=90.0),
+    SensorConfig(n_dirs=24, fov_deg=70.4, max_range=3.5),
+    SensorConfig(n_dirs=5, fov_deg=360.0, max_range=np.sqrt(5.0)),
+]
+
+
+def ref_table(grid, cfg):
+    return ref.visibility_table(grid, cfg.n_dirs, cfg.fov_deg, cfg.max_range)
+
+
+@pytest.mark.parametrize("cfg", CONFIGS, ids=lambda c: f"{c.n_dirs}dirs-{c.fov_deg}-{c.max_range}")
+def test_table_equals_reference_on_random_maps(rng, cfg):
+    build = jax.jit(visibility_table, static_argnums=1)
+    for shape in [(6, 7), (7, 5)]:
+        for _ in range(6):
+            grid = random_grid(rng, shape, density=rng.uniform(0.1, 0.45))
+            got = np_unpack_bits(np.asarray(build(grid, cfg)), shape[0] * shape[1])
+            np.testing.assert_array_equal(got, ref_table(grid, cfg))
+
+
+def test_on_the_fly_equals_reference_and_table(rng):
+    cfg = SensorConfig(n_dirs=12, fov_deg=100.0)
+    f = jax.jit(visible_mask, static_argnums=2)
+    for _ in range(3):
+        grid = random_grid(rng, (9, 8), 0.25)
+        table = np.asarray(visibility_table(grid, cfg))
+        for _ in range(15):
+            pose = (int(rng.integers(9)), int(rng.integers(8)), int(rng.integers(12)))
+            got = np.asarray(f(grid, jnp.array(pose), cfg))
+            np.testing.assert_array_equal(got, ref.visible_mask(grid, pose, 12, 100.0))
+            idx = pose_index(jnp.array(pose), 8, 12)
+            np.testing.assert_array_equal(np.asarray(table_mask(table, idx, (9, 8))), got)
+
+
+def test_vmap_over_poses_and_grids_equals_loop(rng):
+    cfg = SensorConfig(n_dirs=6, fov_deg=120.0)
+    grids = np.stack([random_grid(rng, (6, 6), 0.3) for _ in range(4)])
+    poses = np.stack([rng.integers(0, [6, 6, 6]) for _ in range(4)]).astype(np.int32)
+    batched = jax.jit(jax.vmap(visible_mask, in_axes=(0, 0, None)), static_argnums=2)(grids, poses, cfg)
+    for g, p, b in zip(grids, poses, np.asarray(batched)):
+        np.testing.assert_array_equal(b, np.asarray(visible_mask(g, p, cfg)))
+    tables = jax.vmap(visibility_table, in_axes=(0, None))(grids, cfg)
+    for g, t in zip(grids, np.asarray(tables)):
+        np.testing.assert_array_equal(t, np.asarray(visibility_table(g, cfg)))
+
+
+def test_jit_equals_no_jit(rng):
+    cfg = SensorConfig(n_dirs=4, fov_deg=180.0)
+    grid = random_grid(rng, (5, 6), 0.3)
+    with jax.disable_jit():
+        slow = np.asarray(visibility_table(grid, cfg))
+    fast = np.asarray(jax.jit(visibility_table, static_argnums=1)(grid, cfg))
+    np.testing.assert_array_equal(slow, fast)
+
+
+def test_table_compiles_once_for_many_maps(rng):
+    cfg = SensorConfig(n_dirs=4, fov_deg=90.0)
+
+    @jax.jit
+    @chex.assert_max_traces(n=1)
+    def build(grid):
+        return visibility_table(grid, cfg)
+
+    for _ in range(3):
+        build(random_grid(rng, (5, 5), 0.3))
+
+
+def test_line_of_sight_is_symmetric(rng):
+    cfg = SensorConfig(n_dirs=1, fov_deg=360.0)
+    for _ in range(3):
+        grid = random_grid(rng, (7, 7), 0.35)
+        vis = np_unpack_bits(np.asarray(visibility_table(grid, cfg)), 49)  # (49 poses, 49 cells)
+        np.testing.assert_array_equal(vis, vis.T)
+
+
+def test_table_layout_and_size():
+    grid = np.zeros((60, 60), bool)
+    table = visibility_table(grid, SensorConfig())
+    assert table.shape == (60 * 60 * 24, 113) and table.dtype == jnp.uint32
+    assert table.nbytes == 86400 * 113 * 4  # about 39 MB
+    # Pose (r, c, d) is row (r * W + c) * n_dirs + d; cell k is bit k % 32 of word k // 32.
+    row = np.asarray(table[(10 * 60 + 20) * 24 + 0])
+    own = 10 * 60 + 20
+    assert (row[own // 32] >> (own % 32)) & 1
+    mask = np_unpack_bits(row, 3600).reshape(60, 60)
+    assert mask[10, 59] and not mask[10, 0] and not mask[30, 20]
+
+
+# ---------------------------------------------------------------- hand-worked cases
+
+
+def vis(grid, pose, n_dirs=1, fov=360.0, max_range=None):
+    cfg = SensorConfig(n_dirs=n_dirs, fov_deg=fov, max_range=max_range)
+    pose = tuple(pose) + (0,) * (3 - len(pose))  # (r, c) means heading 0
+    return np.asarray(visible_mask(np.asarray(grid, bool), jnp.array(pose), cfg))
+
+
+def test_shadow_behind_a_wall():
+    g = np.zeros((5, 7), bool)
+    g[1:4, 3] = True  # a wall in column 3, rows 1-3
+    m = vis(g, (2, 0))
+    assert not m[2, 4:].any()  # straight behind the wall
+    assert not m[1, 4] and not m[3, 4]  # the segment crosses the wall's interior
+    # (2,0)->(0,6): at column 3 the row coordinate is exactly 1.0, inside cell (1, 3): blocked.
+    # (2,0)->(0,4): reaches column 3 at row 0.5, having crossed the interior of (1, 3): blocked.
+    assert not m[0, 6] and not m[0, 4]
+    assert m[0, 2] and m[4, 2]  # targets in front of the wall
+    assert m[:, :3].all()  # in front of the wall everything is seen
+    assert not m[1:4, 3].any()  # obstacle cells are never visible
+
+
+def test_segment_through_obstacle_centre_row_blocks():
+    g = np.zeros((5, 7), bool)
+    g[1, 3] = True
+    # (2, 0) -> (0, 6) passes through (1, 3) exactly: the centre of the obstacle.
+    assert not vis(g, (2, 0))[0, 6]
+    g2 = np.zeros((5, 7), bool)
+    g2[2, 3] = True
+    assert vis(g2, (2, 0))[0, 6]
+
+
+def test_corner_grazing_does_not_block():
+    g = np.array([[0, 1], [1, 0]], bool)  # obstacles touch the diagonal only at (0.5, 0.5)
+    assert vis(g, (0, 0))[1, 1]
+    assert vis(g, (1, 1))[0, 0]
+
+
+def test_edge_midpoint_crossing_blocks():
+    # (0,0)->(2,1) passes the point (1, 0.5) between (1,0) and (1,1): it enters both interiors.
+    for blocked_cell in [(1, 0), (1, 1)]:
+        g = np.zeros((3, 2), bool)
+        g[blocked_cell] = True
+        assert not vis(g, (0, 0))[2, 1]
+
+
+def test_fov_boundary_is_inclusive():
+    g = np.zeros((5, 5), bool)
+    m = vis(g, (2, 2, 0), n_dirs=4, fov=90.0)  # heading 0 = +column, +-45 degrees
+    assert m[1, 3] and m[3, 3]  # bearings exactly +-45 degrees
+    assert m[2, 4] and m[2, 3]
+    assert not m[0, 3] and not m[4, 3]  # bearings +-63.4 degrees
+    assert not m[2, 1]  # behind
+    m = vis(g, (2, 2, 1), n_dirs=4, fov=90.0)  # heading 1 = 90 degrees = +row (downwards)
+    assert m[3, 3] and m[3, 1] and m[4, 2] and not m[1, 2]
+    # A tiny field of view still sees along its axis, and the own cell.
+    m = vis(g, (2, 2, 0), n_dirs=4, fov=1e-6)
+    assert m[2, 2:].all() and m.sum() == 3
+
+
+def test_range_boundary_is_inclusive():
+    g = np.zeros((7, 7), bool)
+    m = vis(g, (0, 0), max_range=5.0)
+    assert m[3, 4] and m[4, 3] and m[5, 0] and m[0, 5]  # distance exactly 5
+    assert not m[4, 4] and not m[6, 0]
+    m = vis(g, (0, 0), max_range=np.sqrt(2.0))
+    assert m[1, 1] and not m[2, 0] and m.sum() == 4
+
+
+def test_own_cell_and_obstacle_pose():
+    g = np.zeros((3, 3), bool)
+    g[0, 0] = True
+    m = vis(g, (1, 1, 0), n_dirs=4, fov=1e-6, max_range=0.5)
+    assert m[1, 1] and m.sum() == 1
+    assert vis(g, (0, 0)).sum() == 0  # a pose on an obstacle sees nothing
+
+
+def test_bad_sensor_config():
+    with pytest.raises(ValueError, match="n_dirs"):
+        SensorConfig(n_dirs=0)
+    with pytest.raises(ValueError, match="fov_deg"):
+        SensorConfig(fov_deg=0.0)
+    with pytest.raises(ValueError, match="fov_deg"):
+        SensorConfig(fov_deg=360.5)
+    with pytest.raises(ValueError, match="max_range"):
+        SensorConfig(max_range=0.0)
+    with pytest.raises(ValueError, match="max_range"):
+        SensorConfig(max_range=-1.0)
+
+
+def test_bad_grid_and_pose():
+    with pytest.raises(ValueError, match="2-D"):
+        visibility_table(np.zeros((3,), bool))
+    with pytest.raises(ValueError, match="bool"):
+        visibility_table(np.zeros((3, 3), np.int32))
+    with pytest.raises(ValueError, match="no free cell"):
+        visibility_table(np.ones((3, 3), bool))
+    with pytest.raises(ValueError, match="pose row"):
+        visible_mask(np.zeros((3, 3), bool), jnp.array([3, 0, 0]))
+    with pytest.raises(ValueError, match="pose heading"):
+        visible_mask(np.zeros((3, 3), bool), jnp.array([0, 0, 24]))
+    with pytest.raises(ValueError, match="shape"):
+        visible_mask(np.zeros((3, 3), bool), jnp.array([0, 0]))
