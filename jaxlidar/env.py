@@ -85,7 +85,9 @@ class EnvParams:
     """Traced parameters. grid bool[H, W]; table uint32[H*W*n_dirs, n_words] (or [0, n_words] when
     the env casts rays on the fly); n_free int32; free_cells int32[H*W]: the free cells' flat
     indices first, in increasing order (then the obstacles); start int32[K, 3] (used when
-    config.start == 'fixed'); reward: :class:`~jaxlidar.reward.RewardParams`."""
+    config.start == 'fixed'); reward: :class:`~jaxlidar.reward.RewardParams`; table_offset int32:
+    this map's first row in ``table`` (non-zero when several maps share one stacked table, see
+    :func:`stack_maps`)."""
 
     grid: jax.Array
     table: jax.Array
@@ -93,6 +95,7 @@ class EnvParams:
     free_cells: jax.Array
     start: jax.Array
     reward: rw.RewardParams = rw.RewardParams()
+    table_offset: jax.Array = 0
 
 
 @struct.dataclass
@@ -151,7 +154,7 @@ class LidarEnv:
         return EnvParams(
             grid=jnp.asarray(grid), table=jnp.asarray(table), n_free=jnp.int32(n_free),
             free_cells=jnp.asarray(np.argsort(grid.reshape(-1), kind="stable"), jnp.int32),
-            start=jnp.asarray(start, jnp.int32), reward=reward,
+            start=jnp.asarray(start, jnp.int32), reward=reward, table_offset=jnp.int32(0),
         )
 
     def _check_start(self, grid, start):
@@ -172,8 +175,7 @@ class LidarEnv:
         """uint32[K, n_words]: the bit-packed visible sets of poses int32[K, 3]."""
         cfg = self.config
         if cfg.use_table:
-            idx = pose_index(pose, cfg.width, cfg.sensor.n_dirs)
-            return params.table[idx]
+            return params.table[pose_index(pose, cfg.width, cfg.sensor.n_dirs) + params.table_offset]
         masks = jax.vmap(lambda p: _visible_mask(params.grid, p, cfg.sensor))(pose)
         return pack_bits(masks.reshape(cfg.n_agents, -1))
 
@@ -276,3 +278,25 @@ class LidarEnv:
             axis=-1,
         ).astype(jnp.float32)
         return Observation(pose=state.pose, state_index=idx, image=image, vector=vector)
+
+
+def stack_maps(params: list[EnvParams]) -> tuple[EnvParams, EnvParams]:
+    """Several maps of one size as (per-map params with a leading map axis, in_axes for vmap).
+
+    The tables are concatenated into one shared table (not copied per env copy); each map keeps
+    its rows through ``table_offset``. Vmap over maps with ``jax.vmap(f, in_axes=axes)``, or pick
+    one map inside jit with :func:`select_map`.
+    """
+    if not params:
+        raise ValueError("params must hold at least one map")
+    rows = params[0].table.shape[0]
+    per_map = jax.tree.map(lambda *x: jnp.stack(x), *[p.replace(table=None) for p in params])
+    per_map = per_map.replace(table_offset=jnp.arange(len(params), dtype=jnp.int32) * rows)
+    axes = jax.tree.map(lambda _: 0, per_map)  # table stays None: shared, not mapped
+    return per_map.replace(table=jnp.concatenate([p.table for p in params], axis=0)), axes
+
+
+def select_map(stacked: EnvParams, index: jax.Array) -> EnvParams:
+    """The params of map ``index`` from :func:`stack_maps` output (the shared table stays whole)."""
+    one = jax.tree.map(lambda x: x[index], stacked.replace(table=None))
+    return one.replace(table=stacked.table)

@@ -19,12 +19,14 @@ from jaxlidar.validation import check_grid, check_int, check_real
 
 PAPER_SIZE = 60
 
-# (row, col, height, width) of each obstacle, in cells. The paper does not publish its layouts;
-# these are ours: solid blocks that cast long shadows, placed off-centre so no map is symmetric.
+# (row, col, height, width) of each obstacle, in cells. The paper does not publish its layouts.
+# Ours are calibrated to the two numbers it does give: with 1 obstacle the best single sensor
+# covers 68.3% (Fig. 1 reports 68.03%), and with 4 obstacles 4 sensors reach 97.2% by static
+# greedy (Fig. 2 reports 97.06%). See README, "Paper maps", and experiments/ for the check.
 _PAPER_LAYOUTS = {
-    1: [(22, 24, 14, 12)],
-    2: [(12, 14, 10, 16), (36, 32, 12, 10)],
-    4: [(10, 10, 8, 12), (12, 40, 12, 8), (38, 14, 9, 9), (36, 38, 10, 12)],
+    1: [(27, 27, 6, 6)],
+    2: [(16, 18, 8, 6), (36, 36, 6, 8)],
+    4: [(18, 24, 4, 6), (26, 38, 6, 4), (36, 18, 6, 4), (38, 32, 4, 6)],
 }
 
 

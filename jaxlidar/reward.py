@@ -2,12 +2,17 @@
 
 All functions are pure and jittable. Visible sets are ``uint32[K, n_words]`` (see
 :mod:`jaxlidar.bits`); counts are exact int32, ratios float32.
+
+Divisions by a parameter are written as multiplications by its reciprocal: under ``vmap`` XLA
+rewrites ``x / broadcast(y)`` into ``x * (1 / y)``, so an explicit reciprocal is what keeps a batched
+run bit-identical to a single one (and keeps greedy tie-breaks identical).
 """
 
 from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from flax import struct
 
 from jaxlidar.bits import popcount
@@ -63,7 +68,7 @@ def coverage_counts(masks: jax.Array) -> tuple[jax.Array, jax.Array]:
 def coverage_and_overlap(masks: jax.Array, n_free: jax.Array) -> tuple[jax.Array, jax.Array]:
     """(C, O) of Eq. 4: covered / |F| and multiply-covered / covered (0 when nothing is covered)."""
     covered, multi = coverage_counts(masks)
-    c = covered.astype(jnp.float32) / jnp.asarray(n_free, jnp.float32)
+    c = covered.astype(jnp.float32) * (1.0 / jnp.asarray(n_free, jnp.float32))
     o = jnp.where(covered > 0, multi.astype(jnp.float32) / jnp.maximum(covered, 1).astype(jnp.float32), 0.0)
     return c, o
 
@@ -72,38 +77,36 @@ def band_reward(r_ov: jax.Array, p: RewardParams) -> jax.Array:
     """Eq. 10, with the band centre (low + high) / 2 and width high - low (0.35 and 0.10 in the paper)."""
     lo, hi = p.band_low, p.band_high
     mid = 0.5 * (lo + hi)
-    under = -p.band_under * (lo - r_ov) / jnp.maximum(lo, BAND_EPS)
-    inside = p.band_in * (1.0 - 2.0 * jnp.abs(r_ov - mid) / jnp.maximum(hi - lo, BAND_EPS))
-    over = -p.band_over * (r_ov - hi) / jnp.maximum(1.0 - hi, BAND_EPS)
+    under = -p.band_under * (lo - r_ov) * (1.0 / jnp.maximum(lo, BAND_EPS))
+    inside = p.band_in * (1.0 - 2.0 * jnp.abs(r_ov - mid) * (1.0 / jnp.maximum(hi - lo, BAND_EPS)))
+    over = -p.band_over * (r_ov - hi) * (1.0 / jnp.maximum(1.0 - hi, BAND_EPS))
     return jnp.where(r_ov < lo, under, jnp.where(r_ov > hi, over, inside)).astype(jnp.float32)
 
 
-def _pairs(k: int):
-    return [(i, j) for i in range(k) for j in range(i + 1, k)]
+def _pair_geometry(positions: jax.Array):
+    """(same cell bool[K, K], distance float32[K, K], upper-triangle mask bool[K, K] constant)."""
+    k = positions.shape[0]
+    r, c = positions[:, 0], positions[:, 1]
+    dr = (r[:, None] - r[None, :]).astype(jnp.float32)
+    dc = (c[:, None] - c[None, :]).astype(jnp.float32)
+    upper = np.triu(np.ones((k, k), bool), 1)  # constant mask, no gathers under vmap
+    return (dr == 0) & (dc == 0), jnp.sqrt(dr * dr + dc * dc), upper
 
 
 def proximity_penalty(positions: jax.Array, d_min: jax.Array) -> jax.Array:
     """Eq. 11: mean over pairs i < j of max(0, d_min - ||p_i - p_j||) (cells); 0 for K = 1."""
-    pairs = _pairs(positions.shape[0])
-    if not pairs:
+    k = positions.shape[0]
+    if k < 2:
         return jnp.float32(0.0)
-    r, c = positions[:, 0].astype(jnp.float32), positions[:, 1].astype(jnp.float32)
-    # K is static and small: explicit pairs keep this elementwise (no gathers, no reductions).
-    gaps = [jnp.maximum(0.0, d_min - jnp.sqrt((r[i] - r[j]) ** 2 + (c[i] - c[j]) ** 2)) for i, j in pairs]
-    return sum(gaps) / len(pairs)
+    _, dist, upper = _pair_geometry(positions)
+    return jnp.sum(jnp.where(upper, jnp.maximum(0.0, d_min - dist), 0.0)) * (1.0 / (k * (k - 1) // 2))
 
 
 def colliding_pairs(positions: jax.Array) -> tuple[jax.Array, jax.Array]:
     """(Xi, collided): number of sensor pairs sharing a cell (int32) and bool[K] 'shares a cell'."""
-    k = positions.shape[0]
-    r, c = positions[:, 0], positions[:, 1]
-    same = {(i, j): (r[i] == r[j]) & (c[i] == c[j]) for i, j in _pairs(k)}
-    xi = sum((v.astype(jnp.int32) for v in same.values()), jnp.int32(0))
-    collided = [
-        jnp.any(jnp.stack([same[min(i, j), max(i, j)] for j in range(k) if j != i])) if k > 1 else jnp.bool_(False)
-        for i in range(k)
-    ]
-    return xi, jnp.stack(collided)
+    same, _, upper = _pair_geometry(positions)
+    xi = jnp.sum(same & upper).astype(jnp.int32)
+    return xi, jnp.any(same & (upper | upper.T), axis=1)
 
 
 def team_reward(

@@ -1,0 +1,1 @@
+"""Placement algorithms, one per file: greedy (static and local search), IQL, DQN."""

@@ -1,0 +1,248 @@
+"""DQN in Flax + optax (paper Sec. III-B2): one Q-network per sensor, shared team reward.
+
+* One MLP per agent (K parameter sets, vmapped) over the agent's rich observation (pooled
+  obstacle / team coverage / own coverage / own position image, plus its pose and C, O).
+* Uniform replay of *poses* (observations are recomputed from poses and the map when sampled),
+  a hard-updated target network, epsilon-greedy with a linear decay, Huber loss, Adam with
+  gradient clipping; Double DQN on by default (``double=False`` gives the plain DQN target).
+* ``n_envs`` env copies step in parallel and auto-reset after T steps to a random map of the
+  training set and random start poses; the run's budget is ``total_steps`` env steps (paper:
+  40,000 per (map, K)).
+* Map-specific: train on one map, evaluate on it. Zero-shot: train on several maps (a
+  :func:`~jaxlidar.env.stack_maps` stack), then :func:`evaluate` the frozen networks elsewhere.
+
+``make_train(env, config) -> train(key, maps) -> DQNResult`` is pure; seeds run as
+``jax.vmap(train, in_axes=(0, None))``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+import optax
+from flax import struct
+
+from jaxlidar.agents import replay
+from jaxlidar.agents.iql import epsilon_greedy, keep_best
+from jaxlidar.env import N_ACTIONS, EnvParams, LidarEnv, select_map
+from jaxlidar.validation import check_int, check_real
+
+
+@dataclasses.dataclass(frozen=True)
+class DQNConfig:
+    """Hyperparameters (the paper gives none for its MATLAB DQN; these are ours, see README)."""
+
+    hidden: tuple[int, ...] = (128, 128)
+    lr: float = 1e-3
+    gamma: float = 0.95
+    batch_size: int = 64
+    buffer_size: int = 20_000
+    n_envs: int = 8
+    total_steps: int = 40_000
+    learning_starts: int = 1_000
+    train_every: int = 1  # iterations (of n_envs env steps) per gradient update
+    target_every: int = 100  # gradient updates per hard target update
+    eps_start: float = 1.0
+    eps_end: float = 0.05
+    eps_fraction: float = 0.5  # fraction of training over which epsilon decays linearly
+    double: bool = True
+    huber_delta: float = 1.0
+    max_grad_norm: float = 10.0
+    eval_steps: int | None = None  # default: the env's episode length
+    curve_points: int = 50
+
+    def __post_init__(self):
+        for h in self.hidden:
+            check_int(h, "hidden", 1)
+        check_real(self.lr, "lr", 0.0, 1.0, low_open=True)
+        check_real(self.gamma, "gamma", 0.0, 1.0)
+        check_int(self.batch_size, "batch_size", 1)
+        check_int(self.n_envs, "n_envs", 1)
+        check_int(self.buffer_size, "buffer_size", self.n_envs)
+        check_int(self.total_steps, "total_steps", self.n_envs * self.curve_points)
+        check_int(self.learning_starts, "learning_starts", 0)
+        check_int(self.train_every, "train_every", 1)
+        check_int(self.target_every, "target_every", 1)
+        check_real(self.eps_start, "eps_start", 0.0, 1.0)
+        check_real(self.eps_end, "eps_end", 0.0, self.eps_start)
+        check_real(self.eps_fraction, "eps_fraction", 0.0, 1.0, low_open=True)
+        check_real(self.huber_delta, "huber_delta", 0.0, float("inf"), low_open=True, high_open=True)
+        check_real(self.max_grad_norm, "max_grad_norm", 0.0, float("inf"), low_open=True, high_open=True)
+        check_int(self.curve_points, "curve_points", 1)
+        if self.eval_steps is not None:
+            check_int(self.eval_steps, "eval_steps", 1)
+
+    @property
+    def iterations(self) -> int:
+        return self.total_steps // self.n_envs
+
+
+class QNetwork(nn.Module):
+    """MLP: [flattened image, vector] -> Q-values float32[..., 11]."""
+
+    hidden: tuple[int, ...]
+
+    @nn.compact
+    def __call__(self, image: jax.Array, vector: jax.Array) -> jax.Array:
+        x = jnp.concatenate([image.reshape(image.shape[:-3] + (-1,)), vector], axis=-1)
+        for width in self.hidden:
+            x = nn.relu(nn.Dense(width)(x))
+        return nn.Dense(N_ACTIONS)(x)
+
+
+@struct.dataclass
+class DQNResult:
+    """Greedy evaluation on the training map (map-specific) or map 0: final_/best_ coverage and
+    overlap float32, best_pose/start_pose int32[K, 3]; train_curve float32[curve_points] mean
+    coverage of the training envs; loss_curve float32[curve_points]; params: the K networks."""
+
+    final_coverage: jax.Array
+    final_overlap: jax.Array
+    best_coverage: jax.Array
+    best_overlap: jax.Array
+    best_pose: jax.Array
+    start_pose: jax.Array
+    train_curve: jax.Array
+    loss_curve: jax.Array
+    params: object
+
+
+def _check_env(env: LidarEnv):
+    if env.config.obs_kind != "rich":
+        raise ValueError("DQN needs an env with EnvConfig(obs_kind='rich')")
+
+
+def q_values(net: QNetwork, params, obs) -> jax.Array:
+    """float32[K, 11]: each agent's network on its own observation (obs of one env copy)."""
+    return jax.vmap(net.apply)(params, obs.image, obs.vector)
+
+
+def init_params(env: LidarEnv, config: DQNConfig, key: jax.Array):
+    """K independent parameter sets (a leading agent axis on every leaf)."""
+    cfg = env.config
+    h, w = cfg.height // cfg.obs_pool, cfg.width // cfg.obs_pool
+    net = QNetwork(config.hidden)
+    dummy_img, dummy_vec = jnp.zeros((h, w, 4)), jnp.zeros((6,))
+    return jax.vmap(lambda k: net.init(k, dummy_img, dummy_vec))(jax.random.split(key, cfg.n_agents))
+
+
+def evaluate(env: LidarEnv, config: DQNConfig, net_params, params: EnvParams, start: jax.Array, key: jax.Array) -> DQNResult:
+    """Greedy (eps = 0, random tie-break) rollout of the frozen networks from ``start``."""
+    _check_env(env)
+    net = QNetwork(config.hidden)
+    steps = config.eval_steps or env.config.episode_len
+    first = env._state(start, params, 0)
+
+    def step(carry, step_key):
+        obs, state, best = carry
+        a = epsilon_greedy(step_key, q_values(net, net_params, obs), 0.0)
+        obs2, state2, _, _, _, _ = env.step(step_key, state, a, params)
+        return (obs2, state2, keep_best(best, state2)), None
+
+    (_, last, best), _ = jax.lax.scan(step, (env.observe(first, params), first, first), jax.random.split(key, steps))
+    zero = jnp.zeros((config.curve_points,), jnp.float32)
+    return DQNResult(
+        final_coverage=last.coverage, final_overlap=last.overlap, best_coverage=best.coverage,
+        best_overlap=best.overlap, best_pose=best.pose, start_pose=start, train_curve=zero,
+        loss_curve=zero, params=net_params,
+    )
+
+
+def make_train(env: LidarEnv, config: DQNConfig = DQNConfig()):
+    """Returns pure ``train(key, maps) -> DQNResult``; ``maps`` is a :func:`stack_maps` stack
+    (one map for the map-specific setting). Evaluation runs on map 0 from the run's start poses."""
+    _check_env(env)
+    cfg = env.config
+    net = QNetwork(config.hidden)
+    tx = optax.chain(optax.clip_by_global_norm(config.max_grad_norm), optax.adam(config.lr))
+    n_envs, iters = config.n_envs, config.iterations
+    decay_iters = max(1, int(config.eps_fraction * iters))
+    start_iter = config.learning_starts // n_envs
+    chunk = iters // config.curve_points
+
+    def observe_poses(pose, map_id, maps):
+        params = select_map(maps, map_id)
+        return env.observe(env._state(pose, params, 0), params)
+
+    def loss_fn(net_params, target_params, batch, maps):
+        obs = jax.vmap(observe_poses, (0, 0, None))(batch["pose"], batch["map"], maps)
+        nxt = jax.vmap(observe_poses, (0, 0, None))(batch["next_pose"], batch["map"], maps)
+        apply = jax.vmap(lambda p, o: q_values(net, p, o), (None, 0))  # over the batch
+        q = apply(net_params, obs)  # (B, K, 11)
+        q_a = jnp.take_along_axis(q, batch["action"][..., None], axis=-1)[..., 0]
+        q_next_target = apply(target_params, nxt)
+        if config.double:
+            a_star = jnp.argmax(apply(net_params, nxt), axis=-1)
+            q_next = jnp.take_along_axis(q_next_target, a_star[..., None], axis=-1)[..., 0]
+        else:
+            q_next = jnp.max(q_next_target, axis=-1)
+        y = jax.lax.stop_gradient(batch["reward"][:, None] + config.gamma * q_next)
+        # mean over the batch, summed over agents: each network gets its own TD gradient
+        return jnp.sum(jnp.mean(optax.huber_loss(q_a, y, delta=config.huber_delta), axis=0))
+
+    def reset_env(key, maps):
+        k_map, k_reset = jax.random.split(key)
+        map_id = jax.random.randint(k_map, (), 0, maps.n_free.shape[0])
+        _, state = env.reset(k_reset, select_map(maps, map_id))
+        return state, map_id
+
+    def train(key: jax.Array, maps: EnvParams) -> DQNResult:
+        k_start, k_train, k_eval = jax.random.split(key, 3)  # as in IQL: same seed, same start
+        k_init, k_envs, k_loop = jax.random.split(k_train, 3)
+        start = env.sample_start(k_start, select_map(maps, 0))
+        net_params = init_params(env, config, k_init)
+        states, map_ids = jax.vmap(reset_env, (0, None))(jax.random.split(k_envs, n_envs), maps)
+        example = dict(
+            pose=jnp.zeros((cfg.n_agents, 3), jnp.int32), next_pose=jnp.zeros((cfg.n_agents, 3), jnp.int32),
+            action=jnp.zeros((cfg.n_agents,), jnp.int32), reward=jnp.float32(0), map=jnp.int32(0),
+        )
+        carry = dict(
+            params=net_params, target=net_params, opt=tx.init(net_params), buffer=replay.init(example, config.buffer_size),
+            states=states, maps=map_ids, updates=jnp.int32(0),
+        )
+
+        def iteration(carry, xs):
+            it, it_key = xs
+            k_act, k_reset, k_sample = jax.random.split(it_key, 3)
+            frac = jnp.minimum(it / decay_iters, 1.0)
+            eps = config.eps_start + frac * (config.eps_end - config.eps_start)
+
+            def env_step(state, map_id, k):
+                params = select_map(maps, map_id)
+                obs = env.observe(state, params)
+                a = epsilon_greedy(k, q_values(net, carry["params"], obs), eps)
+                _, nxt, r, _, trunc, _ = env.step(k, state, a, params)
+                return a, nxt, r, trunc
+
+            a, nxt, r, trunc = jax.vmap(env_step)(carry["states"], carry["maps"], jax.random.split(k_act, n_envs))
+            batch = dict(pose=carry["states"].pose, next_pose=nxt.pose, action=a, reward=r, map=carry["maps"])
+            buffer = replay.add(carry["buffer"], batch)
+            fresh, fresh_maps = jax.vmap(reset_env, (0, None))(jax.random.split(k_reset, n_envs), maps)
+            pick = lambda new, old: jnp.where(trunc.reshape((-1,) + (1,) * (new.ndim - 1)), new, old)
+            states = jax.tree.map(pick, fresh, nxt)
+            map_ids = jnp.where(trunc, fresh_maps, carry["maps"])
+
+            sample = replay.sample(buffer, k_sample, config.batch_size)
+            loss, grads = jax.value_and_grad(loss_fn)(carry["params"], carry["target"], sample, maps)
+            updates, opt = tx.update(grads, carry["opt"], carry["params"])
+            learn = (it >= start_iter) & (it % config.train_every == 0)
+            choose = lambda new, old: jax.tree.map(lambda n, o: jnp.where(learn, n, o), new, old)
+            params = choose(optax.apply_updates(carry["params"], updates), carry["params"])
+            opt = choose(opt, carry["opt"])
+            n_updates = carry["updates"] + learn.astype(jnp.int32)
+            sync = learn & (n_updates % config.target_every == 0)
+            target = jax.tree.map(lambda p, t: jnp.where(sync, p, t), params, carry["target"])
+            new = dict(params=params, target=target, opt=opt, buffer=buffer, states=states, maps=map_ids, updates=n_updates)
+            return new, (jnp.mean(nxt.coverage), jnp.where(learn, loss, jnp.nan))
+
+        xs = (jnp.arange(iters), jax.random.split(k_loop, iters))
+        carry, (cov, loss) = jax.lax.scan(iteration, carry, xs)
+        curve = cov[: chunk * config.curve_points].reshape(config.curve_points, chunk).mean(axis=1)
+        loss_curve = jnp.nanmean(loss[: chunk * config.curve_points].reshape(config.curve_points, chunk), axis=1)
+        result = evaluate(env, config, carry["params"], select_map(maps, 0), start, k_eval)
+        return result.replace(train_curve=curve, loss_curve=loss_curve)
+
+    return train

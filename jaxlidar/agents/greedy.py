@@ -1,0 +1,141 @@
+"""Greedy baselines (paper Eq. 5-7) on a table-backed env.
+
+* :func:`static_greedy` - classic sequential greedy over every pose of the map (Eq. 7): K rounds,
+  each picks the pose whose visible set adds the most uncovered free cells (a popcount per pose).
+* :func:`make_solve` - the local-search greedy baseline (Eq. 5-6): from the run's start poses,
+  sweeps over the sensors, each taking the action that maximises its one-step score J_i, until
+  coverage reaches the static-greedy coverage tau, or a sweep changes nothing, or ``max_sweeps``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+from jaxlidar import reward as rw
+from jaxlidar.bits import popcount
+from jaxlidar.env import N_ACTIONS, ROTATE_NEG, ROTATE_POS, STAY, EnvParams, LidarEnv
+from jaxlidar.validation import check_int
+
+# Actions in the order ties are broken: staying wins a tie, so a converged sweep changes nothing.
+_TIE_ORDER = jnp.array([STAY] + [a for a in range(N_ACTIONS) if a != STAY], jnp.int32)
+
+
+@struct.dataclass
+class GreedyResult:
+    """pose int32[K, 3]; coverage, overlap float32; sweeps int32 (local search only);
+    coverage_curve float32[max_sweeps + 1] coverage after each sweep (last value repeated after
+    the stop); tau float32 the static-greedy threshold."""
+
+    pose: jax.Array
+    coverage: jax.Array
+    overlap: jax.Array
+    sweeps: jax.Array = None
+    coverage_curve: jax.Array = None
+    tau: jax.Array = None
+
+
+def static_greedy(env: LidarEnv, params: EnvParams) -> GreedyResult:
+    """Eq. 7 over all H*W*n_dirs poses; ties go to the lowest pose index. Needs a table-backed env."""
+    cfg = env.config
+    if not cfg.use_table:
+        raise ValueError("static_greedy needs a table-backed env (EnvConfig(use_table=True))")
+    table = params.table
+
+    def pick(covered, _):
+        gains = popcount(table & ~covered[None])  # (n_poses,)
+        best = jnp.argmax(gains)
+        return covered | table[best], best
+
+    covered, picks = jax.lax.scan(pick, jnp.zeros((cfg.n_words,), jnp.uint32), None, length=cfg.n_agents)
+    n_dirs = cfg.sensor.n_dirs
+    cell, d = picks // n_dirs, picks % n_dirs
+    pose = jnp.stack([cell // cfg.width, cell % cfg.width, d], axis=-1).astype(jnp.int32)
+    c, o = rw.coverage_and_overlap(table[picks], params.n_free)
+    return GreedyResult(pose=pose, coverage=c, overlap=o)
+
+
+def one_step_scores(env: LidarEnv, state, agent: int, params: EnvParams) -> tuple[jax.Array, object]:
+    """J_i(s, a) of Eq. 5 for every action a of sensor ``agent`` (others stay): float32[11],
+    and the 11 successor states (a batched EnvState)."""
+    k = env.config.n_agents
+    p = params.reward
+
+    def score(a):
+        actions = jnp.full((k,), STAY, jnp.int32).at[agent].set(a)
+        _, nxt, _, _, _, info = env.step(None, state, actions, params)
+        moved = jnp.any(nxt.pose[agent, :2] != state.pose[agent, :2])
+        rotated = (a == ROTATE_POS) | (a == ROTATE_NEG)
+        invalid = info["n_invalid"] > 0
+        j = (
+            (nxt.coverage - state.coverage)
+            - p.w_move * moved
+            - p.w_rot * rotated
+            - p.w_invalid * invalid
+            - p.w_collide * info["n_colliding_pairs"]
+        )
+        if k >= 2:
+            j = j + rw.band_reward(nxt.overlap, p)
+        return j.astype(jnp.float32), nxt
+
+    return jax.vmap(score)(jnp.arange(N_ACTIONS, dtype=jnp.int32))
+
+
+@dataclasses.dataclass(frozen=True)
+class LocalSearchConfig:
+    """max_sweeps: at most this many time steps t (each one sweep over all K sensors)."""
+
+    max_sweeps: int = 800
+
+    def __post_init__(self):
+        check_int(self.max_sweeps, "max_sweeps", 1)
+
+
+def make_sweep(env: LidarEnv, params: EnvParams):
+    """``sweep(state) -> state``: one time step of Eq. 6, sensor by sensor, each taking argmax J_i.
+
+    Since J_i(a) - J_i(stay) = Phi(s') - Phi(s) - penalties(a) with
+    Phi = C + [K >= 2] R_band(O) - w_collide * Xi, a sweep never lowers Phi.
+    """
+
+    def sweep(state):
+        for i in range(env.config.n_agents):  # coordinate-wise, Eq. 6: s^(i) = T_i(s^(i-1), a*)
+            scores, successors = one_step_scores(env, state, i, params)
+            best = _TIE_ORDER[jnp.argmax(scores[_TIE_ORDER])]
+            state = jax.tree.map(lambda x: x[best], successors)
+        return state
+
+    return sweep
+
+
+def make_solve(env: LidarEnv, params: EnvParams, config: LocalSearchConfig = LocalSearchConfig()):
+    """Returns a pure ``solve(key) -> GreedyResult``; the key draws the start poses as env.reset does.
+
+    Many seeds: ``jax.jit(jax.vmap(solve))(keys)``.
+    """
+    tau = static_greedy(env, params).coverage
+    sweep = make_sweep(env, params)
+
+    def solve(key: jax.Array) -> GreedyResult:
+        _, state = env.reset(key, params)
+        curve0 = jnp.full((config.max_sweeps + 1,), state.coverage)
+
+        def cond(carry):
+            state, t, changed, _ = carry
+            return (t < config.max_sweeps) & changed & (state.coverage < tau)
+
+        def body(carry):
+            state, t, _, curve = carry
+            nxt = sweep(state)
+            changed = jnp.any(nxt.pose != state.pose)
+            curve = jnp.where(jnp.arange(config.max_sweeps + 1) > t, nxt.coverage, curve)
+            return nxt, t + 1, changed, curve
+
+        state, t, _, curve = jax.lax.while_loop(cond, body, (state, jnp.int32(0), jnp.bool_(True), curve0))
+        return GreedyResult(pose=state.pose, coverage=state.coverage, overlap=state.overlap, sweeps=t,
+                            coverage_curve=curve, tau=tau)
+
+    return solve

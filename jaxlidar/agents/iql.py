@@ -1,0 +1,177 @@
+"""Independent Q-Learning (paper Sec. III-B1): one tabular Q per sensor, shared team reward.
+
+Q has shape float32[K, H*W*n_dirs, 11]; agent i's state is its own pose index. Budget: the paper's
+E x M x T = 10 x 5 x 800 env steps, read as ``n_episodes = E * M = 50`` episodes of ``T = 800``
+steps, every episode restarting from the run's start poses (drawn from the run's key). Epsilon
+decays exponentially per episode from eps_start to eps_end (0.40 -> 0.03). Truncation at T is a
+time limit, so the TD target still bootstraps. Greedy action ties are broken uniformly at random
+(with an all-zero initial Q, first-index tie-breaking would make every agent walk east).
+
+Two readings of "the placement IQL found" are reported. ``train_best_*``: the best joint pose
+visited during training (what a placement method run for a budget outputs; the paper's figures
+quote a "best coverage"). ``final_*`` / ``best_*``: a greedy (eps = 0, random tie-break) rollout
+of T steps from the start poses after training: its last state and the best state along the way.
+
+``make_train(config) -> train(key)`` is pure: ``jax.jit(jax.vmap(train))(keys)`` runs seeds, and
+vmapping over ``EnvParams`` too runs maps of one size at once (:func:`make_train_on_maps`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+from jaxlidar.env import N_ACTIONS, EnvParams, LidarEnv
+from jaxlidar.validation import check_int, check_real
+
+
+@dataclasses.dataclass(frozen=True)
+class IQLConfig:
+    """Hyperparameters (paper defaults). n_episodes * episode_len = the env-step budget."""
+
+    alpha: float = 0.10
+    gamma: float = 0.95
+    eps_start: float = 0.40
+    eps_end: float = 0.03
+    n_episodes: int = 50
+    eval_steps: int | None = None  # default: the env's episode length
+    return_q: bool = False  # return the Q tables (K * S * 11 floats per run)
+    unroll: int = 1  # lax.scan unroll of the step loop (speed only; results are identical)
+
+    def __post_init__(self):
+        check_real(self.alpha, "alpha", 0.0, 1.0, low_open=True)
+        check_real(self.gamma, "gamma", 0.0, 1.0)
+        check_real(self.eps_start, "eps_start", 0.0, 1.0)
+        check_real(self.eps_end, "eps_end", 0.0, self.eps_start)
+        check_int(self.n_episodes, "n_episodes", 1)
+        if self.eval_steps is not None:
+            check_int(self.eval_steps, "eval_steps", 1)
+
+
+@struct.dataclass
+class IQLResult:
+    """Greedy rollout: final_coverage, final_overlap, best_coverage, best_overlap float32, best_pose
+    int32[K, 3]. Training: train_best_coverage, train_best_overlap float32, train_best_pose
+    int32[K, 3]. start_pose int32[K, 3]; train_curve float32[n_episodes] mean coverage per
+    training episode; q float32[K, S, 11] (only with return_q, else None)."""
+
+    final_coverage: jax.Array
+    final_overlap: jax.Array
+    best_coverage: jax.Array
+    best_overlap: jax.Array
+    best_pose: jax.Array
+    start_pose: jax.Array
+    train_curve: jax.Array
+    train_best_coverage: jax.Array | None = None
+    train_best_overlap: jax.Array | None = None
+    train_best_pose: jax.Array | None = None
+    q: jax.Array | None = None
+
+
+def epsilon_schedule(config: IQLConfig) -> jax.Array:
+    """float32[n_episodes]: eps_start * (eps_end / eps_start) ** (e / (n_episodes - 1))."""
+    e = jnp.arange(config.n_episodes, dtype=jnp.float32) / max(config.n_episodes - 1, 1)
+    if config.eps_start == 0.0:
+        return jnp.zeros((config.n_episodes,), jnp.float32)
+    return (config.eps_start * (config.eps_end / config.eps_start) ** e).astype(jnp.float32)
+
+
+def greedy_actions(noise: jax.Array, q_rows: jax.Array) -> jax.Array:
+    """int32[K]: argmax of each row of q_rows float32[K, 11]; ties go to the largest of
+    ``noise`` float32[K, 11] (uniform noise: ties broken uniformly at random)."""
+    is_max = q_rows == jnp.max(q_rows, axis=-1, keepdims=True)
+    return jnp.argmax(jnp.where(is_max, noise, -1.0), axis=-1).astype(jnp.int32)
+
+
+def epsilon_greedy(key: jax.Array, q_rows: jax.Array, epsilon: jax.Array) -> jax.Array:
+    """int32[K]: with probability epsilon a uniform action, else greedy with random tie-break.
+
+    One uniform draw of shape [K, 13] feeds all three choices (one RNG call per step, not three).
+    """
+    u = jax.random.uniform(key, (q_rows.shape[0], N_ACTIONS + 2))
+    greedy = greedy_actions(u[:, :N_ACTIONS], q_rows)
+    rand = jnp.minimum(jnp.floor(u[:, N_ACTIONS + 1] * N_ACTIONS), N_ACTIONS - 1).astype(jnp.int32)
+    return jnp.where(u[:, N_ACTIONS] < epsilon, rand, greedy)
+
+
+def td_update(q, s, a, r, s2, alpha, gamma):
+    """Eq. 3 for every agent i at once: Q_i(s_i, a_i) <- (1 - alpha) Q_i(s_i, a_i)
+    + alpha (r + gamma max_a' Q_i(s2_i, a')). q float32[K, S, 11]; s, a, s2 int32[K]; r float32."""
+    agents = jnp.arange(q.shape[0])
+    target = r + gamma * jnp.max(q[agents, s2], axis=-1)
+    return q.at[agents, s, a].set((1.0 - alpha) * q[agents, s, a] + alpha * target)
+
+
+def make_train(env: LidarEnv, config: IQLConfig = IQLConfig()):
+    """Returns pure ``train(key, params) -> IQLResult``."""
+    k = env.config.n_agents
+    n_states = env.config.height * env.config.width * env.config.sensor.n_dirs
+    horizon = env.config.episode_len
+    eval_steps = config.eval_steps or horizon
+    eps = epsilon_schedule(config)
+    agents = jnp.arange(k)
+
+    def train(key: jax.Array, params: EnvParams) -> IQLResult:
+        k_start, k_train, k_eval = jax.random.split(key, 3)
+        start = env.sample_start(k_start, params)
+        first = env._state(start, params, 0)
+        obs0 = env.observe(first, params)
+
+        def episode(carry, xs):
+            q, best = carry
+            ep_key, epsilon = xs
+
+            def step(carry, step_key):
+                q, obs, state, best = carry
+                a = epsilon_greedy(step_key, q[agents, obs.state_index], epsilon)
+                obs2, state2, r, _, _, _ = env.step(step_key, state, a, params)
+                q = td_update(q, obs.state_index, a, r, obs2.state_index, config.alpha, config.gamma)
+                return (q, obs2, state2, keep_best(best, state2)), state2.coverage
+
+            init = (q, obs0, first, best)
+            (q, _, _, best), cov = jax.lax.scan(step, init, jax.random.split(ep_key, horizon), unroll=config.unroll)
+            return (q, best), jnp.mean(cov)
+
+        q0 = jnp.zeros((k, n_states, N_ACTIONS), jnp.float32)
+        xs = (jax.random.split(k_train, config.n_episodes), eps)
+        (q, best), curve = jax.lax.scan(episode, (q0, first), xs)
+        result = evaluate(env, q, params, start, k_eval, eval_steps)
+        return result.replace(
+            train_curve=curve, train_best_coverage=best.coverage, train_best_overlap=best.overlap,
+            train_best_pose=best.pose, q=q if config.return_q else None,
+        )
+
+    return train
+
+
+def evaluate(env: LidarEnv, q: jax.Array, params: EnvParams, start: jax.Array, key: jax.Array, steps: int) -> IQLResult:
+    """Greedy (eps = 0) rollout of ``steps`` steps from ``start``: final and best coverage."""
+    agents = jnp.arange(env.config.n_agents)
+    first = env._state(start, params, 0)
+
+    def step(carry, step_key):
+        obs, state, best = carry
+        a = epsilon_greedy(step_key, q[agents, obs.state_index], 0.0)
+        obs2, state2, _, _, _, _ = env.step(step_key, state, a, params)
+        return (obs2, state2, keep_best(best, state2)), None
+
+    (_, last, best), _ = jax.lax.scan(step, (env.observe(first, params), first, first), jax.random.split(key, steps))
+    return IQLResult(
+        final_coverage=last.coverage, final_overlap=last.overlap, best_coverage=best.coverage,
+        best_overlap=best.overlap, best_pose=best.pose, start_pose=start, train_curve=jnp.zeros(()),
+    )
+
+
+def keep_best(best, state):
+    """The state with the higher coverage (the earlier one on ties)."""
+    better = state.coverage > best.coverage
+    return jax.tree.map(lambda new, old: jnp.where(better, new, old), state, best)
+
+
+def make_train_on_maps(env: LidarEnv, config: IQLConfig = IQLConfig()):
+    """``train(keys int[M, S], params batched over M maps) -> IQLResult[M, S]``: maps x seeds."""
+    train = make_train(env, config)
+    return jax.vmap(jax.vmap(train, in_axes=(0, None)), in_axes=(0, 0))

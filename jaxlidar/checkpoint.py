@@ -1,0 +1,80 @@
+"""Safe checkpoints for Q-tables and network parameters: ``.npz`` without pickle, written atomically.
+
+A checkpoint holds every leaf of a pytree under its key path plus a JSON ``meta`` record (the
+config it was trained with, and anything else the caller wants to check). :func:`load` rebuilds
+the tree from a template of the same structure and refuses files whose leaves, shapes, dtypes or
+metadata differ.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import jax
+import numpy as np
+
+_META_KEY = "__meta__"
+
+
+def _flatten(tree) -> dict[str, np.ndarray]:
+    leaves, _ = jax.tree_util.tree_flatten_with_path(tree)
+    return {jax.tree_util.keystr(path): np.asarray(leaf) for path, leaf in leaves}
+
+
+def save(path, tree, meta: dict | None = None) -> None:
+    """Write ``tree`` (arrays only) and JSON-serialisable ``meta`` to ``path`` (.npz) atomically."""
+    path = Path(path)
+    arrays = _flatten(tree)
+    if _META_KEY in arrays:
+        raise ValueError(f"tree may not contain a leaf named {_META_KEY!r}")
+    for name, arr in arrays.items():
+        if arr.dtype == object:
+            raise ValueError(f"leaf {name} has dtype object; only numeric arrays can be saved")
+    arrays[_META_KEY] = np.array(json.dumps(meta or {}, sort_keys=True))
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(buf.getvalue())
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def load(path, like, meta: dict | None = None):
+    """Read a checkpoint into the structure of ``like``; ValueError on any mismatch.
+
+    ``meta``: if given, the stored metadata must equal it exactly (e.g. the training config).
+    Returns ``(tree, stored_meta)``.
+    """
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            stored = {k: f[k] for k in f.files}
+    except (ValueError, OSError) as exc:
+        raise ValueError(f"checkpoint {path} is not a readable .npz file: {exc}") from exc
+    if _META_KEY not in stored:
+        raise ValueError(f"checkpoint {path} has no metadata record; not written by jaxlidar.checkpoint.save")
+    stored_meta = json.loads(str(stored.pop(_META_KEY)))
+    if meta is not None and json.loads(json.dumps(meta, sort_keys=True)) != stored_meta:
+        raise ValueError(f"checkpoint {path} was written with meta {stored_meta}, expected {meta}")
+    want = _flatten(like)
+    if set(want) != set(stored):
+        raise ValueError(f"checkpoint {path} has leaves {sorted(stored)}, expected {sorted(want)}")
+    for name, ref in want.items():
+        got = stored[name]
+        if got.shape != ref.shape or got.dtype != ref.dtype:
+            raise ValueError(f"checkpoint {path} leaf {name} is {got.dtype}{got.shape}, expected {ref.dtype}{ref.shape}")
+    leaves_with_path, treedef = jax.tree_util.tree_flatten_with_path(like)
+    leaves = [stored[jax.tree_util.keystr(p)] for p, _ in leaves_with_path]
+    return jax.tree_util.tree_unflatten(treedef, leaves), stored_meta

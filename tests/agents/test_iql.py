@@ -1,0 +1,100 @@
+"""Independent Q-learning: the update rule, exploration, and end-to-end behaviour on small maps."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxlidar.agents.greedy import static_greedy
+from jaxlidar.agents.iql import IQLConfig, epsilon_schedule, epsilon_greedy, make_train, make_train_on_maps, td_update
+from jaxlidar.env import EnvConfig, LidarEnv
+from jaxlidar.visibility import SensorConfig
+from tests.conftest import random_grid
+
+SENSOR = SensorConfig(n_dirs=8, fov_deg=90.0)
+
+
+def small(k, episode_len=60):
+    return LidarEnv(EnvConfig(height=7, width=7, n_agents=k, sensor=SENSOR, episode_len=episode_len))
+
+
+def test_td_update_matches_the_formula(rng):
+    q = rng.normal(size=(3, 20, 11)).astype(np.float32)
+    s, a, s2 = rng.integers(0, 20, 3), rng.integers(0, 11, 3), rng.integers(0, 20, 3)
+    r, alpha, gamma = 0.7, 0.1, 0.95
+    want = q.copy()
+    for i in range(3):
+        want[i, s[i], a[i]] = (1 - alpha) * q[i, s[i], a[i]] + alpha * (r + gamma * q[i, s2[i]].max())
+    got = td_update(jnp.asarray(q), jnp.asarray(s), jnp.asarray(a), jnp.float32(r), jnp.asarray(s2), alpha, gamma)
+    np.testing.assert_allclose(np.asarray(got), want, rtol=1e-6)
+
+
+def test_epsilon_schedule_endpoints_and_monotone():
+    eps = np.asarray(epsilon_schedule(IQLConfig()))
+    assert eps[0] == pytest.approx(0.40) and eps[-1] == pytest.approx(0.03) and len(eps) == 50
+    assert (np.diff(eps) < 0).all()
+    ratios = eps[1:] / eps[:-1]
+    assert np.allclose(ratios, ratios[0], rtol=1e-5)  # exponential
+
+
+def test_epsilon_greedy_breaks_ties_uniformly_and_explores():
+    q = jnp.array([[0.0, 1.0, 1.0, 0.5, 1.0, 0, 0, 0, 0, 0, 0]], jnp.float32)
+    keys = jax.random.split(jax.random.key(0), 6000)
+    greedy = np.asarray(jax.vmap(lambda k: epsilon_greedy(k, q, 0.0))(keys))[:, 0]
+    counts = np.bincount(greedy, minlength=11)
+    assert set(np.nonzero(counts)[0]) == {1, 2, 4} and counts[[1, 2, 4]].min() > 1800
+    explore = np.asarray(jax.vmap(lambda k: epsilon_greedy(k, q, 1.0))(keys))[:, 0]
+    assert np.bincount(explore, minlength=11).min() > 400  # every action, about 6000 / 11 each
+
+
+def test_k1_finds_the_best_single_pose_on_a_small_map(rng):
+    env = small(1)
+    grid = random_grid(rng, (7, 7), 0.2)
+    params = env.make_params(grid)
+    best = float(static_greedy(env, params).coverage)  # K = 1: exhaustive optimum
+    res = jax.jit(jax.vmap(make_train(env, IQLConfig(n_episodes=40)), in_axes=(0, None)))(
+        jax.random.split(jax.random.key(0), 4), params
+    )
+    assert np.asarray(res.train_best_coverage).max() == pytest.approx(best, abs=1e-6)
+    assert np.asarray(res.train_best_coverage).mean() >= best - 0.05
+    assert (np.asarray(res.best_coverage) <= best + 1e-6).all()
+
+
+def test_vmap_over_seeds_and_maps_equals_separate_runs(rng):
+    env = small(2, episode_len=20)
+    cfg = IQLConfig(n_episodes=3)
+    grids = [random_grid(rng, (7, 7), 0.2) for _ in range(2)]
+    ps = [env.make_params(g) for g in grids]
+    params = jax.tree.map(lambda *x: jnp.stack(x), *ps)
+    keys = jnp.stack([jax.random.split(jax.random.key(m), 3) for m in range(2)])
+    batched = jax.jit(make_train_on_maps(env, cfg))(keys, params)
+    single = jax.jit(make_train(env, cfg))
+    for m in range(2):
+        for s in range(3):
+            one = single(keys[m, s], ps[m])
+            for name in ("final_coverage", "best_coverage", "train_best_coverage"):
+                assert float(getattr(batched, name)[m, s]) == float(getattr(one, name))
+            np.testing.assert_array_equal(np.asarray(batched.train_best_pose[m, s]), np.asarray(one.train_best_pose))
+
+
+def test_same_key_same_result_and_finite(rng):
+    env = small(3, episode_len=20)
+    params = env.make_params(random_grid(rng, (7, 7), 0.2))
+    train = jax.jit(make_train(env, IQLConfig(n_episodes=4, return_q=True)))
+    a, b = train(jax.random.key(5), params), train(jax.random.key(5), params)
+    c = train(jax.random.key(6), params)
+    np.testing.assert_array_equal(np.asarray(a.q), np.asarray(b.q))
+    assert not np.array_equal(np.asarray(a.q), np.asarray(c.q))
+    assert np.isfinite(np.asarray(a.q)).all() and a.q.shape == (3, 7 * 7 * 8, 11)
+    assert np.isfinite(np.asarray(a.train_curve)).all() and a.train_curve.shape == (4,)
+
+
+def test_bad_config():
+    with pytest.raises(ValueError, match="alpha"):
+        IQLConfig(alpha=0.0)
+    with pytest.raises(ValueError, match="gamma"):
+        IQLConfig(gamma=1.5)
+    with pytest.raises(ValueError, match="eps_end"):
+        IQLConfig(eps_start=0.1, eps_end=0.2)
+    with pytest.raises(ValueError, match="n_episodes"):
+        IQLConfig(n_episodes=0)
