@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: test bench clean
+.PHONY: test bench bench-algorithms reproduce clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -18,6 +18,13 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m experiments.bench_visibility
 	$(BIN)/python -m experiments.bench_env
+
+bench-algorithms: $(STAMP)
+	$(BIN)/python -m experiments.bench_algorithms
+
+# make reproduce QUICK=1 runs the same pipeline on tiny budgets
+reproduce: $(STAMP)
+	$(BIN)/python -m experiments.reproduce $(if $(QUICK),--quick --out results-quick,)
 
 clean:
 	rm -rf $(VENV) .pytest_cache

@@ -258,13 +258,27 @@ class LidarEnv:
         if cfg.obs_kind == "pose":
             return Observation(pose=state.pose, state_index=idx)
         h, w, p = cfg.height, cfg.width, cfg.obs_pool
-        own = unpack_bits(self.visible_masks(state.pose, params), h * w).reshape(cfg.n_agents, h, w).astype(jnp.float32)
-        team = jnp.max(own, axis=0)
-        here = jnp.zeros((cfg.n_agents, h, w), jnp.float32).at[jnp.arange(cfg.n_agents), state.pose[:, 0], state.pose[:, 1]].set(1.0)
-        shared = jnp.stack([params.grid.astype(jnp.float32), team], axis=-1)
-        image = jnp.concatenate([jnp.broadcast_to(shared, (cfg.n_agents, h, w, 2)), jnp.stack([own, here], axis=-1)], axis=-1)
-        image = image.reshape(cfg.n_agents, h // p, p, w // p, p, 4).mean(axis=(2, 4))
-        image = image.at[..., 3].multiply(p * p)  # position channel stays a one-hot
+        hp, wp = h // p, w // p
+
+        rows = jnp.asarray(np.kron(np.eye(hp), np.ones((1, p))) / p, jnp.float32)  # (hp, H)
+        cols = jnp.asarray(np.kron(np.eye(wp), np.ones((1, p))) / p, jnp.float32)  # (wp, W)
+
+        def pool(cells):  # bool[..., H * W] -> float32[..., H/p, W/p]: fraction set per block
+            x = cells.reshape(cells.shape[:-1] + (h, w)).astype(jnp.float32)
+            return jnp.einsum("ah,...hw,bw->...ab", rows, x, cols)  # two small matmuls
+
+        masks = self.visible_masks(state.pose, params)  # (K, words)
+        team = jax.lax.reduce(masks, jnp.uint32(0), jax.lax.bitwise_or, (0,))
+        own = pool(unpack_bits(masks, h * w))  # (K, hp, wp)
+        shared = pool(jnp.stack([params.grid.reshape(-1), unpack_bits(team, h * w)]))  # (2, hp, wp)
+        # own position, one-hot over pooled blocks (comparisons, not a scatter: cheap under vmap)
+        here = (jnp.arange(hp)[None, :, None] == (state.pose[:, 0] // p)[:, None, None]) & (
+            jnp.arange(wp)[None, None, :] == (state.pose[:, 1] // p)[:, None, None]
+        )
+        image = jnp.concatenate(
+            [jnp.broadcast_to(jnp.moveaxis(shared, 0, -1), (cfg.n_agents, hp, wp, 2)), own[..., None], here[..., None].astype(jnp.float32)],
+            axis=-1,
+        )
         theta = state.pose[:, 2].astype(jnp.float32) * (2 * jnp.pi / cfg.sensor.n_dirs)
         vector = jnp.stack(
             [

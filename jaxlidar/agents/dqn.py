@@ -2,8 +2,8 @@
 
 * One MLP per agent (K parameter sets, vmapped) over the agent's rich observation (pooled
   obstacle / team coverage / own coverage / own position image, plus its pose and C, O).
-* Uniform replay of *poses* (observations are recomputed from poses and the map when sampled),
-  a hard-updated target network, epsilon-greedy with a linear decay, Huber loss, Adam with
+* Uniform replay of observations, the pooled image stored exactly as uint8 block counts (a
+  pooled cell is a fraction of obs_pool**2 cells), a hard-updated target network, epsilon-greedy with a linear decay, Huber loss, Adam with
   gradient clipping; Double DQN on by default (``double=False`` gives the plain DQN target).
 * ``n_envs`` env copies step in parallel and auto-reset after T steps to a random map of the
   training set and random start poses; the run's budget is ``total_steps`` env steps (paper:
@@ -27,7 +27,7 @@ from flax import struct
 
 from jaxlidar.agents import replay
 from jaxlidar.agents.iql import epsilon_greedy, keep_best
-from jaxlidar.env import N_ACTIONS, EnvParams, LidarEnv, select_map
+from jaxlidar.env import N_ACTIONS, EnvParams, LidarEnv, Observation, select_map
 from jaxlidar.validation import check_int, check_real
 
 
@@ -35,7 +35,7 @@ from jaxlidar.validation import check_int, check_real
 class DQNConfig:
     """Hyperparameters (the paper gives none for its MATLAB DQN; these are ours, see README)."""
 
-    hidden: tuple[int, ...] = (128, 128)
+    hidden: tuple[int, ...] = (64, 64)
     lr: float = 1e-3
     gamma: float = 0.95
     batch_size: int = 64
@@ -43,7 +43,7 @@ class DQNConfig:
     n_envs: int = 8
     total_steps: int = 40_000
     learning_starts: int = 1_000
-    train_every: int = 1  # iterations (of n_envs env steps) per gradient update
+    train_every: int = 2  # iterations (of n_envs env steps) per gradient update
     target_every: int = 100  # gradient updates per hard target update
     eps_start: float = 1.0
     eps_end: float = 0.05
@@ -53,6 +53,7 @@ class DQNConfig:
     max_grad_norm: float = 10.0
     eval_steps: int | None = None  # default: the env's episode length
     curve_points: int = 50
+    train_start: str = "fixed"  # "fixed": every episode from the run's start on map 0 (as IQL); "random": random map and poses
 
     def __post_init__(self):
         for h in self.hidden:
@@ -72,6 +73,8 @@ class DQNConfig:
         check_real(self.huber_delta, "huber_delta", 0.0, float("inf"), low_open=True, high_open=True)
         check_real(self.max_grad_norm, "max_grad_norm", 0.0, float("inf"), low_open=True, high_open=True)
         check_int(self.curve_points, "curve_points", 1)
+        if self.train_start not in ("random", "fixed"):
+            raise ValueError(f"train_start must be 'random' or 'fixed', got {self.train_start!r}")
         if self.eval_steps is not None:
             check_int(self.eval_steps, "eval_steps", 1)
 
@@ -97,7 +100,9 @@ class QNetwork(nn.Module):
 class DQNResult:
     """Greedy evaluation on the training map (map-specific) or map 0: final_/best_ coverage and
     overlap float32, best_pose/start_pose int32[K, 3]; train_curve float32[curve_points] mean
-    coverage of the training envs; loss_curve float32[curve_points]; params: the K networks."""
+    coverage of the training envs; loss_curve float32[curve_points]; params: the K networks;
+    train_best_coverage/_overlap float32 and train_best_pose int32[K, 3]: the best joint pose any
+    training copy visited (on any training map)."""
 
     final_coverage: jax.Array
     final_overlap: jax.Array
@@ -108,6 +113,9 @@ class DQNResult:
     train_curve: jax.Array
     loss_curve: jax.Array
     params: object
+    train_best_coverage: jax.Array | None = None
+    train_best_overlap: jax.Array | None = None
+    train_best_pose: jax.Array | None = None
 
 
 def _check_env(env: LidarEnv):
@@ -163,13 +171,18 @@ def make_train(env: LidarEnv, config: DQNConfig = DQNConfig()):
     start_iter = config.learning_starts // n_envs
     chunk = iters // config.curve_points
 
-    def observe_poses(pose, map_id, maps):
-        params = select_map(maps, map_id)
-        return env.observe(env._state(pose, params, 0), params)
+    cells = cfg.obs_pool**2
+    if cells > 255:
+        raise ValueError(f"obs_pool must be <= 15 for DQN (pooled counts are stored as uint8), got {cfg.obs_pool}")
 
-    def loss_fn(net_params, target_params, batch, maps):
-        obs = jax.vmap(observe_poses, (0, 0, None))(batch["pose"], batch["map"], maps)
-        nxt = jax.vmap(observe_poses, (0, 0, None))(batch["next_pose"], batch["map"], maps)
+    def pack_obs(obs):
+        return dict(img=jnp.round(obs.image * cells).astype(jnp.uint8), vec=obs.vector)
+
+    def unpack_obs(stored):
+        return Observation(pose=None, state_index=None, image=stored["img"].astype(jnp.float32) * (1.0 / cells), vector=stored["vec"])
+
+    def loss_fn(net_params, target_params, batch):
+        obs, nxt = unpack_obs(batch["obs"]), unpack_obs(batch["next_obs"])
         apply = jax.vmap(lambda p, o: q_values(net, p, o), (None, 0))  # over the batch
         q = apply(net_params, obs)  # (B, K, 11)
         q_a = jnp.take_along_axis(q, batch["action"][..., None], axis=-1)[..., 0]
@@ -183,25 +196,27 @@ def make_train(env: LidarEnv, config: DQNConfig = DQNConfig()):
         # mean over the batch, summed over agents: each network gets its own TD gradient
         return jnp.sum(jnp.mean(optax.huber_loss(q_a, y, delta=config.huber_delta), axis=0))
 
-    def reset_env(key, maps):
+    def reset_env(key, maps, start):
+        if config.train_start == "fixed":
+            params = select_map(maps, 0)
+            state = env._state(start, params, 0)
+            return env.observe(state, params), state, jnp.int32(0)
         k_map, k_reset = jax.random.split(key)
         map_id = jax.random.randint(k_map, (), 0, maps.n_free.shape[0])
-        _, state = env.reset(k_reset, select_map(maps, map_id))
-        return state, map_id
+        obs, state = env.reset(k_reset, select_map(maps, map_id))
+        return obs, state, map_id
 
     def train(key: jax.Array, maps: EnvParams) -> DQNResult:
         k_start, k_train, k_eval = jax.random.split(key, 3)  # as in IQL: same seed, same start
         k_init, k_envs, k_loop = jax.random.split(k_train, 3)
         start = env.sample_start(k_start, select_map(maps, 0))
         net_params = init_params(env, config, k_init)
-        states, map_ids = jax.vmap(reset_env, (0, None))(jax.random.split(k_envs, n_envs), maps)
-        example = dict(
-            pose=jnp.zeros((cfg.n_agents, 3), jnp.int32), next_pose=jnp.zeros((cfg.n_agents, 3), jnp.int32),
-            action=jnp.zeros((cfg.n_agents,), jnp.int32), reward=jnp.float32(0), map=jnp.int32(0),
-        )
+        obs, states, map_ids = jax.vmap(reset_env, (0, None, None))(jax.random.split(k_envs, n_envs), maps, start)
+        one = jax.tree.map(lambda x: x[0], pack_obs(obs))
+        example = dict(obs=one, next_obs=one, action=jnp.zeros((cfg.n_agents,), jnp.int32), reward=jnp.float32(0))
         carry = dict(
             params=net_params, target=net_params, opt=tx.init(net_params), buffer=replay.init(example, config.buffer_size),
-            states=states, maps=map_ids, updates=jnp.int32(0),
+            obs=obs, states=states, maps=map_ids, updates=jnp.int32(0), best=jax.tree.map(lambda x: x[0], states),
         )
 
         def iteration(carry, xs):
@@ -210,39 +225,54 @@ def make_train(env: LidarEnv, config: DQNConfig = DQNConfig()):
             frac = jnp.minimum(it / decay_iters, 1.0)
             eps = config.eps_start + frac * (config.eps_end - config.eps_start)
 
-            def env_step(state, map_id, k):
+            def env_step(obs, state, map_id, k):
                 params = select_map(maps, map_id)
-                obs = env.observe(state, params)
                 a = epsilon_greedy(k, q_values(net, carry["params"], obs), eps)
-                _, nxt, r, _, trunc, _ = env.step(k, state, a, params)
-                return a, nxt, r, trunc
+                obs2, nxt, r, _, trunc, _ = env.step(k, state, a, params)
+                return a, obs2, nxt, r, trunc
 
-            a, nxt, r, trunc = jax.vmap(env_step)(carry["states"], carry["maps"], jax.random.split(k_act, n_envs))
-            batch = dict(pose=carry["states"].pose, next_pose=nxt.pose, action=a, reward=r, map=carry["maps"])
+            a, obs2, nxt, r, trunc = jax.vmap(env_step)(carry["obs"], carry["states"], carry["maps"], jax.random.split(k_act, n_envs))
+            batch = dict(obs=pack_obs(carry["obs"]), next_obs=pack_obs(obs2), action=a, reward=r)
             buffer = replay.add(carry["buffer"], batch)
-            fresh, fresh_maps = jax.vmap(reset_env, (0, None))(jax.random.split(k_reset, n_envs), maps)
-            pick = lambda new, old: jnp.where(trunc.reshape((-1,) + (1,) * (new.ndim - 1)), new, old)
-            states = jax.tree.map(pick, fresh, nxt)
-            map_ids = jnp.where(trunc, fresh_maps, carry["maps"])
 
-            sample = replay.sample(buffer, k_sample, config.batch_size)
-            loss, grads = jax.value_and_grad(loss_fn)(carry["params"], carry["target"], sample, maps)
-            updates, opt = tx.update(grads, carry["opt"], carry["params"])
+            # All copies start together, so they truncate together, at iterations that depend on
+            # `it` alone: a real cond (not a select) even when seeds are vmapped, so the resets
+            # and the skipped updates cost nothing on other iterations.
+            def reset_all(_):
+                return jax.vmap(reset_env, (0, None, None))(jax.random.split(k_reset, n_envs), maps, start)
+
+            obs, states, map_ids = jax.lax.cond(
+                (it + 1) % cfg.episode_len == 0, reset_all, lambda _: (obs2, nxt, carry["maps"]), None
+            )
+            del trunc  # == ((it + 1) % episode_len == 0) for every copy
+
+            def learn_step(_):
+                sample = replay.sample(buffer, k_sample, config.batch_size)
+                loss, grads = jax.value_and_grad(loss_fn)(carry["params"], carry["target"], sample)
+                updates, opt = tx.update(grads, carry["opt"], carry["params"])
+                return optax.apply_updates(carry["params"], updates), opt, loss
+
             learn = (it >= start_iter) & (it % config.train_every == 0)
-            choose = lambda new, old: jax.tree.map(lambda n, o: jnp.where(learn, n, o), new, old)
-            params = choose(optax.apply_updates(carry["params"], updates), carry["params"])
-            opt = choose(opt, carry["opt"])
+            params, opt, loss = jax.lax.cond(
+                learn, learn_step, lambda _: (carry["params"], carry["opt"], jnp.float32(jnp.nan)), None
+            )
             n_updates = carry["updates"] + learn.astype(jnp.int32)
             sync = learn & (n_updates % config.target_every == 0)
             target = jax.tree.map(lambda p, t: jnp.where(sync, p, t), params, carry["target"])
-            new = dict(params=params, target=target, opt=opt, buffer=buffer, states=states, maps=map_ids, updates=n_updates)
-            return new, (jnp.mean(nxt.coverage), jnp.where(learn, loss, jnp.nan))
+            top = jax.tree.map(lambda x: x[jnp.argmax(nxt.coverage)], nxt)
+            new = dict(params=params, target=target, opt=opt, buffer=buffer, obs=obs, states=states, maps=map_ids,
+                       updates=n_updates, best=keep_best(carry["best"], top))
+            return new, (jnp.mean(nxt.coverage), loss)
 
         xs = (jnp.arange(iters), jax.random.split(k_loop, iters))
         carry, (cov, loss) = jax.lax.scan(iteration, carry, xs)
         curve = cov[: chunk * config.curve_points].reshape(config.curve_points, chunk).mean(axis=1)
         loss_curve = jnp.nanmean(loss[: chunk * config.curve_points].reshape(config.curve_points, chunk), axis=1)
         result = evaluate(env, config, carry["params"], select_map(maps, 0), start, k_eval)
-        return result.replace(train_curve=curve, loss_curve=loss_curve)
+        best = carry["best"]
+        return result.replace(
+            train_curve=curve, loss_curve=loss_curve, train_best_coverage=best.coverage,
+            train_best_overlap=best.overlap, train_best_pose=best.pose,
+        )
 
     return train

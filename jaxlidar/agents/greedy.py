@@ -111,15 +111,17 @@ def make_sweep(env: LidarEnv, params: EnvParams):
     return sweep
 
 
-def make_solve(env: LidarEnv, params: EnvParams, config: LocalSearchConfig = LocalSearchConfig()):
-    """Returns a pure ``solve(key) -> GreedyResult``; the key draws the start poses as env.reset does.
+def make_solve(env: LidarEnv, config: LocalSearchConfig = LocalSearchConfig()):
+    """Returns a pure ``solve(key, params) -> GreedyResult``; the key draws the start poses as
+    ``env.reset`` does, and tau is the static-greedy coverage of the map.
 
-    Many seeds: ``jax.jit(jax.vmap(solve))(keys)``.
+    Many seeds: ``jax.jit(jax.vmap(solve, in_axes=(0, None)))(keys, params)``; maps too by
+    vmapping over params.
     """
-    tau = static_greedy(env, params).coverage
-    sweep = make_sweep(env, params)
 
-    def solve(key: jax.Array) -> GreedyResult:
+    def solve(key: jax.Array, params: EnvParams) -> GreedyResult:
+        tau = static_greedy(env, params).coverage
+        sweep = make_sweep(env, params)
         _, state = env.reset(key, params)
         curve0 = jnp.full((config.max_sweeps + 1,), state.coverage)
 

@@ -85,9 +85,9 @@ def test_local_search_matches_reference(rng, k):
     weights = dataclasses.asdict(params.reward)
     cache = {}
     visible = lambda p: ref_vis.visible_mask(grid, p, 8, 90.0, None, cache)
-    solve = jax.jit(jax.vmap(make_solve(env, params, LocalSearchConfig(max_sweeps=30))))
+    solve = jax.jit(jax.vmap(make_solve(env, LocalSearchConfig(max_sweeps=30)), in_axes=(0, None)))
     keys = jax.random.split(jax.random.key(0), 3)
-    res = solve(keys)
+    res = solve(keys, params)
     for i in range(3):
         _, s0 = env.reset(keys[i], params)
         poses, sweeps = ref.local_search(grid, visible, np.asarray(s0.pose), 8, weights, float(res.tau[i]), 30)
@@ -114,7 +114,7 @@ def test_local_search_never_lowers_its_potential(rng):
 def test_local_search_stops_at_tau_or_when_nothing_changes(rng):
     env = small_env(2)
     params = env.make_params(random_grid(rng, (7, 7), 0.2))
-    res = jax.vmap(make_solve(env, params, LocalSearchConfig(max_sweeps=50)))(jax.random.split(jax.random.key(0), 8))
+    res = jax.vmap(make_solve(env, LocalSearchConfig(max_sweeps=50)), in_axes=(0, None))(jax.random.split(jax.random.key(0), 8), params)
     sweep = jax.jit(make_sweep(env, params))
     for i in range(8):
         assert int(res.sweeps[i]) < 50

@@ -1,0 +1,77 @@
+"""Benchmark and quality check of every method on the paper grid (3 maps x K = 1..5 x seeds).
+
+    python -m experiments.bench_algorithms [--methods greedy iql dqn_map dqn_zero_shot] [--seeds 5]
+
+Prints wall time (compile and run apart, table builds included in the total) and, per K, mean +-
+std coverage over maps x seeds next to the paper's Table II / III. Goals: IQL grid <= 30 s and
+DQN (map-specific + zero-shot pre-training) <= 6 min on a 2-core CPU, including compilation.
+"""
+
+from __future__ import annotations
+
+import experiments.xla_flags  # noqa: F401  (must precede jax)
+
+import argparse
+import time
+
+import numpy as np
+
+from experiments.common import print_header
+from jaxlidar import paper, protocol
+
+HEADLINE = {  # the metric each method's tables use (see README, "Which coverage is reported")
+    "greedy": "coverage",
+    "iql": "train_best_coverage",
+    "dqn_map": "train_best_coverage",
+    "dqn_zero_shot": "best_coverage",
+}
+ALSO = {"iql": "final_coverage", "dqn_map": "final_coverage", "dqn_zero_shot": "test_best_coverage_mean"}
+RUNNERS = {
+    "greedy": protocol.run_greedy,
+    "iql": protocol.run_iql,
+    "dqn_map": protocol.run_dqn_map_specific,
+    "dqn_zero_shot": protocol.run_dqn_zero_shot,
+}
+
+
+def summarise(method, records):
+    print(f"\n## {method}: {HEADLINE[method]}" + (f" (and {ALSO[method]})" if method in ALSO else "") + " in %, mean +- std over maps x seeds")
+    ref = paper.TABLE_III.get(method) or paper.TABLE_II.get(method)
+    for k in sorted({r["K"] for r in records}):
+        rows = [r for r in records if r["K"] == k]
+        head = 100 * np.array([r[HEADLINE[method]] for r in rows])
+        line = f"K={k}: {head.mean():5.1f} +- {head.std():4.1f}"
+        if method in ALSO:
+            also = 100 * np.array([r[ALSO[method]] for r in rows])
+            line += f"   ({ALSO[method]} {also.mean():5.1f} +- {also.std():4.1f})"
+        if ref:
+            line += f"   paper {ref[k][0]:.1f} +- {ref[k][1]:.1f}"
+        print(line)
+    head = 100 * np.array([r[HEADLINE[method]] for r in records])
+    print(f"average: {head.mean():5.1f} +- {head.std():4.1f}" + (f"   paper {ref['average'][0]:.1f} +- {ref['average'][1]:.1f}" if ref else ""))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--methods", nargs="+", default=list(RUNNERS), choices=list(RUNNERS))
+    ap.add_argument("--seeds", type=int, default=5)
+    args = ap.parse_args()
+    print_header("algorithms on the paper grid: 3 maps x K=1..5")
+    t0 = time.perf_counter()
+    tables = protocol.paper_tables()
+    print(f"visibility tables for the 3 maps: {time.perf_counter() - t0:.2f} s (included in every total below)")
+    table_s = time.perf_counter() - t0
+    for method in args.methods:
+        t0 = time.perf_counter()
+        records = RUNNERS[method](tables, n_seeds=args.seeds)
+        total = time.perf_counter() - t0 + table_s
+        per_k = {r["K"]: (r["compile_s"], r["run_s"]) for r in records}
+        compile_s = sum(c for c, _ in per_k.values())
+        run_s = sum(r for _, r in per_k.values())
+        print(f"\n{method}: total {total:.1f} s (compile {compile_s:.1f} s, run {run_s:.1f} s, "
+              f"{len(records)} runs)")
+        summarise(method, records)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,168 @@
+"""Reproduce Tables I-III and Figures 1-3 of the paper into ``results/``.
+
+    python -m experiments.reproduce            # the paper's protocol: 5 seeds, 40,000 steps per run
+    python -m experiments.reproduce --quick    # the same pipeline on tiny budgets (smoke test)
+
+Each method's records are written atomically to ``<out>/records/<method>.json`` when it finishes;
+a rerun with the same settings skips methods already done, so an interrupted run resumes.
+"""
+
+from __future__ import annotations
+
+import experiments.xla_flags  # noqa: F401  (must precede jax)
+
+import argparse
+import dataclasses
+import json
+import subprocess
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from experiments.common import cpu_name
+from jaxlidar import paper, plotting, protocol, report
+from jaxlidar.agents import dqn, greedy, iql
+from jaxlidar.maps import _atomic_write
+from jaxlidar.visibility import pose_index, table_mask
+
+METHODS = ("greedy", "iql", "dqn_map", "dqn_zero_shot")
+
+
+def settings(quick: bool) -> dict:
+    if quick:
+        return dict(n_seeds=2, ks=(1, 4), episode_len=40, iql=iql.IQLConfig(n_episodes=4),
+                    dqn=dqn.DQNConfig(total_steps=640, n_envs=4, learning_starts=80, buffer_size=640, curve_points=4),
+                    greedy=greedy.LocalSearchConfig(max_sweeps=40), n_train_maps=2, n_test_maps=2)
+    return dict(n_seeds=5, ks=protocol.PAPER_KS, episode_len=800, iql=iql.IQLConfig(), dqn=dqn.DQNConfig(),
+                greedy=greedy.LocalSearchConfig(), n_train_maps=5, n_test_maps=5)
+
+
+def run_method(method, tables, st):
+    common = dict(ks=st["ks"], n_seeds=st["n_seeds"], episode_len=st["episode_len"])
+    if method == "greedy":
+        return protocol.run_greedy(tables, config=st["greedy"], **common)
+    if method == "iql":
+        return protocol.run_iql(tables, config=st["iql"], **common)
+    if method == "dqn_map":
+        return protocol.run_dqn_map_specific(tables, config=st["dqn"], **common)
+    return protocol.run_dqn_zero_shot(tables, config=st["dqn"], n_train_maps=st["n_train_maps"],
+                                      n_test_maps=st["n_test_maps"], **common)
+
+
+def describe(st) -> dict:
+    return {k: (dataclasses.asdict(v) if dataclasses.is_dataclass(v) else v) for k, v in st.items()}
+
+
+def write_text(path: Path, text: str):
+    _atomic_write(path, lambda f: f.write(text.encode()))
+
+
+def figures(out: Path, records, tables, st):
+    import matplotlib.pyplot as plt
+
+    figs = {}
+    for name, n_obs, k in (("fig1_placement_1obs_1lidar", 1, 1), ("fig2_placement_4obs_4lidar", 4, 4)):
+        rows = [r for r in records if r["method"] == "iql" and r["n_obstacles"] == n_obs and r["K"] == k]
+        if not rows:
+            continue
+        best = max(rows, key=lambda r: r["train_best_coverage"])
+        grid, table = tables[n_obs]
+        poses = np.array(best["train_best_pose"])
+        masks = [np.asarray(table_mask(table, pose_index(p, 60, 24), (60, 60))) for p in poses]
+        fig, ax = plt.subplots(figsize=(5, 5))
+        plotting.placement(grid, poses, masks, title=f"IQL, {n_obs} obstacle(s), {k} LiDAR(s): coverage {100 * best['train_best_coverage']:.2f}%", ax=ax)
+        figs[name] = fig
+    summary = {}
+    for m in METHODS:
+        for n in (1, 2, 4):
+            by_k = {k: report.stats(records, m, K=k, n_obstacles=n) for k in st["ks"]}
+            if all(v is not None for v in by_k.values()):
+                summary[(m, n)] = by_k
+    fig, ax = plt.subplots(figsize=(8, 5))
+    plotting.coverage_by_k(summary, ax=ax)
+    figs["fig3_coverage_by_k"] = fig
+    curves = {}
+    for m in ("iql", "dqn_map"):
+        for k in st["ks"]:
+            c = [r["train_curve"] for r in records if r["method"] == m and r["K"] == k]
+            if c:
+                curves[f"{report.LABELS[m]}, K={k}"] = np.array(c)
+    if curves:
+        fig, ax = plt.subplots(figsize=(8, 5))
+        steps = st["iql"].n_episodes * st["episode_len"]
+        n_points = next(iter(curves.values())).shape[1]
+        plotting.learning_curves(curves, steps // n_points, ax=ax)
+        figs["learning_curves"] = fig
+    for name, fig in figs.items():
+        fig.tight_layout()
+        fig.savefig(out / f"{name}.png", dpi=110)
+        plt.close(fig)
+    return sorted(figs)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="tiny budgets: the whole pipeline in about a minute")
+    ap.add_argument("--out", default="results", help="output folder (default: results)")
+    ap.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    (out / "records").mkdir(parents=True, exist_ok=True)
+    st = settings(args.quick)
+    desc = describe(st)
+    t_start = time.perf_counter()
+    tables = protocol.paper_tables()
+    records, walls = [], {}
+    for method in args.methods:
+        path = out / "records" / f"{method}.json"
+        if path.exists():
+            saved = json.loads(path.read_text())
+            if saved["settings"] == json.loads(json.dumps(desc)):
+                print(f"{method}: done earlier, {len(saved['records'])} runs (delete {path} to redo)")
+                records += saved["records"]
+                walls[method] = saved["wall_s"]
+                continue
+        t0 = time.perf_counter()
+        recs = run_method(method, tables, st)
+        walls[method] = time.perf_counter() - t0
+        write_text(path, json.dumps(dict(settings=desc, wall_s=walls[method], records=recs)))
+        records += recs
+        print(f"{method}: {len(recs)} runs in {walls[method]:.1f} s; average {report.fmt(report.stats(recs, method))} %")
+
+    learners = [m for m in ("greedy", "iql", "dqn_map") if m in args.methods]
+    outputs = {
+        "table1_by_obstacles": report.table_by_obstacles(records, [m for m in METHODS if m in args.methods]),
+        "table2_by_lidars": report.table_by_k(records, learners, paper.TABLE_II, st["ks"]),
+        "table3_transfer": report.table_by_k(records, [m for m in ("iql", "dqn_map", "dqn_zero_shot") if m in args.methods], paper.TABLE_III, st["ks"]),
+    }
+    for name, (header, rows) in outputs.items():
+        write_text(out / f"{name}.csv", report.to_csv(header, rows))
+        write_text(out / f"{name}.md", report.to_markdown(header, rows))
+    fig_names = figures(out, records, tables, st)
+    try:
+        rev = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
+        dirty = bool(subprocess.run(["git", "status", "--porcelain"], capture_output=True, text=True).stdout.strip())
+    except (OSError, subprocess.CalledProcessError):
+        rev, dirty = "unknown", False
+    wall = time.perf_counter() - t_start
+    lines = [
+        "# Reproduction results", "",
+        f"- command: `python -m experiments.reproduce{' --quick' if args.quick else ''}`",
+        f"- git revision: {rev}{' (with uncommitted changes)' if dirty else ''}",
+        f"- jax {jax.__version__}, cpu: {cpu_name()}, devices: {jax.devices()}",
+        f"- seeds: {st['n_seeds']} per (map, K); K: {list(st['ks'])}; episode length {st['episode_len']}",
+        f"- wall time this invocation: {wall:.1f} s; per method (when computed): "
+        + ", ".join(f"{m} {w:.1f} s" for m, w in walls.items()),
+        "", "Which coverage each column reports: see the project README, 'Which coverage is reported'.", "",
+    ]
+    for name, (header, rows) in outputs.items():
+        lines += [f"## {name}", "", report.to_markdown(header, rows)]
+    lines += ["## Figures", ""] + [f"![{n}]({n}.png)" for n in fig_names]
+    write_text(out / "README.md", "\n".join(lines) + "\n")
+    print(f"wrote {out}/ (tables, figures, README.md) in {wall:.1f} s")
+
+
+if __name__ == "__main__":
+    main()

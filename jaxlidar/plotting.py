@@ -1,0 +1,100 @@
+"""Figures: a placement (the paper's Figs. 1-2), coverage by K (Fig. 3) and learning curves.
+
+Matplotlib only, no global state: every function draws into an ``Axes`` it is given or creates.
+"""
+
+from __future__ import annotations
+
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")  # headless by default; notebooks may switch back
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Wedge  # noqa: E402
+
+from jaxlidar.reference import visibility as ref_vis  # noqa: E402
+
+METHOD_LABELS = {"greedy": "Greedy", "iql": "IQL", "dqn_map": "DQN (map-specific)", "dqn_zero_shot": "DQN (zero-shot)"}
+METHOD_COLORS = {"greedy": "tab:orange", "iql": "tab:blue", "dqn_map": "tab:green", "dqn_zero_shot": "tab:red"}
+
+
+def placement(grid, poses, masks, n_dirs=24, fov_deg=70.4, title=None, ax=None):
+    """Draw obstacles, covered (light) and multiply covered (dark) free cells, sensors and FOV wedges.
+
+    grid bool[H, W]; poses int[K, 3]; masks bool[K, H, W] (the visible sets, e.g. from a table).
+    Rows are drawn downwards, so headings turn clockwise on screen (the library's convention).
+    """
+    grid = np.asarray(grid, bool)
+    masks = np.asarray(masks, bool)
+    h, w = grid.shape
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5, 5))
+    count = masks.sum(axis=0) * ~grid
+    img = np.ones((h, w, 3))
+    img[count == 1] = (0.70, 0.85, 1.00)
+    img[count >= 2] = (0.30, 0.55, 0.95)
+    img[grid] = (0.15, 0.15, 0.15)
+    ax.imshow(img, origin="upper", extent=(-0.5, w - 0.5, h - 0.5, -0.5), interpolation="nearest")
+    reach = math.hypot(h, w)
+    for i, (r, c, d) in enumerate(np.asarray(poses)):
+        theta = d * 360.0 / n_dirs
+        # matplotlib measures angles counter-clockwise with y up; our y (rows) points down.
+        ax.add_patch(Wedge((c, r), reach, -theta - fov_deg / 2, -theta + fov_deg / 2, alpha=0.08, color="k"))
+        ax.plot(c, r, marker="o", ms=7, mec="k", mfc="gold")
+        ax.annotate(str(i + 1), (c, r), xytext=(4, 4), textcoords="offset points", fontsize=8)
+    ax.set_xlim(-0.5, w - 0.5)
+    ax.set_ylim(h - 0.5, -0.5)
+    ax.set_xticks([])
+    ax.set_yticks([])
+    if title:
+        ax.set_title(title)
+    return ax
+
+
+def placement_from_reference(grid, poses, n_dirs=24, fov_deg=70.4, title=None, ax=None):
+    """As :func:`placement`, computing the visible sets with the reference ray caster."""
+    cache = {}
+    masks = [ref_vis.visible_mask(grid, p, n_dirs, fov_deg, None, cache) for p in np.asarray(poses)]
+    return placement(grid, poses, masks, n_dirs, fov_deg, title, ax)
+
+
+def coverage_by_k(summary, ax=None, title="Coverage by number of LiDARs"):
+    """Fig. 3. summary: {(method, n_obstacles): {K: (mean %, std %)}}; one line per method and
+    obstacle count (line style by count), error bars = std over seeds."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 4.5))
+    styles = {1: "-", 2: "--", 4: ":"}
+    for (method, n_obs), by_k in sorted(summary.items()):
+        ks = sorted(by_k)
+        mean = [by_k[k][0] for k in ks]
+        std = [by_k[k][1] for k in ks]
+        ax.errorbar(ks, mean, yerr=std, capsize=3, ls=styles.get(n_obs, "-"), marker="o", ms=4,
+                    color=METHOD_COLORS.get(method), label=f"{METHOD_LABELS.get(method, method)}, {n_obs} obs.")
+    ax.set_xlabel("number of LiDARs K")
+    ax.set_ylabel("coverage (%)")
+    ax.set_ylim(0, 105)
+    ax.set_xticks(sorted({k for v in summary.values() for k in v}))
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    ax.set_title(title)
+    return ax
+
+
+def learning_curves(curves, steps_per_point, ax=None, title="Learning curves"):
+    """curves: {label: float[runs, points]} mean training coverage; shaded +- std over runs."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 4.5))
+    for label, c in curves.items():
+        c = 100 * np.asarray(c)
+        x = (np.arange(c.shape[1]) + 1) * steps_per_point
+        m, s = c.mean(0), c.std(0)
+        ax.plot(x, m, label=label)
+        ax.fill_between(x, m - s, m + s, alpha=0.2)
+    ax.set_xlabel("env steps per run")
+    ax.set_ylabel("mean coverage while training (%)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title)
+    return ax

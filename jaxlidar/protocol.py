@@ -1,0 +1,169 @@
+"""The paper's evaluation protocol as library functions: every method over maps x K x seeds.
+
+Each ``run_*`` returns a list of flat records (one per map, K and seed) that the experiment
+scripts print, tabulate and save. Seeds are reproducible: run s on map m uses
+``fold_in(fold_in(key(base_seed), m), s)``, so the same seed gives the same start poses to
+Greedy, IQL and DQN (all three draw the start from the first split of that key).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxlidar.agents import dqn, greedy, iql
+from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
+from jaxlidar.maps import PAPER_OBSTACLE_COUNTS, paper_map, paper_test_spec, paper_train_spec, random_maps
+from jaxlidar.validation import check_int
+from jaxlidar.visibility import SensorConfig, visibility_table
+
+PAPER_KS = (1, 2, 3, 4, 5)
+TRAIN_MAP_SEED, TEST_MAP_SEED = 1_000, 2_000  # disjoint map seeds for zero-shot train / test
+
+_build_table = jax.jit(visibility_table, static_argnums=1)
+
+
+def run_keys(base_seed: int, n_maps: int, n_seeds: int) -> jax.Array:
+    """keys[m, s] for map m and seed s."""
+    base = jax.random.key(base_seed)
+    return jax.vmap(lambda m: jax.vmap(lambda s: jax.random.fold_in(jax.random.fold_in(base, m), s))(jnp.arange(n_seeds)))(
+        jnp.arange(n_maps)
+    )
+
+
+def paper_tables(sensor: SensorConfig = SensorConfig()) -> dict:
+    """{n_obstacles: (grid, table)} for the three fixed maps (tables do not depend on K)."""
+    return {n: (paper_map(n), _build_table(paper_map(n), sensor)) for n in PAPER_OBSTACLE_COUNTS}
+
+
+def _stack(params_list):
+    return jax.tree.map(lambda *x: jnp.stack(x), *params_list)
+
+
+def _records(method, obstacles, k, result, fields, extra=None, lists=()):
+    """One flat record per (map, seed): scalars as floats, ``lists`` fields (poses, curves) as lists."""
+    out = []
+    arrays = {f: np.asarray(getattr(result, f)) for f in list(fields) + list(lists)}
+    n_maps, n_seeds = arrays[fields[0]].shape[:2]
+    for m in range(n_maps):
+        for s in range(n_seeds):
+            row = dict(method=method, n_obstacles=int(obstacles[m]), K=k, seed=s)
+            row.update({f: float(arrays[f][m, s]) for f in fields})
+            row.update({f: arrays[f][m, s].tolist() for f in lists})
+            row.update(extra or {})
+            out.append(row)
+    return out
+
+
+def _timed(fn, *args):
+    t0 = time.perf_counter()
+    compiled = jax.jit(fn).lower(*args).compile()
+    t1 = time.perf_counter()
+    out = jax.block_until_ready(compiled(*args))
+    return out, dict(compile_s=t1 - t0, run_s=time.perf_counter() - t1)
+
+
+def run_greedy(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=greedy.LocalSearchConfig(), episode_len=800):
+    """Local-search greedy (Eq. 5-6) from each seed's start poses; tau from static greedy (Eq. 7)."""
+    check_int(n_seeds, "n_seeds", 1)
+    obstacles = sorted(tables)
+    records = []
+    for k in ks:
+        env = LidarEnv(EnvConfig(n_agents=k, episode_len=episode_len))
+        params = _stack([env.make_params(tables[n][0], table=tables[n][1]) for n in obstacles])
+        keys = run_keys(base_seed, len(obstacles), n_seeds)
+        solve = jax.vmap(jax.vmap(greedy.make_solve(env, config), in_axes=(0, None)), in_axes=(0, 0))
+        res, t = _timed(solve, keys, params)
+        records += _records("greedy", obstacles, k, res, ["coverage", "overlap", "tau"], t, lists=["pose"])
+    return records
+
+
+def run_iql(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=iql.IQLConfig(), episode_len=800):
+    """IQL trained and evaluated per map (E x M x T = n_episodes x episode_len env steps)."""
+    check_int(n_seeds, "n_seeds", 1)
+    obstacles = sorted(tables)
+    records = []
+    for k in ks:
+        env = LidarEnv(EnvConfig(n_agents=k, episode_len=episode_len))
+        params = _stack([env.make_params(tables[n][0], table=tables[n][1]) for n in obstacles])
+        res, t = _timed(iql.make_train_on_maps(env, config), run_keys(base_seed, len(obstacles), n_seeds), params)
+        fields = ["train_best_coverage", "train_best_overlap", "final_coverage", "final_overlap", "best_coverage"]
+        records += _records("iql", obstacles, k, res, fields, t, lists=["train_best_pose", "train_curve"])
+    return records
+
+
+def dqn_env(k: int, episode_len: int = 800, obs_pool: int = 6) -> LidarEnv:
+    return LidarEnv(EnvConfig(n_agents=k, episode_len=episode_len, obs_kind="rich", obs_pool=obs_pool))
+
+
+DQN_FIELDS = ["train_best_coverage", "train_best_overlap", "final_coverage", "final_overlap", "best_coverage"]
+
+
+def run_dqn_map_specific(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQNConfig(), episode_len=800):
+    """DQN trained from scratch on each fixed map and evaluated on it."""
+    obstacles = sorted(tables)
+    records = []
+    for k in ks:
+        env = dqn_env(k, episode_len)
+        stacks = [stack_maps([env.make_params(tables[n][0], table=tables[n][1])])[0] for n in obstacles]
+        train = jax.vmap(jax.vmap(dqn.make_train(env, config), in_axes=(0, None)), in_axes=(0, 0))
+        res, t = _timed(lambda keys, maps: train(keys, maps).replace(params=None), run_keys(base_seed, len(obstacles), n_seeds), _stack(stacks))
+        records += _records("dqn_map", obstacles, k, res, DQN_FIELDS, t, lists=["train_best_pose", "train_curve"])
+    return records
+
+
+def zero_shot_maps(env: LidarEnv, n_obstacles: int, n_maps: int, seed: int, spec_fn, sensor: SensorConfig):
+    grids, _ = random_maps(jax.random.fold_in(jax.random.key(seed), n_obstacles), spec_fn(n_obstacles), n_maps)
+    return [env.make_params(np.asarray(g), table=_build_table(np.asarray(g), sensor)) for g in grids]
+
+
+def run_dqn_zero_shot(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQNConfig(), episode_len=800,
+                      n_train_maps=5, n_test_maps=5):
+    """DQN pre-trained on ``n_train_maps`` random maps (sides 5-12) per (#obstacles, K), frozen, and
+    evaluated from each seed's start poses on the fixed map with that obstacle count and on
+    ``n_test_maps`` random test maps (sides 6-18; map seeds disjoint from training)."""
+    obstacles = sorted(tables)
+    config = dataclasses.replace(config, train_start="random")
+    sensor = SensorConfig()
+    records = []
+    for k in ks:
+        env = dqn_env(k, episode_len)
+        train_stacks = [stack_maps(zero_shot_maps(env, n, n_train_maps, TRAIN_MAP_SEED, paper_train_spec, sensor))[0] for n in obstacles]
+        keys = run_keys(base_seed, len(obstacles), n_seeds)
+        train = jax.vmap(jax.vmap(dqn.make_train(env, config), in_axes=(0, None)), in_axes=(0, 0))
+        res, t = _timed(train, keys, _stack(train_stacks))
+        fixed = _stack([env.make_params(tables[n][0], table=tables[n][1]) for n in obstacles])
+        test = [zero_shot_maps(env, n, n_test_maps, TEST_MAP_SEED, paper_test_spec, sensor) for n in obstacles]
+        evaluate = _zero_shot_eval(env, config)
+        fixed_res, test_cov = evaluate(keys, res.params, fixed, _stack([_stack(t_) for t_ in test]))
+        for m, n in enumerate(obstacles):
+            for s in range(n_seeds):
+                records.append(dict(
+                    method="dqn_zero_shot", n_obstacles=n, K=k, seed=s,
+                    final_coverage=float(fixed_res.final_coverage[m, s]), best_coverage=float(fixed_res.best_coverage[m, s]),
+                    final_overlap=float(fixed_res.final_overlap[m, s]),
+                    test_best_coverage_mean=float(np.mean(test_cov[m, s])), test_best_coverage_std=float(np.std(test_cov[m, s])),
+                    pretrain_best_coverage=float(res.train_best_coverage[m, s]), **t,
+                ))
+    return records
+
+
+def _zero_shot_eval(env, config):
+    def one(key, net_params, fixed, tests):
+        k_start, _, k_eval = jax.random.split(key, 3)
+        start = env.sample_start(k_start, fixed)
+        on_fixed = dqn.evaluate(env, config, net_params, fixed, start, k_eval)
+
+        def on_test(params, k):
+            return dqn.evaluate(env, config, net_params, params, env.sample_start(k, params), k).best_coverage
+
+        n_test = tests.n_free.shape[0]
+        test_cov = jax.vmap(on_test)(tests, jax.random.split(jax.random.fold_in(key, 7), n_test))
+        return on_fixed.replace(params=None), test_cov
+
+    seeds = jax.vmap(one, in_axes=(0, 0, None, None))
+    return jax.jit(jax.vmap(seeds, in_axes=(0, 0, 0, 0)))

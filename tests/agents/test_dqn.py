@@ -1,0 +1,88 @@
+"""DQN: learns on a tiny map, frozen evaluation, determinism, config checks."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxlidar.agents.dqn import DQNConfig, evaluate, init_params, make_train
+from jaxlidar.env import N_ACTIONS, EnvConfig, LidarEnv, stack_maps
+from jaxlidar.visibility import SensorConfig
+
+SENSOR = SensorConfig(n_dirs=8, fov_deg=90.0)
+GRID = np.zeros((8, 8), bool)
+GRID[2:5, 3:5] = True
+
+
+def tiny_env(k=1, episode_len=40):
+    return LidarEnv(EnvConfig(height=8, width=8, n_agents=k, sensor=SENSOR, episode_len=episode_len, obs_kind="rich", obs_pool=2))
+
+
+SMALL = DQNConfig(hidden=(32,), total_steps=8_000, n_envs=4, learning_starts=200, train_every=1, target_every=50,
+                  batch_size=32, buffer_size=4_000, lr=2e-3, gamma=0.9, eps_fraction=0.3, curve_points=10)
+
+
+def random_policy_coverage(env, params, keys, steps):
+    def run(key):
+        k_start, _, k_eval = jax.random.split(key, 3)
+        state = env._state(env.sample_start(k_start, params), params, 0)
+
+        def step(state, k):
+            a = jax.random.randint(k, (env.config.n_agents,), 0, N_ACTIONS)
+            _, state, _, _, _, _ = env.step(k, state, a, params)
+            return state, None
+
+        state, _ = jax.lax.scan(step, state, jax.random.split(k_eval, steps))
+        return state.coverage
+
+    return np.asarray(jax.vmap(run)(keys))
+
+
+def test_short_training_beats_a_random_policy():
+    env = tiny_env()
+    params = env.make_params(GRID)
+    maps, _ = stack_maps([params])
+    keys = jax.random.split(jax.random.key(0), 6)
+    res = jax.jit(jax.vmap(make_train(env, SMALL), in_axes=(0, None)))(keys, maps)
+    learned = np.asarray(res.final_coverage)
+    rand = random_policy_coverage(env, params, keys, 40)
+    assert learned.mean() > rand.mean() + 0.15, (learned, rand)
+    assert np.isfinite(np.asarray(res.loss_curve)[:, 1:]).all()
+
+
+def test_frozen_evaluation_leaves_parameters_unchanged_and_is_deterministic():
+    env = tiny_env(k=2)
+    params = env.make_params(GRID)
+    net = init_params(env, SMALL, jax.random.key(1))
+    before = jax.tree.map(np.asarray, net)
+    start = env.sample_start(jax.random.key(2), params)
+    ev = jax.jit(lambda n, k: evaluate(env, SMALL, n, params, start, k))
+    a, b = ev(net, jax.random.key(3)), ev(net, jax.random.key(3))
+    jax.tree.map(np.testing.assert_array_equal, before, jax.tree.map(np.asarray, net))
+    jax.tree.map(np.testing.assert_array_equal, before, jax.tree.map(np.asarray, a.params))
+    assert float(a.best_coverage) == float(b.best_coverage) and float(a.final_coverage) == float(b.final_coverage)
+
+
+def test_training_is_deterministic_and_multi_map():
+    env = tiny_env(k=2, episode_len=20)
+    other = GRID.T.copy()
+    maps, _ = stack_maps([env.make_params(GRID), env.make_params(other)])
+    cfg = DQNConfig(hidden=(16,), total_steps=800, n_envs=4, learning_starts=100, batch_size=16, buffer_size=800,
+                    curve_points=5, train_start="random")
+    train = jax.jit(make_train(env, cfg))
+    a, b = train(jax.random.key(4), maps), train(jax.random.key(4), maps)
+    jax.tree.map(np.testing.assert_array_equal, a.params, b.params)
+    assert float(a.train_best_coverage) == float(b.train_best_coverage)
+    c = train(jax.random.key(5), maps)
+    assert not np.array_equal(np.asarray(jax.tree.leaves(a.params)[0]), np.asarray(jax.tree.leaves(c.params)[0]))
+
+
+def test_bad_config_and_env():
+    with pytest.raises(ValueError, match="lr"):
+        DQNConfig(lr=0.0)
+    with pytest.raises(ValueError, match="train_start"):
+        DQNConfig(train_start="middle")
+    with pytest.raises(ValueError, match="buffer_size"):
+        DQNConfig(n_envs=8, buffer_size=4)
+    with pytest.raises(ValueError, match="obs_kind='rich'"):
+        make_train(LidarEnv(EnvConfig(height=8, width=8, n_agents=1, sensor=SENSOR)), SMALL)

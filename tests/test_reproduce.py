@@ -1,0 +1,27 @@
+"""The reproduction pipeline end to end on tiny budgets, and its resume."""
+
+import json
+
+from experiments import reproduce
+
+
+def test_quick_reproduction_writes_everything_and_resumes(tmp_path, capsys):
+    out = tmp_path / "results"
+    reproduce.main(["--quick", "--out", str(out)])
+    for name in ("table1_by_obstacles", "table2_by_lidars", "table3_transfer"):
+        assert (out / f"{name}.csv").stat().st_size > 0
+        md = (out / f"{name}.md").read_text()
+        assert "paper" in md and "±" in md
+    for fig in ("fig1_placement_1obs_1lidar", "fig2_placement_4obs_4lidar", "fig3_coverage_by_k", "learning_curves"):
+        assert (out / f"{fig}.png").read_bytes()[:4] == b"\x89PNG"
+    readme = (out / "README.md").read_text()
+    assert "git revision" in readme and "jax" in readme
+    table2 = (out / "table2_by_lidars.md").read_text()
+    assert "89.5 ± 11.0" in table2  # the paper's IQL average, beside ours
+    saved = json.loads((out / "records" / "iql.json").read_text())
+    assert len(saved["records"]) == 3 * 2 * 2  # maps x K x seeds
+    capsys.readouterr()
+    reproduce.main(["--quick", "--out", str(out)])  # a rerun resumes: nothing recomputed
+    printed = capsys.readouterr().out
+    assert printed.count("done earlier") == 4
+    assert (out / "table2_by_lidars.md").read_text() == table2
