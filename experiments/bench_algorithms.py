@@ -48,7 +48,11 @@ def summarise(method, records):
             line += f"   paper {ref[k][0]:.1f} +- {ref[k][1]:.1f}"
         print(line)
     head = 100 * np.array([r[HEADLINE[method]] for r in records])
-    print(f"average: {head.mean():5.1f} +- {head.std():4.1f}" + (f"   paper {ref['average'][0]:.1f} +- {ref['average'][1]:.1f}" if ref else ""))
+    line = f"average: {head.mean():5.1f} +- {head.std():4.1f}"
+    if method in ALSO:
+        also = 100 * np.array([r[ALSO[method]] for r in records])
+        line += f"   ({ALSO[method]} {also.mean():5.1f} +- {also.std():4.1f})"
+    print(line + (f"   paper {ref['average'][0]:.1f} +- {ref['average'][1]:.1f}" if ref else ""))
 
 
 def main() -> None:

@@ -24,7 +24,7 @@ import numpy as np
 from experiments.common import cpu_name
 from jaxlidar import paper, plotting, protocol, report
 from jaxlidar.agents import dqn, greedy, iql
-from jaxlidar.maps import _atomic_write
+from jaxlidar.io import atomic_write_text
 from jaxlidar.visibility import pose_index, table_mask
 
 METHODS = ("greedy", "iql", "dqn_map", "dqn_zero_shot")
@@ -53,10 +53,6 @@ def run_method(method, tables, st):
 
 def describe(st) -> dict:
     return {k: (dataclasses.asdict(v) if dataclasses.is_dataclass(v) else v) for k, v in st.items()}
-
-
-def write_text(path: Path, text: str):
-    _atomic_write(path, lambda f: f.write(text.encode()))
 
 
 def figures(out: Path, records, tables, st):
@@ -127,7 +123,7 @@ def main(argv=None) -> None:
         t0 = time.perf_counter()
         recs = run_method(method, tables, st)
         walls[method] = time.perf_counter() - t0
-        write_text(path, json.dumps(dict(settings=desc, wall_s=walls[method], records=recs)))
+        atomic_write_text(path, json.dumps(dict(settings=desc, wall_s=walls[method], records=recs)))
         records += recs
         print(f"{method}: {len(recs)} runs in {walls[method]:.1f} s; average {report.fmt(report.stats(recs, method))} %")
 
@@ -138,8 +134,8 @@ def main(argv=None) -> None:
         "table3_transfer": report.table_by_k(records, [m for m in ("iql", "dqn_map", "dqn_zero_shot") if m in args.methods], paper.TABLE_III, st["ks"]),
     }
     for name, (header, rows) in outputs.items():
-        write_text(out / f"{name}.csv", report.to_csv(header, rows))
-        write_text(out / f"{name}.md", report.to_markdown(header, rows))
+        atomic_write_text(out / f"{name}.csv", report.to_csv(header, rows))
+        atomic_write_text(out / f"{name}.md", report.to_markdown(header, rows))
     fig_names = figures(out, records, tables, st)
     try:
         rev = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
@@ -160,7 +156,7 @@ def main(argv=None) -> None:
     for name, (header, rows) in outputs.items():
         lines += [f"## {name}", "", report.to_markdown(header, rows)]
     lines += ["## Figures", ""] + [f"![{n}]({n}.png)" for n in fig_names]
-    write_text(out / "README.md", "\n".join(lines) + "\n")
+    atomic_write_text(out / "README.md", "\n".join(lines) + "\n")
     print(f"wrote {out}/ (tables, figures, README.md) in {wall:.1f} s")
 
 

@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import io
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import jax
 import numpy as np
+
+from jaxlidar.io import atomic_write_bytes
 
 _META_KEY = "__meta__"
 
@@ -37,18 +37,7 @@ def save(path, tree, meta: dict | None = None) -> None:
     arrays[_META_KEY] = np.array(json.dumps(meta or {}, sort_keys=True))
     buf = io.BytesIO()
     np.savez(buf, **arrays)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(buf.getvalue())
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    atomic_write_bytes(path, buf.getvalue())
 
 
 def load(path, like, meta: dict | None = None):

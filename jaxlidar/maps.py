@@ -7,14 +7,14 @@ column (rightwards).
 from __future__ import annotations
 
 import dataclasses
-import os
-import tempfile
+import io
 from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxlidar.io import atomic_write_bytes
 from jaxlidar.validation import check_grid, check_int, check_real
 
 PAPER_SIZE = 60
@@ -145,29 +145,16 @@ def map_from_text(text: str) -> np.ndarray:
     return check_grid(np.array([[ch == "#" for ch in ln] for ln in lines], bool))
 
 
-def _atomic_write(path: Path, write) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def save_map(path, grid) -> None:
     """Write a grid atomically as text (``.txt``/``.map``) or NumPy (``.npy``), by suffix."""
     path = Path(path)
     grid = check_grid(grid)
     if path.suffix == ".npy":
-        _atomic_write(path, lambda f: np.save(f, grid, allow_pickle=False))
+        buf = io.BytesIO()
+        np.save(buf, grid, allow_pickle=False)
+        atomic_write_bytes(path, buf.getvalue())
     else:
-        _atomic_write(path, lambda f: f.write(map_to_text(grid).encode()))
+        atomic_write_bytes(path, map_to_text(grid).encode())
 
 
 def load_map(path) -> np.ndarray:

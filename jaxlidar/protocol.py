@@ -67,6 +67,11 @@ def _timed(fn, *args):
     return out, dict(compile_s=t1 - t0, run_s=time.perf_counter() - t1)
 
 
+def _paper_params(env: LidarEnv, tables, obstacles):
+    """EnvParams of the fixed maps, stacked on a leading map axis (each with its own table)."""
+    return _stack([env.make_params(tables[n][0], table=tables[n][1]) for n in obstacles])
+
+
 def run_greedy(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=greedy.LocalSearchConfig(), episode_len=800):
     """Local-search greedy (Eq. 5-6) from each seed's start poses; tau from static greedy (Eq. 7)."""
     check_int(n_seeds, "n_seeds", 1)
@@ -74,8 +79,7 @@ def run_greedy(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=greedy.LocalS
     records = []
     for k in ks:
         env = LidarEnv(EnvConfig(n_agents=k, episode_len=episode_len))
-        params = _stack([env.make_params(tables[n][0], table=tables[n][1]) for n in obstacles])
-        keys = run_keys(base_seed, len(obstacles), n_seeds)
+        params, keys = _paper_params(env, tables, obstacles), run_keys(base_seed, len(obstacles), n_seeds)
         solve = jax.vmap(jax.vmap(greedy.make_solve(env, config), in_axes=(0, None)), in_axes=(0, 0))
         res, t = _timed(solve, keys, params)
         records += _records("greedy", obstacles, k, res, ["coverage", "overlap", "tau"], t, lists=["pose"])
@@ -89,8 +93,8 @@ def run_iql(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=iql.IQLConfig(),
     records = []
     for k in ks:
         env = LidarEnv(EnvConfig(n_agents=k, episode_len=episode_len))
-        params = _stack([env.make_params(tables[n][0], table=tables[n][1]) for n in obstacles])
-        res, t = _timed(iql.make_train_on_maps(env, config), run_keys(base_seed, len(obstacles), n_seeds), params)
+        params, keys = _paper_params(env, tables, obstacles), run_keys(base_seed, len(obstacles), n_seeds)
+        res, t = _timed(iql.make_train_on_maps(env, config), keys, params)
         fields = ["train_best_coverage", "train_best_overlap", "final_coverage", "final_overlap", "best_coverage"]
         records += _records("iql", obstacles, k, res, fields, t, lists=["train_best_pose", "train_curve"])
     return records
@@ -136,7 +140,7 @@ def run_dqn_zero_shot(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQ
         keys = run_keys(base_seed, len(obstacles), n_seeds)
         train = jax.vmap(jax.vmap(dqn.make_train(env, config), in_axes=(0, None)), in_axes=(0, 0))
         res, t = _timed(train, keys, _stack(train_stacks))
-        fixed = _stack([env.make_params(tables[n][0], table=tables[n][1]) for n in obstacles])
+        fixed = _paper_params(env, tables, obstacles)
         test = [zero_shot_maps(env, n, n_test_maps, TEST_MAP_SEED, paper_test_spec, sensor) for n in obstacles]
         evaluate = _zero_shot_eval(env, config)
         fixed_res, test_cov = evaluate(keys, res.params, fixed, _stack([_stack(t_) for t_ in test]))

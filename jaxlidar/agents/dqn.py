@@ -26,7 +26,7 @@ import optax
 from flax import struct
 
 from jaxlidar.agents import replay
-from jaxlidar.agents.iql import epsilon_greedy, keep_best
+from jaxlidar.agents.common import Rollout, epsilon_greedy, greedy_rollout, keep_best
 from jaxlidar.env import N_ACTIONS, EnvParams, LidarEnv, Observation, select_map
 from jaxlidar.validation import check_int, check_real
 
@@ -97,22 +97,15 @@ class QNetwork(nn.Module):
 
 
 @struct.dataclass
-class DQNResult:
-    """Greedy evaluation on the training map (map-specific) or map 0: final_/best_ coverage and
-    overlap float32, best_pose/start_pose int32[K, 3]; train_curve float32[curve_points] mean
-    coverage of the training envs; loss_curve float32[curve_points]; params: the K networks;
-    train_best_coverage/_overlap float32 and train_best_pose int32[K, 3]: the best joint pose any
-    training copy visited (on any training map)."""
+class DQNResult(Rollout):
+    """The greedy evaluation rollout (see :class:`Rollout`) on the training map (map-specific) or
+    map 0, plus training: train_curve float32[curve_points] mean coverage of the training envs;
+    loss_curve float32[curve_points]; params: the K networks; train_best_coverage/_overlap float32
+    and train_best_pose int32[K, 3]: the best joint pose any training copy visited."""
 
-    final_coverage: jax.Array
-    final_overlap: jax.Array
-    best_coverage: jax.Array
-    best_overlap: jax.Array
-    best_pose: jax.Array
-    start_pose: jax.Array
-    train_curve: jax.Array
-    loss_curve: jax.Array
-    params: object
+    train_curve: jax.Array = None
+    loss_curve: jax.Array = None
+    params: object = None
     train_best_coverage: jax.Array | None = None
     train_best_overlap: jax.Array | None = None
     train_best_pose: jax.Array | None = None
@@ -137,26 +130,17 @@ def init_params(env: LidarEnv, config: DQNConfig, key: jax.Array):
     return jax.vmap(lambda k: net.init(k, dummy_img, dummy_vec))(jax.random.split(key, cfg.n_agents))
 
 
+def _fields(x) -> dict:
+    return {f.name: getattr(x, f.name) for f in dataclasses.fields(x)}
+
+
 def evaluate(env: LidarEnv, config: DQNConfig, net_params, params: EnvParams, start: jax.Array, key: jax.Array) -> DQNResult:
     """Greedy (eps = 0, random tie-break) rollout of the frozen networks from ``start``."""
     _check_env(env)
     net = QNetwork(config.hidden)
     steps = config.eval_steps or env.config.episode_len
-    first = env._state(start, params, 0)
-
-    def step(carry, step_key):
-        obs, state, best = carry
-        a = epsilon_greedy(step_key, q_values(net, net_params, obs), 0.0)
-        obs2, state2, _, _, _, _ = env.step(step_key, state, a, params)
-        return (obs2, state2, keep_best(best, state2)), None
-
-    (_, last, best), _ = jax.lax.scan(step, (env.observe(first, params), first, first), jax.random.split(key, steps))
-    zero = jnp.zeros((config.curve_points,), jnp.float32)
-    return DQNResult(
-        final_coverage=last.coverage, final_overlap=last.overlap, best_coverage=best.coverage,
-        best_overlap=best.overlap, best_pose=best.pose, start_pose=start, train_curve=zero,
-        loss_curve=zero, params=net_params,
-    )
+    rollout = greedy_rollout(env, lambda obs: q_values(net, net_params, obs), params, start, key, steps)
+    return DQNResult(**_fields(rollout), params=net_params)
 
 
 def make_train(env: LidarEnv, config: DQNConfig = DQNConfig()):

@@ -24,6 +24,7 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
+from jaxlidar.agents.common import Rollout, epsilon_greedy, greedy_rollout, keep_best
 from jaxlidar.env import N_ACTIONS, EnvParams, LidarEnv
 from jaxlidar.validation import check_int, check_real
 
@@ -52,19 +53,13 @@ class IQLConfig:
 
 
 @struct.dataclass
-class IQLResult:
-    """Greedy rollout: final_coverage, final_overlap, best_coverage, best_overlap float32, best_pose
-    int32[K, 3]. Training: train_best_coverage, train_best_overlap float32, train_best_pose
-    int32[K, 3]. start_pose int32[K, 3]; train_curve float32[n_episodes] mean coverage per
-    training episode; q float32[K, S, 11] (only with return_q, else None)."""
+class IQLResult(Rollout):
+    """The greedy evaluation rollout (see :class:`Rollout`) plus training: train_curve
+    float32[n_episodes] mean coverage per training episode; train_best_coverage,
+    train_best_overlap float32, train_best_pose int32[K, 3]: the best joint pose visited while
+    training; q float32[K, S, 11] (only with return_q, else None)."""
 
-    final_coverage: jax.Array
-    final_overlap: jax.Array
-    best_coverage: jax.Array
-    best_overlap: jax.Array
-    best_pose: jax.Array
-    start_pose: jax.Array
-    train_curve: jax.Array
+    train_curve: jax.Array = None
     train_best_coverage: jax.Array | None = None
     train_best_overlap: jax.Array | None = None
     train_best_pose: jax.Array | None = None
@@ -77,24 +72,6 @@ def epsilon_schedule(config: IQLConfig) -> jax.Array:
     if config.eps_start == 0.0:
         return jnp.zeros((config.n_episodes,), jnp.float32)
     return (config.eps_start * (config.eps_end / config.eps_start) ** e).astype(jnp.float32)
-
-
-def greedy_actions(noise: jax.Array, q_rows: jax.Array) -> jax.Array:
-    """int32[K]: argmax of each row of q_rows float32[K, 11]; ties go to the largest of
-    ``noise`` float32[K, 11] (uniform noise: ties broken uniformly at random)."""
-    is_max = q_rows == jnp.max(q_rows, axis=-1, keepdims=True)
-    return jnp.argmax(jnp.where(is_max, noise, -1.0), axis=-1).astype(jnp.int32)
-
-
-def epsilon_greedy(key: jax.Array, q_rows: jax.Array, epsilon: jax.Array) -> jax.Array:
-    """int32[K]: with probability epsilon a uniform action, else greedy with random tie-break.
-
-    One uniform draw of shape [K, 13] feeds all three choices (one RNG call per step, not three).
-    """
-    u = jax.random.uniform(key, (q_rows.shape[0], N_ACTIONS + 2))
-    greedy = greedy_actions(u[:, :N_ACTIONS], q_rows)
-    rand = jnp.minimum(jnp.floor(u[:, N_ACTIONS + 1] * N_ACTIONS), N_ACTIONS - 1).astype(jnp.int32)
-    return jnp.where(u[:, N_ACTIONS] < epsilon, rand, greedy)
 
 
 def td_update(q, s, a, r, s2, alpha, gamma):
@@ -147,28 +124,15 @@ def make_train(env: LidarEnv, config: IQLConfig = IQLConfig()):
     return train
 
 
+def _fields(x) -> dict:
+    return {f.name: getattr(x, f.name) for f in dataclasses.fields(x)}
+
+
 def evaluate(env: LidarEnv, q: jax.Array, params: EnvParams, start: jax.Array, key: jax.Array, steps: int) -> IQLResult:
     """Greedy (eps = 0) rollout of ``steps`` steps from ``start``: final and best coverage."""
     agents = jnp.arange(env.config.n_agents)
-    first = env._state(start, params, 0)
-
-    def step(carry, step_key):
-        obs, state, best = carry
-        a = epsilon_greedy(step_key, q[agents, obs.state_index], 0.0)
-        obs2, state2, _, _, _, _ = env.step(step_key, state, a, params)
-        return (obs2, state2, keep_best(best, state2)), None
-
-    (_, last, best), _ = jax.lax.scan(step, (env.observe(first, params), first, first), jax.random.split(key, steps))
-    return IQLResult(
-        final_coverage=last.coverage, final_overlap=last.overlap, best_coverage=best.coverage,
-        best_overlap=best.overlap, best_pose=best.pose, start_pose=start, train_curve=jnp.zeros(()),
-    )
-
-
-def keep_best(best, state):
-    """The state with the higher coverage (the earlier one on ties)."""
-    better = state.coverage > best.coverage
-    return jax.tree.map(lambda new, old: jnp.where(better, new, old), state, best)
+    rollout = greedy_rollout(env, lambda obs: q[agents, obs.state_index], params, start, key, steps)
+    return IQLResult(**_fields(rollout))
 
 
 def make_train_on_maps(env: LidarEnv, config: IQLConfig = IQLConfig()):

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from jaxlidar.agents.greedy import static_greedy
-from jaxlidar.agents.iql import IQLConfig, epsilon_schedule, epsilon_greedy, make_train, make_train_on_maps, td_update
+from jaxlidar.agents.common import epsilon_greedy
+from jaxlidar.agents.iql import IQLConfig, epsilon_schedule, make_train, make_train_on_maps, td_update
 from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.visibility import SensorConfig
 from tests.conftest import random_grid

@@ -1,0 +1,151 @@
+"""Seed sweeps: any method on any maps, K values and number of seeds, resumable.
+
+    python -m experiments.sweep --method iql --maps paper:1 paper:4 file:my_map.txt \\
+        --ks 1 2 3 --seeds 100 --out sweeps/iql.jsonl
+
+Maps: ``paper:N`` (N in 1, 2, 4), ``random-train:N_OBS:I`` / ``random-test:N_OBS:I`` (the I-th map of
+the paper's zero-shot distributions), ``file:PATH`` (.txt or .npy). Runs are batched under vmap in
+chunks of ``--chunk`` seeds. Every finished chunk is appended to the JSONL file, one line per run,
+and fsynced; a rerun (after an interruption, even ``kill -9``) skips the runs already there, drops a
+torn last line, and ends with the same records as an uninterrupted run. Run (map, K, seed) always
+uses the same key, so the same seed gives the same numbers whatever the chunking.
+"""
+
+from __future__ import annotations
+
+import experiments.xla_flags  # noqa: F401  (must precede jax)
+
+import argparse
+import json
+import os
+import time
+import zlib
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from jaxlidar.agents import dqn, greedy, iql
+from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
+from jaxlidar.maps import load_map, paper_map, paper_test_spec, paper_train_spec, random_map
+from jaxlidar.validation import check_int
+
+METHODS = ("greedy", "iql", "dqn_map")
+
+
+def resolve_map(spec: str) -> np.ndarray:
+    kind, _, rest = spec.partition(":")
+    if kind == "paper":
+        return paper_map(int(rest))
+    if kind in ("random-train", "random-test"):
+        n_obs, _, index = rest.partition(":")
+        make = paper_train_spec if kind == "random-train" else paper_test_spec
+        seed = 1_000 if kind == "random-train" else 2_000
+        key = jax.random.fold_in(jax.random.fold_in(jax.random.key(seed), int(n_obs)), int(index))
+        return np.asarray(random_map(key, make(int(n_obs)))[0])
+    if kind == "file":
+        return load_map(rest)
+    raise ValueError(f"map spec must be paper:N, random-train:N_OBS:I, random-test:N_OBS:I or file:PATH, got {spec!r}")
+
+
+def run_key(base_seed: int, map_spec: str, k: int, seed: int) -> jax.Array:
+    key = jax.random.fold_in(jax.random.key(base_seed), zlib.crc32(map_spec.encode()) & 0x7FFFFFFF)
+    return jax.random.fold_in(jax.random.fold_in(key, k), seed)
+
+
+def read_done(path: Path) -> dict:
+    """{(map, K, seed): record} of complete lines; a torn last line is cut off the file."""
+    if not path.exists():
+        return {}
+    data = path.read_bytes()
+    keep = data[: data.rfind(b"\n") + 1]  # everything up to the last complete line
+    if len(keep) != len(data):
+        with open(path, "r+b") as f:
+            f.truncate(len(keep))
+    done = {}
+    for line in keep.decode().splitlines():
+        if line.strip():
+            rec = json.loads(line)
+            done[(rec["map"], rec["K"], rec["seed"])] = rec
+    return done
+
+
+def append(path: Path, records) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "ab") as f:
+        f.write("".join(json.dumps(r, sort_keys=True) + "\n" for r in records).encode())
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def make_runner(method: str, k: int, shape, args):
+    if method == "dqn_map":
+        env = LidarEnv(EnvConfig(height=shape[0], width=shape[1], n_agents=k, episode_len=args.episode_len, obs_kind="rich", obs_pool=args.obs_pool))
+        cfg = dqn.DQNConfig(total_steps=args.steps)
+        train = jax.jit(jax.vmap(lambda key, maps: dqn.make_train(env, cfg)(key, maps).replace(params=None), in_axes=(0, None)))
+        return env, lambda keys, params: train(keys, stack_maps([params])[0]), ("train_best_coverage", "final_coverage", "best_coverage", "final_overlap")
+    env = LidarEnv(EnvConfig(height=shape[0], width=shape[1], n_agents=k, episode_len=args.episode_len))
+    if method == "iql":
+        fn = jax.jit(jax.vmap(iql.make_train(env, iql.IQLConfig(n_episodes=args.episodes)), in_axes=(0, None)))
+        return env, fn, ("train_best_coverage", "final_coverage", "best_coverage", "final_overlap")
+    fn = jax.jit(jax.vmap(greedy.make_solve(env, greedy.LocalSearchConfig(max_sweeps=args.episode_len)), in_axes=(0, None)))
+    return env, fn, ("coverage", "overlap", "tau")
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--method", required=True, choices=METHODS)
+    ap.add_argument("--maps", nargs="+", default=["paper:1", "paper:2", "paper:4"])
+    ap.add_argument("--ks", nargs="+", type=int, default=[1, 2, 3, 4, 5])
+    ap.add_argument("--seeds", type=int, default=5, help="seeds 0 .. N-1 per (map, K)")
+    ap.add_argument("--chunk", type=int, default=25, help="seeds per vmapped batch")
+    ap.add_argument("--base-seed", type=int, default=0)
+    ap.add_argument("--episodes", type=int, default=50, help="IQL episodes")
+    ap.add_argument("--episode-len", type=int, default=800)
+    ap.add_argument("--steps", type=int, default=40_000, help="DQN env steps per run")
+    ap.add_argument("--obs-pool", type=int, default=6, help="DQN observation pooling")
+    ap.add_argument("--out", required=True, help="JSONL file (appended; rerun to resume)")
+    args = ap.parse_args(argv)
+    check_int(args.seeds, "seeds", 1)
+    check_int(args.chunk, "chunk", 1)
+    for k in args.ks:
+        check_int(k, "ks", 1, 5)
+    out = Path(args.out)
+    grids = {spec: resolve_map(spec) for spec in args.maps}
+    done = read_done(out)
+    print(f"{len(done)} runs already in {out}")
+    for spec, grid in grids.items():
+        for k in args.ks:
+            todo = [s for s in range(args.seeds) if (spec, k, s) not in done]
+            if not todo:
+                continue
+            env, fn, fields = make_runner(args.method, k, grid.shape, args)
+            params = env.make_params(grid)
+            for i in range(0, len(todo), args.chunk):
+                seeds = todo[i : i + args.chunk]
+                keys = jax.numpy.stack([run_key(args.base_seed, spec, k, s) for s in seeds])
+                t0 = time.perf_counter()
+                res = jax.block_until_ready(fn(keys, params))
+                wall = time.perf_counter() - t0
+                rows = [
+                    dict(method=args.method, map=spec, K=k, seed=s, wall_s=wall / len(seeds),
+                         **{f: float(np.asarray(getattr(res, f))[j]) for f in fields})
+                    for j, s in enumerate(seeds)
+                ]
+                append(out, rows)
+                print(f"{spec} K={k}: seeds {seeds[0]}..{seeds[-1]} done ({wall:.1f} s)", flush=True)
+    summary(read_done(out), args)
+
+
+def summary(done: dict, args) -> None:
+    field = {"greedy": "coverage"}.get(args.method, "train_best_coverage")
+    print(f"\n{field} (%), mean +- std over seeds")
+    for spec in args.maps:
+        for k in args.ks:
+            vals = [100 * r[field] for (m, kk, s), r in done.items() if m == spec and kk == k and s < args.seeds]
+            if vals:
+                print(f"{spec:>20} K={k}: {np.mean(vals):5.1f} +- {np.std(vals):4.1f}  ({len(vals)} seeds)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,62 @@
+"""Pieces every learner shares: epsilon-greedy with random tie-breaks, best-state tracking, and
+the greedy evaluation rollout."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+from jaxlidar.env import N_ACTIONS, EnvParams, LidarEnv
+
+
+def greedy_actions(noise: jax.Array, q_rows: jax.Array) -> jax.Array:
+    """int32[K]: argmax of each row of q_rows float32[K, 11]; ties go to the largest of
+    ``noise`` float32[K, 11] (uniform noise: ties broken uniformly at random)."""
+    is_max = q_rows == jnp.max(q_rows, axis=-1, keepdims=True)
+    return jnp.argmax(jnp.where(is_max, noise, -1.0), axis=-1).astype(jnp.int32)
+
+
+def epsilon_greedy(key: jax.Array, q_rows: jax.Array, epsilon: jax.Array) -> jax.Array:
+    """int32[K]: with probability epsilon a uniform action, else greedy with random tie-break.
+
+    One uniform draw of shape [K, 13] feeds all three choices (one RNG call per step, not three).
+    """
+    u = jax.random.uniform(key, (q_rows.shape[0], N_ACTIONS + 2))
+    greedy = greedy_actions(u[:, :N_ACTIONS], q_rows)
+    rand = jnp.minimum(jnp.floor(u[:, N_ACTIONS + 1] * N_ACTIONS), N_ACTIONS - 1).astype(jnp.int32)
+    return jnp.where(u[:, N_ACTIONS] < epsilon, rand, greedy)
+
+
+def keep_best(best, state):
+    """The state with the higher coverage (the earlier one on ties)."""
+    better = state.coverage > best.coverage
+    return jax.tree.map(lambda new, old: jnp.where(better, new, old), state, best)
+
+
+@struct.dataclass
+class Rollout:
+    """A greedy (eps = 0) evaluation rollout: its last state (final_*), the best state along the
+    way (best_*), coverage/overlap float32, poses int32[K, 3]."""
+
+    final_coverage: jax.Array
+    final_overlap: jax.Array
+    best_coverage: jax.Array
+    best_overlap: jax.Array
+    best_pose: jax.Array
+    start_pose: jax.Array
+
+
+def greedy_rollout(env: LidarEnv, q_fn, params: EnvParams, start: jax.Array, key: jax.Array, steps: int) -> Rollout:
+    """Roll the policy argmax q_fn(obs) (float32[K, 11]; random tie-break) for ``steps`` steps."""
+    first = env._state(start, params, 0)
+
+    def step(carry, step_key):
+        obs, state, best = carry
+        a = epsilon_greedy(step_key, q_fn(obs), 0.0)
+        obs2, state2, _, _, _, _ = env.step(step_key, state, a, params)
+        return (obs2, state2, keep_best(best, state2)), None
+
+    (_, last, best), _ = jax.lax.scan(step, (env.observe(first, params), first, first), jax.random.split(key, steps))
+    return Rollout(final_coverage=last.coverage, final_overlap=last.overlap, best_coverage=best.coverage,
+                   best_overlap=best.overlap, best_pose=best.pose, start_pose=start)
