@@ -20,6 +20,7 @@ from pathlib import Path
 
 import jax
 import numpy as np
+from tqdm import tqdm
 
 from experiments.common import cpu_name
 from jaxlidar import paper, plotting, protocol, report
@@ -39,8 +40,8 @@ def settings(quick: bool) -> dict:
                 greedy=greedy.LocalSearchConfig(), n_train_maps=5, n_test_maps=5)
 
 
-def run_method(method, tables, st):
-    common = dict(ks=st["ks"], n_seeds=st["n_seeds"], episode_len=st["episode_len"])
+def run_method(method, tables, st, on_k=None):
+    common = dict(ks=st["ks"], n_seeds=st["n_seeds"], episode_len=st["episode_len"], on_k=on_k)
     if method == "greedy":
         return protocol.run_greedy(tables, config=st["greedy"], **common)
     if method == "iql":
@@ -121,7 +122,8 @@ def main(argv=None) -> None:
                 walls[method] = saved["wall_s"]
                 continue
         t0 = time.perf_counter()
-        recs = run_method(method, tables, st)
+        with tqdm(total=len(st["ks"]), desc=method, unit="K", leave=False) as bar:
+            recs = run_method(method, tables, st, on_k=lambda k: bar.update(1))
         walls[method] = time.perf_counter() - t0
         atomic_write_text(path, json.dumps(dict(settings=desc, wall_s=walls[method], records=recs)))
         records += recs

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import jax
 import numpy as np
+from tqdm import tqdm
 
 from jaxlidar.agents import dqn, greedy, iql
 from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
@@ -113,7 +114,10 @@ def main(argv=None) -> None:
     out = Path(args.out)
     grids = {spec: resolve_map(spec) for spec in args.maps}
     done = read_done(out)
+    total = len(grids) * len(args.ks) * args.seeds
     print(f"{len(done)} runs already in {out}")
+    bar = tqdm(total=total, initial=sum(1 for key in done if key[0] in grids and key[1] in args.ks and key[2] < args.seeds),
+               desc=args.method, unit="run")
     for spec, grid in grids.items():
         for k in args.ks:
             todo = [s for s in range(args.seeds) if (spec, k, s) not in done]
@@ -133,7 +137,8 @@ def main(argv=None) -> None:
                     for j, s in enumerate(seeds)
                 ]
                 append(out, rows)
-                print(f"{spec} K={k}: seeds {seeds[0]}..{seeds[-1]} done ({wall:.1f} s)", flush=True)
+                bar.update(len(seeds))
+    bar.close()
     summary(read_done(out), args)
 
 

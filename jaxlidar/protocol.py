@@ -1,7 +1,8 @@
 """The paper's evaluation protocol as library functions: every method over maps x K x seeds.
 
 Each ``run_*`` returns a list of flat records (one per map, K and seed) that the experiment
-scripts print, tabulate and save. Seeds are reproducible: run s on map m uses
+scripts print, tabulate and save; ``on_k(k)``, if given, is called after each K (progress bars).
+Seeds are reproducible: run s on map m uses
 ``fold_in(fold_in(key(base_seed), m), s)``, so the same seed gives the same start poses to
 Greedy, IQL and DQN (all three draw the start from the first split of that key).
 """
@@ -67,12 +68,18 @@ def _timed(fn, *args):
     return out, dict(compile_s=t1 - t0, run_s=time.perf_counter() - t1)
 
 
+def _notify(on_k, k):
+    """Progress hook: ``on_k(k)`` after each K is done (e.g. a tqdm bar's update)."""
+    if on_k is not None:
+        on_k(k)
+
+
 def _paper_params(env: LidarEnv, tables, obstacles):
     """EnvParams of the fixed maps, stacked on a leading map axis (each with its own table)."""
     return _stack([env.make_params(tables[n][0], table=tables[n][1]) for n in obstacles])
 
 
-def run_greedy(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=greedy.LocalSearchConfig(), episode_len=800):
+def run_greedy(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=greedy.LocalSearchConfig(), episode_len=800, on_k=None):
     """Local-search greedy (Eq. 5-6) from each seed's start poses; tau from static greedy (Eq. 7)."""
     check_int(n_seeds, "n_seeds", 1)
     obstacles = sorted(tables)
@@ -83,10 +90,11 @@ def run_greedy(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=greedy.LocalS
         solve = jax.vmap(jax.vmap(greedy.make_solve(env, config), in_axes=(0, None)), in_axes=(0, 0))
         res, t = _timed(solve, keys, params)
         records += _records("greedy", obstacles, k, res, ["coverage", "overlap", "tau"], t, lists=["pose"])
+        _notify(on_k, k)
     return records
 
 
-def run_iql(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=iql.IQLConfig(), episode_len=800):
+def run_iql(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=iql.IQLConfig(), episode_len=800, on_k=None):
     """IQL trained and evaluated per map (E x M x T = n_episodes x episode_len env steps)."""
     check_int(n_seeds, "n_seeds", 1)
     obstacles = sorted(tables)
@@ -97,6 +105,7 @@ def run_iql(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=iql.IQLConfig(),
         res, t = _timed(iql.make_train_on_maps(env, config), keys, params)
         fields = ["train_best_coverage", "train_best_overlap", "final_coverage", "final_overlap", "best_coverage"]
         records += _records("iql", obstacles, k, res, fields, t, lists=["train_best_pose", "train_curve"])
+        _notify(on_k, k)
     return records
 
 
@@ -107,7 +116,7 @@ def dqn_env(k: int, episode_len: int = 800, obs_pool: int = 6) -> LidarEnv:
 DQN_FIELDS = ["train_best_coverage", "train_best_overlap", "final_coverage", "final_overlap", "best_coverage"]
 
 
-def run_dqn_map_specific(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQNConfig(), episode_len=800):
+def run_dqn_map_specific(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQNConfig(), episode_len=800, on_k=None):
     """DQN trained from scratch on each fixed map and evaluated on it."""
     obstacles = sorted(tables)
     records = []
@@ -117,6 +126,7 @@ def run_dqn_map_specific(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn
         train = jax.vmap(jax.vmap(dqn.make_train(env, config), in_axes=(0, None)), in_axes=(0, 0))
         res, t = _timed(lambda keys, maps: train(keys, maps).replace(params=None), run_keys(base_seed, len(obstacles), n_seeds), _stack(stacks))
         records += _records("dqn_map", obstacles, k, res, DQN_FIELDS, t, lists=["train_best_pose", "train_curve"])
+        _notify(on_k, k)
     return records
 
 
@@ -126,7 +136,7 @@ def zero_shot_maps(env: LidarEnv, n_obstacles: int, n_maps: int, seed: int, spec
 
 
 def run_dqn_zero_shot(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQNConfig(), episode_len=800,
-                      n_train_maps=5, n_test_maps=5):
+                      n_train_maps=5, n_test_maps=5, on_k=None):
     """DQN pre-trained on ``n_train_maps`` random maps (sides 5-12) per (#obstacles, K), frozen, and
     evaluated from each seed's start poses on the fixed map with that obstacle count and on
     ``n_test_maps`` random test maps (sides 6-18; map seeds disjoint from training)."""
@@ -153,6 +163,7 @@ def run_dqn_zero_shot(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQ
                     test_best_coverage_mean=float(np.mean(test_cov[m, s])), test_best_coverage_std=float(np.std(test_cov[m, s])),
                     pretrain_best_coverage=float(res.train_best_coverage[m, s]), **t,
                 ))
+        _notify(on_k, k)
     return records
 
 

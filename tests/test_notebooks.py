@@ -1,0 +1,25 @@
+"""Every notebook runs top to bottom (tiny budgets via JAXLIDAR_QUICK=1)."""
+
+from pathlib import Path
+
+import nbformat
+import pytest
+from nbclient import NotebookClient
+
+NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_notebook_runs(path, monkeypatch, tmp_path):
+    monkeypatch.setenv("JAXLIDAR_QUICK", "1")
+    monkeypatch.setenv("JAXLIDAR_RESULTS", str(tmp_path / "no-results"))  # 02 builds its own
+    monkeypatch.setenv("PYTHONPATH", str(path.parents[1]))
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    nb = nbformat.read(path, as_version=4)
+    NotebookClient(nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}}).execute()
+    errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []) if o.output_type == "error"]
+    assert not errors
+
+
+def test_there_are_three_notebooks():
+    assert [p.stem for p in NOTEBOOKS] == ["01_quickstart", "02_results", "03_extend"]
