@@ -179,7 +179,8 @@ class LidarEnv:
         masks = jax.vmap(lambda p: _visible_mask(params.grid, p, cfg.sensor))(pose)
         return pack_bits(masks.reshape(cfg.n_agents, -1))
 
-    def _state(self, pose, params, t):
+    def state_from_pose(self, pose: jax.Array, params: EnvParams, t=0) -> EnvState:
+        """The state of sensors at poses int32[K, 3] after t steps (coverage and overlap computed)."""
         masks = self.visible_masks(pose, params)
         c, o = rw.coverage_and_overlap(masks, params.n_free)
         return EnvState(pose=pose, coverage=c, overlap=o, t=jnp.asarray(t, jnp.int32))
@@ -206,7 +207,7 @@ class LidarEnv:
 
     def reset(self, key: jax.Array, params: EnvParams) -> tuple[Observation, EnvState]:
         pose = self.sample_start(key, params) if self.config.start == "random" else params.start
-        state = self._state(pose, params, 0)
+        state = self.state_from_pose(pose, params, 0)
         return self.observe(state, params), state
 
     def step(self, key: jax.Array, state: EnvState, actions: jax.Array, params: EnvParams):
@@ -235,7 +236,7 @@ class LidarEnv:
         d = (state.pose[:, 2] + jnp.asarray(_TURN)[a]) % cfg.sensor.n_dirs
         new_pose = jnp.concatenate([rc, d[:, None]], axis=-1).astype(jnp.int32)
 
-        new_state = self._state(new_pose, params, state.t + 1)
+        new_state = self.state_from_pose(new_pose, params, state.t + 1)
         xi, collided = rw.colliding_pairs(rc)
         r = rw.team_reward(
             new_state.coverage - state.coverage, new_state.overlap, valid_move, rotated, invalid, collided, rc, params.reward

@@ -20,7 +20,7 @@ SENSOR = SensorConfig(n_dirs=8, fov_deg=90.0)
 SHAPE = (7, 8)
 
 
-def make(k, use_table=True, obs_kind="pose", **reward_kw):
+def make(k, use_table=True, obs_kind="pose"):
     env = LidarEnv(EnvConfig(height=SHAPE[0], width=SHAPE[1], n_agents=k, sensor=SENSOR, episode_len=20,
                              use_table=use_table, obs_kind=obs_kind))
     return env

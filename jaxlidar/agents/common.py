@@ -49,7 +49,7 @@ class Rollout:
 
 def greedy_rollout(env: LidarEnv, q_fn, params: EnvParams, start: jax.Array, key: jax.Array, steps: int) -> Rollout:
     """Roll the policy argmax q_fn(obs) (float32[K, 11]; random tie-break) for ``steps`` steps."""
-    first = env._state(start, params, 0)
+    first = env.state_from_pose(start, params, 0)
 
     def step(carry, step_key):
         obs, state, best = carry

@@ -183,7 +183,7 @@ def make_train(env: LidarEnv, config: DQNConfig = DQNConfig()):
     def reset_env(key, maps, start):
         if config.train_start == "fixed":
             params = select_map(maps, 0)
-            state = env._state(start, params, 0)
+            state = env.state_from_pose(start, params, 0)
             return env.observe(state, params), state, jnp.int32(0)
         k_map, k_reset = jax.random.split(key)
         map_id = jax.random.randint(k_map, (), 0, maps.n_free.shape[0])

@@ -94,7 +94,7 @@ def make_train(env: LidarEnv, config: IQLConfig = IQLConfig()):
     def train(key: jax.Array, params: EnvParams) -> IQLResult:
         k_start, k_train, k_eval = jax.random.split(key, 3)
         start = env.sample_start(k_start, params)
-        first = env._state(start, params, 0)
+        first = env.state_from_pose(start, params, 0)
         obs0 = env.observe(first, params)
 
         def episode(carry, xs):

@@ -25,7 +25,7 @@ SMALL = DQNConfig(hidden=(32,), total_steps=8_000, n_envs=4, learning_starts=200
 def random_policy_coverage(env, params, keys, steps):
     def run(key):
         k_start, _, k_eval = jax.random.split(key, 3)
-        state = env._state(env.sample_start(k_start, params), params, 0)
+        state = env.state_from_pose(env.sample_start(k_start, params), params, 0)
 
         def step(state, k):
             a = jax.random.randint(k, (env.config.n_agents,), 0, N_ACTIONS)

@@ -119,7 +119,7 @@ def test_local_search_stops_at_tau_or_when_nothing_changes(rng):
     for i in range(8):
         assert int(res.sweeps[i]) < 50
         if float(res.coverage[i]) < float(res.tau[i]):  # not at tau: a further sweep must change nothing
-            state = env._state(res.pose[i], params, 0)
+            state = env.state_from_pose(res.pose[i], params, 0)
             np.testing.assert_array_equal(np.asarray(sweep(state).pose), np.asarray(res.pose[i]))
 
 
