@@ -106,7 +106,7 @@ def colliding_pairs(positions: jax.Array) -> tuple[jax.Array, jax.Array]:
     """(Xi, collided): number of sensor pairs sharing a cell (int32) and bool[K] 'shares a cell'."""
     same, _, upper = _pair_geometry(positions)
     xi = jnp.sum(same & upper).astype(jnp.int32)
-    return xi, jnp.any(same & (upper | upper.T), axis=1)
+    return xi, jnp.any(same & ~np.eye(positions.shape[0], dtype=bool), axis=1)
 
 
 def team_reward(

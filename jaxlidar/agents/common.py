@@ -3,6 +3,8 @@ the greedy evaluation rollout."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 from flax import struct
@@ -45,6 +47,10 @@ class Rollout:
     best_overlap: jax.Array
     best_pose: jax.Array
     start_pose: jax.Array
+
+    def fields(self) -> dict:
+        """The rollout's fields by name (to build a subclass result from it)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(Rollout)}
 
 
 def greedy_rollout(env: LidarEnv, q_fn, params: EnvParams, start: jax.Array, key: jax.Array, steps: int) -> Rollout:

@@ -130,17 +130,13 @@ def init_params(env: LidarEnv, config: DQNConfig, key: jax.Array):
     return jax.vmap(lambda k: net.init(k, dummy_img, dummy_vec))(jax.random.split(key, cfg.n_agents))
 
 
-def _fields(x) -> dict:
-    return {f.name: getattr(x, f.name) for f in dataclasses.fields(x)}
-
-
 def evaluate(env: LidarEnv, config: DQNConfig, net_params, params: EnvParams, start: jax.Array, key: jax.Array) -> DQNResult:
     """Greedy (eps = 0, random tie-break) rollout of the frozen networks from ``start``."""
     _check_env(env)
     net = QNetwork(config.hidden)
     steps = config.eval_steps or env.config.episode_len
     rollout = greedy_rollout(env, lambda obs: q_values(net, net_params, obs), params, start, key, steps)
-    return DQNResult(**_fields(rollout), params=net_params)
+    return DQNResult(**rollout.fields(), params=net_params)
 
 
 def make_train(env: LidarEnv, config: DQNConfig = DQNConfig()):
@@ -212,10 +208,10 @@ def make_train(env: LidarEnv, config: DQNConfig = DQNConfig()):
             def env_step(obs, state, map_id, k):
                 params = select_map(maps, map_id)
                 a = epsilon_greedy(k, q_values(net, carry["params"], obs), eps)
-                obs2, nxt, r, _, trunc, _ = env.step(k, state, a, params)
-                return a, obs2, nxt, r, trunc
+                obs2, nxt, r, _, _, _ = env.step(k, state, a, params)
+                return a, obs2, nxt, r
 
-            a, obs2, nxt, r, trunc = jax.vmap(env_step)(carry["obs"], carry["states"], carry["maps"], jax.random.split(k_act, n_envs))
+            a, obs2, nxt, r = jax.vmap(env_step)(carry["obs"], carry["states"], carry["maps"], jax.random.split(k_act, n_envs))
             batch = dict(obs=pack_obs(carry["obs"]), next_obs=pack_obs(obs2), action=a, reward=r)
             buffer = replay.add(carry["buffer"], batch)
 
@@ -228,7 +224,6 @@ def make_train(env: LidarEnv, config: DQNConfig = DQNConfig()):
             obs, states, map_ids = jax.lax.cond(
                 (it + 1) % cfg.episode_len == 0, reset_all, lambda _: (obs2, nxt, carry["maps"]), None
             )
-            del trunc  # == ((it + 1) % episode_len == 0) for every copy
 
             def learn_step(_):
                 sample = replay.sample(buffer, k_sample, config.batch_size)

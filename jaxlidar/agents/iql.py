@@ -124,15 +124,11 @@ def make_train(env: LidarEnv, config: IQLConfig = IQLConfig()):
     return train
 
 
-def _fields(x) -> dict:
-    return {f.name: getattr(x, f.name) for f in dataclasses.fields(x)}
-
-
 def evaluate(env: LidarEnv, q: jax.Array, params: EnvParams, start: jax.Array, key: jax.Array, steps: int) -> IQLResult:
     """Greedy (eps = 0) rollout of ``steps`` steps from ``start``: final and best coverage."""
     agents = jnp.arange(env.config.n_agents)
     rollout = greedy_rollout(env, lambda obs: q[agents, obs.state_index], params, start, key, steps)
-    return IQLResult(**_fields(rollout))
+    return IQLResult(**rollout.fields())
 
 
 def make_train_on_maps(env: LidarEnv, config: IQLConfig = IQLConfig()):
