@@ -28,16 +28,19 @@ from jaxlidar.agents import dqn, greedy, iql
 from jaxlidar.io import atomic_write_text
 from jaxlidar.visibility import pose_index, table_mask
 
-METHODS = ("greedy", "iql", "dqn_map", "dqn_zero_shot")
+METHODS = ("greedy", "iql", "dqn_map", "dqn_zero_shot", "optimum")
+LEARNERS = ("greedy", "iql", "dqn_map", "dqn_zero_shot")  # the paper's methods; "optimum" is issue 5's reference
 
 
 def settings(quick: bool) -> dict:
     if quick:
         return dict(n_seeds=2, ks=(1, 4), episode_len=40, iql=iql.IQLConfig(n_episodes=4),
                     dqn=dqn.DQNConfig(total_steps=640, n_envs=4, learning_starts=80, buffer_size=640, curve_points=4),
-                    greedy=greedy.LocalSearchConfig(max_sweeps=40), n_train_maps=2, n_test_maps=2)
+                    greedy=greedy.LocalSearchConfig(max_sweeps=40), n_train_maps=2, n_test_maps=2,
+                    optimum=dict(extend_top=0, time_limit=60.0, radius=1))
     return dict(n_seeds=5, ks=protocol.PAPER_KS, episode_len=800, iql=iql.IQLConfig(), dqn=dqn.DQNConfig(),
-                greedy=greedy.LocalSearchConfig(), n_train_maps=5, n_test_maps=5)
+                greedy=greedy.LocalSearchConfig(), n_train_maps=5, n_test_maps=5,
+                optimum=dict(extend_top=32, time_limit=300.0, radius=4))
 
 
 def run_method(method, tables, st, on_k=None):
@@ -48,6 +51,8 @@ def run_method(method, tables, st, on_k=None):
         return protocol.run_iql(tables, config=st["iql"], **common)
     if method == "dqn_map":
         return protocol.run_dqn_map_specific(tables, config=st["dqn"], **common)
+    if method == "optimum":
+        return protocol.run_optimum(tables, ks=st["ks"], on_k=on_k, **st["optimum"])
     return protocol.run_dqn_zero_shot(tables, config=st["dqn"], n_train_maps=st["n_train_maps"],
                                       n_test_maps=st["n_test_maps"], **common)
 
@@ -131,7 +136,7 @@ def main(argv=None) -> None:
 
     learners = [m for m in ("greedy", "iql", "dqn_map") if m in args.methods]
     outputs = {
-        "table1_by_obstacles": report.table_by_obstacles(records, [m for m in METHODS if m in args.methods]),
+        "table1_by_obstacles": report.table_by_obstacles(records, [m for m in LEARNERS if m in args.methods]),
         "table2_by_lidars": report.table_by_k(records, learners, paper.TABLE_II, st["ks"]),
         "table3_transfer": report.table_by_k(records, [m for m in ("iql", "dqn_map", "dqn_zero_shot") if m in args.methods], paper.TABLE_III, st["ks"]),
     }
@@ -151,8 +156,8 @@ def main(argv=None) -> None:
         f"- git revision: {rev}{' (with uncommitted changes)' if dirty else ''}",
         f"- jax {jax.__version__}, cpu: {cpu_name()}, devices: {jax.devices()}",
         f"- seeds: {st['n_seeds']} per (map, K); K: {list(st['ks'])}; episode length {st['episode_len']}",
-        f"- wall time this invocation: {wall:.1f} s; per method (when computed): "
-        + ", ".join(f"{m} {w:.1f} s" for m, w in walls.items()),
+        f"- wall time this invocation: {wall:.1f} s; per method (recorded when it was computed): "
+        + ", ".join(f"{m} {w:.1f} s" for m, w in walls.items()) + f"; methods together: {sum(walls.values()):.1f} s",
         "", "Which coverage each column reports: see the project README, 'Which coverage is reported'.", "",
     ]
     for name, (header, rows) in outputs.items():

@@ -5,10 +5,13 @@
 
 Maps: ``paper:N`` (N in 1, 2, 4), ``random-train:N_OBS:I`` / ``random-test:N_OBS:I`` (the I-th map of
 the paper's zero-shot distributions), ``file:PATH`` (.txt or .npy). Runs are batched under vmap in
-chunks of ``--chunk`` seeds. Every finished chunk is appended to the JSONL file, one line per run,
-and fsynced; a rerun (after an interruption, even ``kill -9``) skips the runs already there, drops a
+chunks of at most ``--chunk`` seeds, sharded over every JAX device (``jaxlidar.sharding``; several
+hosts after ``jax.distributed.initialize()``, see README "Scaling out"), and halved until XLA's
+compiled memory fits ``--memory-budget-mb`` per device. Every finished chunk is appended to the
+JSONL file (by process 0), one line per run, and fsynced; a rerun (after an interruption, even ``kill -9``) skips the runs already there, drops a
 torn last line, and ends with the same records as an uninterrupted run. Run (map, K, seed) always
-uses the same key, so the same seed gives the same numbers whatever the chunking.
+uses the same key, so the same seed gives the same numbers whatever the chunking and the device
+count (bit for bit for greedy and IQL, tested; DQN's matmuls may round differently per batch shape).
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ import jax
 import numpy as np
 from tqdm import tqdm
 
+from jaxlidar import sharding
 from jaxlidar.agents import dqn, greedy, iql
 from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
 from jaxlidar.maps import load_map, paper_map, paper_test_spec, paper_train_spec, random_map
@@ -80,17 +84,16 @@ def append(path: Path, records) -> None:
 
 
 def make_runner(method: str, k: int, shape, args):
+    """(env, run(one_key, params) -> result, metric fields) for one (map size, K)."""
     if method == "dqn_map":
         env = LidarEnv(EnvConfig(height=shape[0], width=shape[1], n_agents=k, episode_len=args.episode_len, obs_kind="rich", obs_pool=args.obs_pool))
-        cfg = dqn.DQNConfig(total_steps=args.steps)
-        train = jax.jit(jax.vmap(lambda key, maps: dqn.make_train(env, cfg)(key, maps).replace(params=None), in_axes=(0, None)))
-        return env, lambda keys, params: train(keys, stack_maps([params])[0]), ("train_best_coverage", "final_coverage", "best_coverage", "final_overlap")
+        train = dqn.make_train(env, dqn.DQNConfig(total_steps=args.steps))
+        return env, lambda key, params: train(key, stack_maps([params])[0]).replace(params=None), (
+            "train_best_coverage", "final_coverage", "best_coverage", "final_overlap")
     env = LidarEnv(EnvConfig(height=shape[0], width=shape[1], n_agents=k, episode_len=args.episode_len))
     if method == "iql":
-        fn = jax.jit(jax.vmap(iql.make_train(env, iql.IQLConfig(n_episodes=args.episodes)), in_axes=(0, None)))
-        return env, fn, ("train_best_coverage", "final_coverage", "best_coverage", "final_overlap")
-    fn = jax.jit(jax.vmap(greedy.make_solve(env, greedy.LocalSearchConfig(max_sweeps=args.episode_len)), in_axes=(0, None)))
-    return env, fn, ("coverage", "overlap", "tau")
+        return env, iql.make_train(env, iql.IQLConfig(n_episodes=args.episodes)), ("train_best_coverage", "final_coverage", "best_coverage", "final_overlap")
+    return env, greedy.make_solve(env, greedy.LocalSearchConfig(max_sweeps=args.episode_len)), ("coverage", "overlap", "tau")
 
 
 def main(argv=None) -> None:
@@ -99,7 +102,8 @@ def main(argv=None) -> None:
     ap.add_argument("--maps", nargs="+", default=["paper:1", "paper:2", "paper:4"])
     ap.add_argument("--ks", nargs="+", type=int, default=[1, 2, 3, 4, 5])
     ap.add_argument("--seeds", type=int, default=5, help="seeds 0 .. N-1 per (map, K)")
-    ap.add_argument("--chunk", type=int, default=25, help="seeds per vmapped batch")
+    ap.add_argument("--chunk", type=int, default=25, help="at most this many seeds per sharded, vmapped batch")
+    ap.add_argument("--memory-budget-mb", type=int, default=4096, help="XLA memory per device for one batch (chunks shrink to fit)")
     ap.add_argument("--base-seed", type=int, default=0)
     ap.add_argument("--episodes", type=int, default=50, help="IQL episodes")
     ap.add_argument("--episode-len", type=int, default=800)
@@ -109,37 +113,45 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     check_int(args.seeds, "seeds", 1)
     check_int(args.chunk, "chunk", 1)
+    check_int(args.memory_budget_mb, "memory_budget_mb", 1)
     for k in args.ks:
         check_int(k, "ks", 1, 5)
     out = Path(args.out)
     grids = {spec: resolve_map(spec) for spec in args.maps}
     done = read_done(out)
+    mesh = sharding.runs_mesh()
+    writer = jax.process_index() == 0
     total = len(grids) * len(args.ks) * args.seeds
-    print(f"{len(done)} runs already in {out}")
+    print(f"{len(done)} runs already in {out}; {mesh.size} device(s) over {jax.process_count()} process(es)")
     bar = tqdm(total=total, initial=sum(1 for key in done if key[0] in grids and key[1] in args.ks and key[2] < args.seeds),
-               desc=args.method, unit="run")
+               desc=args.method, unit="run", disable=not writer)
     for spec, grid in grids.items():
         for k in args.ks:
             todo = [s for s in range(args.seeds) if (spec, k, s) not in done]
             if not todo:
                 continue
-            env, fn, fields = make_runner(args.method, k, grid.shape, args)
-            params = env.make_params(grid)
-            for i in range(0, len(todo), args.chunk):
-                seeds = todo[i : i + args.chunk]
-                keys = jax.numpy.stack([run_key(args.base_seed, spec, k, s) for s in seeds])
+            env, run, fields = make_runner(args.method, k, grid.shape, args)
+            fn, plan = sharding.make_sharded(run, env.make_params(grid), mesh, len(todo), args.chunk, args.memory_budget_mb * 2**20)
+            tqdm.write(f"{spec} K={k}: {plan.chunk} runs per batch over {plan.n_devices} device(s), "
+                       f"{plan.bytes_per_device / 2**20:.1f} MiB per device (budget {plan.budget_bytes / 2**20:.0f} MiB)")
+            for i in range(0, len(todo), plan.chunk):
+                seeds = todo[i : i + plan.chunk]
+                raw = np.stack([np.asarray(jax.random.key_data(run_key(args.base_seed, spec, k, s))) for s in seeds])
+                raw = np.concatenate([raw, np.repeat(raw[-1:], plan.chunk - len(seeds), axis=0)])  # pad: copies, dropped
                 t0 = time.perf_counter()
-                res = jax.block_until_ready(fn(keys, params))
+                res = sharding.gather(jax.block_until_ready(fn(raw)))
                 wall = time.perf_counter() - t0
                 rows = [
                     dict(method=args.method, map=spec, K=k, seed=s, wall_s=wall / len(seeds),
                          **{f: float(np.asarray(getattr(res, f))[j]) for f in fields})
                     for j, s in enumerate(seeds)
                 ]
-                append(out, rows)
+                if writer:
+                    append(out, rows)
                 bar.update(len(seeds))
     bar.close()
-    summary(read_done(out), args)
+    if writer:
+        summary(read_done(out), args)
 
 
 def summary(done: dict, args) -> None:

@@ -261,12 +261,10 @@ class LidarEnv:
         h, w, p = cfg.height, cfg.width, cfg.obs_pool
         hp, wp = h // p, w // p
 
-        rows = jnp.asarray(np.kron(np.eye(hp), np.ones((1, p))) / p, jnp.float32)  # (hp, H)
-        cols = jnp.asarray(np.kron(np.eye(wp), np.ones((1, p))) / p, jnp.float32)  # (wp, W)
-
         def pool(cells):  # bool[..., H * W] -> float32[..., H/p, W/p]: fraction set per block
-            x = cells.reshape(cells.shape[:-1] + (h, w)).astype(jnp.float32)
-            return jnp.einsum("ah,...hw,bw->...ab", rows, x, cols)  # two small matmuls
+            # integer block sums (not pooling matmuls: those were 20x slower per env copy)
+            blocks = cells.reshape(cells.shape[:-1] + (hp, p, wp, p))
+            return jnp.sum(blocks, axis=(-3, -1), dtype=jnp.int32).astype(jnp.float32) * (1.0 / (p * p))
 
         masks = self.visible_masks(state.pose, params)  # (K, words)
         team = jax.lax.reduce(masks, jnp.uint32(0), jax.lax.bitwise_or, (0,))

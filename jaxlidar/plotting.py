@@ -16,8 +16,10 @@ from matplotlib.patches import Wedge  # noqa: E402
 
 from jaxlidar.reference import visibility as ref_vis  # noqa: E402
 
-METHOD_LABELS = {"greedy": "Greedy", "iql": "IQL", "dqn_map": "DQN (map-specific)", "dqn_zero_shot": "DQN (zero-shot)"}
-METHOD_COLORS = {"greedy": "tab:orange", "iql": "tab:blue", "dqn_map": "tab:green", "dqn_zero_shot": "tab:red"}
+METHOD_LABELS = {"greedy": "Greedy", "iql": "IQL", "dqn_map": "DQN (map-specific)", "dqn_zero_shot": "DQN (zero-shot)",
+                 "optimum": "Best known placement"}
+METHOD_COLORS = {"greedy": "tab:orange", "iql": "tab:blue", "dqn_map": "tab:green", "dqn_zero_shot": "tab:red",
+                 "optimum": "black"}
 
 
 def placement(grid, poses, masks, n_dirs=24, fov_deg=70.4, title=None, ax=None):

@@ -17,6 +17,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxlidar.agents import dqn, greedy, iql
+from jaxlidar.agents.cover_instance import reduce_instance
+from jaxlidar.agents.greedy_swap import lazy_greedy, swap_search
+from jaxlidar.agents.optimal import best_pairs, max_coverage
 from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
 from jaxlidar.maps import PAPER_OBSTACLE_COUNTS, paper_map, paper_test_spec, paper_train_spec, random_maps
 from jaxlidar.validation import check_int
@@ -130,9 +133,10 @@ def run_dqn_map_specific(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn
     return records
 
 
-def zero_shot_maps(env: LidarEnv, n_obstacles: int, n_maps: int, seed: int, spec_fn, sensor: SensorConfig):
+def zero_shot_maps(n_obstacles: int, n_maps: int, seed: int, spec_fn, sensor: SensorConfig) -> list:
+    """[(grid, table)] of ``n_maps`` random maps; K-independent, so built once for every K."""
     grids, _ = random_maps(jax.random.fold_in(jax.random.key(seed), n_obstacles), spec_fn(n_obstacles), n_maps)
-    return [env.make_params(np.asarray(g), table=_build_table(np.asarray(g), sensor)) for g in grids]
+    return [(np.asarray(g), _build_table(np.asarray(g), sensor)) for g in grids]
 
 
 def run_dqn_zero_shot(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQNConfig(), episode_len=800,
@@ -143,17 +147,22 @@ def run_dqn_zero_shot(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQ
     obstacles = sorted(tables)
     config = dataclasses.replace(config, train_start="random")
     sensor = SensorConfig()
+    train_maps = {n: zero_shot_maps(n, n_train_maps, TRAIN_MAP_SEED, paper_train_spec, sensor) for n in obstacles}
+    test_maps = {n: zero_shot_maps(n, n_test_maps, TEST_MAP_SEED, paper_test_spec, sensor) for n in obstacles}
     records = []
     for k in ks:
         env = dqn_env(k, episode_len)
-        train_stacks = [stack_maps(zero_shot_maps(env, n, n_train_maps, TRAIN_MAP_SEED, paper_train_spec, sensor))[0] for n in obstacles]
+
+        def params_of(maps):
+            return [env.make_params(g, table=t) for g, t in maps]
+
+        train_stacks = [stack_maps(params_of(train_maps[n]))[0] for n in obstacles]
         keys = run_keys(base_seed, len(obstacles), n_seeds)
-        train = jax.vmap(jax.vmap(dqn.make_train(env, config), in_axes=(0, None)), in_axes=(0, 0))
+        # no evaluation inside training: the frozen networks are evaluated below, on other maps
+        train = jax.vmap(jax.vmap(dqn.make_train(env, config, evaluate_after=False), in_axes=(0, None)), in_axes=(0, 0))
         res, t = _timed(train, keys, _stack(train_stacks))
-        fixed = _paper_params(env, tables, obstacles)
-        test = [zero_shot_maps(env, n, n_test_maps, TEST_MAP_SEED, paper_test_spec, sensor) for n in obstacles]
-        evaluate = _zero_shot_eval(env, config)
-        fixed_res, test_cov = evaluate(keys, res.params, fixed, _stack([_stack(t_) for t_ in test]))
+        eval_maps = _stack([_stack([env.make_params(tables[n][0], table=tables[n][1])] + params_of(test_maps[n])) for n in obstacles])
+        fixed_res, test_cov = _zero_shot_eval(env, config)(keys, res.params, eval_maps)
         for m, n in enumerate(obstacles):
             for s in range(n_seeds):
                 records.append(dict(
@@ -168,17 +177,56 @@ def run_dqn_zero_shot(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQ
 
 
 def _zero_shot_eval(env, config):
-    def one(key, net_params, fixed, tests):
+    """Frozen greedy rollouts, one vmap over [fixed map, test maps...]: the fixed map from the
+    seed's start poses (as every other method), each test map from its own random start."""
+    def one(key, net_params, maps):
         k_start, _, k_eval = jax.random.split(key, 3)
-        start = env.sample_start(k_start, fixed)
-        on_fixed = dqn.evaluate(env, config, net_params, fixed, start, k_eval)
+        test_keys = jax.random.split(jax.random.fold_in(key, 7), maps.n_free.shape[0] - 1)
+        start_keys = jnp.concatenate([k_start[None], test_keys])
+        eval_keys = jnp.concatenate([k_eval[None], test_keys])
 
-        def on_test(params, k):
-            return dqn.evaluate(env, config, net_params, params, env.sample_start(k, params), k).best_coverage
+        def on_map(params, k_s, k_e):
+            return dqn.evaluate(env, config, net_params, params, env.sample_start(k_s, params), k_e).replace(params=None)
 
-        n_test = tests.n_free.shape[0]
-        test_cov = jax.vmap(on_test)(tests, jax.random.split(jax.random.fold_in(key, 7), n_test))
-        return on_fixed.replace(params=None), test_cov
+        res = jax.vmap(on_map)(maps, start_keys, eval_keys)
+        return jax.tree.map(lambda x: x[0], res), res.best_coverage[1:]
 
-    seeds = jax.vmap(one, in_axes=(0, 0, None, None))
-    return jax.jit(jax.vmap(seeds, in_axes=(0, 0, 0, 0)))
+    seeds = jax.vmap(one, in_axes=(0, 0, None))
+    return jax.jit(jax.vmap(seeds, in_axes=(0, 0, 0)))
+
+
+def run_optimum(tables, ks=PAPER_KS, extend_top=32, time_limit=300.0, radius=4, skip=(), on_record=None, on_k=None):
+    """Best known placement, proven upper bound and gap per (map, K) (see :mod:`jaxlidar.agents.optimal`),
+    with lazy static greedy and greedy + 1-swap beside them. One record per (map, K) (``seed`` 0:
+    nothing here is random); ``skip`` holds (n_obstacles, K) pairs already done; ``on_record(rec)``
+    is called as each record is finished (so a caller can save it at once)."""
+    obstacles = sorted(tables)
+    instances, reduce_s = {}, {}
+    for n in obstacles:
+        t0 = time.perf_counter()
+        instances[n] = reduce_instance(np.asarray(tables[n][1]), np.asarray(tables[n][0]), 24, radius=radius)
+        reduce_s[n] = time.perf_counter() - t0
+    records, pairs = [], {}
+    for k in ks:
+        for n in obstacles:
+            if (n, k) in skip:
+                continue
+            grid, table = (np.asarray(x) for x in tables[n])
+            inst = instances[n]
+            if k >= 2 and n not in pairs and extend_top:  # K-independent: once per map
+                pairs[n] = best_pairs(table, inst)
+            t0 = time.perf_counter()
+            rows, greedy_cells, _ = lazy_greedy(table, k)
+            swapped = swap_search(table, rows)
+            heuristic_s = time.perf_counter() - t0
+            res = max_coverage(table, grid, k, inst, extend_top=extend_top, time_limit=time_limit, pairs=pairs.get(n))
+            rec = dict(method="optimum", n_obstacles=n, K=k, seed=0, coverage=res.coverage, overlap=res.overlap,
+                       upper_bound=res.upper_bound, gap=res.gap, proven_optimal=res.proven_optimal,
+                       greedy=greedy_cells / inst.n_free, greedy_swap=int(swapped.covered) / inst.n_free,
+                       solve_s=res.seconds, heuristic_s=heuristic_s, reduce_s=reduce_s[n], status=res.status,
+                       best_pose=res.pose.tolist(), reduction=inst.stats)
+            records.append(rec)
+            if on_record is not None:
+                on_record(rec)
+        _notify(on_k, k)
+    return records

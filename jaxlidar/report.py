@@ -9,15 +9,34 @@ import numpy as np
 
 from jaxlidar import paper
 
-HEADLINE = {"greedy": "coverage", "iql": "train_best_coverage", "dqn_map": "train_best_coverage", "dqn_zero_shot": "best_coverage"}
+HEADLINE = {"greedy": "coverage", "iql": "train_best_coverage", "dqn_map": "train_best_coverage", "dqn_zero_shot": "best_coverage",
+            "optimum": "coverage"}
 GREEDY_POLICY = {"iql": "final_coverage", "dqn_map": "final_coverage"}
-LABELS = {"greedy": "Greedy", "iql": "IQL", "dqn_map": "DQN(map-specific)", "dqn_zero_shot": "DQN(zero-shot)"}
+LABELS = {"greedy": "Greedy", "iql": "IQL", "dqn_map": "DQN(map-specific)", "dqn_zero_shot": "DQN(zero-shot)",
+          "optimum": "Best known"}
+# Columns the "optimum" records add (issue 5): field, label.
+OPTIMUM_COLUMNS = (("coverage", "Best known"), ("upper_bound", "Proven upper bound"), ("greedy_swap", "Greedy + 1-swap"))
 
 
 def stats(records, method, field=None, **where):
     """(mean %, std %) of ``field`` (default: the method's headline) over matching records."""
     field = field or HEADLINE[method]
     vals = [100 * r[field] for r in records if r["method"] == method and all(r[k] == v for k, v in where.items())]
+    if not vals:
+        return None
+    return float(np.mean(vals)), float(np.std(vals))
+
+
+def best_known(records) -> dict:
+    """{(n_obstacles, K): best known coverage} from the "optimum" records (empty if none)."""
+    return {(r["n_obstacles"], r["K"]): r["coverage"] for r in records if r["method"] == "optimum"}
+
+
+def fraction_of_best(records, method, best, field=None, **where):
+    """(mean %, std %) of the method's coverage as a percentage of the best known on each run's (map, K)."""
+    field = field or HEADLINE[method]
+    vals = [100 * r[field] / best[(r["n_obstacles"], r["K"])] for r in records
+            if r["method"] == method and all(r[k] == v for k, v in where.items()) and (r["n_obstacles"], r["K"]) in best]
     if not vals:
         return None
     return float(np.mean(vals)), float(np.std(vals))
@@ -39,15 +58,22 @@ def _columns(methods):
 
 def table_by_k(records, methods, paper_table, ks=(1, 2, 3, 4, 5)):
     """Tables II / III: rows K and 'Average'; per method our headline, our greedy-policy number, the paper's."""
+    best = best_known(records)
     header = ["LiDARs"] + [c[2] for c in _columns(methods)]
+    if best:  # the optimum columns, then each method as a percentage of the best known
+        header += [label for _, label in OPTIMUM_COLUMNS] + [f"{LABELS[m]} % of best known" for m in methods]
     rows = []
     for k in list(ks) + ["Average"]:
+        where = {} if k == "Average" else {"K": k}
         row = [str(k)]
         for m, field, label in _columns(methods):
             if field is None:
                 row.append(fmt(paper_table.get(m, {}).get(k if k != "Average" else "average")))
             else:
-                row.append(fmt(stats(records, m, field) if k == "Average" else stats(records, m, field, K=k)))
+                row.append(fmt(stats(records, m, field, **where)))
+        if best:
+            row += [fmt(stats(records, "optimum", field, **where)) for field, _ in OPTIMUM_COLUMNS]
+            row += [fmt(fraction_of_best(records, m, best, **where)) for m in methods]
         rows.append(row)
     return header, rows
 
@@ -64,6 +90,14 @@ def table_by_obstacles(records, methods, obstacles=(1, 2, 4)):
             rows.append([label] + [fmt(stats(records, m, field, n_obstacles=n)) for n in obstacles] + [fmt(stats(records, m, field))])
         ref = paper.TABLE_I.get(m, {})
         rows.append([f"{LABELS[m]} paper"] + [fmt(ref.get(n)) for n in obstacles] + [fmt(ref.get("overall"))])
+    best = best_known(records)
+    if best:
+        for field, label in OPTIMUM_COLUMNS:
+            rows.append([label] + [fmt(stats(records, "optimum", field, n_obstacles=n)) for n in obstacles]
+                        + [fmt(stats(records, "optimum", field))])
+        for m in methods:
+            rows.append([f"{LABELS[m]} ours, % of best known"] + [fmt(fraction_of_best(records, m, best, n_obstacles=n)) for n in obstacles]
+                        + [fmt(fraction_of_best(records, m, best))])
     return header, rows
 
 

@@ -16,6 +16,7 @@ import numpy as np
 from flax import struct
 
 from jaxlidar.bits import popcount
+from jaxlidar.fp import rounded
 from jaxlidar.validation import check_real
 
 BAND_EPS = 1e-6  # the paper's epsilon in Eq. 10
@@ -68,7 +69,7 @@ def coverage_counts(masks: jax.Array) -> tuple[jax.Array, jax.Array]:
 def coverage_and_overlap(masks: jax.Array, n_free: jax.Array) -> tuple[jax.Array, jax.Array]:
     """(C, O) of Eq. 4: covered / |F| and multiply-covered / covered (0 when nothing is covered)."""
     covered, multi = coverage_counts(masks)
-    c = covered.astype(jnp.float32) * (1.0 / jnp.asarray(n_free, jnp.float32))
+    c = rounded(covered.astype(jnp.float32) * (1.0 / jnp.asarray(n_free, jnp.float32)))
     o = jnp.where(covered > 0, multi.astype(jnp.float32) / jnp.maximum(covered, 1).astype(jnp.float32), 0.0)
     return c, o
 
@@ -78,7 +79,7 @@ def band_reward(r_ov: jax.Array, p: RewardParams) -> jax.Array:
     lo, hi = p.band_low, p.band_high
     mid = 0.5 * (lo + hi)
     under = -p.band_under * (lo - r_ov) * (1.0 / jnp.maximum(lo, BAND_EPS))
-    inside = p.band_in * (1.0 - 2.0 * jnp.abs(r_ov - mid) * (1.0 / jnp.maximum(hi - lo, BAND_EPS)))
+    inside = p.band_in * (1.0 - rounded(2.0 * jnp.abs(r_ov - mid) * (1.0 / jnp.maximum(hi - lo, BAND_EPS))))
     over = -p.band_over * (r_ov - hi) * (1.0 / jnp.maximum(1.0 - hi, BAND_EPS))
     return jnp.where(r_ov < lo, under, jnp.where(r_ov > hi, over, inside)).astype(jnp.float32)
 
@@ -130,7 +131,8 @@ def team_reward(
         + p.w_invalid * invalid.astype(jnp.float32)
         + p.w_collide * collided.astype(jnp.float32)
     )
-    r = delta_coverage - jnp.mean(per_agent)
+    # rounded(): no FMA contraction, so a run's reward does not depend on its batch (see jaxlidar.fp)
+    r = delta_coverage - rounded(jnp.mean(per_agent))
     if k >= 2:
-        r = r + band_reward(overlap, p) - p.w_prox * proximity_penalty(positions, p.d_min)
+        r = r + rounded(band_reward(overlap, p)) - rounded(p.w_prox * proximity_penalty(positions, p.d_min))
     return r.astype(jnp.float32)

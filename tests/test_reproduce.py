@@ -18,10 +18,14 @@ def test_quick_reproduction_writes_everything_and_resumes(tmp_path, capsys):
     assert "git revision" in readme and "jax" in readme
     table2 = (out / "table2_by_lidars.md").read_text()
     assert "89.5 ± 11.0" in table2  # the paper's IQL average, beside ours
+    assert "Best known" in table2 and "IQL % of best known" in table2 and "Greedy + 1-swap" in table2
+    opt = json.loads((out / "records" / "optimum.json").read_text())["records"]
+    assert {(r["n_obstacles"], r["K"]) for r in opt} == {(n, k) for n in (1, 2, 4) for k in (1, 4)}
+    assert all(r["greedy"] <= r["greedy_swap"] <= r["coverage"] <= r["upper_bound"] for r in opt)
     saved = json.loads((out / "records" / "iql.json").read_text())
     assert len(saved["records"]) == 3 * 2 * 2  # maps x K x seeds
     capsys.readouterr()
     reproduce.main(["--quick", "--out", str(out)])  # a rerun resumes: nothing recomputed
     printed = capsys.readouterr().out
-    assert printed.count("done earlier") == 4
+    assert printed.count("done earlier") == 5
     assert (out / "table2_by_lidars.md").read_text() == table2

@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from experiments import sweep
 from jaxlidar.maps import save_map
@@ -51,3 +52,33 @@ def test_kill_and_resume_gives_the_uninterrupted_result(tmp_path):
         f.write('{"method": "iql", "map": "torn')  # a line cut off mid-write
     sweep.main(args(map_file, out, chunk=4))  # different chunking on purpose
     assert records(out) == clean
+
+
+def test_results_do_not_depend_on_the_device_count(tmp_path):
+    grid = np.zeros((10, 10), bool)
+    grid[2:4, 5:8] = True
+    map_file = tmp_path / "room.txt"
+    save_map(map_file, grid)
+    outs = {}
+    for n_dev in (1, 4):
+        out = tmp_path / f"dev{n_dev}.jsonl"
+        env = dict(os.environ, XLA_FLAGS=f"--xla_force_host_platform_device_count={n_dev}", JAX_PLATFORMS="cpu")
+        proc = subprocess.run([sys.executable, "-m", "experiments.sweep", *args(map_file, out, chunk=3)], cwd=ROOT, env=env,
+                              capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        assert f"over {n_dev} device(s)" in proc.stdout + proc.stderr
+        outs[n_dev] = records(out)
+    assert len(outs[1]) == 12 and outs[1] == outs[4]
+
+
+def test_memory_budget_shrinks_the_chunk_or_fails_clearly(tmp_path, capsys):
+    map_file = tmp_path / "hall.txt"
+    save_map(map_file, np.zeros((30, 30), bool))  # IQL tables: 2 x 21,600 states x 11 x 4 B = 1.9 MB per run
+    sweep.main(args(map_file, tmp_path / "fits.jsonl", chunk=6) + ["--ks", "2", "--memory-budget-mb", "8"])
+    captured = capsys.readouterr()
+    printed = captured.out + captured.err
+    chunk = int(printed.split("K=2: ")[1].split(" runs per batch")[0])
+    assert 1 <= chunk < 6
+    assert len(records(tmp_path / "fits.jsonl")) == 6
+    with pytest.raises(ValueError, match="memory budget 1 MiB per device is too small"):
+        sweep.main(args(map_file, tmp_path / "tiny.jsonl", chunk=6) + ["--ks", "2", "--memory-budget-mb", "1"])

@@ -38,12 +38,12 @@ class DQNConfig:
     hidden: tuple[int, ...] = (64, 64)
     lr: float = 1e-3
     gamma: float = 0.95
-    batch_size: int = 64
+    batch_size: int = 32
     buffer_size: int = 20_000
-    n_envs: int = 8
+    n_envs: int = 32
     total_steps: int = 40_000
     learning_starts: int = 1_000
-    train_every: int = 2  # iterations (of n_envs env steps) per gradient update
+    train_every: int = 1  # iterations (of n_envs env steps) per gradient update
     target_every: int = 100  # gradient updates per hard target update
     eps_start: float = 1.0
     eps_end: float = 0.05
@@ -139,9 +139,11 @@ def evaluate(env: LidarEnv, config: DQNConfig, net_params, params: EnvParams, st
     return DQNResult(**rollout.fields(), params=net_params)
 
 
-def make_train(env: LidarEnv, config: DQNConfig = DQNConfig()):
+def make_train(env: LidarEnv, config: DQNConfig = DQNConfig(), evaluate_after: bool = True):
     """Returns pure ``train(key, maps) -> DQNResult``; ``maps`` is a :func:`stack_maps` stack
-    (one map for the map-specific setting). Evaluation runs on map 0 from the run's start poses."""
+    (one map for the map-specific setting). Evaluation runs on map 0 from the run's start poses;
+    ``evaluate_after=False`` skips it (the rollout fields are then None), for callers that
+    evaluate the frozen networks elsewhere (zero-shot)."""
     _check_env(env)
     cfg = env.config
     net = QNetwork(config.hidden)
@@ -247,7 +249,11 @@ def make_train(env: LidarEnv, config: DQNConfig = DQNConfig()):
         carry, (cov, loss) = jax.lax.scan(iteration, carry, xs)
         curve = cov[: chunk * config.curve_points].reshape(config.curve_points, chunk).mean(axis=1)
         loss_curve = jnp.nanmean(loss[: chunk * config.curve_points].reshape(config.curve_points, chunk), axis=1)
-        result = evaluate(env, config, carry["params"], select_map(maps, 0), start, k_eval)
+        if evaluate_after:
+            result = evaluate(env, config, carry["params"], select_map(maps, 0), start, k_eval)
+        else:
+            result = DQNResult(final_coverage=None, final_overlap=None, best_coverage=None, best_overlap=None,
+                               best_pose=None, start_pose=start, params=carry["params"])
         best = carry["best"]
         return result.replace(
             train_curve=curve, loss_curve=loss_curve, train_best_coverage=best.coverage,

@@ -18,6 +18,7 @@ from flax import struct
 from jaxlidar import reward as rw
 from jaxlidar.bits import popcount
 from jaxlidar.env import N_ACTIONS, ROTATE_NEG, ROTATE_POS, STAY, EnvParams, LidarEnv
+from jaxlidar.fp import rounded
 from jaxlidar.validation import check_int
 
 # Actions in the order ties are broken: staying wins a tie, so a converged sweep changes nothing.
@@ -75,10 +76,10 @@ def one_step_scores(env: LidarEnv, state, agent: int, params: EnvParams) -> tupl
             - p.w_move * moved
             - p.w_rot * rotated
             - p.w_invalid * invalid
-            - p.w_collide * info["n_colliding_pairs"]
+            - rounded(p.w_collide * info["n_colliding_pairs"])  # no FMA: see jaxlidar.fp
         )
         if k >= 2:
-            j = j + rw.band_reward(nxt.overlap, p)
+            j = j + rounded(rw.band_reward(nxt.overlap, p))
         return j.astype(jnp.float32), nxt
 
     return jax.vmap(score)(jnp.arange(N_ACTIONS, dtype=jnp.int32))

@@ -26,6 +26,7 @@ from flax import struct
 
 from jaxlidar.agents.common import Rollout, epsilon_greedy, greedy_rollout, keep_best
 from jaxlidar.env import N_ACTIONS, EnvParams, LidarEnv
+from jaxlidar.fp import rounded
 from jaxlidar.validation import check_int, check_real
 
 
@@ -78,8 +79,8 @@ def td_update(q, s, a, r, s2, alpha, gamma):
     """Eq. 3 for every agent i at once: Q_i(s_i, a_i) <- (1 - alpha) Q_i(s_i, a_i)
     + alpha (r + gamma max_a' Q_i(s2_i, a')). q float32[K, S, 11]; s, a, s2 int32[K]; r float32."""
     agents = jnp.arange(q.shape[0])
-    target = r + gamma * jnp.max(q[agents, s2], axis=-1)
-    return q.at[agents, s, a].set((1.0 - alpha) * q[agents, s, a] + alpha * target)
+    target = r + rounded(gamma * jnp.max(q[agents, s2], axis=-1))
+    return q.at[agents, s, a].set(rounded((1.0 - alpha) * q[agents, s, a]) + rounded(alpha * target))
 
 
 def make_train(env: LidarEnv, config: IQLConfig = IQLConfig()):

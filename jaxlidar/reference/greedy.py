@@ -76,3 +76,28 @@ def local_search(grid, visible, start, n_dirs: int, w: dict, tau: float, max_swe
         if poses == before:
             return poses, sweep + 1
     return poses, max_sweeps
+
+
+def swap_search(table: np.ndarray, rows: list[int], max_swaps: int = 1_000):
+    """1-swap local search over bool visible sets table bool[P, n_cells]: each round tries every
+    (slot, pose) pair and applies the one with the most covered cells (lowest slot, then lowest
+    pose on ties) if it strictly beats the current cover. Returns (rows, covered cells, swaps)."""
+    rows = list(rows)
+
+    def covered(rs):
+        return int(np.logical_or.reduce(table[rs], axis=0).sum())
+
+    current, swaps = covered(rows), 0
+    while swaps < max_swaps:
+        best = (current, None, None)
+        for slot in range(len(rows)):
+            for pose in range(len(table)):
+                trial = rows[:slot] + [pose] + rows[slot + 1 :]
+                c = covered(trial)
+                if c > best[0]:
+                    best = (c, slot, pose)
+        if best[1] is None:
+            break
+        current, rows[best[1]] = best[0], best[2]
+        swaps += 1
+    return rows, current, swaps

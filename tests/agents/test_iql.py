@@ -99,3 +99,27 @@ def test_bad_config():
         IQLConfig(eps_start=0.1, eps_end=0.2)
     with pytest.raises(ValueError, match="n_episodes"):
         IQLConfig(n_episodes=0)
+
+
+def test_td_update_and_training_do_not_depend_on_the_batch():
+    """Regression: XLA fused a product and its add into an FMA in the unbatched program only, so a
+    run's Q-table (then its ties, then its result) changed when it was vmapped with others."""
+    q = jax.random.normal(jax.random.key(3), (16, 1, 2400, 11))
+    s = jax.random.randint(jax.random.key(4), (16, 1), 0, 2400)
+    a = jax.random.randint(jax.random.key(5), (16, 1), 0, 11)
+    r = jax.random.normal(jax.random.key(6), (16,))
+    batched = jax.jit(jax.vmap(lambda q, s, a, r: td_update(q, s, a, r, s, 0.1, 0.95)))(q, s, a, r)
+    single = jax.jit(lambda q, s, a, r: td_update(q, s, a, r, s, 0.1, 0.95))
+    for i in range(16):
+        np.testing.assert_array_equal(np.asarray(single(q[i], s[i], a[i], r[i])), np.asarray(batched[i]))
+    grid = np.zeros((10, 10), bool)
+    grid[2:4, 5:8] = True
+    env = LidarEnv(EnvConfig(height=10, width=10, n_agents=1, episode_len=10))
+    params = env.make_params(grid)
+    train = make_train(env, IQLConfig(n_episodes=2))
+    keys = jax.random.split(jax.random.key(0), 4)
+    res = jax.jit(jax.vmap(train, in_axes=(0, None)))(keys, params)
+    for i in range(4):
+        one = jax.jit(train)(keys[i], params)
+        assert float(res.final_coverage[i]) == float(one.final_coverage)
+        np.testing.assert_array_equal(np.asarray(res.train_curve[i]), np.asarray(one.train_curve))

@@ -1,0 +1,70 @@
+"""Best known coverage, a proven upper bound and the gap for every paper map and K (issue 5).
+
+    python -m experiments.optimum [--maps 1 2 4] [--ks 1 2 3 4 5] [--out results]
+
+Per map: the visibility table and its exact reduction (duplicates, dominated poses, merged cells);
+per (map, K): lazy static greedy, greedy + 1-swap, and :func:`jaxlidar.agents.optimal.max_coverage`
+(exact for K <= 2; for K >= 3 the best of several swap searches against a proven bound).
+Prints one row per (map, K) and rewrites ``<out>/optimum.json`` atomically after each row;
+a rerun with the same settings skips rows already there. ``make reproduce`` computes the same
+records into its Tables I-II (``<out>/records/optimum.json``).
+"""
+
+from __future__ import annotations
+
+import experiments.xla_flags  # noqa: F401  (must precede jax)
+
+import argparse
+import json
+from pathlib import Path
+
+from experiments.common import print_header
+from jaxlidar import protocol
+from jaxlidar.io import atomic_write_text
+from jaxlidar.maps import PAPER_OBSTACLE_COUNTS
+
+
+def print_row(r) -> None:
+    s = r["reduction"]
+    print(f"{r['n_obstacles']} obstacle(s), K={r['K']}: greedy {100 * r['greedy']:6.2f}  greedy+swap {100 * r['greedy_swap']:6.2f}  "
+          f"best {100 * r['coverage']:6.2f}  bound {100 * r['upper_bound']:6.2f}  gap {100 * r['gap']:5.2f}%  "
+          f"{'optimal' if r['proven_optimal'] else 'bounded'}  solve {r['solve_s']:5.1f} s  "
+          f"(reduction {s['seeing']} -> {s['kept']} poses, {s['groups']} cell groups, {r['reduce_s']:.1f} s)", flush=True)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--maps", nargs="+", type=int, default=list(PAPER_OBSTACLE_COUNTS), choices=list(PAPER_OBSTACLE_COUNTS))
+    ap.add_argument("--ks", nargs="+", type=int, default=list(protocol.PAPER_KS))
+    ap.add_argument("--extend-top", type=int, default=32, help="best pairs extended to K poses (K >= 3)")
+    ap.add_argument("--time-limit", type=float, default=300.0, help="HiGHS seconds per (map, K), small instances only")
+    ap.add_argument("--radius", type=int, default=4, help="dominance search radius in cells")
+    ap.add_argument("--out", type=Path, default=Path("results"))
+    args = ap.parse_args()
+    if any(k < 1 for k in args.ks):
+        ap.error("--ks must be >= 1")
+    if args.time_limit <= 0 or args.extend_top < 1 or args.radius < 0:
+        ap.error("--time-limit must be > 0, --extend-top >= 1, --radius >= 0")
+    print_header("certified max coverage on the paper maps")
+    path = args.out / "optimum.json"
+    settings = dict(extend_top=args.extend_top, time_limit=args.time_limit, radius=args.radius)
+    records = []
+    if path.exists():
+        saved = json.loads(path.read_text())
+        if saved.get("settings") == settings:
+            records = saved["records"]
+    for r in records:
+        print_row(r)
+
+    def save(rec):
+        records.append(rec)
+        atomic_write_text(path, json.dumps(dict(settings=settings, wall_s=None, records=records)))
+        print_row(rec)
+
+    tables = {n: t for n, t in protocol.paper_tables().items() if n in args.maps}
+    protocol.run_optimum(tables, ks=args.ks, skip={(r["n_obstacles"], r["K"]) for r in records}, on_record=save, **settings)
+    print(f"records: {path}")
+
+
+if __name__ == "__main__":
+    main()

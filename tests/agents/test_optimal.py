@@ -1,0 +1,107 @@
+"""Certified max coverage: reductions keep the optimum, the MILP equals brute force, bounds hold."""
+
+
+import numpy as np
+import pytest
+
+from jaxlidar.agents.cover_instance import reduce_instance, strictly_dominated
+from jaxlidar.agents.greedy_swap import lazy_greedy
+from jaxlidar.agents.optimal import max_coverage, pose_of
+from jaxlidar.bits import np_unpack_bits
+from jaxlidar.env import EnvConfig, LidarEnv
+from jaxlidar.visibility import SensorConfig
+from tests.conftest import random_grid
+
+SENSOR = SensorConfig(n_dirs=8, fov_deg=90.0)
+
+
+def small_map(rng, shape=(6, 6), density=0.2):
+    grid = random_grid(rng, shape, density)
+    env = LidarEnv(EnvConfig(height=shape[0], width=shape[1], sensor=SENSOR))
+    return grid, np.asarray(env.make_params(grid).table)
+
+
+def as_u64(table):  # <= 64 cells: one integer bitmask per pose
+    t = table.astype(np.uint64)
+    return t[:, 0] | (t[:, 1] << np.uint64(32)) if t.shape[1] > 1 else t[:, 0]
+
+
+def brute_force(table, k):
+    """The best covered-cell count over all K-subsets of poses (repeats allowed: they add nothing)."""
+    v = np.unique(as_u64(table))
+    if k == 1:
+        return int(np.bitwise_count(v).max())
+    if k == 2:
+        return int(np.bitwise_count(v[:, None] | v[None, :]).max())
+    return max(int(np.bitwise_count(v[i] | v[:, None] | v[None, :]).max()) for i in range(len(v)))
+
+
+def test_dominated_poses_are_strict_subsets_of_a_kept_pose(rng):
+    grid, table = small_map(rng)
+    inst = reduce_instance(table, grid, SENSOR.n_dirs, radius=2)
+    bools = np_unpack_bits(table, grid.size)
+    kept = bools[inst.poses]
+    for p in np.flatnonzero(bools.any(axis=1)):
+        assert (kept >= bools[p]).all(axis=1).any(), f"pose {p} has no kept superset"
+    dom = strictly_dominated(table, grid.shape, SENSOR.n_dirs, radius=2)
+    for p in np.flatnonzero(dom):
+        sup = (bools >= bools[p]).all(axis=1) & (bools.sum(axis=1) > bools[p].sum())
+        assert sup.any()
+    assert inst.weights.sum() == inst.n_free == (~grid).sum()
+    assert len(inst.poses) < bools.any(axis=1).sum()
+
+
+def test_groups_are_cells_with_the_same_kept_poses(rng):
+    grid, table = small_map(rng)
+    inst = reduce_instance(table, grid, SENSOR.n_dirs)
+    cols = np_unpack_bits(table[inst.poses], grid.size)[:, ~grid.reshape(-1)].T  # (cells, P)
+    inc = inst.incidence.toarray()
+    for g in range(inc.shape[0]):
+        assert (cols == inc[g]).all(axis=1).sum() == inst.weights[g]
+
+
+@pytest.mark.parametrize("k", [1, 2, 3])
+def test_optimum_equals_brute_force_and_bounds_hold(rng, k):
+    for _ in range(3):
+        grid, table = small_map(rng)
+        inst = reduce_instance(table, grid, SENSOR.n_dirs)
+        res = max_coverage(table, grid, k, inst, n_dirs=SENSOR.n_dirs, time_limit=60.0)
+        n_free = int((~grid).sum())
+        best = brute_force(table, k)
+        assert round(res.coverage * n_free) == best
+        assert res.upper_bound * n_free >= best - 1e-9
+        assert res.proven_optimal and res.gap == 0.0
+        _, greedy_cells, _ = lazy_greedy(table, k)
+        assert res.coverage * n_free >= greedy_cells
+        # the returned poses really cover that much
+        rows = [(r * grid.shape[1] + c) * SENSOR.n_dirs + d for r, c, d in res.pose]
+        assert np.logical_or.reduce(np_unpack_bits(table[rows], grid.size), axis=0).sum() == best
+
+
+def test_pose_of_inverts_pose_index():
+    idx = np.arange(6 * 7 * 8)
+    rcd = pose_of(idx, 7, 8)
+    assert ((rcd[:, 0] * 7 + rcd[:, 1]) * 8 + rcd[:, 2] == idx).all()
+
+
+def test_bad_inputs(rng):
+    grid, table = small_map(rng)
+    inst = reduce_instance(table, grid, SENSOR.n_dirs)
+    with pytest.raises(ValueError, match="k must be"):
+        max_coverage(table, grid, 0, inst, n_dirs=8)
+    with pytest.raises(ValueError, match="time_limit"):
+        max_coverage(table, grid, 2, inst, n_dirs=8, time_limit=0.0)
+    with pytest.raises(ValueError, match="table must have shape"):
+        reduce_instance(table[:-1], grid, SENSOR.n_dirs)
+    with pytest.raises(ValueError, match="radius"):
+        reduce_instance(table, grid, SENSOR.n_dirs, radius=-1)
+
+
+def test_heuristic_path_without_milp_is_bounded_and_beats_greedy(rng):
+    grid, table = small_map(rng)
+    inst = reduce_instance(table, grid, SENSOR.n_dirs)
+    n_free = int((~grid).sum())
+    res = max_coverage(table, grid, 3, inst, n_dirs=SENSOR.n_dirs, milp_max_nonzeros=0, extend_top=4)
+    assert res.upper_bound == 1.0 and "trivial bound" in res.status
+    assert lazy_greedy(table, 3)[1] <= round(res.coverage * n_free) <= brute_force(table, 3)
+    assert res.gap == pytest.approx(1.0 - res.coverage)
