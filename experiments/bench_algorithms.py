@@ -9,7 +9,7 @@ DQN (map-specific + zero-shot pre-training) <= 6 min on a 2-core CPU, including 
 
 from __future__ import annotations
 
-import experiments.xla_flags  # noqa: F401  (must precede jax)
+import experiments.cpu_devices  # noqa: F401  (must precede jax: one XLA device per core)
 
 import argparse
 import time

@@ -9,7 +9,7 @@ a rerun with the same settings skips methods already done, so an interrupted run
 
 from __future__ import annotations
 
-import experiments.xla_flags  # noqa: F401  (must precede jax)
+import experiments.cpu_devices  # noqa: F401  (must precede jax: one XLA device per core)
 
 import argparse
 import dataclasses

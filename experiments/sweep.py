@@ -16,7 +16,7 @@ count (bit for bit for greedy and IQL, tested; DQN's matmuls may round different
 
 from __future__ import annotations
 
-import experiments.xla_flags  # noqa: F401  (must precede jax)
+import experiments.cpu_devices  # noqa: F401  (must precede jax: one XLA device per core)
 
 import argparse
 import json

@@ -16,6 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxlidar import sharding
 from jaxlidar.agents import dqn, greedy, iql
 from jaxlidar.agents.cover_instance import reduce_instance
 from jaxlidar.agents.greedy_swap import lazy_greedy, swap_search
@@ -63,11 +64,24 @@ def _records(method, obstacles, k, result, fields, extra=None, lists=()):
     return out
 
 
-def _timed(fn, *args):
+def _timed(fn, keys, *args):
+    """Compile and run ``fn(keys[m, s], *args)``, timed apart. With several devices the seed axis
+    is sharded over all of them (padded with copies of the last seed, dropped after), the other
+    arguments replicated: on a 2-core CPU split into 2 XLA devices this runs 2-3x faster than one
+    device, whose loop bodies run on one core. A run's numbers do not depend on it (Greedy, IQL)."""
+    n_dev, n_seeds = jax.device_count(), keys.shape[1]
+    if n_dev > 1:
+        mesh = sharding.runs_mesh()
+        pad = sharding.padded_size(n_seeds, n_dev) - n_seeds
+        keys = jnp.concatenate([keys, jnp.repeat(keys[:, -1:], pad, axis=1)], axis=1)
+        keys = jax.device_put(keys, sharding.NamedSharding(mesh, sharding.PartitionSpec(None, sharding.AXIS)))
+        args = jax.device_put(args, sharding.NamedSharding(mesh, sharding.PartitionSpec()))
     t0 = time.perf_counter()
-    compiled = jax.jit(fn).lower(*args).compile()
+    compiled = jax.jit(fn).lower(keys, *args).compile()
     t1 = time.perf_counter()
-    out = jax.block_until_ready(compiled(*args))
+    out = jax.block_until_ready(compiled(keys, *args))
+    if n_dev > 1:
+        out = jax.tree.map(lambda x: x[:, :n_seeds], out)
     return out, dict(compile_s=t1 - t0, run_s=time.perf_counter() - t1)
 
 
