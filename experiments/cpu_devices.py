@@ -1,9 +1,11 @@
 """Import first (before jax) in scripts that run many independent runs: one XLA CPU device per core.
 
 XLA runs the loop body of one device's program mostly on one core, so a 2-core machine seen as a
-single device leaves a core idle. Split into ``os.cpu_count()`` host devices, the protocol and the
-sweep shard their runs over all of them (``jaxlidar.sharding``): IQL's grid runs 2.6x faster on
-the 2-core VM with the same numbers. A device count the user set in XLA_FLAGS wins.
+single device leaves a core idle. Split into one host device per core (at most 8: the protocol
+pads its 5 seeds to a multiple of the device count, and more devices would mostly run padding),
+the protocol and the sweep shard their runs over all of them (``jaxlidar.sharding``): IQL's grid
+runs 1.5x faster on the 2-core VM (19.7 s against 29.6 s) with the same numbers. A device count
+the user set in XLA_FLAGS wins.
 """
 
 import os
@@ -12,4 +14,5 @@ import experiments.xla_flags  # noqa: F401  (the compile-time flag, too)
 
 _flags = os.environ.get("XLA_FLAGS", "")
 if "xla_force_host_platform_device_count" not in _flags:
-    os.environ["XLA_FLAGS"] = f"{_flags} --xla_force_host_platform_device_count={os.cpu_count() or 1}".strip()
+    _n = min(os.cpu_count() or 1, 8)
+    os.environ["XLA_FLAGS"] = f"{_flags} --xla_force_host_platform_device_count={_n}".strip()
