@@ -57,6 +57,15 @@ def run_method(method, tables, st, on_k=None):
                                       n_test_maps=st["n_test_maps"], **common)
 
 
+def summary_line(name, header, rows) -> str:
+    """One line per table: our overall numbers (the Average row, or each method's Overall column)."""
+    if rows and rows[-1][0] == "Average":
+        cells = [f"{h.replace(' ours', '')} {v}" for h, v in zip(header[1:], rows[-1][1:]) if h.endswith(" ours")]
+    else:
+        cells = [f"{r[0].replace(' ours', '')} {r[-1]}" for r in rows if r[0].endswith(" ours")]
+    return f"{name}: " + "; ".join(cells)
+
+
 def describe(st) -> dict:
     return {k: (dataclasses.asdict(v) if dataclasses.is_dataclass(v) else v) for k, v in st.items()}
 
@@ -143,6 +152,7 @@ def main(argv=None) -> None:
     for name, (header, rows) in outputs.items():
         atomic_write_text(out / f"{name}.csv", report.to_csv(header, rows))
         atomic_write_text(out / f"{name}.md", report.to_markdown(header, rows))
+        print(summary_line(name, header, rows))
     fig_names = figures(out, records, tables, st)
     try:
         rev = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()

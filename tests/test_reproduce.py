@@ -29,3 +29,11 @@ def test_quick_reproduction_writes_everything_and_resumes(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert printed.count("done earlier") == 5
     assert (out / "table2_by_lidars.md").read_text() == table2
+
+
+def test_summary_line_gives_our_overall_numbers():
+    header = ["LiDARs", "IQL ours", "IQL paper", "Greedy ours"]
+    rows = [["1", "50.0 ± 1.0", "69.0 ± 6.2", "30.0 ± 2.0"], ["Average", "60.0 ± 3.0", "89.5 ± 11.0", "40.0 ± 4.0"]]
+    assert reproduce.summary_line("t2", header, rows) == "t2: IQL 60.0 ± 3.0; Greedy 40.0 ± 4.0"
+    rows = [["IQL ours", "1", "2", "88.0 ± 1.0"], ["IQL paper", "1", "2", "89.5 ± 11.0"]]
+    assert reproduce.summary_line("t1", ["Algorithm", "a", "b", "Overall"], rows) == "t1: IQL 88.0 ± 1.0"
