@@ -96,34 +96,34 @@ def _paper_params(env: LidarEnv, tables, obstacles):
     return _stack([env.make_params(tables[n][0], table=tables[n][1]) for n in obstacles])
 
 
-def run_greedy(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=greedy.LocalSearchConfig(), episode_len=800, on_k=None):
-    """Local-search greedy (Eq. 5-6) from each seed's start poses; tau from static greedy (Eq. 7)."""
+def _run_on_fixed_maps(method, make_batched, fields, lists, tables, ks, n_seeds, base_seed, episode_len, on_k):
+    """Records of ``make_batched(env)(keys[m, s], params[m])`` on the fixed maps, for each K."""
     check_int(n_seeds, "n_seeds", 1)
     obstacles = sorted(tables)
     records = []
     for k in ks:
         env = LidarEnv(EnvConfig(n_agents=k, episode_len=episode_len))
         params, keys = _paper_params(env, tables, obstacles), run_keys(base_seed, len(obstacles), n_seeds)
-        solve = jax.vmap(jax.vmap(greedy.make_solve(env, config), in_axes=(0, None)), in_axes=(0, 0))
-        res, t = _timed(solve, keys, params)
-        records += _records("greedy", obstacles, k, res, ["coverage", "overlap", "tau"], t, lists=["pose"])
+        res, t = _timed(make_batched(env), keys, params)
+        records += _records(method, obstacles, k, res, fields, t, lists=lists)
         _notify(on_k, k)
     return records
+
+
+def run_greedy(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=greedy.LocalSearchConfig(), episode_len=800, on_k=None):
+    """Local-search greedy (Eq. 5-6) from each seed's start poses; tau from static greedy (Eq. 7)."""
+    def make_batched(env):
+        return jax.vmap(jax.vmap(greedy.make_solve(env, config), in_axes=(0, None)), in_axes=(0, 0))
+
+    return _run_on_fixed_maps("greedy", make_batched, ["coverage", "overlap", "tau"], ["pose"],
+                              tables, ks, n_seeds, base_seed, episode_len, on_k)
 
 
 def run_iql(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=iql.IQLConfig(), episode_len=800, on_k=None):
     """IQL trained and evaluated per map (E x M x T = n_episodes x episode_len env steps)."""
-    check_int(n_seeds, "n_seeds", 1)
-    obstacles = sorted(tables)
-    records = []
-    for k in ks:
-        env = LidarEnv(EnvConfig(n_agents=k, episode_len=episode_len))
-        params, keys = _paper_params(env, tables, obstacles), run_keys(base_seed, len(obstacles), n_seeds)
-        res, t = _timed(iql.make_train_on_maps(env, config), keys, params)
-        fields = ["train_best_coverage", "train_best_overlap", "final_coverage", "final_overlap", "best_coverage"]
-        records += _records("iql", obstacles, k, res, fields, t, lists=["train_best_pose", "train_curve"])
-        _notify(on_k, k)
-    return records
+    fields = ["train_best_coverage", "train_best_overlap", "final_coverage", "final_overlap", "best_coverage"]
+    return _run_on_fixed_maps("iql", lambda env: iql.make_train_on_maps(env, config), fields, ["train_best_pose", "train_curve"],
+                              tables, ks, n_seeds, base_seed, episode_len, on_k)
 
 
 def dqn_env(k: int, episode_len: int = 800, obs_pool: int = 6) -> LidarEnv:

@@ -98,12 +98,12 @@ def _extend(table: jax.Array, covered: jax.Array) -> jax.Array:
     return jnp.argmax(popcount(table & ~covered[None]))
 
 
-def _greedy_completion(table: np.ndarray, rows: list, k: int) -> list:
-    t = jnp.asarray(table)
+def _greedy_completion(table: np.ndarray, table_dev: jax.Array, rows: list, k: int) -> list:
+    """``rows`` extended greedily to k poses (``table_dev``: the same table, already on the device)."""
     covered = np.bitwise_or.reduce(table[rows], axis=0)
     rows = list(rows)
     while len(rows) < k:
-        nxt = int(_extend(t, jnp.asarray(covered)))
+        nxt = int(_extend(table_dev, jnp.asarray(covered)))
         rows.append(nxt)
         covered |= table[nxt]
     return rows
@@ -184,12 +184,13 @@ def max_coverage(table, grid, k: int, instance: CoverInstance, n_dirs: int = 24,
         i = int(np.argmax(pair_cov))
         rows = instance.poses[[i, partner[i]]]
         return _result(table, grid, n_dirs, rows, int(pair_cov[i]), n_free, time.perf_counter() - t0, "exhaustive pairs")
+    table_dev = jnp.asarray(table)  # once, not once per extension
     greedy_rows, _, _ = lazy_greedy(table, k)
     candidates = [np.asarray(swap_search(table, greedy_rows).rows)]
     if extend_top and covered(candidates[0]) < n_free:
         pair_cov, partner = pairs if pairs is not None else best_pairs(table, instance)
         for i in np.argsort(-pair_cov, kind="stable")[:extend_top]:
-            start = _greedy_completion(table, [int(instance.poses[i]), int(instance.poses[partner[i]])], k)
+            start = _greedy_completion(table, table_dev, [int(instance.poses[i]), int(instance.poses[partner[i]])], k)
             candidates.append(np.asarray(swap_search(table, start).rows))
             if covered(candidates[-1]) == n_free:  # every free cell is covered: nothing left to find
                 break
@@ -197,6 +198,6 @@ def max_coverage(table, grid, k: int, instance: CoverInstance, n_dirs: int = 24,
     if instance.incidence.nnz <= milp_max_nonzeros:
         bound, chosen, status = _milp_bound(instance, k, time_limit)
         if chosen is not None and 0 < len(chosen) <= k:
-            candidates.append(np.asarray(_greedy_completion(table, list(instance.poses[chosen]), k)))
+            candidates.append(np.asarray(_greedy_completion(table, table_dev, list(instance.poses[chosen]), k)))
     best = max(candidates, key=covered)
     return _result(table, grid, n_dirs, best, bound, n_free, time.perf_counter() - t0, status)
