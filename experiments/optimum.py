@@ -1,10 +1,12 @@
 """Best known coverage, a proven upper bound and the gap for every paper map and K (issue 5).
 
-    python -m experiments.optimum [--maps 1 2 4] [--ks 1 2 3 4 5] [--out results]
+    python -m experiments.optimum [--maps 1 2 4] [--ks 1 2 3 4 5] [--band 0.30 0.40 | --no-band] [--out results]
 
 Per map: the visibility table and its exact reduction (duplicates, dominated poses, merged cells);
 per (map, K): lazy static greedy, greedy + 1-swap, and :func:`jaxlidar.agents.optimal.max_coverage`
-(exact for K <= 2; for K >= 3 the best of several swap searches against a proven bound).
+(exact for K <= 3 within the time limit; for K >= 4 the best of several swap searches against a
+proven bound); and for K >= 2 the same with the overlap kept inside the band of Eq. 10 (exact for
+K = 2), so the coverage the band reward costs can be read off.
 Prints one row per (map, K) and rewrites ``<out>/optimum.json`` atomically after each row;
 a rerun with the same settings skips rows already there. ``make reproduce`` computes the same
 records into its Tables I-II (``<out>/records/optimum.json``).
@@ -30,6 +32,11 @@ def print_row(r) -> None:
           f"best {100 * r['coverage']:6.2f}  bound {100 * r['upper_bound']:6.2f}  gap {100 * r['gap']:5.2f}%  "
           f"{'optimal' if r['proven_optimal'] else 'bounded'}  solve {r['solve_s']:5.1f} s  "
           f"(reduction {s['seeing']} -> {s['kept']} poses, {s['groups']} cell groups, {r['reduce_s']:.1f} s)", flush=True)
+    if "band_coverage" in r:
+        print(f"    overlap in [{r['band_low']:.2f}, {r['band_high']:.2f}]: best {100 * r['band_coverage']:6.2f} "
+              f"(overlap {100 * r['band_overlap']:5.1f}%)  bound {100 * r['band_upper_bound']:6.2f}  gap {100 * r['band_gap']:5.2f}%  "
+              f"{'optimal' if r['band_proven_optimal'] else 'bounded'}  cost of the band {100 * (r['coverage'] - r['band_coverage']):5.2f} pts  "
+              f"{r['band_s']:5.1f} s", flush=True)
 
 
 def main() -> None:
@@ -37,7 +44,11 @@ def main() -> None:
     ap.add_argument("--maps", nargs="+", type=int, default=list(PAPER_OBSTACLE_COUNTS), choices=list(PAPER_OBSTACLE_COUNTS))
     ap.add_argument("--ks", nargs="+", type=int, default=list(protocol.PAPER_KS))
     ap.add_argument("--extend-top", type=int, default=32, help="best pairs extended to K poses (K >= 3)")
-    ap.add_argument("--time-limit", type=float, default=300.0, help="HiGHS seconds per (map, K), small instances only")
+    ap.add_argument("--time-limit", type=float, default=300.0,
+                    help="seconds per (map, K) for the K = 3 branch and bound (or HiGHS, small instances only)")
+    ap.add_argument("--band", nargs=2, type=float, default=[0.30, 0.40], metavar=("LOW", "HIGH"),
+                    help="overlap band of the constrained variant (paper: 0.30 0.40)")
+    ap.add_argument("--no-band", action="store_true", help="skip the band-constrained variant")
     ap.add_argument("--radius", type=int, default=4, help="dominance search radius in cells")
     ap.add_argument("--out", type=Path, default=Path("results"))
     args = ap.parse_args()
@@ -45,9 +56,12 @@ def main() -> None:
         ap.error("--ks must be >= 1")
     if args.time_limit <= 0 or args.extend_top < 1 or args.radius < 0:
         ap.error("--time-limit must be > 0, --extend-top >= 1, --radius >= 0")
+    if not 0.0 <= args.band[0] <= args.band[1] <= 1.0:
+        ap.error(f"--band must satisfy 0 <= LOW <= HIGH <= 1, got {args.band}")
     print_header("certified max coverage on the paper maps")
     path = args.out / "optimum.json"
-    settings = dict(extend_top=args.extend_top, time_limit=args.time_limit, radius=args.radius)
+    settings = dict(extend_top=args.extend_top, time_limit=args.time_limit, radius=args.radius,
+                    band=None if args.no_band else list(args.band))
     records = []
     if path.exists():
         saved = json.loads(path.read_text())

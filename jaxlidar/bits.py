@@ -45,3 +45,16 @@ def np_unpack_bits(words: np.ndarray, n: int) -> np.ndarray:
     """NumPy twin of :func:`unpack_bits`."""
     w = np.ascontiguousarray(words, dtype="<u4")
     return np.unpackbits(w.view(np.uint8), axis=-1, bitorder="little")[..., :n].astype(bool)
+
+
+def np_as_u64(words: np.ndarray) -> np.ndarray:
+    """uint32[P, W] bit rows as contiguous uint64[P, ceil(W / 2)] (half the popcounts; same bits)."""
+    words = np.asarray(words, np.uint32)
+    if words.shape[1] % 2:
+        words = np.pad(words, [(0, 0), (0, 1)])
+    return np.ascontiguousarray(words).view(np.uint64)
+
+
+def np_popcount(words: np.ndarray) -> np.ndarray:
+    """int64[...]: NumPy twin of :func:`popcount` (uint32 or uint64 words)."""
+    return np.bitwise_count(words).sum(axis=-1, dtype=np.int64)

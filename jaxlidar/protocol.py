@@ -18,6 +18,7 @@ import numpy as np
 
 from jaxlidar import sharding
 from jaxlidar.agents import dqn, greedy, iql
+from jaxlidar.agents.band_optimum import band_max_coverage
 from jaxlidar.agents.cover_instance import reduce_instance
 from jaxlidar.agents.greedy_swap import lazy_greedy, swap_search
 from jaxlidar.agents.optimal import best_pairs, max_coverage
@@ -209,11 +210,13 @@ def _zero_shot_eval(env, config):
     return jax.jit(jax.vmap(seeds, in_axes=(0, 0, 0)))
 
 
-def run_optimum(tables, ks=PAPER_KS, extend_top=32, time_limit=300.0, radius=4, skip=(), on_record=None, on_k=None):
+def run_optimum(tables, ks=PAPER_KS, extend_top=32, time_limit=300.0, radius=4, band=None, skip=(), on_record=None, on_k=None):
     """Best known placement, proven upper bound and gap per (map, K) (see :mod:`jaxlidar.agents.optimal`),
     with lazy static greedy and greedy + 1-swap beside them. One record per (map, K) (``seed`` 0:
     nothing here is random); ``skip`` holds (n_obstacles, K) pairs already done; ``on_record(rec)``
-    is called as each record is finished (so a caller can save it at once)."""
+    is called as each record is finished (so a caller can save it at once). ``band``: (low, high)
+    to add, for K >= 2, the best placement whose overlap lies in the band
+    (:mod:`jaxlidar.agents.band_optimum`) as ``band_*`` fields."""
     obstacles = sorted(tables)
     instances, reduce_s = {}, {}
     for n in obstacles:
@@ -239,6 +242,11 @@ def run_optimum(tables, ks=PAPER_KS, extend_top=32, time_limit=300.0, radius=4, 
                        greedy=greedy_cells / inst.n_free, greedy_swap=int(swapped.covered) / inst.n_free,
                        solve_s=res.seconds, heuristic_s=heuristic_s, reduce_s=reduce_s[n], status=res.status,
                        best_pose=res.pose.tolist(), reduction=inst.stats)
+            if band is not None and k >= 2:
+                b = band_max_coverage(table, grid, k, res, *band, time_limit=time_limit)
+                rec.update(band_low=band[0], band_high=band[1], band_coverage=b.coverage, band_overlap=b.overlap,
+                           band_upper_bound=b.upper_bound, band_gap=b.gap, band_proven_optimal=b.proven_optimal,
+                           band_s=b.seconds, band_status=b.status, band_pose=b.pose.tolist())
             records.append(rec)
             if on_record is not None:
                 on_record(rec)

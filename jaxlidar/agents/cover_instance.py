@@ -21,7 +21,7 @@ import dataclasses
 import numpy as np
 import scipy.sparse as sp
 
-from jaxlidar.bits import np_unpack_bits
+from jaxlidar.bits import np_as_u64, np_unpack_bits
 from jaxlidar.validation import check_grid, check_int
 
 
@@ -56,10 +56,7 @@ def strictly_dominated(table, shape: tuple[int, int], n_dirs: int, radius: int =
     ``candidates``: bool[n_poses] poses to test (default all). A pose found dominated is not
     tested again, so the work shrinks as the nearest offsets remove most poses."""
     h, w = shape
-    table = np.asarray(table, np.uint32)
-    if table.shape[1] % 2:  # uint64 words: half the operations per test
-        table = np.pad(table, [(0, 0), (0, 1)])
-    t = np.ascontiguousarray(table).view(np.uint64)
+    t = np_as_u64(table)  # uint64 words: half the operations per test
     out = np.zeros(len(t), bool)
     alive = np.flatnonzero(np.ones(len(t), bool) if candidates is None else candidates)
     cell, d = alive // n_dirs, alive % n_dirs

@@ -2,7 +2,9 @@
 
 Q has shape float32[K, H*W*n_dirs, 11]; agent i's state is its own pose index. Budget: the paper's
 E x M x T = 10 x 5 x 800 env steps, read as ``n_episodes = E * M = 50`` episodes of ``T = 800``
-steps, every episode restarting from the run's start poses (drawn from the run's key). Epsilon
+steps, every episode restarting from the run's start poses (drawn from the run's key; with
+``n_starts`` > 1 the run draws that many start configurations and episodes go through them, a
+multi-start reading of E x M x T with M = 5 starts, kept as an option: see the README). Epsilon
 decays exponentially per episode from eps_start to eps_end (0.40 -> 0.03). Truncation at T is a
 time limit, so the TD target still bootstraps. Greedy action ties are broken uniformly at random
 (with an all-zero initial Q, first-index tie-breaking would make every agent walk east).
@@ -39,6 +41,8 @@ class IQLConfig:
     eps_start: float = 0.40
     eps_end: float = 0.03
     n_episodes: int = 50
+    n_starts: int = 1  # start configurations per run (1: every episode restarts from the same poses)
+    start_order: str = "blocks"  # "blocks": E episodes per start in turn; "cycle": starts alternate
     eval_steps: int | None = None  # default: the env's episode length
     return_q: bool = False  # return the Q tables (K * S * 11 floats per run)
     unroll: int = 1  # lax.scan unroll of the step loop (speed only; results are identical)
@@ -49,6 +53,9 @@ class IQLConfig:
         check_real(self.eps_start, "eps_start", 0.0, 1.0)
         check_real(self.eps_end, "eps_end", 0.0, self.eps_start)
         check_int(self.n_episodes, "n_episodes", 1)
+        check_int(self.n_starts, "n_starts", 1, self.n_episodes)
+        if self.start_order not in ("blocks", "cycle"):
+            raise ValueError(f"start_order must be 'blocks' or 'cycle', got {self.start_order!r}")
         if self.eval_steps is not None:
             check_int(self.eval_steps, "eval_steps", 1)
 
@@ -75,6 +82,12 @@ def epsilon_schedule(config: IQLConfig) -> jax.Array:
     return (config.eps_start * (config.eps_end / config.eps_start) ** e).astype(jnp.float32)
 
 
+def episode_starts(config: IQLConfig) -> jax.Array:
+    """int32[n_episodes]: which of the run's n_starts start configurations each episode begins at."""
+    e = jnp.arange(config.n_episodes, dtype=jnp.int32)
+    return e * config.n_starts // config.n_episodes if config.start_order == "blocks" else e % config.n_starts
+
+
 def td_update(q, s, a, r, s2, alpha, gamma):
     """Eq. 3 for every agent i at once: Q_i(s_i, a_i) <- (1 - alpha) Q_i(s_i, a_i)
     + alpha (r + gamma max_a' Q_i(s2_i, a')). q float32[K, S, 11]; s, a, s2 int32[K]; r float32."""
@@ -94,13 +107,18 @@ def make_train(env: LidarEnv, config: IQLConfig = IQLConfig()):
 
     def train(key: jax.Array, params: EnvParams) -> IQLResult:
         k_start, k_train, k_eval = jax.random.split(key, 3)
-        start = env.sample_start(k_start, params)
+        if config.n_starts == 1:  # the paper protocol, and bit-identical to earlier releases
+            starts = env.sample_start(k_start, params)[None]
+        else:
+            starts = jax.vmap(env.sample_start, in_axes=(0, None))(jax.random.split(k_start, config.n_starts), params)
+        start = starts[0]  # the greedy evaluation rolls out from the first start
         first = env.state_from_pose(start, params, 0)
-        obs0 = env.observe(first, params)
 
         def episode(carry, xs):
             q, best = carry
-            ep_key, epsilon = xs
+            ep_key, epsilon, w = xs
+            s0 = env.state_from_pose(starts[w], params, 0)
+            obs0 = env.observe(s0, params)
 
             def step(carry, step_key):
                 q, obs, state, best = carry
@@ -109,12 +127,12 @@ def make_train(env: LidarEnv, config: IQLConfig = IQLConfig()):
                 q = td_update(q, obs.state_index, a, r, obs2.state_index, config.alpha, config.gamma)
                 return (q, obs2, state2, keep_best(best, state2)), state2.coverage
 
-            init = (q, obs0, first, best)
+            init = (q, obs0, s0, best)
             (q, _, _, best), cov = jax.lax.scan(step, init, jax.random.split(ep_key, horizon), unroll=config.unroll)
             return (q, best), jnp.mean(cov)
 
         q0 = jnp.zeros((k, n_states, N_ACTIONS), jnp.float32)
-        xs = (jax.random.split(k_train, config.n_episodes), eps)
+        xs = (jax.random.split(k_train, config.n_episodes), eps, episode_starts(config))
         (q, best), curve = jax.lax.scan(episode, (q0, first), xs)
         result = evaluate(env, q, params, start, k_eval, eval_steps)
         return result.replace(

@@ -6,12 +6,15 @@ exactly reduced problem) and certifies what it returns instead of trusting a sol
 * K = 1: exhaustive argmax over every pose. Exact.
 * K = 2: exhaustive over all pairs of kept poses (19,603 kept poses on the 4-obstacle map is 192
   million pairs), skipping pairs whose sizes alone cannot beat the best pair so far. Exact.
-* K >= 3: the best of lazy greedy + 1-swap and, for each of the ``extend_top`` best pairs, a greedy
-  extension to K poses followed by 1-swap. The bound is the trivial one (every free cell), tightened
-  by the HiGHS MILP (``scipy.optimize.milp``) when the instance has at most ``milp_max_nonzeros``
-  nonzeros. On the paper maps the instances are too large for HiGHS (it does not finish presolve
-  within its time limit), and the LP relaxation is no help there: for K = 3 it already reaches
-  every free cell.
+* K >= 3: first the best of lazy greedy + 1-swap and, for each of the ``extend_top`` best pairs, a
+  greedy extension to K poses followed by 1-swap.
+* K = 3, unless that already covers every free cell: the pair-table branch and bound of
+  :mod:`jaxlidar.agents.exact_triples`, seeded with that coverage. Exact when it finishes within
+  ``time_limit``, else a proven bound.
+* K >= 4: the bound is the trivial one (every free cell), tightened by the HiGHS MILP
+  (``scipy.optimize.milp``) when the instance has at most ``milp_max_nonzeros`` nonzeros. On the
+  paper maps the instances are too large for HiGHS (it does not finish presolve within its time
+  limit), and the LP relaxation is no help there: for K = 3 it already reaches every free cell.
 
 Coverage is always recomputed from the table by popcount; bounds are in whole cells (every
 placement covers a whole number of cells), so ``gap = (ub - best) / ub`` and gap 0 proves optimality.
@@ -29,15 +32,16 @@ import scipy.optimize as so
 import scipy.sparse as sp
 
 from jaxlidar.agents.cover_instance import CoverInstance
+from jaxlidar.agents.exact_triples import best_triple
 from jaxlidar.agents.greedy_swap import lazy_greedy, swap_search
-from jaxlidar.bits import np_unpack_bits, popcount
+from jaxlidar.bits import np_as_u64, np_unpack_bits, popcount
 from jaxlidar.validation import check_int, check_real
 
 
 @dataclasses.dataclass(frozen=True)
 class OptimumResult:
     """pose int32[K, 3] the best placement found; coverage, overlap its exact C and O (Eq. 4);
-    upper_bound a proven bound on C over all placements (band: over the restricted pose set);
+    upper_bound a proven bound on C over all placements (band variant: over in-band placements);
     gap (upper_bound - coverage) / upper_bound; proven_optimal gap == 0; seconds wall time of the
     solve (the reduction excluded); status HiGHS's message (or 'exhaustive')."""
 
@@ -136,10 +140,7 @@ def best_pairs(table, instance: CoverInstance) -> tuple[np.ndarray, np.ndarray]:
     the sum), and the scan stops once 2 |S_i| cannot. cells[i] is the best |S_i | S_j| over the
     pairs tried for i (-1 if none) and partner[i] that j, so max(cells) is the exact pair optimum.
     """
-    kept = np.asarray(table, np.uint32)[instance.poses]
-    if kept.shape[1] % 2:  # uint64 words: half the popcounts
-        kept = np.pad(kept, [(0, 0), (0, 1)])
-    t = np.ascontiguousarray(kept).view(np.uint64)
+    t = np_as_u64(np.asarray(table, np.uint32)[instance.poses])
     size = np.bitwise_count(t).sum(axis=1, dtype=np.int64)
     order = np.argsort(-size, kind="stable")
     t, size = t[order], size[order]
@@ -159,15 +160,20 @@ def best_pairs(table, instance: CoverInstance) -> tuple[np.ndarray, np.ndarray]:
 
 
 def max_coverage(table, grid, k: int, instance: CoverInstance, n_dirs: int = 24, extend_top: int = 32,
-                 milp_max_nonzeros: int = 2_000_000, time_limit: float = 300.0, pairs=None) -> OptimumResult:
+                 milp_max_nonzeros: int = 2_000_000, time_limit: float = 300.0, pairs=None,
+                 triple_max_poses: int = 25_000) -> OptimumResult:
     """Best coverage of K poses with a proven bound (see the module docstring). ``table``
     uint32[H * W * n_dirs, words], ``grid`` bool[H, W]; ``instance`` from
     :func:`~jaxlidar.agents.cover_instance.reduce_instance` on the same map; ``extend_top`` best
-    pairs extended (0: none); ``time_limit`` HiGHS seconds (K >= 3, small instances only);
-    ``pairs``: :func:`best_pairs` of this map if already computed (it does not depend on K)."""
+    pairs extended (0: none); ``time_limit`` seconds for the K = 3 branch and bound, or for HiGHS
+    (K >= 4, small instances only);
+    ``pairs``: :func:`best_pairs` of this map if already computed (it does not depend on K);
+    ``triple_max_poses``: the most kept poses the K = 3 branch and bound takes on (its pair
+    tables take 6 P^2 bytes: 3.75 GB at 25,000); beyond it K = 3 falls back to the K >= 4 path."""
     table, grid = _check(table, grid, k)
     check_int(extend_top, "extend_top", 0)
     check_int(milp_max_nonzeros, "milp_max_nonzeros", 0)
+    check_int(triple_max_poses, "triple_max_poses", 0)
     check_real(time_limit, "time_limit", 0.0, float("inf"), low_open=True, high_open=True)
     n_free, n_cells = instance.n_free, grid.size
     t0 = time.perf_counter()
@@ -194,8 +200,18 @@ def max_coverage(table, grid, k: int, instance: CoverInstance, n_dirs: int = 24,
             candidates.append(np.asarray(swap_search(table, start).rows))
             if covered(candidates[-1]) == n_free:  # every free cell is covered: nothing left to find
                 break
+    best_cells = max(covered(c) for c in candidates)
     bound, status = n_free, f"heuristic; trivial bound (instance has {instance.incidence.nnz:,} nonzeros > {milp_max_nonzeros:,})"
-    if instance.incidence.nnz <= milp_max_nonzeros:
+    if best_cells == n_free:
+        bound, status = n_free, "heuristic covers every free cell"
+    elif k == 3 and 3 <= len(instance.poses) <= triple_max_poses:
+        res = best_triple(table[instance.poses], known=best_cells, time_limit=time_limit)
+        if res.rows is not None:
+            candidates.append(instance.poses[res.rows])
+        how = "finished" if res.complete else f"stopped at the {time_limit:g} s limit"
+        bound, status = res.bound, (f"exact triples ({how}; {res.pairs_scored:,} pairs scored, "
+                                    f"{res.triples_counted:,} triples counted)")
+    elif instance.incidence.nnz <= milp_max_nonzeros:
         bound, chosen, status = _milp_bound(instance, k, time_limit)
         if chosen is not None and 0 < len(chosen) <= k:
             candidates.append(np.asarray(_greedy_completion(table, table_dev, list(instance.poses[chosen]), k)))

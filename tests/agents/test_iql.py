@@ -7,7 +7,7 @@ import pytest
 
 from jaxlidar.agents.greedy import static_greedy
 from jaxlidar.agents.common import epsilon_greedy
-from jaxlidar.agents.iql import IQLConfig, epsilon_schedule, make_train, make_train_on_maps, td_update
+from jaxlidar.agents.iql import IQLConfig, episode_starts, epsilon_schedule, make_train, make_train_on_maps, td_update
 from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.visibility import SensorConfig
 from tests.conftest import random_grid
@@ -99,6 +99,16 @@ def test_bad_config():
         IQLConfig(eps_start=0.1, eps_end=0.2)
     with pytest.raises(ValueError, match="n_episodes"):
         IQLConfig(n_episodes=0)
+    with pytest.raises(ValueError, match="n_starts"):
+        IQLConfig(n_episodes=4, n_starts=5)
+    with pytest.raises(ValueError, match="start_order"):
+        IQLConfig(start_order="random")
+
+
+def test_episode_starts_blocks_and_cycle():
+    assert episode_starts(IQLConfig(n_episodes=6, n_starts=3)).tolist() == [0, 0, 1, 1, 2, 2]
+    assert episode_starts(IQLConfig(n_episodes=6, n_starts=3, start_order="cycle")).tolist() == [0, 1, 2, 0, 1, 2]
+    assert episode_starts(IQLConfig(n_episodes=5)).tolist() == [0] * 5
 
 
 def test_td_update_and_training_do_not_depend_on_the_batch():
@@ -123,3 +133,14 @@ def test_td_update_and_training_do_not_depend_on_the_batch():
         one = jax.jit(train)(keys[i], params)
         assert float(res.final_coverage[i]) == float(one.final_coverage)
         np.testing.assert_array_equal(np.asarray(res.train_curve[i]), np.asarray(one.train_curve))
+
+
+def test_multi_start_is_deterministic_and_changes_training(rng):
+    env = small(2, episode_len=15)
+    params = env.make_params(random_grid(rng, (7, 7), 0.2))
+    one = jax.jit(make_train(env, IQLConfig(n_episodes=4, return_q=True)))
+    multi = jax.jit(make_train(env, IQLConfig(n_episodes=4, n_starts=4, return_q=True)))
+    a, b = multi(jax.random.key(1), params), multi(jax.random.key(1), params)
+    np.testing.assert_array_equal(np.asarray(a.q), np.asarray(b.q))
+    assert not np.array_equal(np.asarray(a.q), np.asarray(one(jax.random.key(1), params).q))
+    assert np.isfinite(np.asarray(a.q)).all()

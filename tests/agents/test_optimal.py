@@ -97,11 +97,36 @@ def test_bad_inputs(rng):
         reduce_instance(table, grid, SENSOR.n_dirs, radius=-1)
 
 
+NARROW = SensorConfig(n_dirs=8, fov_deg=45.0, max_range=3.0)  # three sensors cannot see all of 8 x 8
+
+
+def narrow_map(rng):
+    grid = random_grid(rng, (8, 8), 0.15)
+    env = LidarEnv(EnvConfig(height=8, width=8, sensor=NARROW))
+    return grid, np.asarray(env.make_params(grid).table)
+
+
+def test_k3_branch_and_bound_equals_brute_force_where_the_heuristic_falls_short(rng):
+    engaged = 0
+    for _ in range(4):
+        grid, table = narrow_map(rng)
+        inst = reduce_instance(table, grid, NARROW.n_dirs)
+        res = max_coverage(table, grid, 3, inst, n_dirs=NARROW.n_dirs, extend_top=0)
+        n_free = int((~grid).sum())
+        assert round(res.coverage * n_free) == brute_force(table, 3)
+        assert res.proven_optimal
+        engaged += "exact triples" in res.status
+    assert engaged == 4  # no map was fully covered, so every proof came from the branch and bound
+
+
 def test_heuristic_path_without_milp_is_bounded_and_beats_greedy(rng):
-    grid, table = small_map(rng)
-    inst = reduce_instance(table, grid, SENSOR.n_dirs)
+    grid, table = narrow_map(rng)
+    inst = reduce_instance(table, grid, NARROW.n_dirs)
     n_free = int((~grid).sum())
-    res = max_coverage(table, grid, 3, inst, n_dirs=SENSOR.n_dirs, milp_max_nonzeros=0, extend_top=4)
+    res = max_coverage(table, grid, 4, inst, n_dirs=NARROW.n_dirs, milp_max_nonzeros=0, extend_top=4)
     assert res.upper_bound == 1.0 and "trivial bound" in res.status
-    assert lazy_greedy(table, 3)[1] <= round(res.coverage * n_free) <= brute_force(table, 3)
+    assert lazy_greedy(table, 4)[1] <= round(res.coverage * n_free) < n_free
     assert res.gap == pytest.approx(1.0 - res.coverage)
+    # and K = 3 with the branch and bound switched off takes the same path
+    off = max_coverage(table, grid, 3, inst, n_dirs=NARROW.n_dirs, milp_max_nonzeros=0, triple_max_poses=0)
+    assert "trivial bound" in off.status
