@@ -151,11 +151,13 @@ def best_triple(bits, known: int = -1, time_limit: float = 300.0, chunk: int = 2
         suffix[r0:r0 + _TILE] = np.asarray(_suffix_max(jnp.asarray(_pad_to(gain, _TILE, 0))))[: len(gain)]
     own = suffix[np.arange(p), np.arange(p)].astype(np.int32)  # max over k > j of D(j, k)
 
-    def pair_bounds(i: int) -> np.ndarray:
-        """int32[P]: the pair cut of (i, j) for every j (meaningful for j > i)."""
-        s = size.astype(np.int32)
-        u2 = s[i] + s - inter[i].astype(np.int32)
-        return u2 + np.minimum(np.minimum(suffix[i].astype(np.int32), own), s)
+    s32 = size.astype(np.int32)
+
+    def root_row(i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """int32[P] each: D(i, k), U2(i, j), and the pair cut of (i, j) (meaningful for j > i)."""
+        d_i = s32 - inter[i].astype(np.int32)
+        u2 = s32[i] + d_i
+        return d_i, u2, u2 + np.minimum(np.minimum(suffix[i].astype(np.int32), own), s32)
 
     inter_dev, size_dev, bits_dev = jnp.asarray(inter), jnp.asarray(size), jnp.asarray(sbits)
     pairs_scored = triples_counted = 0
@@ -165,17 +167,16 @@ def best_triple(bits, known: int = -1, time_limit: float = 300.0, chunk: int = 2
             break  # no later root (all no larger) can beat the incumbent
         if time.perf_counter() - t0 > time_limit:
             complete = False
-            open_bound = max((int(pair_bounds(r)[r + 1:].max()) for r in range(i, p - 2) if 3 * int(size[r]) > best),
+            open_bound = max((int(root_row(r)[2][r + 1:].max()) for r in range(i, p - 2) if 3 * int(size[r]) > best),
                              default=best)
             break
-        js = np.flatnonzero(pair_bounds(i) > best)
+        d_i, u2, bounds = root_row(i)
+        js = np.flatnonzero(bounds > best)
         js = js[js > i].astype(np.int32)
         if not len(js):
             continue
         # a k can only help if D(i, k) beats best - U2(i, j) for the best pair partner j
-        u2_max = int((int(size[i]) + size[js].astype(np.int32) - inter[i, js].astype(np.int32)).max())
-        d_i = size.astype(np.int32) - inter[i].astype(np.int32)
-        ks = np.flatnonzero(d_i > best - u2_max)
+        ks = np.flatnonzero(d_i > best - int(u2[js].max()))
         ks = ks[ks > js[0]].astype(np.int32)
         if not len(ks):
             continue

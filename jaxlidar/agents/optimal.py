@@ -34,7 +34,7 @@ import scipy.sparse as sp
 from jaxlidar.agents.cover_instance import CoverInstance
 from jaxlidar.agents.exact_triples import best_triple
 from jaxlidar.agents.greedy_swap import lazy_greedy, swap_search
-from jaxlidar.bits import np_as_u64, np_unpack_bits, popcount
+from jaxlidar.bits import np_as_u64, np_popcount, np_unpack_bits, popcount
 from jaxlidar.validation import check_int, check_real
 
 
@@ -141,7 +141,7 @@ def best_pairs(table, instance: CoverInstance) -> tuple[np.ndarray, np.ndarray]:
     pairs tried for i (-1 if none) and partner[i] that j, so max(cells) is the exact pair optimum.
     """
     t = np_as_u64(np.asarray(table, np.uint32)[instance.poses])
-    size = np.bitwise_count(t).sum(axis=1, dtype=np.int64)
+    size = np_popcount(t)
     order = np.argsort(-size, kind="stable")
     t, size = t[order], size[order]
     cells, partner = np.full(len(t), -1, np.int64), np.full(len(t), -1, np.int64)
@@ -152,7 +152,7 @@ def best_pairs(table, instance: CoverInstance) -> tuple[np.ndarray, np.ndarray]:
         stop = i + 1 + int(np.searchsorted(-size[i + 1 :], best - size[i], side="left"))  # size[j] > best - size[i]
         if stop <= i + 1:
             continue
-        union = np.bitwise_count(t[i] | t[i + 1 : stop]).sum(axis=1, dtype=np.int64)
+        union = np_popcount(t[i] | t[i + 1 : stop])
         j = int(np.argmax(union))
         cells[order[i]], partner[order[i]] = union[j], order[i + 1 + j]
         best = max(best, int(union[j]))
@@ -178,7 +178,7 @@ def max_coverage(table, grid, k: int, instance: CoverInstance, n_dirs: int = 24,
     n_free, n_cells = instance.n_free, grid.size
     t0 = time.perf_counter()
     if k == 1:
-        gains = np.bitwise_count(table).sum(axis=1)
+        gains = np_popcount(table)
         row = int(np.argmax(gains))
         return _result(table, grid, n_dirs, [row], int(gains[row]), n_free, time.perf_counter() - t0, "exhaustive")
 
