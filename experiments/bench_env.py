@@ -21,7 +21,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from experiments.common import print_header, time_call
-from jaxlidar.env import N_ACTIONS, EnvConfig, LidarEnv
+from jaxlidar.actions import N_ACTIONS
+from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.maps import paper_map
 from jaxlidar.reference.vector_env import NumpyVectorEnv
 

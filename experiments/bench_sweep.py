@@ -21,7 +21,7 @@ import numpy as np
 
 from experiments.common import print_header
 from jaxlidar import sharding
-from jaxlidar.agents import iql
+from jaxlidar.learners import iql
 from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.maps import paper_map
 

@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import time
 
-import jax
-
 from experiments.common import print_header, time_call
 from jaxlidar import _geometry
 from jaxlidar.maps import PAPER_OBSTACLE_COUNTS, paper_map
@@ -25,10 +23,9 @@ def main() -> None:
     _geometry.offset_geometry(60, 60)
     _geometry.heading_masks(60, 60, cfg.n_dirs, cfg.fov_deg, cfg.max_range)
     print(f"host geometry precompute (once per size+sensor): {time.perf_counter() - t0:.3f} s")
-    build = jax.jit(visibility_table, static_argnums=1)
     print(f"{'map':>8} {'first call (compile+run) s':>27} {'build s (best of 3)':>20} {'poses':>7} {'MB':>6}")
     for n in PAPER_OBSTACLE_COUNTS:
-        first, best, table = time_call(build, paper_map(n), cfg)
+        first, best, table = time_call(visibility_table, paper_map(n), cfg)
         print(f"{n:>4} obs {first:>27.3f} {best:>20.3f} {table.shape[0]:>7} {table.nbytes / 1e6:>6.1f}")
 
 

@@ -1,4 +1,4 @@
-"""How IQL's Table II average depends on the reading of the budget E x M x T (issue 3).
+"""How IQL's Table II average depends on the reading of the budget E x M x T.
 
     python -m experiments.iql_starts [--seeds 5]
 
@@ -23,7 +23,7 @@ import numpy as np
 
 from experiments.common import print_header
 from jaxlidar import paper, protocol
-from jaxlidar.agents import iql
+from jaxlidar.learners import iql
 from jaxlidar.maps import PAPER_OBSTACLE_COUNTS
 
 READINGS = {

@@ -1,9 +1,9 @@
-"""Best known coverage, a proven upper bound and the gap for every paper map and K (issue 5).
+"""Best known coverage, a proven upper bound and the gap for every paper map and K.
 
     python -m experiments.optimum [--maps 1 2 4] [--ks 1 2 3 4 5] [--band 0.30 0.40 | --no-band] [--out results]
 
 Per map: the visibility table and its exact reduction (duplicates, dominated poses, merged cells);
-per (map, K): lazy static greedy, greedy + 1-swap, and :func:`jaxlidar.agents.optimal.max_coverage`
+per (map, K): lazy static greedy, greedy + 1-swap, and :func:`jaxlidar.optimum.certified.max_coverage`
 (exact for K <= 3 within the time limit; for K >= 4 the best of several swap searches against a
 proven bound); and for K >= 2 the same with the overlap kept inside the band of Eq. 10 (exact for
 K = 2), so the coverage the band reward costs can be read off.
@@ -24,6 +24,7 @@ from experiments.common import print_header
 from jaxlidar import protocol
 from jaxlidar.io import atomic_write_text
 from jaxlidar.maps import PAPER_OBSTACLE_COUNTS
+from jaxlidar.optimum.records import run_optimum
 
 
 def print_row(r) -> None:
@@ -76,7 +77,7 @@ def main() -> None:
         print_row(rec)
 
     tables = {n: t for n, t in protocol.paper_tables().items() if n in args.maps}
-    protocol.run_optimum(tables, ks=args.ks, skip={(r["n_obstacles"], r["K"]) for r in records}, on_record=save, **settings)
+    run_optimum(tables, ks=args.ks, skip={(r["n_obstacles"], r["K"]) for r in records}, on_record=save, **settings)
     print(f"records: {path}")
 
 

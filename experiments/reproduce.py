@@ -24,12 +24,13 @@ from tqdm import tqdm
 
 from experiments.common import cpu_name
 from jaxlidar import paper, plotting, protocol, report
-from jaxlidar.agents import dqn, greedy, iql
 from jaxlidar.io import atomic_write_text
-from jaxlidar.visibility import pose_index, table_mask
+from jaxlidar.learners import dqn, greedy, iql
+from jaxlidar.optimum.records import run_optimum
+from jaxlidar.visibility import pose_masks
 
 METHODS = ("greedy", "iql", "dqn_map", "dqn_zero_shot", "optimum")
-LEARNERS = ("greedy", "iql", "dqn_map", "dqn_zero_shot")  # the paper's methods; "optimum" is issue 5's reference
+LEARNERS = ("greedy", "iql", "dqn_map", "dqn_zero_shot")  # the paper's methods; "optimum" is the certified reference
 
 
 def settings(quick: bool) -> dict:
@@ -52,7 +53,7 @@ def run_method(method, tables, st, on_k=None):
     if method == "dqn_map":
         return protocol.run_dqn_map_specific(tables, config=st["dqn"], **common)
     if method == "optimum":
-        return protocol.run_optimum(tables, ks=st["ks"], on_k=on_k, **st["optimum"])
+        return run_optimum(tables, ks=st["ks"], on_k=on_k, **st["optimum"])
     return protocol.run_dqn_zero_shot(tables, config=st["dqn"], n_train_maps=st["n_train_maps"],
                                       n_test_maps=st["n_test_maps"], **common)
 
@@ -70,6 +71,20 @@ def describe(st) -> dict:
     return {k: (dataclasses.asdict(v) if dataclasses.is_dataclass(v) else v) for k, v in st.items()}
 
 
+def learning_curve_series(records, st) -> dict:
+    """{label: (env steps per point, float[runs, points])} of the IQL and map-specific DQN training
+    curves, each on its own method's budget (IQL: one point per episode; DQN: ``curve_points``
+    points over ``total_steps``)."""
+    steps_per_point = {"iql": st["episode_len"], "dqn_map": st["dqn"].total_steps // st["dqn"].curve_points}
+    curves = {}
+    for m in ("iql", "dqn_map"):
+        for k in st["ks"]:
+            c = [r["train_curve"] for r in records if r["method"] == m and r["K"] == k]
+            if c:
+                curves[f"{report.LABELS[m]}, K={k}"] = (steps_per_point[m], np.array(c))
+    return curves
+
+
 def figures(out: Path, records, tables, st):
     import matplotlib.pyplot as plt
 
@@ -81,7 +96,7 @@ def figures(out: Path, records, tables, st):
         best = max(rows, key=lambda r: r["train_best_coverage"])
         grid, table = tables[n_obs]
         poses = np.array(best["train_best_pose"])
-        masks = [np.asarray(table_mask(table, pose_index(p, 60, 24), (60, 60))) for p in poses]
+        masks = pose_masks(table, poses, grid.shape)
         fig, ax = plt.subplots(figsize=(5, 5))
         plotting.placement(grid, poses, masks, title=f"IQL, {n_obs} obstacle(s), {k} LiDAR(s): coverage {100 * best['train_best_coverage']:.2f}%", ax=ax)
         figs[name] = fig
@@ -94,17 +109,10 @@ def figures(out: Path, records, tables, st):
     fig, ax = plt.subplots(figsize=(8, 5))
     plotting.coverage_by_k(summary, ax=ax)
     figs["fig3_coverage_by_k"] = fig
-    curves = {}
-    for m in ("iql", "dqn_map"):
-        for k in st["ks"]:
-            c = [r["train_curve"] for r in records if r["method"] == m and r["K"] == k]
-            if c:
-                curves[f"{report.LABELS[m]}, K={k}"] = np.array(c)
+    curves = learning_curve_series(records, st)
     if curves:
         fig, ax = plt.subplots(figsize=(8, 5))
-        steps = st["iql"].n_episodes * st["episode_len"]
-        n_points = next(iter(curves.values())).shape[1]
-        plotting.learning_curves(curves, steps // n_points, ax=ax)
+        plotting.learning_curves(curves, ax=ax)
         figs["learning_curves"] = fig
     for name, fig in figs.items():
         fig.tight_layout()

@@ -3,8 +3,9 @@
     python -m experiments.sweep --method iql --maps paper:1 paper:4 file:my_map.txt \\
         --ks 1 2 3 --seeds 100 --out sweeps/iql.jsonl
 
-Maps: ``paper:N`` (N in 1, 2, 4), ``random-train:N_OBS:I`` / ``random-test:N_OBS:I`` (the I-th map of
-the paper's zero-shot distributions), ``file:PATH`` (.txt or .npy). Runs are batched under vmap in
+Maps: ``paper:N`` (N in 1, 2, 4), ``random-train:N_OBS:I`` / ``random-test:N_OBS:I`` (map I of the
+paper's zero-shot distributions, the same map the protocol trains or tests on:
+``jaxlidar.maps.zero_shot_map``), ``file:PATH`` (.txt or .npy). Runs are batched under vmap in
 chunks of at most ``--chunk`` seeds, sharded over every JAX device (``jaxlidar.sharding``; several
 hosts after ``jax.distributed.initialize()``, see README "Scaling out"), and halved until XLA's
 compiled memory fits ``--memory-budget-mb`` per device. Every finished chunk is appended to the
@@ -30,9 +31,9 @@ import numpy as np
 from tqdm import tqdm
 
 from jaxlidar import sharding
-from jaxlidar.agents import dqn, greedy, iql
+from jaxlidar.learners import dqn, greedy, iql
 from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
-from jaxlidar.maps import load_map, paper_map, paper_test_spec, paper_train_spec, random_map
+from jaxlidar.maps import load_map, paper_map, zero_shot_map
 from jaxlidar.validation import check_int
 
 METHODS = ("greedy", "iql", "dqn_map")
@@ -44,10 +45,7 @@ def resolve_map(spec: str) -> np.ndarray:
         return paper_map(int(rest))
     if kind in ("random-train", "random-test"):
         n_obs, _, index = rest.partition(":")
-        make = paper_train_spec if kind == "random-train" else paper_test_spec
-        seed = 1_000 if kind == "random-train" else 2_000
-        key = jax.random.fold_in(jax.random.fold_in(jax.random.key(seed), int(n_obs)), int(index))
-        return np.asarray(random_map(key, make(int(n_obs)))[0])
+        return zero_shot_map(kind.removeprefix("random-"), int(n_obs), int(index))  # the protocol's map I
     if kind == "file":
         return load_map(rest)
     raise ValueError(f"map spec must be paper:N, random-train:N_OBS:I, random-test:N_OBS:I or file:PATH, got {spec!r}")
@@ -88,7 +86,7 @@ def make_runner(method: str, k: int, shape, args):
     if method == "dqn_map":
         env = LidarEnv(EnvConfig(height=shape[0], width=shape[1], n_agents=k, episode_len=args.episode_len, obs_kind="rich", obs_pool=args.obs_pool))
         train = dqn.make_train(env, dqn.DQNConfig(total_steps=args.steps))
-        return env, lambda key, params: train(key, stack_maps([params])[0]).replace(params=None), (
+        return env, lambda key, params: train(key, stack_maps([params])[0]).replace(net_params=None), (
             "train_best_coverage", "final_coverage", "best_coverage", "final_overlap")
     env = LidarEnv(EnvConfig(height=shape[0], width=shape[1], n_agents=k, episode_len=args.episode_len))
     if method == "iql":

@@ -6,16 +6,17 @@ gymnax-style API::
     params = env.make_params(paper_map(4))            # validated; builds the visibility table
     obs, state = env.reset(key, params)
     obs, state, reward, terminated, truncated, info = env.step(key, state, actions, params)
+    env.action_space(params), env.observation_space(params)   # shapes, dtypes, bounds
 
 Static configuration (shapes, sensor model, episode length, observation kind) lives in the
 hashable :class:`EnvConfig`; everything tunable (the map, its table, reward weights and band) is a
 traced leaf of :class:`EnvParams`, so one compiled step serves many maps/weights under ``vmap``.
 
-Actions (int32[K]): 0-7 move to the Moore neighbour at angle 45 * a degrees in the heading
-convention (0 = +column, 2 = +row, ...), 8 rotate +1 heading step, 9 rotate -1, 10 stay. A move off
-the grid or into an obstacle leaves the sensor in place and counts as invalid (not as a move); an
-action outside 0..10 inside jit is treated the same way (out of jit it raises). Sensors may share a
-cell; each pair that does is a collision (Xi) and each sensor in such a pair pays w_collide.
+The pieces are module-level pure functions: :func:`visible_masks`, :func:`state_from_pose`,
+:func:`transition` (movement, :mod:`jaxlidar.actions`, then the new coverage), :func:`step_reward`
+(Eq. 8, :mod:`jaxlidar.reward`) and :func:`observe` (:mod:`jaxlidar.observation`); the class only
+validates concrete input and composes them. Sensors may share a cell; each pair that does is a
+collision (Xi) and each sensor in such a pair pays w_collide.
 """
 
 from __future__ import annotations
@@ -28,15 +29,13 @@ import numpy as np
 from flax import struct
 
 from jaxlidar import reward as rw
-from jaxlidar.bits import n_words, pack_bits, unpack_bits
+from jaxlidar import spaces
+from jaxlidar.actions import N_ACTIONS, Movement, apply_actions
+from jaxlidar.bits import n_words, pack_bits
+from jaxlidar.observation import Observation, observation_space, rich_observation, state_index
 from jaxlidar.validation import check_grid, check_int
-from jaxlidar.visibility import SensorConfig, _visible_mask, pose_index, visibility_table
+from jaxlidar.visibility import SensorConfig, pose_index, ray_cast_mask, visibility_table
 
-N_ACTIONS = 11
-MOVES = np.array([(0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1)], np.int32)
-ROTATE_POS, ROTATE_NEG, STAY = 8, 9, 10
-_DELTA = np.concatenate([MOVES, np.zeros((3, 2), np.int32)])  # per action: cell offset
-_TURN = np.array([0] * 8 + [1, -1, 0], np.int32)  # per action: heading change
 OBS_KINDS = ("pose", "rich")
 
 
@@ -109,27 +108,77 @@ class EnvState:
     t: jax.Array
 
 
-@struct.dataclass
-class Observation:
-    """pose int32[K, 3]; state_index int32[K] = (r * W + c) * n_dirs + d (the tabular state);
-    image float32[K, H/pool, W/pool, 4] (rich only): pooled obstacle fraction, team coverage
-    fraction, own coverage fraction, own position; vector float32[K, 6] (rich only):
-    r/(H-1), c/(W-1), sin(theta), cos(theta), C(s), O(s)."""
+# ---------------------------------------------------------------- the pure pieces
 
-    pose: jax.Array
-    state_index: jax.Array
-    image: jax.Array | None = None
-    vector: jax.Array | None = None
+
+def visible_masks(config: EnvConfig, pose: jax.Array, params: EnvParams) -> jax.Array:
+    """uint32[K, n_words]: the bit-packed visible sets of poses int32[K, 3]."""
+    if config.use_table:
+        return params.table[pose_index(pose, config.width, config.sensor.n_dirs) + params.table_offset]
+    masks = jax.vmap(lambda p: ray_cast_mask(params.grid, p, config.sensor))(pose)
+    return pack_bits(masks.reshape(config.n_agents, -1))
+
+
+def state_from_pose(config: EnvConfig, pose: jax.Array, params: EnvParams, t=0) -> EnvState:
+    """The state of sensors at poses int32[K, 3] after t steps (coverage and overlap computed)."""
+    c, o = rw.coverage_and_overlap(visible_masks(config, pose, params), params.n_free)
+    return EnvState(pose=pose, coverage=c, overlap=o, t=jnp.asarray(t, jnp.int32))
+
+
+def transition(config: EnvConfig, state: EnvState, actions: jax.Array, params: EnvParams) -> tuple[EnvState, Movement]:
+    """The state after joint ``actions`` int32[K] (no reward), and how each sensor moved."""
+    movement = apply_actions(state.pose, actions, params.grid, config.sensor.n_dirs)
+    return state_from_pose(config, movement.pose, params, state.t + 1), movement
+
+
+def step_reward(state: EnvState, new_state: EnvState, movement: Movement, params: EnvParams) -> jax.Array:
+    """float32: the team reward of Eq. 8 for the transition state -> new_state."""
+    _, collided = rw.colliding_pairs(movement.pose[:, :2])
+    return rw.team_reward(new_state.coverage - state.coverage, new_state.overlap, movement.moved, movement.rotated,
+                          movement.invalid, collided, movement.pose[:, :2], params.reward)
+
+
+def observe(config: EnvConfig, state: EnvState, params: EnvParams) -> Observation:
+    """The observation of ``state`` (see :mod:`jaxlidar.observation`)."""
+    if config.obs_kind == "pose":
+        return Observation(pose=state.pose, state_index=state_index(state.pose, config))
+    masks = visible_masks(config, state.pose, params)
+    return rich_observation(config, state.pose, state.coverage, state.overlap, masks, params.grid)
+
+
+def sample_start(config: EnvConfig, key: jax.Array, params: EnvParams) -> jax.Array:
+    """int32[K, 3]: K distinct free cells (uniform without replacement) and uniform headings.
+
+    Floyd's algorithm draws a uniform K-subset of the n_free free cells with K draws (not one
+    per cell), then a random permutation assigns the subset to the agents.
+    """
+    k = config.n_agents
+    keys = jax.random.split(key, k + 2)
+    chosen = []
+    for i in range(k):
+        top = params.n_free - k + i  # draw from [0, top]
+        t = jax.random.randint(keys[i], (), 0, top + 1)
+        dup = jnp.any(jnp.stack([t == c for c in chosen])) if chosen else jnp.bool_(False)
+        chosen.append(jnp.where(dup, top, t))
+    order = jax.random.permutation(keys[k], k)
+    cells = params.free_cells[jnp.stack(chosen)[order]]
+    d = jax.random.randint(keys[k + 1], (k,), 0, config.sensor.n_dirs)
+    return jnp.stack([cells // config.width, cells % config.width, d], axis=-1).astype(jnp.int32)
+
+
+# ---------------------------------------------------------------- the env
 
 
 @dataclasses.dataclass(frozen=True)
 class LidarEnv:
+    """The env: host-side validation of concrete input, then the pure pieces above."""
+
     config: EnvConfig = EnvConfig()
 
-    # ------------------------------------------------------------ params
-
     def make_params(self, grid, table=None, start=None, reward: rw.RewardParams = rw.RewardParams()) -> EnvParams:
-        """Validated params for one map. Builds the visibility table when ``use_table`` and none is given."""
+        """Validated params for one map. Builds the visibility table when ``use_table`` and none is
+        given. ``reward`` fields may be arrays (a batch of settings to vmap over, see
+        :func:`reward_axes`); every value is checked."""
         cfg = self.config
         grid = check_grid(grid)
         if grid.shape != (cfg.height, cfg.width):
@@ -142,7 +191,7 @@ class LidarEnv:
         if not cfg.use_table:
             table = jnp.zeros((0, cfg.n_words), jnp.uint32)
         elif table is None:
-            table = jax.jit(visibility_table, static_argnums=1)(grid, cfg.sensor)
+            table = visibility_table(grid, cfg.sensor)
         elif tuple(table.shape) != (rows, cfg.n_words) or table.dtype != jnp.uint32:
             raise ValueError(f"table must be uint32[{rows}, {cfg.n_words}], got {table.dtype}{tuple(table.shape)}")
         if start is None:
@@ -169,45 +218,33 @@ class LidarEnv:
             raise ValueError("start poses must lie on free cells")
         return start
 
-    # ------------------------------------------------------------ core
+    def action_space(self, params: EnvParams | None = None) -> spaces.Discrete:
+        """int32[K] joint actions, each in [0, 11) (see :mod:`jaxlidar.actions`)."""
+        return spaces.Discrete(N_ACTIONS, (self.config.n_agents,))
+
+    def observation_space(self, params: EnvParams | None = None) -> spaces.Dict:
+        """The joint observation's fields, shapes, dtypes and bounds (:func:`~jaxlidar.observation.observation_space`)."""
+        return observation_space(self.config)
 
     def visible_masks(self, pose: jax.Array, params: EnvParams) -> jax.Array:
-        """uint32[K, n_words]: the bit-packed visible sets of poses int32[K, 3]."""
-        cfg = self.config
-        if cfg.use_table:
-            return params.table[pose_index(pose, cfg.width, cfg.sensor.n_dirs) + params.table_offset]
-        masks = jax.vmap(lambda p: _visible_mask(params.grid, p, cfg.sensor))(pose)
-        return pack_bits(masks.reshape(cfg.n_agents, -1))
+        return visible_masks(self.config, pose, params)
 
     def state_from_pose(self, pose: jax.Array, params: EnvParams, t=0) -> EnvState:
-        """The state of sensors at poses int32[K, 3] after t steps (coverage and overlap computed)."""
-        masks = self.visible_masks(pose, params)
-        c, o = rw.coverage_and_overlap(masks, params.n_free)
-        return EnvState(pose=pose, coverage=c, overlap=o, t=jnp.asarray(t, jnp.int32))
+        return state_from_pose(self.config, pose, params, t)
 
     def sample_start(self, key: jax.Array, params: EnvParams) -> jax.Array:
-        """int32[K, 3]: K distinct free cells (uniform without replacement) and uniform headings.
+        return sample_start(self.config, key, params)
 
-        Floyd's algorithm draws a uniform K-subset of the n_free free cells with K draws (not one
-        per cell), then a random permutation assigns the subset to the agents.
-        """
-        cfg = self.config
-        k = cfg.n_agents
-        keys = jax.random.split(key, k + 2)
-        chosen = []
-        for i in range(k):
-            top = params.n_free - k + i  # draw from [0, top]
-            t = jax.random.randint(keys[i], (), 0, top + 1)
-            dup = jnp.any(jnp.stack([t == c for c in chosen])) if chosen else jnp.bool_(False)
-            chosen.append(jnp.where(dup, top, t))
-        order = jax.random.permutation(keys[k], k)
-        cells = params.free_cells[jnp.stack(chosen)[order]]
-        d = jax.random.randint(keys[k + 1], (k,), 0, cfg.sensor.n_dirs)
-        return jnp.stack([cells // cfg.width, cells % cfg.width, d], axis=-1).astype(jnp.int32)
+    def observe(self, state: EnvState, params: EnvParams) -> Observation:
+        return observe(self.config, state, params)
+
+    def initial_pose(self, key: jax.Array, params: EnvParams) -> jax.Array:
+        """int32[K, 3]: where an episode starts: ``sample_start(key)``, or ``params.start`` when
+        ``config.start == "fixed"``."""
+        return self.sample_start(key, params) if self.config.start == "random" else params.start
 
     def reset(self, key: jax.Array, params: EnvParams) -> tuple[Observation, EnvState]:
-        pose = self.sample_start(key, params) if self.config.start == "random" else params.start
-        state = self.state_from_pose(pose, params, 0)
+        state = self.state_from_pose(self.initial_pose(key, params), params, 0)
         return self.observe(state, params), state
 
     def step(self, key: jax.Array, state: EnvState, actions: jax.Array, params: EnvParams):
@@ -215,82 +252,38 @@ class LidarEnv:
         truncated bool, info dict). The key is unused (transitions are deterministic) but kept for
         the gymnax signature. No automatic reset: call ``reset`` when ``truncated``."""
         del key
-        cfg = self.config
         if not isinstance(actions, jax.core.Tracer):
-            a = np.asarray(actions)
-            if a.shape != (cfg.n_agents,):
-                raise ValueError(f"actions must have shape ({cfg.n_agents},), got {a.shape}")
-            if (a < 0).any() or (a >= N_ACTIONS).any():
-                raise ValueError(f"actions must be in [0, {N_ACTIONS - 1}], got {a.tolist()}")
-        actions = jnp.asarray(actions, jnp.int32)
-        known = (actions >= 0) & (actions < N_ACTIONS)
-        a = jnp.where(known, actions, STAY)
-        target = state.pose[:, :2] + jnp.asarray(_DELTA)[a]
-        inside = (target[:, 0] >= 0) & (target[:, 0] < cfg.height) & (target[:, 1] >= 0) & (target[:, 1] < cfg.width)
-        cell = jnp.clip(target[:, 0], 0, cfg.height - 1) * cfg.width + jnp.clip(target[:, 1], 0, cfg.width - 1)
-        is_move = a < 8
-        valid_move = is_move & inside & ~params.grid.reshape(-1)[cell]
-        invalid = (is_move & ~valid_move) | ~known
-        rotated = (a == ROTATE_POS) | (a == ROTATE_NEG)
-        rc = jnp.where(valid_move[:, None], target, state.pose[:, :2])
-        d = (state.pose[:, 2] + jnp.asarray(_TURN)[a]) % cfg.sensor.n_dirs
-        new_pose = jnp.concatenate([rc, d[:, None]], axis=-1).astype(jnp.int32)
-
-        new_state = self.state_from_pose(new_pose, params, state.t + 1)
-        xi, collided = rw.colliding_pairs(rc)
-        r = rw.team_reward(
-            new_state.coverage - state.coverage, new_state.overlap, valid_move, rotated, invalid, collided, rc, params.reward
-        )
-        terminated = jnp.bool_(False)
-        truncated = new_state.t >= cfg.episode_len
+            self._check_actions(actions)
+        new_state, movement = transition(self.config, state, actions, params)
+        reward = step_reward(state, new_state, movement, params)
+        xi, _ = rw.colliding_pairs(movement.pose[:, :2])
         info = {
             "coverage": new_state.coverage,
             "overlap": new_state.overlap,
-            "n_invalid": jnp.sum(invalid).astype(jnp.int32),
+            "n_invalid": jnp.sum(movement.invalid).astype(jnp.int32),
             "n_colliding_pairs": xi,
         }
-        return self.observe(new_state, params), new_state, r, terminated, truncated, info
+        truncated = new_state.t >= self.config.episode_len
+        return self.observe(new_state, params), new_state, reward, jnp.bool_(False), truncated, info
 
-    # ------------------------------------------------------------ observations
+    def _check_actions(self, actions):
+        a = np.asarray(actions)
+        if a.shape != (self.config.n_agents,):
+            raise ValueError(f"actions must have shape ({self.config.n_agents},), got {a.shape}")
+        if (a < 0).any() or (a >= N_ACTIONS).any():
+            raise ValueError(f"actions must be in [0, {N_ACTIONS - 1}], got {a.tolist()}")
 
-    def observe(self, state: EnvState, params: EnvParams) -> Observation:
-        cfg = self.config
-        idx = pose_index(state.pose, cfg.width, cfg.sensor.n_dirs)
-        if cfg.obs_kind == "pose":
-            return Observation(pose=state.pose, state_index=idx)
-        h, w, p = cfg.height, cfg.width, cfg.obs_pool
-        hp, wp = h // p, w // p
 
-        def pool(cells):  # bool[..., H * W] -> float32[..., H/p, W/p]: fraction set per block
-            # integer block sums (not pooling matmuls: those were 20x slower per env copy)
-            blocks = cells.reshape(cells.shape[:-1] + (hp, p, wp, p))
-            return jnp.sum(blocks, axis=(-3, -1), dtype=jnp.int32).astype(jnp.float32) * (1.0 / (p * p))
+def reward_axes(params: EnvParams) -> EnvParams:
+    """``in_axes`` for ``jax.vmap`` over params whose reward fields carry a leading batch axis
+    (one compiled run over several reward settings, the map and its table shared)::
 
-        masks = self.visible_masks(state.pose, params)  # (K, words)
-        team = jax.lax.reduce(masks, jnp.uint32(0), jax.lax.bitwise_or, (0,))
-        own = pool(unpack_bits(masks, h * w))  # (K, hp, wp)
-        shared = pool(jnp.stack([params.grid.reshape(-1), unpack_bits(team, h * w)]))  # (2, hp, wp)
-        # own position, one-hot over pooled blocks (comparisons, not a scatter: cheap under vmap)
-        here = (jnp.arange(hp)[None, :, None] == (state.pose[:, 0] // p)[:, None, None]) & (
-            jnp.arange(wp)[None, None, :] == (state.pose[:, 1] // p)[:, None, None]
-        )
-        image = jnp.concatenate(
-            [jnp.broadcast_to(jnp.moveaxis(shared, 0, -1), (cfg.n_agents, hp, wp, 2)), own[..., None], here[..., None].astype(jnp.float32)],
-            axis=-1,
-        )
-        theta = state.pose[:, 2].astype(jnp.float32) * (2 * jnp.pi / cfg.sensor.n_dirs)
-        vector = jnp.stack(
-            [
-                state.pose[:, 0] / max(h - 1, 1),
-                state.pose[:, 1] / max(w - 1, 1),
-                jnp.sin(theta),
-                jnp.cos(theta),
-                jnp.broadcast_to(state.coverage, (cfg.n_agents,)),
-                jnp.broadcast_to(state.overlap, (cfg.n_agents,)),
-            ],
-            axis=-1,
-        ).astype(jnp.float32)
-        return Observation(pose=state.pose, state_index=idx, image=image, vector=vector)
+        params = env.make_params(grid, reward=RewardParams(band_low=jnp.array([0.0, 0.3]), ...))
+        jax.vmap(train, in_axes=(None, reward_axes(params)))(key, params)
+
+    Reward fields given as arrays are mapped over their leading axis, plain numbers are shared
+    (see :func:`jaxlidar.reward.stack`)."""
+    return jax.tree.map(lambda _: None, params).replace(reward=jax.tree.map(lambda x: 0 if np.ndim(x) else None, params.reward))
 
 
 def stack_maps(params: list[EnvParams]) -> tuple[EnvParams, EnvParams]:

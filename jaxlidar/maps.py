@@ -80,6 +80,38 @@ def paper_test_spec(n_obstacles: int) -> RandomMapSpec:
     return RandomMapSpec(n_obstacles=n_obstacles, side_min=6, side_max=18)
 
 
+# The paper's zero-shot distributions: (seed of the map keys, spec by obstacle count). Train and
+# test maps come from disjoint seeds.
+ZERO_SHOT_DISTRIBUTIONS = {"train": (1_000, paper_train_spec), "test": (2_000, paper_test_spec)}
+
+
+def zero_shot_maps(split: str, n_obstacles: int, n: int) -> np.ndarray:
+    """bool[n, 60, 60]: maps 0..n-1 of the paper's zero-shot ``split`` ("train": obstacle sides
+    5-12, "test": 6-18) with ``n_obstacles`` rectangles. The one derivation of "random map I":
+    map I is ``random_map(split(fold_in(key(seed), n_obstacles), n)[I])``, and since
+    ``jax.random.split`` is prefix-stable, map I is the same for every n > I (the protocol's
+    test maps and the sweep's ``random-test:N:I`` are one map)."""
+    check_int(n, "n", 1)
+    key, spec = _zero_shot_stream(split, n_obstacles)
+    return np.asarray(_random_maps(jax.random.split(key, n), spec)[0])
+
+
+def zero_shot_map(split: str, n_obstacles: int, index: int) -> np.ndarray:
+    """bool[60, 60]: map ``index`` of :func:`zero_shot_maps` (the same map whatever n), drawn alone."""
+    key, spec = _zero_shot_stream(split, n_obstacles)
+    check_int(index, "index", 0)
+    return np.asarray(_random_map(jax.random.split(key, index + 1)[index], spec)[0])
+
+
+def _zero_shot_stream(split: str, n_obstacles: int):
+    """(the key that split ``split``'s maps come from, their spec), checked."""
+    if split not in ZERO_SHOT_DISTRIBUTIONS:
+        raise ValueError(f"split must be one of {sorted(ZERO_SHOT_DISTRIBUTIONS)}, got {split!r}")
+    check_int(n_obstacles, "n_obstacles", 0)
+    seed, spec = ZERO_SHOT_DISTRIBUTIONS[split]
+    return jax.random.fold_in(jax.random.key(seed), n_obstacles), spec(n_obstacles)
+
+
 def random_map(key: jax.Array, spec: RandomMapSpec) -> tuple[jax.Array, jax.Array]:
     """(bool[H, W] grid, int32 number of obstacles placed). Pure; vmap over keys for a batch."""
     h, w = spec.height, spec.width
@@ -118,7 +150,11 @@ def random_map(key: jax.Array, spec: RandomMapSpec) -> tuple[jax.Array, jax.Arra
 def random_maps(key: jax.Array, spec: RandomMapSpec, n: int) -> tuple[jax.Array, jax.Array]:
     """A batch: (bool[n, H, W], int32[n]) from ``n`` independent keys split off ``key``."""
     check_int(n, "n", 1)
-    return jax.vmap(lambda k: random_map(k, spec))(jax.random.split(key, n))
+    return _random_maps(jax.random.split(key, n), spec)
+
+
+_random_map = jax.jit(random_map, static_argnums=1)  # compiled once per spec
+_random_maps = jax.jit(jax.vmap(random_map, in_axes=(0, None)), static_argnums=1)  # once per spec and batch size
 
 
 # ---------------------------------------------------------------- files

@@ -8,9 +8,10 @@
     obs, rewards, terms, truncs, infos = env.step({a: env.action_space(a).sample() for a in env.agents})
 
 One env copy, stepped by the jitted :meth:`LidarEnv.step` (compiled once per wrapper); agents are
-``lidar_0 .. lidar_{K-1}``, each gets the shared team reward (Eq. 8). Observations: ``"pose"``
-gives each agent its (r, c, d) in ``MultiDiscrete([H, W, n_dirs])``; ``"rich"`` gives a ``Dict`` of the
-pooled image float32[H/p, W/p, 4] and the vector float32[6] (see :meth:`LidarEnv.observe`).
+``lidar_0 .. lidar_{K-1}``, each gets the shared team reward (Eq. 8). Spaces are the env's own
+(:meth:`LidarEnv.observation_space`, per agent) in Gymnasium's types: ``"pose"`` gives each agent
+its (r, c, d) in ``MultiDiscrete([H, W, n_dirs])``; ``"rich"`` gives a ``Dict`` of the pooled
+image and the vector (see :mod:`jaxlidar.observation`).
 Episodes end by truncation after ``episode_len`` steps (there is no terminal state). For speed,
 use the JAX env directly under vmap; this wrapper is for interoperability.
 """
@@ -28,11 +29,20 @@ try:
 except ImportError as exc:  # an optional extra
     raise ImportError('the PettingZoo wrapper needs the optional extra: pip install -e ".[pettingzoo]"') from exc
 
-from jaxlidar.env import N_ACTIONS, EnvConfig, LidarEnv
+from jaxlidar import spaces as jl_spaces
+from jaxlidar.actions import N_ACTIONS
+from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.render import render
 from jaxlidar.reward import RewardParams
 from jaxlidar.validation import check_grid, check_int
 from jaxlidar.visibility import SensorConfig
+
+
+def _box(space: jl_spaces.Box) -> spaces.Box:
+    """A Gymnasium Box with the bounds of one of ours."""
+    low = np.broadcast_to(np.asarray(space.low, space.dtype), space.shape)
+    high = np.broadcast_to(np.asarray(space.high, space.dtype), space.shape)
+    return spaces.Box(low, high, space.shape, space.dtype)
 
 
 class LidarParallelEnv(ParallelEnv):
@@ -58,16 +68,14 @@ class LidarParallelEnv(ParallelEnv):
 
     @functools.lru_cache(maxsize=None)
     def observation_space(self, agent):
-        cfg = self.env.config
-        if cfg.obs_kind == "pose":
-            return spaces.MultiDiscrete([cfg.height, cfg.width, cfg.sensor.n_dirs])
-        hp, wp = cfg.height // cfg.obs_pool, cfg.width // cfg.obs_pool
-        return spaces.Dict({"image": spaces.Box(0.0, 1.0, (hp, wp, 4), np.float32),
-                            "vector": spaces.Box(-1.0, 1.0, (6,), np.float32)})
+        own = jl_spaces.per_agent(self.env.observation_space(self.params)).spaces
+        if self.env.config.obs_kind == "pose":
+            return spaces.MultiDiscrete(np.asarray(own["pose"].high, np.int64) + 1)
+        return spaces.Dict({name: _box(own[name]) for name in ("image", "vector")})
 
     @functools.lru_cache(maxsize=None)
     def action_space(self, agent):
-        return spaces.Discrete(N_ACTIONS)
+        return spaces.Discrete(jl_spaces.per_agent(self.env.action_space(self.params)).n)
 
     def _observations(self, obs) -> dict:
         if self.env.config.obs_kind == "pose":

@@ -15,6 +15,7 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Wedge  # noqa: E402
 
 from jaxlidar.reference import visibility as ref_vis  # noqa: E402
+from jaxlidar.visibility import SensorConfig  # noqa: E402
 
 METHOD_LABELS = {"greedy": "Greedy", "iql": "IQL", "dqn_map": "DQN (map-specific)", "dqn_zero_shot": "DQN (zero-shot)",
                  "optimum": "Best known placement"}
@@ -22,11 +23,13 @@ METHOD_COLORS = {"greedy": "tab:orange", "iql": "tab:blue", "dqn_map": "tab:gree
                  "optimum": "black"}
 
 
-def placement(grid, poses, masks, n_dirs=24, fov_deg=70.4, title=None, ax=None):
+def placement(grid, poses, masks, sensor: SensorConfig = SensorConfig(), title=None, ax=None):
     """Draw obstacles, covered (light) and multiply covered (dark) free cells, sensors and FOV wedges.
 
-    grid bool[H, W]; poses int[K, 3]; masks bool[K, H, W] (the visible sets, e.g. from a table).
-    Rows are drawn downwards, so headings turn clockwise on screen (the library's convention).
+    grid bool[H, W]; poses int[K, 3]; masks bool[K, H, W] (the visible sets, e.g. from
+    :func:`jaxlidar.visibility.pose_masks`); sensor: the model whose headings and FOV are drawn
+    (wedges reach ``sensor.max_range`` when it is set). Rows are drawn downwards, so headings turn
+    clockwise on screen (the library's convention).
     """
     grid = np.asarray(grid, bool)
     masks = np.asarray(masks, bool)
@@ -39,9 +42,10 @@ def placement(grid, poses, masks, n_dirs=24, fov_deg=70.4, title=None, ax=None):
     img[count >= 2] = (0.30, 0.55, 0.95)
     img[grid] = (0.15, 0.15, 0.15)
     ax.imshow(img, origin="upper", extent=(-0.5, w - 0.5, h - 0.5, -0.5), interpolation="nearest")
-    reach = math.hypot(h, w)
+    reach = math.hypot(h, w) if sensor.max_range is None else sensor.max_range
+    fov_deg = sensor.fov_deg
     for i, (r, c, d) in enumerate(np.asarray(poses)):
-        theta = d * 360.0 / n_dirs
+        theta = d * 360.0 / sensor.n_dirs
         # matplotlib measures angles counter-clockwise with y up; our y (rows) points down.
         ax.add_patch(Wedge((c, r), reach, -theta - fov_deg / 2, -theta + fov_deg / 2, alpha=0.08, color="k"))
         ax.plot(c, r, marker="o", ms=7, mec="k", mfc="gold")
@@ -55,11 +59,11 @@ def placement(grid, poses, masks, n_dirs=24, fov_deg=70.4, title=None, ax=None):
     return ax
 
 
-def placement_from_reference(grid, poses, n_dirs=24, fov_deg=70.4, title=None, ax=None):
+def placement_from_reference(grid, poses, sensor: SensorConfig = SensorConfig(), title=None, ax=None):
     """As :func:`placement`, computing the visible sets with the reference ray caster."""
     cache = {}
-    masks = [ref_vis.visible_mask(grid, p, n_dirs, fov_deg, None, cache) for p in np.asarray(poses)]
-    return placement(grid, poses, masks, n_dirs, fov_deg, title, ax)
+    masks = [ref_vis.visible_mask(grid, p, sensor.n_dirs, sensor.fov_deg, sensor.max_range, cache) for p in np.asarray(poses)]
+    return placement(grid, poses, masks, sensor, title, ax)
 
 
 def coverage_by_k(summary, ax=None, title="Coverage by number of LiDARs"):
@@ -84,11 +88,12 @@ def coverage_by_k(summary, ax=None, title="Coverage by number of LiDARs"):
     return ax
 
 
-def learning_curves(curves, steps_per_point, ax=None, title="Learning curves"):
-    """curves: {label: float[runs, points]} mean training coverage; shaded +- std over runs."""
+def learning_curves(curves, ax=None, title="Learning curves"):
+    """curves: {label: (env steps per point, float[runs, points])} mean training coverage, each
+    on its own x axis (methods with different budgets share the figure); shaded +- std over runs."""
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 4.5))
-    for label, c in curves.items():
+    for label, (steps_per_point, c) in curves.items():
         c = 100 * np.asarray(c)
         x = (np.arange(c.shape[1]) + 1) * steps_per_point
         m, s = c.mean(0), c.std(0)

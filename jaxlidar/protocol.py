@@ -2,9 +2,10 @@
 
 Each ``run_*`` returns a list of flat records (one per map, K and seed) that the experiment
 scripts print, tabulate and save; ``on_k(k)``, if given, is called after each K (progress bars).
-Seeds are reproducible: run s on map m uses
-``fold_in(fold_in(key(base_seed), m), s)``, so the same seed gives the same start poses to
-Greedy, IQL and DQN (all three draw the start from the first split of that key).
+Seeds are reproducible: run s on map m uses ``fold_in(fold_in(key(base_seed), m), s)``
+(:func:`run_keys`), which every method splits the same way
+(:func:`jaxlidar.learners.keys.split_run_key`), so the same seed gives the same start poses to
+Greedy, IQL and DQN. The certified optimum's records come from :mod:`jaxlidar.optimum.records`.
 """
 
 from __future__ import annotations
@@ -17,20 +18,15 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxlidar import sharding
-from jaxlidar.agents import dqn, greedy, iql
-from jaxlidar.agents.band_optimum import band_max_coverage
-from jaxlidar.agents.cover_instance import reduce_instance
-from jaxlidar.agents.greedy_swap import lazy_greedy, swap_search
-from jaxlidar.agents.optimal import best_pairs, max_coverage
 from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
-from jaxlidar.maps import PAPER_OBSTACLE_COUNTS, paper_map, paper_test_spec, paper_train_spec, random_maps
+from jaxlidar.learners import dqn, greedy, iql
+from jaxlidar.learners.keys import extra_map_keys, split_run_key
+from jaxlidar.maps import PAPER_OBSTACLE_COUNTS, paper_map
+from jaxlidar.maps import zero_shot_maps as zero_shot_grids
 from jaxlidar.validation import check_int
 from jaxlidar.visibility import SensorConfig, visibility_table
 
 PAPER_KS = (1, 2, 3, 4, 5)
-TRAIN_MAP_SEED, TEST_MAP_SEED = 1_000, 2_000  # disjoint map seeds for zero-shot train / test
-
-_build_table = jax.jit(visibility_table, static_argnums=1)
 
 
 def run_keys(base_seed: int, n_maps: int, n_seeds: int) -> jax.Array:
@@ -43,7 +39,7 @@ def run_keys(base_seed: int, n_maps: int, n_seeds: int) -> jax.Array:
 
 def paper_tables(sensor: SensorConfig = SensorConfig()) -> dict:
     """{n_obstacles: (grid, table)} for the three fixed maps (tables do not depend on K)."""
-    return {n: (paper_map(n), _build_table(paper_map(n), sensor)) for n in PAPER_OBSTACLE_COUNTS}
+    return {n: (paper_map(n), visibility_table(paper_map(n), sensor)) for n in PAPER_OBSTACLE_COUNTS}
 
 
 def _stack(params_list):
@@ -92,8 +88,9 @@ def _notify(on_k, k):
         on_k(k)
 
 
-def _paper_params(env: LidarEnv, tables, obstacles):
-    """EnvParams of the fixed maps, stacked on a leading map axis (each with its own table)."""
+def paper_params(env: LidarEnv, tables, obstacles):
+    """EnvParams of the fixed maps ``obstacles`` (keys of ``tables``), stacked on a leading map
+    axis (each with its own table): vmap a method over them with ``in_axes=0``."""
     return _stack([env.make_params(tables[n][0], table=tables[n][1]) for n in obstacles])
 
 
@@ -104,7 +101,7 @@ def _run_on_fixed_maps(method, make_batched, fields, lists, tables, ks, n_seeds,
     records = []
     for k in ks:
         env = LidarEnv(EnvConfig(n_agents=k, episode_len=episode_len))
-        params, keys = _paper_params(env, tables, obstacles), run_keys(base_seed, len(obstacles), n_seeds)
+        params, keys = paper_params(env, tables, obstacles), run_keys(base_seed, len(obstacles), n_seeds)
         res, t = _timed(make_batched(env), keys, params)
         records += _records(method, obstacles, k, res, fields, t, lists=lists)
         _notify(on_k, k)
@@ -142,16 +139,16 @@ def run_dqn_map_specific(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn
         env = dqn_env(k, episode_len)
         stacks = [stack_maps([env.make_params(tables[n][0], table=tables[n][1])])[0] for n in obstacles]
         train = jax.vmap(jax.vmap(dqn.make_train(env, config), in_axes=(0, None)), in_axes=(0, 0))
-        res, t = _timed(lambda keys, maps: train(keys, maps).replace(params=None), run_keys(base_seed, len(obstacles), n_seeds), _stack(stacks))
+        res, t = _timed(lambda keys, maps: train(keys, maps).replace(net_params=None), run_keys(base_seed, len(obstacles), n_seeds), _stack(stacks))
         records += _records("dqn_map", obstacles, k, res, DQN_FIELDS, t, lists=["train_best_pose", "train_curve"])
         _notify(on_k, k)
     return records
 
 
-def zero_shot_maps(n_obstacles: int, n_maps: int, seed: int, spec_fn, sensor: SensorConfig) -> list:
-    """[(grid, table)] of ``n_maps`` random maps; K-independent, so built once for every K."""
-    grids, _ = random_maps(jax.random.fold_in(jax.random.key(seed), n_obstacles), spec_fn(n_obstacles), n_maps)
-    return [(np.asarray(g), _build_table(np.asarray(g), sensor)) for g in grids]
+def zero_shot_maps(split: str, n_obstacles: int, n_maps: int, sensor: SensorConfig) -> list:
+    """[(grid, table)] of maps 0..n_maps-1 of the zero-shot ``split`` ("train" / "test", see
+    :func:`jaxlidar.maps.zero_shot_maps`); K-independent, so built once for every K."""
+    return [(g, visibility_table(g, sensor)) for g in zero_shot_grids(split, n_obstacles, n_maps)]
 
 
 def run_dqn_zero_shot(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQNConfig(), episode_len=800,
@@ -162,8 +159,8 @@ def run_dqn_zero_shot(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQ
     obstacles = sorted(tables)
     config = dataclasses.replace(config, train_start="random")
     sensor = SensorConfig()
-    train_maps = {n: zero_shot_maps(n, n_train_maps, TRAIN_MAP_SEED, paper_train_spec, sensor) for n in obstacles}
-    test_maps = {n: zero_shot_maps(n, n_test_maps, TEST_MAP_SEED, paper_test_spec, sensor) for n in obstacles}
+    train_maps = {n: zero_shot_maps("train", n, n_train_maps, sensor) for n in obstacles}
+    test_maps = {n: zero_shot_maps("test", n, n_test_maps, sensor) for n in obstacles}
     records = []
     for k in ks:
         env = dqn_env(k, episode_len)
@@ -177,7 +174,7 @@ def run_dqn_zero_shot(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQ
         train = jax.vmap(jax.vmap(dqn.make_train(env, config, evaluate_after=False), in_axes=(0, None)), in_axes=(0, 0))
         res, t = _timed(train, keys, _stack(train_stacks))
         eval_maps = _stack([_stack([env.make_params(tables[n][0], table=tables[n][1])] + params_of(test_maps[n])) for n in obstacles])
-        fixed_res, test_cov = _zero_shot_eval(env, config)(keys, res.params, eval_maps)
+        fixed_res, test_cov = _zero_shot_eval(env, config)(keys, res.net_params, eval_maps)
         for m, n in enumerate(obstacles):
             for s in range(n_seeds):
                 records.append(dict(
@@ -193,62 +190,20 @@ def run_dqn_zero_shot(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQ
 
 def _zero_shot_eval(env, config):
     """Frozen greedy rollouts, one vmap over [fixed map, test maps...]: the fixed map from the
-    seed's start poses (as every other method), each test map from its own random start."""
+    run's start poses and evaluation stream (as every other method), test map i from the keys of
+    :func:`~jaxlidar.learners.keys.extra_map_keys` (its own start, its own rollout noise)."""
     def one(key, net_params, maps):
-        k_start, _, k_eval = jax.random.split(key, 3)
-        test_keys = jax.random.split(jax.random.fold_in(key, 7), maps.n_free.shape[0] - 1)
-        start_keys = jnp.concatenate([k_start[None], test_keys])
-        eval_keys = jnp.concatenate([k_eval[None], test_keys])
+        keys = split_run_key(key)
+        n_test = maps.n_free.shape[0] - 1
+        test_start, test_rollout = jax.vmap(lambda i: extra_map_keys(keys, i))(jnp.arange(n_test))
+        start_keys = jnp.concatenate([keys.start[None], test_start])
+        eval_keys = jnp.concatenate([keys.eval[None], test_rollout])
 
         def on_map(params, k_s, k_e):
-            return dqn.evaluate(env, config, net_params, params, env.sample_start(k_s, params), k_e).replace(params=None)
+            return dqn.evaluate(env, config, net_params, params, env.sample_start(k_s, params), k_e).replace(net_params=None)
 
         res = jax.vmap(on_map)(maps, start_keys, eval_keys)
         return jax.tree.map(lambda x: x[0], res), res.best_coverage[1:]
 
     seeds = jax.vmap(one, in_axes=(0, 0, None))
     return jax.jit(jax.vmap(seeds, in_axes=(0, 0, 0)))
-
-
-def run_optimum(tables, ks=PAPER_KS, extend_top=32, time_limit=300.0, radius=4, band=None, skip=(), on_record=None, on_k=None):
-    """Best known placement, proven upper bound and gap per (map, K) (see :mod:`jaxlidar.agents.optimal`),
-    with lazy static greedy and greedy + 1-swap beside them. One record per (map, K) (``seed`` 0:
-    nothing here is random); ``skip`` holds (n_obstacles, K) pairs already done; ``on_record(rec)``
-    is called as each record is finished (so a caller can save it at once). ``band``: (low, high)
-    to add, for K >= 2, the best placement whose overlap lies in the band
-    (:mod:`jaxlidar.agents.band_optimum`) as ``band_*`` fields."""
-    obstacles = sorted(tables)
-    instances, reduce_s = {}, {}
-    for n in obstacles:
-        t0 = time.perf_counter()
-        instances[n] = reduce_instance(np.asarray(tables[n][1]), np.asarray(tables[n][0]), 24, radius=radius)
-        reduce_s[n] = time.perf_counter() - t0
-    records, pairs = [], {}
-    for k in ks:
-        for n in obstacles:
-            if (n, k) in skip:
-                continue
-            grid, table = (np.asarray(x) for x in tables[n])
-            inst = instances[n]
-            if k >= 2 and n not in pairs and extend_top:  # K-independent: once per map
-                pairs[n] = best_pairs(table, inst)
-            t0 = time.perf_counter()
-            rows, greedy_cells, _ = lazy_greedy(table, k)
-            swapped = swap_search(table, rows)
-            heuristic_s = time.perf_counter() - t0
-            res = max_coverage(table, grid, k, inst, extend_top=extend_top, time_limit=time_limit, pairs=pairs.get(n))
-            rec = dict(method="optimum", n_obstacles=n, K=k, seed=0, coverage=res.coverage, overlap=res.overlap,
-                       upper_bound=res.upper_bound, gap=res.gap, proven_optimal=res.proven_optimal,
-                       greedy=greedy_cells / inst.n_free, greedy_swap=int(swapped.covered) / inst.n_free,
-                       solve_s=res.seconds, heuristic_s=heuristic_s, reduce_s=reduce_s[n], status=res.status,
-                       best_pose=res.pose.tolist(), reduction=inst.stats)
-            if band is not None and k >= 2:
-                b = band_max_coverage(table, grid, k, res, *band, time_limit=time_limit)
-                rec.update(band_low=band[0], band_high=band[1], band_coverage=b.coverage, band_overlap=b.overlap,
-                           band_upper_bound=b.upper_bound, band_gap=b.gap, band_proven_optimal=b.proven_optimal,
-                           band_s=b.seconds, band_status=b.status, band_pose=b.pose.tolist())
-            records.append(rec)
-            if on_record is not None:
-                on_record(rec)
-        _notify(on_k, k)
-    return records

@@ -14,7 +14,7 @@ HEADLINE = {"greedy": "coverage", "iql": "train_best_coverage", "dqn_map": "trai
 GREEDY_POLICY = {"iql": "final_coverage", "dqn_map": "final_coverage"}
 LABELS = {"greedy": "Greedy", "iql": "IQL", "dqn_map": "DQN(map-specific)", "dqn_zero_shot": "DQN(zero-shot)",
           "optimum": "Best known"}
-# Columns the "optimum" records add (issue 5): field, label.
+# Columns the "optimum" records add (jaxlidar.optimum.records): field, label.
 OPTIMUM_COLUMNS = (("coverage", "Best known"), ("upper_bound", "Proven upper bound"), ("greedy_swap", "Greedy + 1-swap"))
 
 

@@ -17,14 +17,16 @@ from flax import struct
 
 from jaxlidar.bits import popcount
 from jaxlidar.fp import rounded
-from jaxlidar.validation import check_real
+from jaxlidar.validation import check_real_array
 
 BAND_EPS = 1e-6  # the paper's epsilon in Eq. 10
 
 
 @struct.dataclass
 class RewardParams:
-    """Traced reward parameters (vmap over them for sweeps). Defaults are the paper's.
+    """Traced reward parameters. Defaults are the paper's. Every field is a traced leaf, so one
+    compiled run serves any values; fields may also be arrays with a leading batch axis (a set of
+    settings, see :func:`stack`), vmapped with ``jaxlidar.env.reward_axes``.
 
     w_move, w_rot, w_invalid, w_collide: penalty weights of Eq. 8 (and Eq. 5).
     w_prox, d_min: weight and minimum separation (cells) of the proximity penalty, Eq. 11.
@@ -45,15 +47,31 @@ class RewardParams:
     band_over: float = 0.10
 
     def validate(self) -> "RewardParams":
-        """Check concrete values on the host; returns self. Raises ValueError naming the field."""
+        """Check concrete values on the host (numbers, or arrays of one batch shape: every element
+        is checked); returns self. Raises ValueError naming the field."""
         inf = float("inf")
+        shapes = {}
         for name in ("w_move", "w_rot", "w_invalid", "w_collide", "w_prox", "d_min", "band_under", "band_in", "band_over"):
-            check_real(getattr(self, name), name, 0.0, inf, high_open=True)
-        lo = check_real(self.band_low, "band_low", 0.0, 1.0)
-        hi = check_real(self.band_high, "band_high", 0.0, 1.0)
-        if lo > hi:
-            raise ValueError(f"band_low must be <= band_high, got band_low={lo} > band_high={hi}")
+            shapes[name] = check_real_array(getattr(self, name), name, 0.0, inf, high_open=True).shape
+        lo = check_real_array(self.band_low, "band_low", 0.0, 1.0)
+        hi = check_real_array(self.band_high, "band_high", 0.0, 1.0)
+        shapes.update(band_low=lo.shape, band_high=hi.shape)
+        batched = {s for s in shapes.values() if s != ()}
+        if len(batched) > 1:
+            raise ValueError(f"reward fields given as arrays must share one batch shape, got {shapes}")
+        if (lo > hi).any():
+            raise ValueError(f"band_low must be <= band_high, got band_low={self.band_low} > band_high={self.band_high}")
         return self
+
+
+def stack(settings: list[RewardParams]) -> RewardParams:
+    """Several settings as one :class:`RewardParams` of float32 arrays with a leading batch axis
+    (each setting validated)."""
+    if not settings:
+        raise ValueError("settings must hold at least one RewardParams")
+    for s in settings:
+        s.validate()
+    return jax.tree.map(lambda *v: jnp.asarray(np.stack([np.float32(x) for x in v])), *settings)
 
 
 def coverage_counts(masks: jax.Array) -> tuple[jax.Array, jax.Array]:

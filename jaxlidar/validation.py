@@ -46,3 +46,23 @@ def check_real(value, name: str, low: float, high: float, low_open: bool = False
         interval = f"{'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
         raise ValueError(f"{name} must be in {interval}, got {value}")
     return value
+
+
+def check_real_array(value, name: str, low: float, high: float, low_open: bool = False, high_open: bool = False) -> np.ndarray:
+    """A real number or an array of them (a batch of settings), every element finite and in the
+    interval (as :func:`check_real`). Returns it as a float64 NumPy array."""
+    try:
+        arr = np.asarray(value)
+    except Exception as exc:  # a tracer: values can only be checked outside jit
+        raise ValueError(f"{name} must be a concrete real number or array (check it outside jit), got {type(value).__name__}") from exc
+    if arr.dtype == np.bool_ or not (np.issubdtype(arr.dtype, np.integer) or np.issubdtype(arr.dtype, np.floating)):
+        raise ValueError(f"{name} must be a finite real number or an array of them, got {value!r}")
+    arr = arr.astype(np.float64)
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    bad_low = arr <= low if low_open else arr < low
+    bad_high = arr >= high if high_open else arr > high
+    if bad_low.any() or bad_high.any():
+        interval = f"{'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
+        raise ValueError(f"{name} must be in {interval}, got {value!r}")
+    return arr

@@ -28,7 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxlidar import _geometry
-from jaxlidar.bits import n_words, pack_bits, unpack_bits
+from jaxlidar.bits import n_words, np_unpack_bits, pack_bits, unpack_bits
 from jaxlidar.validation import check_grid, check_int, check_real
 
 
@@ -55,10 +55,47 @@ class SensorConfig:
             )
 
 
-def pose_index(pose: jax.Array, width: int, n_dirs: int) -> jax.Array:
-    """int32[...]: table row of pose(s) int32[..., 3] = (r, c, d)."""
-    pose = jnp.asarray(pose, jnp.int32)
+def pose_index(pose, width: int, n_dirs: int):
+    """Table row(s) of pose(s) int[..., 3] = (r, c, d): ``(r * width + c) * n_dirs + d``. The one
+    pose codec, with :func:`pose_of` its inverse. A JAX array (traced or not) gives int32 JAX;
+    anything else (NumPy, lists: host code) gives int64 NumPy."""
+    if isinstance(pose, jax.Array):
+        pose = pose.astype(jnp.int32)
+    else:
+        pose = np.asarray(pose, np.int64)
     return (pose[..., 0] * width + pose[..., 1]) * n_dirs + pose[..., 2]
+
+
+def pose_of(index, width: int, n_dirs: int):
+    """int32[..., 3] (r, c, d) of table row(s) ``index`` (inverse of :func:`pose_index`). NumPy
+    in, NumPy out (host code); a JAX array, traced or not, gives a JAX array."""
+    xp = jnp if isinstance(index, jax.Array) else np
+    index = index.astype(jnp.int32) if xp is jnp else np.asarray(index, np.int64)
+    cell, d = index // n_dirs, index % n_dirs
+    return xp.stack([cell // width, cell % width, d], axis=-1).astype(xp.int32)
+
+
+def table_n_dirs(table, shape: tuple[int, int]) -> int:
+    """The number of headings of a table built for a grid of ``shape`` (rows = H * W * n_dirs),
+    checking that its shape fits: ValueError otherwise."""
+    h, w = shape
+    rows, words = (tuple(np.shape(table)) + (0, 0))[:2] if np.ndim(table) == 2 else (-1, -1)
+    if rows < h * w or rows % (h * w) or words != n_words(h * w):
+        raise ValueError(f"table must have shape (H * W * n_dirs, {n_words(h * w)}) = (a multiple of {h * w}, "
+                         f"{n_words(h * w)}) for a {h}x{w} grid, got {np.shape(table)}")
+    return rows // (h * w)
+
+
+def pose_masks(table, poses, shape: tuple[int, int]) -> np.ndarray:
+    """bool[K, H, W] (host): the visible sets of poses int[K, 3] looked up in ``table``."""
+    n_dirs = table_n_dirs(table, shape)
+    poses = np.asarray(poses)
+    h, w = shape
+    if poses.ndim != 2 or poses.shape[1] != 3 or (poses < 0).any() or (poses >= (h, w, n_dirs)).any():
+        raise ValueError(f"poses must be int[K, 3] with (r, c, d) in [0, {h - 1}] x [0, {w - 1}] x [0, {n_dirs - 1}], "
+                         f"got {poses.tolist()}")
+    rows = pose_index(poses, w, n_dirs)
+    return np_unpack_bits(np.asarray(table)[rows], h * w).reshape(-1, h, w)
 
 
 def _heading_masks(shape, cfg: SensorConfig) -> np.ndarray:
@@ -89,7 +126,7 @@ def visible_mask(grid: jax.Array, pose: jax.Array, cfg: SensorConfig = SensorCon
     if not isinstance(grid, jax.core.Tracer):
         check_grid(grid)
     _check_pose(pose, jnp.shape(grid), cfg)
-    return _visible_mask(jnp.asarray(grid, bool), jnp.asarray(pose, jnp.int32), cfg)
+    return ray_cast_mask(jnp.asarray(grid, bool), jnp.asarray(pose, jnp.int32), cfg)
 
 
 def _gather_los(free: jax.Array, pose: jax.Array, lists: jax.Array) -> jax.Array:
@@ -120,7 +157,8 @@ def _dense_lists(shape) -> np.ndarray:
 
 
 @functools.partial(jax.jit, static_argnums=2)
-def _visible_mask(grid: jax.Array, pose: jax.Array, cfg: SensorConfig) -> jax.Array:
+def ray_cast_mask(grid: jax.Array, pose: jax.Array, cfg: SensorConfig) -> jax.Array:
+    """:func:`visible_mask` without the host-side checks, for callers already inside jit/vmap."""
     shape = grid.shape
     h, w = shape
     free = ~grid
@@ -170,7 +208,8 @@ def visibility_table(grid: jax.Array, cfg: SensorConfig = SensorConfig()) -> jax
     """uint32[H * W * n_dirs, ceil(H * W / 32)]: bit-packed visible sets of every pose of one map.
 
     Row ``pose_index((r, c, d))`` holds the visible set of that pose (see the module docstring for
-    the layout). Pure and jittable; ``jax.jit(visibility_table, static_argnums=1)``.
+    the layout). The one table builder: it checks a concrete grid, then runs one compiled program
+    per grid shape and sensor (traced grids, e.g. under ``vmap``, skip the check).
     """
     if not isinstance(grid, jax.core.Tracer):
         check_grid(grid)
@@ -195,9 +234,3 @@ def _table(grid: jax.Array, cfg: SensorConfig) -> jax.Array:
     bits = (heads[d // 32] >> jnp.asarray(d % 32, jnp.uint32)[:, None, None]) & jnp.uint32(1)  # (n_dirs, HW, HW)
     packed = pack_bits(bits.astype(bool))  # (n_dirs, HW, words)
     return jnp.transpose(packed, (1, 0, 2)).reshape(h * w * cfg.n_dirs, n_words(h * w))
-
-
-def table_mask(table: jax.Array, index: jax.Array, shape: tuple[int, int]) -> jax.Array:
-    """bool[H, W]: the visible set stored in row ``index`` of a table built for a grid of ``shape``."""
-    h, w = shape
-    return unpack_bits(table[index], h * w).reshape(h, w)

@@ -1,5 +1,12 @@
-import numpy as np
-import pytest
+import os
+
+# One XLA CPU device per core, before anything imports jax: the sharded paths (protocol, sweep)
+# then run here as `make reproduce` runs them, whatever order the test modules are collected in.
+if "xla_force_host_platform_device_count" not in os.environ.get("XLA_FLAGS", ""):
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=2").strip()
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
 
 @pytest.fixture
@@ -7,8 +14,12 @@ def rng():
     return np.random.default_rng(12345)
 
 
-def random_grid(rng, shape, density=0.3):
-    g = rng.random(shape) < density
-    if g.all():
-        g[0, 0] = False
-    return g
+@pytest.fixture(scope="session")
+def quick_results(tmp_path_factory):
+    """``make reproduce QUICK=1`` once per test session: its output folder (read by the
+    reproduction test and by the results notebook, as a user's results/ would be)."""
+    from experiments import reproduce
+
+    out = tmp_path_factory.mktemp("quick") / "results"
+    reproduce.main(["--quick", "--out", str(out)])
+    return out

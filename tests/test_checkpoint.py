@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from jaxlidar import checkpoint
-from jaxlidar.agents.dqn import DQNConfig, init_params
+from jaxlidar.learners.dqn import DQNConfig, init_params
 from jaxlidar.env import EnvConfig, LidarEnv
 
 

@@ -9,12 +9,13 @@ import numpy as np
 import pytest
 
 from jaxlidar import reward as rw
-from jaxlidar.env import N_ACTIONS, EnvConfig, LidarEnv
+from jaxlidar.actions import N_ACTIONS
+from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.reference import visibility as ref_vis
 from jaxlidar.reference.env import ReferenceEnv
 from jaxlidar.reference.vector_env import NumpyVectorEnv
 from jaxlidar.visibility import SensorConfig
-from tests.conftest import random_grid
+from tests.helpers import random_grid
 
 SENSOR = SensorConfig(n_dirs=8, fov_deg=90.0)
 SHAPE = (7, 8)

@@ -124,3 +124,17 @@ def test_malformed_map_files(tmp_path):
     np.save(tmp_path / "obj.npy", np.array([{"a": 1}], dtype=object), allow_pickle=True)
     with pytest.raises(ValueError, match="plain .npy"):
         load_map(tmp_path / "obj.npy")
+
+
+def test_zero_shot_map_i_is_one_map_for_the_protocol_and_the_sweep():
+    from experiments.sweep import resolve_map
+    from jaxlidar.maps import zero_shot_map, zero_shot_maps
+
+    five = zero_shot_maps("test", 2, 5)
+    for i in range(5):  # map I drawn alone is map I of the batch: it does not depend on n
+        np.testing.assert_array_equal(zero_shot_map("test", 2, i), five[i])
+    np.testing.assert_array_equal(resolve_map("random-test:2:3"), five[3])
+    np.testing.assert_array_equal(resolve_map("random-train:4:1"), zero_shot_map("train", 4, 1))
+    assert not np.array_equal(zero_shot_map("train", 2, 0), zero_shot_map("test", 2, 0))
+    with pytest.raises(ValueError, match="split"):
+        zero_shot_maps("validation", 2, 1)

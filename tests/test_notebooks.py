@@ -10,9 +10,10 @@ NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.i
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
-def test_notebook_runs(path, monkeypatch, tmp_path):
+def test_notebook_runs(path, monkeypatch, request):
     monkeypatch.setenv("JAXLIDAR_QUICK", "1")
-    monkeypatch.setenv("JAXLIDAR_RESULTS", str(tmp_path / "no-results"))  # 02 builds its own
+    if path.stem == "02_results":  # it reads a results folder: the session's quick reproduction
+        monkeypatch.setenv("JAXLIDAR_RESULTS", str(request.getfixturevalue("quick_results")))
     monkeypatch.setenv("PYTHONPATH", str(path.parents[1]))
     monkeypatch.setenv("MPLBACKEND", "Agg")
     nb = nbformat.read(path, as_version=4)

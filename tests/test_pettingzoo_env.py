@@ -11,7 +11,7 @@ from pettingzoo.test import parallel_api_test  # noqa: E402
 from jaxlidar.env import EnvConfig, LidarEnv  # noqa: E402
 from jaxlidar.pettingzoo_env import LidarParallelEnv  # noqa: E402
 from jaxlidar.render import render  # noqa: E402
-from tests.conftest import random_grid  # noqa: E402
+from tests.helpers import random_grid  # noqa: E402
 
 
 @pytest.mark.parametrize("obs_kind", ["pose", "rich"])

@@ -5,9 +5,8 @@ import json
 from experiments import reproduce
 
 
-def test_quick_reproduction_writes_everything_and_resumes(tmp_path, capsys):
-    out = tmp_path / "results"
-    reproduce.main(["--quick", "--out", str(out)])
+def test_quick_reproduction_writes_everything_and_resumes(quick_results, capsys):
+    out = quick_results
     for name in ("table1_by_obstacles", "table2_by_lidars", "table3_transfer"):
         assert (out / f"{name}.csv").stat().st_size > 0
         md = (out / f"{name}.md").read_text()
@@ -37,3 +36,13 @@ def test_summary_line_gives_our_overall_numbers():
     assert reproduce.summary_line("t2", header, rows) == "t2: IQL 60.0 ± 3.0; Greedy 40.0 ± 4.0"
     rows = [["IQL ours", "1", "2", "88.0 ± 1.0"], ["IQL paper", "1", "2", "89.5 ± 11.0"]]
     assert reproduce.summary_line("t1", ["Algorithm", "a", "b", "Overall"], rows) == "t1: IQL 88.0 ± 1.0"
+
+
+def test_learning_curves_use_each_method_s_own_budget():
+    st = reproduce.settings(quick=True)  # IQL: 4 episodes of 40 steps; DQN: 640 steps in 4 points
+    records = [dict(method="iql", K=1, train_curve=[0.1] * st["iql"].n_episodes),
+               dict(method="dqn_map", K=1, train_curve=[0.2] * st["dqn"].curve_points)]
+    series = reproduce.learning_curve_series(records, st)
+    (iql_step, iql), (dqn_step, dqn) = series["IQL, K=1"], series["DQN(map-specific), K=1"]
+    assert iql_step * iql.shape[1] == 4 * 40 == 160  # the last point at the end of each budget
+    assert dqn_step * dqn.shape[1] == 640

@@ -132,3 +132,30 @@ def test_reward_params_vmap_over_band():
 def test_bad_reward_params(field, value, match):
     with pytest.raises(ValueError, match=match):
         dataclasses.replace(P, **{field: value}).validate()
+
+
+def test_batched_reward_params_are_validated_and_one_run_vmaps_over_them(rng):
+    from jaxlidar.env import EnvConfig, LidarEnv, reward_axes
+    from jaxlidar.learners import iql
+    from jaxlidar.visibility import SensorConfig
+    from tests.helpers import random_grid
+
+    env = LidarEnv(EnvConfig(height=6, width=6, n_agents=2, sensor=SensorConfig(n_dirs=8, fov_deg=90.0), episode_len=15))
+    grid = random_grid(rng, (6, 6), 0.2)
+    settings = [rw.RewardParams(band_low=0.0, band_high=0.1), rw.RewardParams(band_low=0.6, band_high=0.7)]
+    params = env.make_params(grid, reward=rw.stack(settings))  # batched weights are accepted and checked
+    train = iql.make_train(env, iql.IQLConfig(n_episodes=3))
+    key = jax.random.key(3)
+    both = jax.jit(jax.vmap(train, in_axes=(None, reward_axes(params))))(key, params)
+    for i, setting in enumerate(settings):
+        alone = jax.jit(train)(key, env.make_params(grid, table=params.table, reward=setting))
+        np.testing.assert_array_equal(np.asarray(both.train_curve[i]), np.asarray(alone.train_curve))
+        np.testing.assert_array_equal(np.asarray(both.train_best_pose[i]), np.asarray(alone.train_best_pose))
+    assert not np.array_equal(np.asarray(both.train_curve[0]), np.asarray(both.train_curve[1]))  # the band mattered
+    # every element of a batch is checked, NaN included, and batch shapes must agree
+    with pytest.raises(ValueError, match="band_low must be <= band_high"):
+        rw.RewardParams(band_low=np.array([0.1, 0.5]), band_high=np.array([0.2, 0.4])).validate()
+    with pytest.raises(ValueError, match="w_move must be finite"):
+        env.make_params(grid, reward=rw.RewardParams(w_move=np.array([0.01, np.nan])))
+    with pytest.raises(ValueError, match="one batch shape"):
+        rw.RewardParams(w_move=np.zeros(2), w_rot=np.zeros(3)).validate()

@@ -74,7 +74,7 @@ def test_results_do_not_depend_on_the_device_count(tmp_path):
 def test_memory_budget_shrinks_the_chunk_or_fails_clearly(tmp_path, capsys):
     map_file = tmp_path / "hall.txt"
     save_map(map_file, np.zeros((30, 30), bool))  # IQL tables: 2 x 21,600 states x 11 x 4 B = 1.9 MB per run
-    sweep.main(args(map_file, tmp_path / "fits.jsonl", chunk=6) + ["--ks", "2", "--memory-budget-mb", "8"])
+    sweep.main(args(map_file, tmp_path / "fits.jsonl", chunk=6) + ["--ks", "2", "--memory-budget-mb", "6"])
     captured = capsys.readouterr()
     printed = captured.out + captured.err
     chunk = int(printed.split("K=2: ")[1].split(" runs per batch")[0])

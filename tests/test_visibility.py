@@ -8,8 +8,8 @@ import pytest
 
 from jaxlidar.bits import np_unpack_bits
 from jaxlidar.reference import visibility as ref
-from jaxlidar.visibility import SensorConfig, pose_index, table_mask, visibility_table, visible_mask
-from tests.conftest import random_grid
+from jaxlidar.visibility import SensorConfig, pose_index, pose_masks, pose_of, visibility_table, visible_mask
+from tests.helpers import random_grid
 
 CONFIGS = [
     SensorConfig(n_dirs=8, fov_deg=90.0),
@@ -42,8 +42,7 @@ def test_on_the_fly_equals_reference_and_table(rng):
             pose = (int(rng.integers(9)), int(rng.integers(8)), int(rng.integers(12)))
             got = np.asarray(f(grid, jnp.array(pose), cfg))
             np.testing.assert_array_equal(got, ref.visible_mask(grid, pose, 12, 100.0))
-            idx = pose_index(jnp.array(pose), 8, 12)
-            np.testing.assert_array_equal(np.asarray(table_mask(table, idx, (9, 8))), got)
+            np.testing.assert_array_equal(pose_masks(table, [pose], (9, 8))[0], got)
 
 
 def test_vmap_over_poses_and_grids_equals_loop(rng):
@@ -204,3 +203,41 @@ def test_bad_grid_and_pose():
         visible_mask(np.zeros((3, 3), bool), jnp.array([0, 0, 24]))
     with pytest.raises(ValueError, match="shape"):
         visible_mask(np.zeros((3, 3), bool), jnp.array([0, 0]))
+
+
+def test_one_table_builder_compiles_once_per_shape(rng, caplog):
+    # env.make_params, the protocol and direct calls all go through one compiled builder
+    from jaxlidar.env import EnvConfig, LidarEnv
+    from jaxlidar.protocol import zero_shot_maps
+
+    cfg = SensorConfig(n_dirs=3, fov_deg=75.0)  # a sensor no other test uses: nothing cached yet
+    env = LidarEnv(EnvConfig(height=60, width=60, n_agents=1, sensor=cfg))
+    with jax.log_compiles(), caplog.at_level("WARNING"):
+        env.make_params(random_grid(rng, (60, 60), 0.2))
+        zero_shot_maps("test", 1, 1, cfg)
+        visibility_table(random_grid(rng, (60, 60), 0.3), cfg)
+    compiles = [r.getMessage() for r in caplog.records if "Compiling" in r.getMessage() and "table" in r.getMessage()]
+    assert len(compiles) == 1, compiles
+
+
+def test_pose_codec_round_trips_on_host_and_device():
+    idx = np.arange(6 * 7 * 8)
+    rcd = pose_of(idx, 7, 8)
+    assert rcd.dtype == np.int32 and ((rcd[:, 0] * 7 + rcd[:, 1]) * 8 + rcd[:, 2] == idx).all()  # by hand, not by the codec
+    np.testing.assert_array_equal(pose_index(rcd, 7, 8), idx)
+    dev = pose_of(jnp.asarray(idx), 7, 8)
+    assert isinstance(dev, jax.Array) and dev.dtype == jnp.int32
+    np.testing.assert_array_equal(np.asarray(jax.jit(lambda i: pose_of(i, 7, 8))(jnp.asarray(idx))), rcd)
+
+
+def test_pose_masks_and_table_n_dirs_check_their_input(rng):
+    cfg = SensorConfig(n_dirs=4, fov_deg=90.0)
+    grid = random_grid(rng, (5, 6), 0.2)
+    table = np.asarray(visibility_table(grid, cfg))
+    masks = pose_masks(table, [(1, 2, 3), (0, 0, 0)], grid.shape)
+    assert masks.shape == (2, 5, 6)
+    np.testing.assert_array_equal(masks[0], ref.visible_mask(grid, (1, 2, 3), 4, 90.0))
+    with pytest.raises(ValueError, match="poses must be"):
+        pose_masks(table, [(5, 0, 0)], grid.shape)  # row 5 is off a 5-row grid: no silent clamp
+    with pytest.raises(ValueError, match="table must have shape"):
+        pose_masks(table[:-1], [(0, 0, 0)], grid.shape)

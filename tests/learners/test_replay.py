@@ -4,7 +4,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxlidar.agents import replay
+from jaxlidar.learners import replay
 
 
 def test_ring_overwrites_oldest_and_tracks_size():

@@ -5,7 +5,7 @@ theta_low <= O <= theta_high, with O = multi / C the overlap ratio of Eq. 4 (mul
 two or more). As a MILP it is Eq. 2's with a binary "seen twice" per cell and two linear rows,
 theta_low * sum(y) <= sum(z) <= theta_high * sum(y), but those variables must also be forced *up*
 (y_c >= x_p for every pose p seeing c), which doubles the nonzeros of an instance HiGHS cannot
-already solve. Nor do the exact reductions of :mod:`jaxlidar.agents.cover_instance` carry over:
+already solve. Nor do the exact reductions of :mod:`jaxlidar.optimum.instance` carry over:
 a dominated pose can be the one that puts a placement inside the band. So this module works on
 all seeing poses:
 
@@ -28,10 +28,12 @@ import time
 
 import numpy as np
 
-from jaxlidar.agents.greedy_swap import lazy_greedy
-from jaxlidar.agents.optimal import OptimumResult, _check, pose_of
 from jaxlidar.bits import np_as_u64, np_popcount
+from jaxlidar.optimum.certified import OptimumResult
+from jaxlidar.optimum.heuristics import lazy_greedy
+from jaxlidar.optimum.table import check_table
 from jaxlidar.validation import check_int, check_real
+from jaxlidar.visibility import pose_index, pose_of
 
 
 def in_band(cells, multi, low: float, high: float):
@@ -111,14 +113,15 @@ def band_swap_search(t: np.ndarray, rows, low: float, high: float, max_rounds: i
 
 
 def band_max_coverage(table, grid, k: int, unconstrained: OptimumResult, low: float = 0.30, high: float = 0.40,
-                      n_dirs: int = 24, time_limit: float = 300.0, restarts: int = 8, seed: int = 0) -> OptimumResult:
+                      time_limit: float = 300.0, restarts: int = 8, seed: int = 0) -> OptimumResult:
     """Best coverage of K >= 2 poses whose overlap ratio lies in [low, high], with a proven bound
-    (see the module docstring). ``table`` uint32[H * W * n_dirs, words], ``grid`` bool[H, W];
-    ``unconstrained``: :func:`jaxlidar.agents.optimal.max_coverage` of the same map and K (its
+    (see the module docstring). ``table`` uint32[H * W * n_dirs, words] (n_dirs read off its
+    shape), ``grid`` bool[H, W];
+    ``unconstrained``: :func:`jaxlidar.optimum.certified.max_coverage` of the same map and K (its
     placement seeds the search and its bound caps this one); ``restarts`` more searches from
     uniformly random K-sets (NumPy generator ``seed``: the result is deterministic). ``coverage``
     is 0 and ``pose`` empty when no in-band placement was found."""
-    table, grid = _check(table, grid, k)
+    table, grid, n_dirs = check_table(table, grid, k)
     check_int(k, "k", 2)
     check_real(low, "low", 0.0, 1.0)
     check_real(high, "high", low, 1.0)
@@ -130,7 +133,7 @@ def band_max_coverage(table, grid, k: int, unconstrained: OptimumResult, low: fl
     seeing = np.flatnonzero(table.any(axis=1))
     t = np_as_u64(table[seeing])
     index = {int(r): i for i, r in enumerate(seeing)}
-    start_rows = [index[p] for p in ((int(r) * w + int(c)) * n_dirs + int(d) for r, c, d in unconstrained.pose) if p in index]
+    start_rows = [index[int(p)] for p in pose_index(unconstrained.pose, w, n_dirs) if int(p) in index]
     rng = np.random.default_rng(seed)
     starts = [start_rows, [index[int(r)] for r in lazy_greedy(table, k)[0] if int(r) in index]]
     starts += [rng.choice(len(t), k, replace=False) for _ in range(restarts if k >= 3 else 0)]  # K = 2 is exact below

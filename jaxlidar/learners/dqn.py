@@ -12,7 +12,8 @@
   :func:`~jaxlidar.env.stack_maps` stack), then :func:`evaluate` the frozen networks elsewhere.
 
 ``make_train(env, config) -> train(key, maps) -> DQNResult`` is pure; seeds run as
-``jax.vmap(train, in_axes=(0, None))``.
+``jax.vmap(train, in_axes=(0, None))``. Names: ``net_params`` are the networks' weights,
+``params`` / ``maps`` the env's :class:`~jaxlidar.env.EnvParams`.
 """
 
 from __future__ import annotations
@@ -25,9 +26,12 @@ import jax.numpy as jnp
 import optax
 from flax import struct
 
-from jaxlidar.agents import replay
-from jaxlidar.agents.common import Rollout, epsilon_greedy, greedy_rollout, keep_best
-from jaxlidar.env import N_ACTIONS, EnvParams, LidarEnv, Observation, select_map
+from jaxlidar.actions import N_ACTIONS
+from jaxlidar.env import EnvParams, EnvState, LidarEnv, select_map
+from jaxlidar.learners import replay
+from jaxlidar.learners.keys import split_run_key
+from jaxlidar.learners.rollout import Rollout, epsilon_greedy, greedy_rollout, keep_best
+from jaxlidar.observation import Observation
 from jaxlidar.validation import check_int, check_real
 
 
@@ -53,7 +57,7 @@ class DQNConfig:
     max_grad_norm: float = 10.0
     eval_steps: int | None = None  # default: the env's episode length
     curve_points: int = 50
-    train_start: str = "fixed"  # "fixed": every episode from the run's start on map 0 (as IQL); "random": random map and poses
+    train_start: str = "fixed"  # "fixed": every episode from the run's start on its one map (as IQL); "random": random map and poses
 
     def __post_init__(self):
         for h in self.hidden:
@@ -100,15 +104,39 @@ class QNetwork(nn.Module):
 class DQNResult(Rollout):
     """The greedy evaluation rollout (see :class:`Rollout`) on the training map (map-specific) or
     map 0, plus training: train_curve float32[curve_points] mean coverage of the training envs;
-    loss_curve float32[curve_points]; params: the K networks; train_best_coverage/_overlap float32
-    and train_best_pose int32[K, 3]: the best joint pose any training copy visited."""
+    loss_curve float32[curve_points]; net_params: the K networks; train_best_coverage/_overlap
+    float32 and train_best_pose int32[K, 3]: the best joint pose any training copy visited, on
+    map train_best_map int32 (its index in the training stack: 0 for one map)."""
 
     train_curve: jax.Array = None
     loss_curve: jax.Array = None
-    params: object = None
+    net_params: object = None
     train_best_coverage: jax.Array | None = None
     train_best_overlap: jax.Array | None = None
     train_best_pose: jax.Array | None = None
+    train_best_map: jax.Array | None = None
+
+
+@struct.dataclass
+class TrainCarry:
+    """What one training iteration carries to the next (n_envs env copies on a leading axis).
+
+    net_params, target_params: the K online and target networks (pytrees with a leading agent
+    axis); opt_state: Adam's state; buffer: the replay buffer of packed observations; obs:
+    Observation of every copy; states: EnvState of every copy; map_ids int32[n_envs]: each copy's
+    map in the training stack; n_updates int32 gradient updates so far; best: the best EnvState any
+    copy visited, best_map int32 its map."""
+
+    net_params: object
+    target_params: object
+    opt_state: object
+    buffer: replay.Buffer
+    obs: Observation
+    states: EnvState
+    map_ids: jax.Array
+    n_updates: jax.Array
+    best: EnvState
+    best_map: jax.Array
 
 
 def _check_env(env: LidarEnv):
@@ -116,18 +144,19 @@ def _check_env(env: LidarEnv):
         raise ValueError("DQN needs an env with EnvConfig(obs_kind='rich')")
 
 
-def q_values(net: QNetwork, params, obs) -> jax.Array:
+def q_values(net: QNetwork, net_params, obs) -> jax.Array:
     """float32[K, 11]: each agent's network on its own observation (obs of one env copy)."""
-    return jax.vmap(net.apply)(params, obs.image, obs.vector)
+    return jax.vmap(net.apply)(net_params, obs.image, obs.vector)
 
 
 def init_params(env: LidarEnv, config: DQNConfig, key: jax.Array):
-    """K independent parameter sets (a leading agent axis on every leaf)."""
-    cfg = env.config
-    h, w = cfg.height // cfg.obs_pool, cfg.width // cfg.obs_pool
+    """K independent network parameter sets (a leading agent axis on every leaf), shaped by the
+    env's observation space."""
+    _check_env(env)
+    space = env.observation_space()
+    image, vector = (jnp.zeros(space.spaces[f].shape[1:], space.spaces[f].dtype) for f in ("image", "vector"))
     net = QNetwork(config.hidden)
-    dummy_img, dummy_vec = jnp.zeros((h, w, 4)), jnp.zeros((6,))
-    return jax.vmap(lambda k: net.init(k, dummy_img, dummy_vec))(jax.random.split(key, cfg.n_agents))
+    return jax.vmap(lambda k: net.init(k, image, vector))(jax.random.split(key, env.config.n_agents))
 
 
 def evaluate(env: LidarEnv, config: DQNConfig, net_params, params: EnvParams, start: jax.Array, key: jax.Array) -> DQNResult:
@@ -136,14 +165,15 @@ def evaluate(env: LidarEnv, config: DQNConfig, net_params, params: EnvParams, st
     net = QNetwork(config.hidden)
     steps = config.eval_steps or env.config.episode_len
     rollout = greedy_rollout(env, lambda obs: q_values(net, net_params, obs), params, start, key, steps)
-    return DQNResult(**rollout.fields(), params=net_params)
+    return DQNResult(**rollout.fields(), net_params=net_params)
 
 
 def make_train(env: LidarEnv, config: DQNConfig = DQNConfig(), evaluate_after: bool = True):
     """Returns pure ``train(key, maps) -> DQNResult``; ``maps`` is a :func:`stack_maps` stack
-    (one map for the map-specific setting). Evaluation runs on map 0 from the run's start poses;
-    ``evaluate_after=False`` skips it (the rollout fields are then None), for callers that
-    evaluate the frozen networks elsewhere (zero-shot)."""
+    (one map for the map-specific setting; several need ``train_start="random"``, else a
+    ValueError). Evaluation runs on map 0 from the run's start poses; ``evaluate_after=False``
+    skips it (the rollout fields are then None), for callers that evaluate the frozen networks
+    elsewhere (zero-shot)."""
     _check_env(env)
     cfg = env.config
     net = QNetwork(config.hidden)
@@ -189,60 +219,70 @@ def make_train(env: LidarEnv, config: DQNConfig = DQNConfig(), evaluate_after: b
         return obs, state, map_id
 
     def train(key: jax.Array, maps: EnvParams) -> DQNResult:
-        k_start, k_train, k_eval = jax.random.split(key, 3)  # as in IQL: same seed, same start
-        k_init, k_envs, k_loop = jax.random.split(k_train, 3)
-        start = env.sample_start(k_start, select_map(maps, 0))
+        n_maps = maps.n_free.shape[0]
+        if config.train_start == "fixed" and n_maps != 1:  # a static shape: raised while tracing
+            raise ValueError(f'train_start="fixed" trains from the run\'s start poses on one map, got a stack of {n_maps} '
+                             'maps; use DQNConfig(train_start="random") to train on all of them')
+        keys = split_run_key(key)  # as in IQL and Greedy: same seed, same start
+        k_init, k_envs, k_loop = jax.random.split(keys.train, 3)
+        start = env.initial_pose(keys.start, select_map(maps, 0))
         net_params = init_params(env, config, k_init)
         obs, states, map_ids = jax.vmap(reset_env, (0, None, None))(jax.random.split(k_envs, n_envs), maps, start)
         one = jax.tree.map(lambda x: x[0], pack_obs(obs))
         example = dict(obs=one, next_obs=one, action=jnp.zeros((cfg.n_agents,), jnp.int32), reward=jnp.float32(0))
-        carry = dict(
-            params=net_params, target=net_params, opt=tx.init(net_params), buffer=replay.init(example, config.buffer_size),
-            obs=obs, states=states, maps=map_ids, updates=jnp.int32(0), best=jax.tree.map(lambda x: x[0], states),
+        carry = TrainCarry(
+            net_params=net_params, target_params=net_params, opt_state=tx.init(net_params),
+            buffer=replay.init(example, config.buffer_size), obs=obs, states=states, map_ids=map_ids,
+            n_updates=jnp.int32(0), best=jax.tree.map(lambda x: x[0], states), best_map=map_ids[0],
         )
 
-        def iteration(carry, xs):
+        def iteration(carry: TrainCarry, xs):
             it, it_key = xs
             k_act, k_reset, k_sample = jax.random.split(it_key, 3)
             frac = jnp.minimum(it / decay_iters, 1.0)
             eps = config.eps_start + frac * (config.eps_end - config.eps_start)
 
+            # --- act: every copy steps its own map, epsilon-greedy on the online networks
             def env_step(obs, state, map_id, k):
                 params = select_map(maps, map_id)
-                a = epsilon_greedy(k, q_values(net, carry["params"], obs), eps)
+                a = epsilon_greedy(k, q_values(net, carry.net_params, obs), eps)
                 obs2, nxt, r, _, _, _ = env.step(k, state, a, params)
                 return a, obs2, nxt, r
 
-            a, obs2, nxt, r = jax.vmap(env_step)(carry["obs"], carry["states"], carry["maps"], jax.random.split(k_act, n_envs))
-            batch = dict(obs=pack_obs(carry["obs"]), next_obs=pack_obs(obs2), action=a, reward=r)
-            buffer = replay.add(carry["buffer"], batch)
+            a, obs2, nxt, r = jax.vmap(env_step)(carry.obs, carry.states, carry.map_ids, jax.random.split(k_act, n_envs))
+            buffer = replay.add(carry.buffer, dict(obs=pack_obs(carry.obs), next_obs=pack_obs(obs2), action=a, reward=r))
 
-            # All copies start together, so they truncate together, at iterations that depend on
-            # `it` alone: a real cond (not a select) even when seeds are vmapped, so the resets
-            # and the skipped updates cost nothing on other iterations.
+            # --- reset: all copies start together, so they truncate together, at iterations that
+            # depend on `it` alone: a real cond (not a select) even when seeds are vmapped, so the
+            # resets and the skipped updates cost nothing on other iterations.
             def reset_all(_):
                 return jax.vmap(reset_env, (0, None, None))(jax.random.split(k_reset, n_envs), maps, start)
 
             obs, states, map_ids = jax.lax.cond(
-                (it + 1) % cfg.episode_len == 0, reset_all, lambda _: (obs2, nxt, carry["maps"]), None
+                (it + 1) % cfg.episode_len == 0, reset_all, lambda _: (obs2, nxt, carry.map_ids), None
             )
 
+            # --- learn: one gradient step on a replay sample, then maybe a hard target update
             def learn_step(_):
                 sample = replay.sample(buffer, k_sample, config.batch_size)
-                loss, grads = jax.value_and_grad(loss_fn)(carry["params"], carry["target"], sample)
-                updates, opt = tx.update(grads, carry["opt"], carry["params"])
-                return optax.apply_updates(carry["params"], updates), opt, loss
+                loss, grads = jax.value_and_grad(loss_fn)(carry.net_params, carry.target_params, sample)
+                updates, opt_state = tx.update(grads, carry.opt_state, carry.net_params)
+                return optax.apply_updates(carry.net_params, updates), opt_state, loss
 
             learn = (it >= start_iter) & (it % config.train_every == 0)
-            params, opt, loss = jax.lax.cond(
-                learn, learn_step, lambda _: (carry["params"], carry["opt"], jnp.float32(jnp.nan)), None
+            net_params, opt_state, loss = jax.lax.cond(
+                learn, learn_step, lambda _: (carry.net_params, carry.opt_state, jnp.float32(jnp.nan)), None
             )
-            n_updates = carry["updates"] + learn.astype(jnp.int32)
+            n_updates = carry.n_updates + learn.astype(jnp.int32)
             sync = learn & (n_updates % config.target_every == 0)
-            target = jax.tree.map(lambda p, t: jnp.where(sync, p, t), params, carry["target"])
-            top = jax.tree.map(lambda x: x[jnp.argmax(nxt.coverage)], nxt)
-            new = dict(params=params, target=target, opt=opt, buffer=buffer, obs=obs, states=states, maps=map_ids,
-                       updates=n_updates, best=keep_best(carry["best"], top))
+            target_params = jax.tree.map(lambda p, t: jnp.where(sync, p, t), net_params, carry.target_params)
+
+            # --- track the best joint pose visited, with the map it was visited on
+            top = jnp.argmax(nxt.coverage)
+            best, best_map = keep_best((carry.best, carry.best_map), (jax.tree.map(lambda x: x[top], nxt), carry.map_ids[top]),
+                                       coverage=lambda b: b[0].coverage)
+            new = TrainCarry(net_params=net_params, target_params=target_params, opt_state=opt_state, buffer=buffer,
+                             obs=obs, states=states, map_ids=map_ids, n_updates=n_updates, best=best, best_map=best_map)
             return new, (jnp.mean(nxt.coverage), loss)
 
         xs = (jnp.arange(iters), jax.random.split(k_loop, iters))
@@ -250,14 +290,13 @@ def make_train(env: LidarEnv, config: DQNConfig = DQNConfig(), evaluate_after: b
         curve = cov[: chunk * config.curve_points].reshape(config.curve_points, chunk).mean(axis=1)
         loss_curve = jnp.nanmean(loss[: chunk * config.curve_points].reshape(config.curve_points, chunk), axis=1)
         if evaluate_after:
-            result = evaluate(env, config, carry["params"], select_map(maps, 0), start, k_eval)
+            result = evaluate(env, config, carry.net_params, select_map(maps, 0), start, keys.eval)
         else:
             result = DQNResult(final_coverage=None, final_overlap=None, best_coverage=None, best_overlap=None,
-                               best_pose=None, start_pose=start, params=carry["params"])
-        best = carry["best"]
+                               best_pose=None, start_pose=start, net_params=carry.net_params)
         return result.replace(
-            train_curve=curve, loss_curve=loss_curve, train_best_coverage=best.coverage,
-            train_best_overlap=best.overlap, train_best_pose=best.pose,
+            train_curve=curve, loss_curve=loss_curve, train_best_coverage=carry.best.coverage,
+            train_best_overlap=carry.best.overlap, train_best_pose=carry.best.pose, train_best_map=carry.best_map,
         )
 
     return train

@@ -4,19 +4,19 @@ import dataclasses
 import itertools
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxlidar.agents.greedy import LocalSearchConfig, make_solve, make_sweep, one_step_scores, static_greedy
+from jaxlidar.learners.greedy import LocalSearchConfig, make_solve, make_sweep, one_step_scores, static_greedy
 from jaxlidar.reward import band_reward, colliding_pairs
 from jaxlidar.bits import np_unpack_bits
 from jaxlidar.env import EnvConfig, LidarEnv
+from jaxlidar.learners.keys import split_run_key
 from jaxlidar.maps import paper_map
 from jaxlidar.reference import greedy as ref
 from jaxlidar.reference import visibility as ref_vis
 from jaxlidar.visibility import SensorConfig
-from tests.conftest import random_grid
+from tests.helpers import random_grid
 
 SENSOR = SensorConfig(n_dirs=8, fov_deg=90.0)
 
@@ -89,8 +89,9 @@ def test_local_search_matches_reference(rng, k):
     keys = jax.random.split(jax.random.key(0), 3)
     res = solve(keys, params)
     for i in range(3):
-        _, s0 = env.reset(keys[i], params)
-        poses, sweeps = ref.local_search(grid, visible, np.asarray(s0.pose), 8, weights, float(res.tau[i]), 30)
+        start = np.asarray(env.sample_start(split_run_key(keys[i]).start, params))  # the run's start stream
+        np.testing.assert_array_equal(np.asarray(res.start_pose[i]), start)
+        poses, sweeps = ref.local_search(grid, visible, start, 8, weights, float(res.tau[i]), 30)
         assert np.asarray(res.pose[i]).tolist() == [list(p) for p in poses]
         assert int(res.sweeps[i]) == sweeps
 

@@ -1,8 +1,9 @@
 """A small pure-JAX uniform replay buffer (a ring of transitions held in a pytree).
 
-We keep our own instead of a library: DQN stores poses, not observations (an observation is
-recomputed from the poses and the map, so one transition is a few dozen bytes), and the one
-maintained JAX buffer library pulls in tensorstore for features we do not use.
+We keep our own instead of a library: it is 30 lines, DQN stores its observations compactly in it
+(the pooled image as uint8 block counts, so a transition of K = 5 sensors on the 60x60 map with
+10x10 pooled blocks is about 4 KB), and the one maintained JAX buffer library pulls in
+tensorstore for features we do not use.
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ import itertools
 import numpy as np
 import pytest
 
-from jaxlidar.agents.exact_triples import best_triple, pair_intersections
+from jaxlidar.optimum.triples import best_triple, pair_intersections
 from jaxlidar.bits import np_pack_bits
 
 

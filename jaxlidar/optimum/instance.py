@@ -22,7 +22,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from jaxlidar.bits import np_as_u64, np_unpack_bits
-from jaxlidar.validation import check_grid, check_int
+from jaxlidar.optimum.table import check_table
+from jaxlidar.visibility import pose_index, pose_of
+from jaxlidar.validation import check_int
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,15 +61,14 @@ def strictly_dominated(table, shape: tuple[int, int], n_dirs: int, radius: int =
     t = np_as_u64(table)  # uint64 words: half the operations per test
     out = np.zeros(len(t), bool)
     alive = np.flatnonzero(np.ones(len(t), bool) if candidates is None else candidates)
-    cell, d = alive // n_dirs, alive % n_dirs
-    r, c = cell // w, cell % w
+    r, c, d = pose_of(alive, w, n_dirs).astype(np.int64).T
     for dr, dc, dd in _offsets(radius, n_dirs):
         keep = ~out[alive]
         alive, r, c, d = alive[keep], r[keep], c[keep], d[keep]
         rr, cc = r + dr, c + dc
         ok = (rr >= 0) & (rr < h) & (cc >= 0) & (cc < w)
         p_idx = alive[ok]
-        q_idx = (rr[ok] * w + cc[ok]) * n_dirs + (d[ok] + dd) % n_dirs
+        q_idx = pose_index(np.stack([rr[ok], cc[ok], (d[ok] + dd) % n_dirs], axis=-1), w, n_dirs)
         p, q = t[p_idx], t[q_idx]
         hit = ~np.any(p & ~q, axis=1)
         hit[hit] = np.any(q[hit] & ~p[hit], axis=1)
@@ -75,17 +76,13 @@ def strictly_dominated(table, shape: tuple[int, int], n_dirs: int, radius: int =
     return out
 
 
-def reduce_instance(table, grid, n_dirs: int, radius: int = 4) -> CoverInstance:
+def reduce_instance(table, grid, radius: int = 4) -> CoverInstance:
     """Build and reduce the instance of one map. ``table``: uint32[H * W * n_dirs, words] (see
-    :func:`jaxlidar.visibility.visibility_table`); ``grid``: bool[H, W], True = obstacle."""
-    grid = check_grid(grid)
-    check_int(n_dirs, "n_dirs", 1)
+    :func:`jaxlidar.visibility.visibility_table`; n_dirs is read off its shape); ``grid``:
+    bool[H, W], True = obstacle."""
+    table, grid, n_dirs = check_table(table, grid)
     check_int(radius, "radius", 0)
     h, w = grid.shape
-    table = np.asarray(table, dtype=np.uint32)
-    if table.ndim != 2 or table.shape[0] != h * w * n_dirs or table.shape[1] * 32 < h * w:
-        raise ValueError(f"table must have shape ({h * w * n_dirs}, >= {(h * w + 31) // 32}) for a {h}x{w} grid "
-                         f"with n_dirs={n_dirs}, got {table.shape}")
     seeing = table.any(axis=1)
     _, first = np.unique(table, axis=0, return_index=True)
     keep = np.zeros(len(table), bool)

@@ -5,12 +5,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxlidar.agents.greedy import static_greedy
-from jaxlidar.agents.common import epsilon_greedy
-from jaxlidar.agents.iql import IQLConfig, episode_starts, epsilon_schedule, make_train, make_train_on_maps, td_update
+from jaxlidar.learners.greedy import static_greedy
+from jaxlidar.learners.rollout import epsilon_greedy
+from jaxlidar.learners.iql import IQLConfig, episode_starts, epsilon_schedule, make_train, make_train_on_maps, td_update
 from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.visibility import SensorConfig
-from tests.conftest import random_grid
+from tests.helpers import random_grid
 
 SENSOR = SensorConfig(n_dirs=8, fov_deg=90.0)
 

@@ -4,14 +4,14 @@ import jax
 import numpy as np
 import pytest
 
-from jaxlidar.agents.greedy import static_greedy
-from jaxlidar.agents.greedy_swap import lazy_greedy, swap_search
+from jaxlidar.learners.greedy import static_greedy
+from jaxlidar.optimum.heuristics import greedy_completion, lazy_greedy, swap_search
 from jaxlidar.bits import np_unpack_bits
 from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.maps import paper_map
 from jaxlidar.reference import greedy as ref
 from jaxlidar.visibility import SensorConfig, pose_index
-from tests.conftest import random_grid
+from tests.helpers import random_grid
 
 SENSOR = SensorConfig(n_dirs=8, fov_deg=90.0)
 
@@ -78,3 +78,16 @@ def test_bad_inputs(rng):
         swap_search(table, [len(table)])
     with pytest.raises(ValueError, match="max_swaps"):
         swap_search(table, [0], max_swaps=-1)
+
+
+def test_a_table_on_the_device_is_not_uploaded_again(rng):
+    _, _, table = small(rng, 3)
+    on_device = jax.device_put(table)
+    host = swap_search(table, [0, 1, 2])
+    with jax.transfer_guard_host_to_device("disallow"):  # an implicit upload of the table would raise
+        dev = swap_search(on_device, [0, 1, 2])
+        rows = greedy_completion(table, [0], 3, on_device)
+    assert np.asarray(dev.rows).tolist() == np.asarray(host.rows).tolist()
+    assert rows == greedy_completion(table, [0], 3)
+    with pytest.raises(ValueError, match="uint32"):
+        swap_search(on_device.astype(jax.numpy.int32), [0])

@@ -1,12 +1,12 @@
 """DQN: learns on a tiny map, frozen evaluation, determinism, config checks."""
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxlidar.agents.dqn import DQNConfig, evaluate, init_params, make_train
-from jaxlidar.env import N_ACTIONS, EnvConfig, LidarEnv, stack_maps
+from jaxlidar.learners.dqn import DQNConfig, evaluate, init_params, make_train
+from jaxlidar.actions import N_ACTIONS
+from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
 from jaxlidar.visibility import SensorConfig
 
 SENSOR = SensorConfig(n_dirs=8, fov_deg=90.0)
@@ -59,7 +59,7 @@ def test_frozen_evaluation_leaves_parameters_unchanged_and_is_deterministic():
     ev = jax.jit(lambda n, k: evaluate(env, SMALL, n, params, start, k))
     a, b = ev(net, jax.random.key(3)), ev(net, jax.random.key(3))
     jax.tree.map(np.testing.assert_array_equal, before, jax.tree.map(np.asarray, net))
-    jax.tree.map(np.testing.assert_array_equal, before, jax.tree.map(np.asarray, a.params))
+    jax.tree.map(np.testing.assert_array_equal, before, jax.tree.map(np.asarray, a.net_params))
     assert float(a.best_coverage) == float(b.best_coverage) and float(a.final_coverage) == float(b.final_coverage)
 
 
@@ -71,10 +71,10 @@ def test_training_is_deterministic_and_multi_map():
                     curve_points=5, train_start="random")
     train = jax.jit(make_train(env, cfg))
     a, b = train(jax.random.key(4), maps), train(jax.random.key(4), maps)
-    jax.tree.map(np.testing.assert_array_equal, a.params, b.params)
+    jax.tree.map(np.testing.assert_array_equal, a.net_params, b.net_params)
     assert float(a.train_best_coverage) == float(b.train_best_coverage)
     c = train(jax.random.key(5), maps)
-    assert not np.array_equal(np.asarray(jax.tree.leaves(a.params)[0]), np.asarray(jax.tree.leaves(c.params)[0]))
+    assert not np.array_equal(np.asarray(jax.tree.leaves(a.net_params)[0]), np.asarray(jax.tree.leaves(c.net_params)[0]))
 
 
 def test_bad_config_and_env():
@@ -86,3 +86,33 @@ def test_bad_config_and_env():
         DQNConfig(n_envs=8, buffer_size=4)
     with pytest.raises(ValueError, match="obs_kind='rich'"):
         make_train(LidarEnv(EnvConfig(height=8, width=8, n_agents=1, sensor=SENSOR)), SMALL)
+
+
+def test_fixed_start_refuses_several_maps():
+    # the default train_start="fixed" would train on map 0 only: refused, with the way out named
+    env = tiny_env(k=1, episode_len=20)
+    maps, _ = stack_maps([env.make_params(GRID), env.make_params(GRID.T.copy())])
+    cfg = DQNConfig(hidden=(8,), total_steps=160, n_envs=2, learning_starts=20, batch_size=8, buffer_size=160, curve_points=2)
+    with pytest.raises(ValueError, match='train_start="random"'):
+        make_train(env, cfg)(jax.random.key(0), maps)
+
+
+def test_best_visited_pose_is_recorded_with_its_map():
+    # two maps whose obstacles differ: the recorded best pose, recomputed on the recorded map,
+    # must give the recorded coverage (on the other map it would not, for some seed)
+    env = tiny_env(k=1, episode_len=10)
+    grids = [GRID, np.roll(GRID, 3, axis=1)]
+    params = [env.make_params(g) for g in grids]
+    maps, _ = stack_maps(params)
+    cfg = DQNConfig(hidden=(8,), total_steps=320, n_envs=4, learning_starts=40, batch_size=8, buffer_size=320,
+                    curve_points=2, train_start="random")
+    res = jax.jit(jax.vmap(make_train(env, cfg, evaluate_after=False), in_axes=(0, None)))(jax.random.split(jax.random.key(7), 6), maps)
+    mismatch_elsewhere = 0
+    for s in range(6):
+        m = int(res.train_best_map[s])
+        assert m in (0, 1)
+        here = env.state_from_pose(res.train_best_pose[s], params[m])
+        assert float(here.coverage) == float(res.train_best_coverage[s])
+        other = env.state_from_pose(res.train_best_pose[s], params[1 - m])
+        mismatch_elsewhere += float(other.coverage) != float(res.train_best_coverage[s])
+    assert mismatch_elsewhere > 0  # the map matters, so the test can tell them apart

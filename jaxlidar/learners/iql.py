@@ -14,8 +14,9 @@ visited during training (what a placement method run for a budget outputs; the p
 quote a "best coverage"). ``final_*`` / ``best_*``: a greedy (eps = 0, random tie-break) rollout
 of T steps from the start poses after training: its last state and the best state along the way.
 
-``make_train(config) -> train(key)`` is pure: ``jax.jit(jax.vmap(train))(keys)`` runs seeds, and
-vmapping over ``EnvParams`` too runs maps of one size at once (:func:`make_train_on_maps`).
+``make_train(env, config) -> train(key, params)`` is pure:
+``jax.jit(jax.vmap(train, in_axes=(0, None)))(keys, params)`` runs seeds, and vmapping over
+``EnvParams`` too runs maps of one size at once (:func:`make_train_on_maps`).
 """
 
 from __future__ import annotations
@@ -26,8 +27,10 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-from jaxlidar.agents.common import Rollout, epsilon_greedy, greedy_rollout, keep_best
-from jaxlidar.env import N_ACTIONS, EnvParams, LidarEnv
+from jaxlidar.actions import N_ACTIONS
+from jaxlidar.env import EnvParams, LidarEnv
+from jaxlidar.learners.keys import split_run_key
+from jaxlidar.learners.rollout import Rollout, epsilon_greedy, greedy_rollout, keep_best
 from jaxlidar.fp import rounded
 from jaxlidar.validation import check_int, check_real
 
@@ -106,11 +109,11 @@ def make_train(env: LidarEnv, config: IQLConfig = IQLConfig()):
     agents = jnp.arange(k)
 
     def train(key: jax.Array, params: EnvParams) -> IQLResult:
-        k_start, k_train, k_eval = jax.random.split(key, 3)
+        keys = split_run_key(key)
         if config.n_starts == 1:  # the paper protocol, and bit-identical to earlier releases
-            starts = env.sample_start(k_start, params)[None]
+            starts = env.initial_pose(keys.start, params)[None]
         else:
-            starts = jax.vmap(env.sample_start, in_axes=(0, None))(jax.random.split(k_start, config.n_starts), params)
+            starts = jax.vmap(env.sample_start, in_axes=(0, None))(jax.random.split(keys.start, config.n_starts), params)
         start = starts[0]  # the greedy evaluation rolls out from the first start
         first = env.state_from_pose(start, params, 0)
 
@@ -132,9 +135,9 @@ def make_train(env: LidarEnv, config: IQLConfig = IQLConfig()):
             return (q, best), jnp.mean(cov)
 
         q0 = jnp.zeros((k, n_states, N_ACTIONS), jnp.float32)
-        xs = (jax.random.split(k_train, config.n_episodes), eps, episode_starts(config))
+        xs = (jax.random.split(keys.train, config.n_episodes), eps, episode_starts(config))
         (q, best), curve = jax.lax.scan(episode, (q0, first), xs)
-        result = evaluate(env, q, params, start, k_eval, eval_steps)
+        result = evaluate(env, q, params, start, keys.eval, eval_steps)
         return result.replace(
             train_curve=curve, train_best_coverage=best.coverage, train_best_overlap=best.overlap,
             train_best_pose=best.pose, q=q if config.return_q else None,

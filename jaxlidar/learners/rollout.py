@@ -1,5 +1,5 @@
-"""Pieces every learner shares: epsilon-greedy with random tie-breaks, best-state tracking, and
-the greedy evaluation rollout."""
+"""Rollout pieces every learner shares: epsilon-greedy with random tie-breaks, best-state
+tracking, and the greedy (eps = 0) evaluation rollout."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-from jaxlidar.env import N_ACTIONS, EnvParams, LidarEnv
+from jaxlidar.actions import N_ACTIONS
+from jaxlidar.env import EnvParams, LidarEnv
 
 
 def greedy_actions(noise: jax.Array, q_rows: jax.Array) -> jax.Array:
@@ -30,10 +31,11 @@ def epsilon_greedy(key: jax.Array, q_rows: jax.Array, epsilon: jax.Array) -> jax
     return jnp.where(u[:, N_ACTIONS] < epsilon, rand, greedy)
 
 
-def keep_best(best, state):
-    """The state with the higher coverage (the earlier one on ties)."""
-    better = state.coverage > best.coverage
-    return jax.tree.map(lambda new, old: jnp.where(better, new, old), state, best)
+def keep_best(best, new, coverage=lambda s: s.coverage):
+    """Whichever of two pytrees (states, or states with what goes with them) has the higher
+    ``coverage(.)``, the earlier one (``best``) on ties."""
+    better = coverage(new) > coverage(best)
+    return jax.tree.map(lambda n, o: jnp.where(better, n, o), new, best)
 
 
 @struct.dataclass

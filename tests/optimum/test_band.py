@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from jaxlidar.agents.band_optimum import band_max_coverage, band_swap_search, in_band
-from jaxlidar.agents.cover_instance import reduce_instance
-from jaxlidar.agents.optimal import max_coverage
+from jaxlidar.optimum.band import band_max_coverage, band_swap_search, in_band
+from jaxlidar.optimum.instance import reduce_instance
+from jaxlidar.optimum.certified import max_coverage
 from jaxlidar.bits import np_as_u64, np_unpack_bits
 from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.visibility import SensorConfig
-from tests.conftest import random_grid
+from tests.helpers import random_grid
 
 SENSOR = SensorConfig(n_dirs=8, fov_deg=60.0, max_range=4.0)
 LOW, HIGH = 0.30, 0.40
@@ -45,9 +45,9 @@ def brute_force_band(table, grid, k):
 
 
 def solve(table, grid, k):
-    inst = reduce_instance(table, grid, SENSOR.n_dirs)
-    free = max_coverage(table, grid, k, inst, n_dirs=SENSOR.n_dirs)
-    return free, band_max_coverage(table, grid, k, free, LOW, HIGH, n_dirs=SENSOR.n_dirs)
+    inst = reduce_instance(table, grid)
+    free = max_coverage(table, grid, k, inst)
+    return free, band_max_coverage(table, grid, k, free, LOW, HIGH)
 
 
 def check_placement(res, table, grid):
@@ -91,9 +91,9 @@ def test_swap_search_enters_the_band_and_stops_at_a_local_optimum(rng):
 
 def test_bad_inputs(rng):
     grid, table = small_map(rng)
-    inst = reduce_instance(table, grid, SENSOR.n_dirs)
-    free = max_coverage(table, grid, 2, inst, n_dirs=SENSOR.n_dirs)
+    inst = reduce_instance(table, grid)
+    free = max_coverage(table, grid, 2, inst)
     with pytest.raises(ValueError, match="k must be"):
-        band_max_coverage(table, grid, 1, free, n_dirs=SENSOR.n_dirs)
+        band_max_coverage(table, grid, 1, free)
     with pytest.raises(ValueError, match="high"):
-        band_max_coverage(table, grid, 2, free, 0.4, 0.3, n_dirs=SENSOR.n_dirs)
+        band_max_coverage(table, grid, 2, free, 0.4, 0.3)

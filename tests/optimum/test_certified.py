@@ -4,13 +4,13 @@
 import numpy as np
 import pytest
 
-from jaxlidar.agents.cover_instance import reduce_instance, strictly_dominated
-from jaxlidar.agents.greedy_swap import lazy_greedy
-from jaxlidar.agents.optimal import max_coverage, pose_of
+from jaxlidar.optimum.instance import reduce_instance, strictly_dominated
+from jaxlidar.optimum.heuristics import lazy_greedy
+from jaxlidar.optimum.certified import max_coverage
 from jaxlidar.bits import np_unpack_bits
 from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.visibility import SensorConfig
-from tests.conftest import random_grid
+from tests.helpers import random_grid
 
 SENSOR = SensorConfig(n_dirs=8, fov_deg=90.0)
 
@@ -38,7 +38,7 @@ def brute_force(table, k):
 
 def test_dominated_poses_are_strict_subsets_of_a_kept_pose(rng):
     grid, table = small_map(rng)
-    inst = reduce_instance(table, grid, SENSOR.n_dirs, radius=2)
+    inst = reduce_instance(table, grid, radius=2)
     bools = np_unpack_bits(table, grid.size)
     kept = bools[inst.poses]
     for p in np.flatnonzero(bools.any(axis=1)):
@@ -53,7 +53,7 @@ def test_dominated_poses_are_strict_subsets_of_a_kept_pose(rng):
 
 def test_groups_are_cells_with_the_same_kept_poses(rng):
     grid, table = small_map(rng)
-    inst = reduce_instance(table, grid, SENSOR.n_dirs)
+    inst = reduce_instance(table, grid)
     cols = np_unpack_bits(table[inst.poses], grid.size)[:, ~grid.reshape(-1)].T  # (cells, P)
     inc = inst.incidence.toarray()
     for g in range(inc.shape[0]):
@@ -64,8 +64,8 @@ def test_groups_are_cells_with_the_same_kept_poses(rng):
 def test_optimum_equals_brute_force_and_bounds_hold(rng, k):
     for _ in range(3):
         grid, table = small_map(rng)
-        inst = reduce_instance(table, grid, SENSOR.n_dirs)
-        res = max_coverage(table, grid, k, inst, n_dirs=SENSOR.n_dirs, time_limit=60.0)
+        inst = reduce_instance(table, grid)
+        res = max_coverage(table, grid, k, inst, time_limit=60.0)
         n_free = int((~grid).sum())
         best = brute_force(table, k)
         assert round(res.coverage * n_free) == best
@@ -78,23 +78,17 @@ def test_optimum_equals_brute_force_and_bounds_hold(rng, k):
         assert np.logical_or.reduce(np_unpack_bits(table[rows], grid.size), axis=0).sum() == best
 
 
-def test_pose_of_inverts_pose_index():
-    idx = np.arange(6 * 7 * 8)
-    rcd = pose_of(idx, 7, 8)
-    assert ((rcd[:, 0] * 7 + rcd[:, 1]) * 8 + rcd[:, 2] == idx).all()
-
-
 def test_bad_inputs(rng):
     grid, table = small_map(rng)
-    inst = reduce_instance(table, grid, SENSOR.n_dirs)
+    inst = reduce_instance(table, grid)
     with pytest.raises(ValueError, match="k must be"):
-        max_coverage(table, grid, 0, inst, n_dirs=8)
+        max_coverage(table, grid, 0, inst)
     with pytest.raises(ValueError, match="time_limit"):
-        max_coverage(table, grid, 2, inst, n_dirs=8, time_limit=0.0)
+        max_coverage(table, grid, 2, inst, time_limit=0.0)
     with pytest.raises(ValueError, match="table must have shape"):
-        reduce_instance(table[:-1], grid, SENSOR.n_dirs)
+        reduce_instance(table[:-1], grid)
     with pytest.raises(ValueError, match="radius"):
-        reduce_instance(table, grid, SENSOR.n_dirs, radius=-1)
+        reduce_instance(table, grid, radius=-1)
 
 
 NARROW = SensorConfig(n_dirs=8, fov_deg=45.0, max_range=3.0)  # three sensors cannot see all of 8 x 8
@@ -110,8 +104,8 @@ def test_k3_branch_and_bound_equals_brute_force_where_the_heuristic_falls_short(
     engaged = 0
     for _ in range(4):
         grid, table = narrow_map(rng)
-        inst = reduce_instance(table, grid, NARROW.n_dirs)
-        res = max_coverage(table, grid, 3, inst, n_dirs=NARROW.n_dirs, extend_top=0)
+        inst = reduce_instance(table, grid)
+        res = max_coverage(table, grid, 3, inst, extend_top=0)
         n_free = int((~grid).sum())
         assert round(res.coverage * n_free) == brute_force(table, 3)
         assert res.proven_optimal
@@ -121,12 +115,35 @@ def test_k3_branch_and_bound_equals_brute_force_where_the_heuristic_falls_short(
 
 def test_heuristic_path_without_milp_is_bounded_and_beats_greedy(rng):
     grid, table = narrow_map(rng)
-    inst = reduce_instance(table, grid, NARROW.n_dirs)
+    inst = reduce_instance(table, grid)
     n_free = int((~grid).sum())
-    res = max_coverage(table, grid, 4, inst, n_dirs=NARROW.n_dirs, milp_max_nonzeros=0, extend_top=4)
+    res = max_coverage(table, grid, 4, inst, milp_max_nonzeros=0, extend_top=4)
     assert res.upper_bound == 1.0 and "trivial bound" in res.status
     assert lazy_greedy(table, 4)[1] <= round(res.coverage * n_free) < n_free
     assert res.gap == pytest.approx(1.0 - res.coverage)
     # and K = 3 with the branch and bound switched off takes the same path
-    off = max_coverage(table, grid, 3, inst, n_dirs=NARROW.n_dirs, milp_max_nonzeros=0, triple_max_poses=0)
+    off = max_coverage(table, grid, 3, inst, milp_max_nonzeros=0, triple_max_poses=0)
     assert "trivial bound" in off.status
+
+
+@pytest.mark.parametrize("grid", [
+    np.array([[False]]),  # one free cell: every pose is a duplicate of one
+    np.array([[False, True], [True, True]]),
+    np.array([[False, False]]),
+    np.array([[False, True, False], [False, False, False]]),
+], ids=["one-cell", "one-free-of-four", "1x2", "2x3"])
+@pytest.mark.parametrize("k", [1, 2, 3, 4])
+def test_any_k_on_tiny_maps_gives_the_brute_force_optimum_with_k_distinct_free_poses(grid, k):
+    cfg = SensorConfig(n_dirs=4, fov_deg=90.0)
+    table = np.asarray(LidarEnv(EnvConfig(height=grid.shape[0], width=grid.shape[1], n_agents=1, sensor=cfg))
+                       .make_params(grid).table)
+    n_free = int((~grid).sum())
+    inst = reduce_instance(table, grid)
+    if k > n_free * cfg.n_dirs:
+        with pytest.raises(ValueError, match="k must be in"):
+            max_coverage(table, grid, k, inst)
+        return
+    res = max_coverage(table, grid, k, inst)
+    assert round(res.coverage * n_free) == brute_force(table, min(k, 3)) and res.proven_optimal
+    assert len({tuple(p) for p in res.pose.tolist()}) == k  # K distinct poses
+    assert not grid[res.pose[:, 0], res.pose[:, 1]].any()  # all on free cells

@@ -1,15 +1,23 @@
-"""Stronger classical baselines for max coverage (Eq. 2): lazy greedy and 1-swap local search.
+"""Classical heuristics for max coverage (Eq. 2): lazy greedy, greedy completion and 1-swap.
 
 * :func:`lazy_greedy` - the static greedy of Eq. 7 (same picks, same lowest-index tie-break as
-  :func:`jaxlidar.agents.greedy.static_greedy`) with lazy evaluation: a marginal gain only shrinks
+  :func:`jaxlidar.learners.greedy.static_greedy`) with lazy evaluation: a marginal gain only shrinks
   as the cover grows, so a stale gain is an upper bound and poses whose bound is already below the
   best are never re-scored. Host NumPy; it reports how many gains it evaluated.
+* :func:`greedy_completion` - extends a partial placement greedily to K poses.
 * :func:`swap_search` - from any K poses, repeatedly applies the best single swap (one pose out,
   any pose in) while it strictly raises coverage; it stops at a 1-swap local optimum. Jitted JAX:
   one swap round is K popcounts over the whole table.
+* :func:`greedy_then_swap` - lazy greedy followed by 1-swap: the "Greedy + 1-swap" baseline.
+
+The jitted ones take the table already on the device (``jax.device_put(table)`` once per map) or
+a host array, which is then uploaded on each call.
 """
 
 from __future__ import annotations
+
+import dataclasses
+import time
 
 import jax
 import jax.numpy as jnp
@@ -21,11 +29,20 @@ from jaxlidar.validation import check_int
 
 
 def _check_table(table, k) -> np.ndarray:
-    table = np.asarray(table, np.uint32)
-    if table.ndim != 2:
-        raise ValueError(f"table must be 2-D (n_poses, words), got shape {table.shape}")
+    table = np.asarray(table)
+    if table.ndim != 2 or table.dtype != np.uint32:
+        raise ValueError(f"table must be uint32[n_poses, words], got {table.dtype}{table.shape}")
     check_int(k, "k", 1, table.shape[0])
     return table
+
+
+def _device_table(table) -> jax.Array:
+    """The table on the device: a device array as it is (no copy), a host array uploaded."""
+    if isinstance(table, jax.Array):
+        if table.ndim != 2 or table.dtype != jnp.uint32:
+            raise ValueError(f"table must be uint32[n_poses, words], got {table.dtype}{table.shape}")
+        return table
+    return jax.device_put(_check_table(table, 1))
 
 
 def lazy_greedy(table, k: int, batch: int = 4096) -> tuple[np.ndarray, int, int]:
@@ -91,13 +108,14 @@ def _swap_round(table, rows):
 
 
 def swap_search(table, rows, max_swaps: int = 1_000) -> SwapResult:
-    """1-swap local search from table rows ``rows`` int[K] (``table`` uint32[n_poses, words])."""
-    table = jnp.asarray(_check_table(table, 1))
+    """1-swap local search from table rows ``rows`` int[K] (``table`` uint32[n_poses, words], on
+    the device or on the host)."""
+    table = _device_table(table)
     rows = np.asarray(rows)
     if rows.ndim != 1 or len(rows) < 1 or (rows < 0).any() or (rows >= table.shape[0]).any():
         raise ValueError(f"rows must be a 1-D array of K >= 1 table rows in [0, {table.shape[0] - 1}], got {rows.tolist()}")
     check_int(max_swaps, "max_swaps", 0)
-    return _swap_loop(table, jnp.asarray(rows, jnp.int32), max_swaps)
+    return _swap_loop(table, jax.device_put(rows.astype(np.int32)), jax.device_put(np.int32(max_swaps)))
 
 
 @jax.jit
@@ -113,3 +131,43 @@ def _swap_loop(table, rows, max_swaps):
 
     start = SwapResult(rows=rows, covered=popcount(_union(table, rows, -1)), swaps=jnp.int32(0), local_optimum=jnp.bool_(False))
     return jax.lax.while_loop(cond, body, start)
+
+
+@jax.jit
+def _extend(table: jax.Array, covered: jax.Array) -> jax.Array:
+    """One greedy step: the row with the largest gain over ``covered`` (lowest row on ties)."""
+    return jnp.argmax(popcount(table & ~covered[None]))
+
+
+def greedy_completion(table: np.ndarray, rows, k: int, table_dev=None) -> list:
+    """``rows`` extended greedily to k poses (``table_dev``: the same table on the device, if
+    already there)."""
+    table = _check_table(table, k)
+    table_dev = _device_table(table if table_dev is None else table_dev)
+    covered = np.bitwise_or.reduce(table[list(rows)], axis=0) if len(rows) else np.zeros(table.shape[1], np.uint32)
+    rows = [int(r) for r in rows]
+    while len(rows) < k:
+        nxt = int(_extend(table_dev, jax.device_put(covered)))
+        rows.append(nxt)
+        covered = covered | table[nxt]
+    return rows
+
+
+@dataclasses.dataclass(frozen=True)
+class GreedySwap:
+    """greedy_rows int64[K] lazy greedy's picks and greedy_cells what they cover; swap the
+    1-swap local search from them; seconds the wall time of both."""
+
+    greedy_rows: np.ndarray
+    greedy_cells: int
+    swap: SwapResult
+    seconds: float
+
+
+def greedy_then_swap(table, k: int, table_dev=None) -> GreedySwap:
+    """Lazy static greedy, then 1-swap from its picks (``table_dev`` as in :func:`greedy_completion`)."""
+    t0 = time.perf_counter()
+    rows, cells, _ = lazy_greedy(table, k)
+    swap = swap_search(table if table_dev is None else table_dev, rows)
+    jax.block_until_ready(swap)
+    return GreedySwap(greedy_rows=rows, greedy_cells=cells, swap=swap, seconds=time.perf_counter() - t0)

@@ -16,10 +16,13 @@ import jax.numpy as jnp
 from flax import struct
 
 from jaxlidar import reward as rw
+from jaxlidar.actions import N_ACTIONS, STAY
 from jaxlidar.bits import popcount
-from jaxlidar.env import N_ACTIONS, ROTATE_NEG, ROTATE_POS, STAY, EnvParams, LidarEnv
+from jaxlidar.env import EnvParams, LidarEnv, transition
 from jaxlidar.fp import rounded
+from jaxlidar.learners.keys import split_run_key
 from jaxlidar.validation import check_int
+from jaxlidar.visibility import pose_of
 
 # Actions in the order ties are broken: staying wins a tie, so a converged sweep changes nothing.
 _TIE_ORDER = jnp.array([STAY] + [a for a in range(N_ACTIONS) if a != STAY], jnp.int32)
@@ -29,7 +32,8 @@ _TIE_ORDER = jnp.array([STAY] + [a for a in range(N_ACTIONS) if a != STAY], jnp.
 class GreedyResult:
     """pose int32[K, 3]; coverage, overlap float32; sweeps int32 (local search only);
     coverage_curve float32[max_sweeps + 1] coverage after each sweep (last value repeated after
-    the stop); tau float32 the static-greedy threshold."""
+    the stop); tau float32 the static-greedy threshold; start_pose int32[K, 3] where the local
+    search started (local search only)."""
 
     pose: jax.Array
     coverage: jax.Array
@@ -37,6 +41,7 @@ class GreedyResult:
     sweeps: jax.Array = None
     coverage_curve: jax.Array = None
     tau: jax.Array = None
+    start_pose: jax.Array = None
 
 
 def static_greedy(env: LidarEnv, params: EnvParams) -> GreedyResult:
@@ -52,11 +57,8 @@ def static_greedy(env: LidarEnv, params: EnvParams) -> GreedyResult:
         return covered | table[best], best
 
     covered, picks = jax.lax.scan(pick, jnp.zeros((cfg.n_words,), jnp.uint32), None, length=cfg.n_agents)
-    n_dirs = cfg.sensor.n_dirs
-    cell, d = picks // n_dirs, picks % n_dirs
-    pose = jnp.stack([cell // cfg.width, cell % cfg.width, d], axis=-1).astype(jnp.int32)
     c, o = rw.coverage_and_overlap(table[picks], params.n_free)
-    return GreedyResult(pose=pose, coverage=c, overlap=o)
+    return GreedyResult(pose=pose_of(picks, cfg.width, cfg.sensor.n_dirs), coverage=c, overlap=o)
 
 
 def one_step_scores(env: LidarEnv, state, agent: int, params: EnvParams) -> tuple[jax.Array, object]:
@@ -67,16 +69,14 @@ def one_step_scores(env: LidarEnv, state, agent: int, params: EnvParams) -> tupl
 
     def score(a):
         actions = jnp.full((k,), STAY, jnp.int32).at[agent].set(a)
-        _, nxt, _, _, _, info = env.step(None, state, actions, params)
-        moved = jnp.any(nxt.pose[agent, :2] != state.pose[agent, :2])
-        rotated = (a == ROTATE_POS) | (a == ROTATE_NEG)
-        invalid = info["n_invalid"] > 0
+        nxt, mv = transition(env.config, state, actions, params)
+        xi, _ = rw.colliding_pairs(mv.pose[:, :2])
         j = (
             (nxt.coverage - state.coverage)
-            - p.w_move * moved
-            - p.w_rot * rotated
-            - p.w_invalid * invalid
-            - rounded(p.w_collide * info["n_colliding_pairs"])  # no FMA: see jaxlidar.fp
+            - p.w_move * mv.moved[agent]
+            - p.w_rot * mv.rotated[agent]
+            - p.w_invalid * mv.invalid[agent]
+            - rounded(p.w_collide * xi)  # no FMA: see jaxlidar.fp
         )
         if k >= 2:
             j = j + rounded(rw.band_reward(nxt.overlap, p))
@@ -113,8 +113,9 @@ def make_sweep(env: LidarEnv, params: EnvParams):
 
 
 def make_solve(env: LidarEnv, config: LocalSearchConfig = LocalSearchConfig()):
-    """Returns a pure ``solve(key, params) -> GreedyResult``; the key draws the start poses as
-    ``env.reset`` does, and tau is the static-greedy coverage of the map.
+    """Returns a pure ``solve(key, params) -> GreedyResult``; the start poses come from the key's
+    start stream (:func:`~jaxlidar.learners.keys.split_run_key`, as for IQL and DQN: the same seed
+    gives every method the same start), and tau is the static-greedy coverage of the map.
 
     Many seeds: ``jax.jit(jax.vmap(solve, in_axes=(0, None)))(keys, params)``; maps too by
     vmapping over params.
@@ -123,7 +124,8 @@ def make_solve(env: LidarEnv, config: LocalSearchConfig = LocalSearchConfig()):
     def solve(key: jax.Array, params: EnvParams) -> GreedyResult:
         tau = static_greedy(env, params).coverage
         sweep = make_sweep(env, params)
-        _, state = env.reset(key, params)
+        start = env.initial_pose(split_run_key(key).start, params)
+        state = env.state_from_pose(start, params, 0)
         curve0 = jnp.full((config.max_sweeps + 1,), state.coverage)
 
         def cond(carry):
@@ -139,6 +141,6 @@ def make_solve(env: LidarEnv, config: LocalSearchConfig = LocalSearchConfig()):
 
         state, t, _, curve = jax.lax.while_loop(cond, body, (state, jnp.int32(0), jnp.bool_(True), curve0))
         return GreedyResult(pose=state.pose, coverage=state.coverage, overlap=state.overlap, sweeps=t,
-                            coverage_curve=curve, tau=tau)
+                            coverage_curve=curve, tau=tau, start_pose=start)
 
     return solve

@@ -1,1 +1,0 @@
-"""Placement algorithms, one per file: greedy (static and local search), IQL, DQN."""

@@ -1,0 +1,59 @@
+"""The checks and exact counts every optimiser shares: a table against its grid, and what a
+placement (a set of table rows) covers.
+
+A table is ``uint32[H * W * n_dirs, ceil(H * W / 32)]`` as :func:`jaxlidar.visibility.visibility_table`
+builds it; ``n_dirs`` is read off its shape, never assumed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from jaxlidar.bits import np_popcount, np_unpack_bits
+from jaxlidar.validation import check_grid, check_int
+from jaxlidar.visibility import table_n_dirs
+
+
+def check_table(table, grid, k: int | None = None) -> tuple[np.ndarray, np.ndarray, int]:
+    """(table uint32 NumPy, grid bool NumPy, n_dirs) after checking that the table fits the grid
+    and, if ``k`` is given, that K distinct poses on free cells exist (1 <= k <= their number)."""
+    grid = check_grid(grid)
+    table = np.asarray(table)
+    if table.dtype != np.uint32:
+        raise ValueError(f"table must have dtype uint32, got {table.dtype}")
+    n_dirs = table_n_dirs(table, grid.shape)
+    if k is not None:
+        n_poses = int((~grid).sum()) * n_dirs  # every pose on a free cell sees at least its own cell
+        check_int(k, "k", 1, n_poses)
+    return table, grid, n_dirs
+
+
+def placement_counts(table: np.ndarray, rows, n_cells: int) -> np.ndarray:
+    """int[n_cells]: how many of the poses ``rows`` see each cell (repeats count twice)."""
+    return np_unpack_bits(np.asarray(table)[np.asarray(rows, np.int64)], n_cells).sum(axis=0)
+
+
+def covered_cells(table: np.ndarray, rows) -> int:
+    """The number of cells seen by at least one of the poses ``rows``."""
+    return int(np_popcount(np.bitwise_or.reduce(np.asarray(table)[np.asarray(rows, np.int64)], axis=0)))
+
+
+def coverage_overlap(table, rows, n_cells: int, n_free: int) -> tuple[int, float, float]:
+    """(covered cells, C, O) of Eq. 4 for the poses ``rows``."""
+    counts = placement_counts(table, rows, n_cells)
+    covered, multi = int((counts >= 1).sum()), int((counts >= 2).sum())
+    return covered, covered / n_free, (multi / covered if covered else 0.0)
+
+
+def distinct_rows(table: np.ndarray, rows, k: int) -> np.ndarray:
+    """``rows`` without repeats, filled up to ``k`` distinct rows with the lowest rows that see
+    something (coverage can only rise). int64[k] in the order given, fillers last."""
+    out = list(dict.fromkeys(int(r) for r in rows))[:k]
+    if len(out) < k:
+        taken = set(out)
+        for r in np.flatnonzero(table.any(axis=1)):
+            if int(r) not in taken:
+                out.append(int(r))
+                if len(out) == k:
+                    break
+    return np.asarray(out, np.int64)
