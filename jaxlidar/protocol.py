@@ -94,13 +94,23 @@ def paper_params(env: LidarEnv, tables, obstacles):
     return _stack([env.make_params(tables[n][0], table=tables[n][1]) for n in obstacles])
 
 
+def map_shape(tables) -> tuple[int, int]:
+    """The one grid shape of the maps in ``tables`` ({n_obstacles: (grid, table)}); the paper's
+    are 60 x 60, any other shared shape works the same."""
+    shapes = {tuple(np.shape(grid)) for grid, _ in tables.values()}
+    if len(shapes) != 1:
+        raise ValueError(f"tables must hold maps of one shape, got {sorted(shapes)}")
+    return shapes.pop()
+
+
 def _run_on_fixed_maps(method, make_batched, fields, lists, tables, ks, n_seeds, base_seed, episode_len, on_k):
     """Records of ``make_batched(env)(keys[m, s], params[m])`` on the fixed maps, for each K."""
     check_int(n_seeds, "n_seeds", 1)
     obstacles = sorted(tables)
+    h, w = map_shape(tables)
     records = []
     for k in ks:
-        env = LidarEnv(EnvConfig(n_agents=k, episode_len=episode_len))
+        env = LidarEnv(EnvConfig(height=h, width=w, n_agents=k, episode_len=episode_len))
         params, keys = paper_params(env, tables, obstacles), run_keys(base_seed, len(obstacles), n_seeds)
         res, t = _timed(make_batched(env), keys, params)
         records += _records(method, obstacles, k, res, fields, t, lists=lists)
@@ -124,8 +134,10 @@ def run_iql(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=iql.IQLConfig(),
                               tables, ks, n_seeds, base_seed, episode_len, on_k)
 
 
-def dqn_env(k: int, episode_len: int = 800, obs_pool: int = 6) -> LidarEnv:
-    return LidarEnv(EnvConfig(n_agents=k, episode_len=episode_len, obs_kind="rich", obs_pool=obs_pool))
+def dqn_env(k: int, episode_len: int = 800, obs_pool: int = 6, shape: tuple[int, int] = (60, 60)) -> LidarEnv:
+    """The env DQN trains in: rich observations pooled ``obs_pool`` x ``obs_pool``."""
+    return LidarEnv(EnvConfig(height=shape[0], width=shape[1], n_agents=k, episode_len=episode_len, obs_kind="rich",
+                              obs_pool=obs_pool))
 
 
 DQN_FIELDS = ["train_best_coverage", "train_best_overlap", "final_coverage", "final_overlap", "best_coverage"]
@@ -136,7 +148,7 @@ def run_dqn_map_specific(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn
     obstacles = sorted(tables)
     records = []
     for k in ks:
-        env = dqn_env(k, episode_len)
+        env = dqn_env(k, episode_len, shape=map_shape(tables))
         stacks = [stack_maps([env.make_params(tables[n][0], table=tables[n][1])])[0] for n in obstacles]
         train = jax.vmap(jax.vmap(dqn.make_train(env, config), in_axes=(0, None)), in_axes=(0, 0))
         res, t = _timed(lambda keys, maps: train(keys, maps).replace(net_params=None), run_keys(base_seed, len(obstacles), n_seeds), _stack(stacks))
