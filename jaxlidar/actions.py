@@ -3,8 +3,8 @@
 Actions (int32[K]): 0-7 move to the Moore neighbour at angle 45 * a degrees in the heading
 convention (0 = +column, 2 = +row, ...), 8 rotate +1 heading step, 9 rotate -1, 10 stay. A move off
 the grid or into an obstacle leaves the sensor in place and counts as invalid (not as a move); an
-action outside 0..10 (possible only inside jit: out of jit the env rejects it) is treated the same
-way: the sensor stays and the action counts as invalid.
+action outside 0..10 (possible only for traced actions, under jit or vmap: concrete ones the env
+rejects) is treated the same way: the sensor stays and the action counts as invalid.
 """
 
 from __future__ import annotations

@@ -169,6 +169,9 @@ def run_dqn_zero_shot(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQ
     evaluated from each seed's start poses on the fixed map with that obstacle count and on
     ``n_test_maps`` random test maps (sides 6-18; map seeds disjoint from training)."""
     obstacles = sorted(tables)
+    if map_shape(tables) != (60, 60):
+        raise ValueError(f"zero-shot DQN trains on the paper's 60 x 60 random maps, so the fixed maps must be 60 x 60, "
+                         f"got {map_shape(tables)}")
     config = dataclasses.replace(config, train_start="random")
     sensor = SensorConfig()
     train_maps = {n: zero_shot_maps("train", n, n_train_maps, sensor) for n in obstacles}

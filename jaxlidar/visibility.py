@@ -57,12 +57,12 @@ class SensorConfig:
 
 def pose_index(pose, width: int, n_dirs: int):
     """Table row(s) of pose(s) int[..., 3] = (r, c, d): ``(r * width + c) * n_dirs + d``. The one
-    pose codec, with :func:`pose_of` its inverse. A JAX array (traced or not) gives int32 JAX;
-    anything else (NumPy, lists: host code) gives int64 NumPy."""
-    if isinstance(pose, jax.Array):
-        pose = pose.astype(jnp.int32)
+    pose codec, with :func:`pose_of` its inverse. A NumPy array (host code) gives int64 NumPy;
+    anything else (JAX arrays, traced or not, lists) gives int32 JAX."""
+    if isinstance(pose, np.ndarray):
+        pose = pose.astype(np.int64)
     else:
-        pose = np.asarray(pose, np.int64)
+        pose = jnp.asarray(pose, jnp.int32)
     return (pose[..., 0] * width + pose[..., 1]) * n_dirs + pose[..., 2]
 
 
@@ -95,7 +95,7 @@ def pose_masks(table, poses, shape: tuple[int, int]) -> np.ndarray:
         raise ValueError(f"poses must be int[K, 3] with (r, c, d) in [0, {h - 1}] x [0, {w - 1}] x [0, {n_dirs - 1}], "
                          f"got {poses.tolist()}")
     rows = pose_index(poses, w, n_dirs)
-    return np_unpack_bits(np.asarray(table)[rows], h * w).reshape(-1, h, w)
+    return np_unpack_bits(np.asarray(table[rows]), h * w).reshape(-1, h, w)  # only the K rows leave the device
 
 
 def _heading_masks(shape, cfg: SensorConfig) -> np.ndarray:

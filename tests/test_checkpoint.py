@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from jaxlidar import checkpoint
-from jaxlidar.learners.dqn import DQNConfig, init_params
+from jaxlidar.learners.dqn import DQNConfig, init_net_params
 from jaxlidar.env import EnvConfig, LidarEnv
 
 
@@ -17,7 +17,7 @@ def test_round_trip_q_table_and_network(tmp_path):
     np.testing.assert_array_equal(np.asarray(back["q"]), np.asarray(q))
     assert meta == {"K": 2, "alpha": 0.1}
     env = LidarEnv(EnvConfig(height=12, width=12, n_agents=2, obs_kind="rich", obs_pool=3))
-    params = init_params(env, DQNConfig(), jax.random.key(0))
+    params = init_net_params(env, DQNConfig(), jax.random.key(0))
     checkpoint.save(tmp_path / "net.npz", params)
     restored, _ = checkpoint.load(tmp_path / "net.npz", params)
     jax.tree.map(lambda a, b: np.testing.assert_array_equal(np.asarray(a), np.asarray(b)), params, restored)

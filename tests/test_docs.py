@@ -13,8 +13,9 @@ def _layout() -> str:
 
 def test_readme_layout_names_every_module():
     layout = _layout()
+    rows = {line.split()[0] for line in layout.splitlines() if line.strip()}  # the first word of each row
     missing = [str(p.relative_to(ROOT / "jaxlidar")) for p in sorted((ROOT / "jaxlidar").rglob("*.py"))
-               if p.name != "__init__.py" and p.parent.name != "reference" and p.name not in layout]
+               if p.name != "__init__.py" and p.parent.name != "reference" and p.name not in rows]
     assert not missing, f"README 'Layout' does not mention {missing}"
     for package in ("learners/", "optimum/", "reference/"):
         assert package in layout

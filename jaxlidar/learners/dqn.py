@@ -5,9 +5,10 @@
 * Uniform replay of observations, the pooled image stored exactly as uint8 block counts (a
   pooled cell is a fraction of obs_pool**2 cells), a hard-updated target network, epsilon-greedy with a linear decay, Huber loss, Adam with
   gradient clipping; Double DQN on by default (``double=False`` gives the plain DQN target).
-* ``n_envs`` env copies step in parallel and auto-reset after T steps to a random map of the
-  training set and random start poses; the run's budget is ``total_steps`` env steps (paper:
-  40,000 per (map, K)).
+* ``n_envs`` env copies step in parallel and auto-reset after T steps: to the run's start poses on
+  its one map (``train_start="fixed"``, map-specific), or to a random map of the training set and
+  random start poses (``"random"``, zero-shot); the run's budget is ``total_steps`` env steps
+  (paper: 40,000 per (map, K)).
 * Map-specific: train on one map, evaluate on it. Zero-shot: train on several maps (a
   :func:`~jaxlidar.env.stack_maps` stack), then :func:`evaluate` the frozen networks elsewhere.
 
@@ -149,7 +150,7 @@ def q_values(net: QNetwork, net_params, obs) -> jax.Array:
     return jax.vmap(net.apply)(net_params, obs.image, obs.vector)
 
 
-def init_params(env: LidarEnv, config: DQNConfig, key: jax.Array):
+def init_net_params(env: LidarEnv, config: DQNConfig, key: jax.Array):
     """K independent network parameter sets (a leading agent axis on every leaf), shaped by the
     env's observation space."""
     _check_env(env)
@@ -226,7 +227,7 @@ def make_train(env: LidarEnv, config: DQNConfig = DQNConfig(), evaluate_after: b
         keys = split_run_key(key)  # as in IQL and Greedy: same seed, same start
         k_init, k_envs, k_loop = jax.random.split(keys.train, 3)
         start = env.initial_pose(keys.start, select_map(maps, 0))
-        net_params = init_params(env, config, k_init)
+        net_params = init_net_params(env, config, k_init)
         obs, states, map_ids = jax.vmap(reset_env, (0, None, None))(jax.random.split(k_envs, n_envs), maps, start)
         one = jax.tree.map(lambda x: x[0], pack_obs(obs))
         example = dict(obs=one, next_obs=one, action=jnp.zeros((cfg.n_agents,), jnp.int32), reward=jnp.float32(0))

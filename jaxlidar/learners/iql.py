@@ -101,6 +101,8 @@ def td_update(q, s, a, r, s2, alpha, gamma):
 
 def make_train(env: LidarEnv, config: IQLConfig = IQLConfig()):
     """Returns pure ``train(key, params) -> IQLResult``."""
+    if config.n_starts > 1 and env.config.start == "fixed":
+        raise ValueError(f"n_starts must be 1 with EnvConfig(start='fixed') (every episode starts at params.start), got {config.n_starts}")
     k = env.config.n_agents
     n_states = env.config.height * env.config.width * env.config.sensor.n_dirs
     horizon = env.config.episode_len
@@ -110,7 +112,7 @@ def make_train(env: LidarEnv, config: IQLConfig = IQLConfig()):
 
     def train(key: jax.Array, params: EnvParams) -> IQLResult:
         keys = split_run_key(key)
-        if config.n_starts == 1:  # the paper protocol, and bit-identical to earlier releases
+        if config.n_starts == 1:  # the paper protocol (bit-identical to earlier releases for start="random")
             starts = env.initial_pose(keys.start, params)[None]
         else:
             starts = jax.vmap(env.sample_start, in_axes=(0, None))(jax.random.split(keys.start, config.n_starts), params)

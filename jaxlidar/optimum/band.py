@@ -112,7 +112,7 @@ def band_swap_search(t: np.ndarray, rows, low: float, high: float, max_rounds: i
     return np.asarray(rows, np.int64), int(np_popcount(covered)), int(np_popcount(multi))
 
 
-def band_max_coverage(table, grid, k: int, unconstrained: OptimumResult, low: float = 0.30, high: float = 0.40,
+def band_max_coverage(table, grid, k: int, unconstrained: OptimumResult, low: float = 0.30, high: float = 0.40, *,
                       time_limit: float = 300.0, restarts: int = 8, seed: int = 0) -> OptimumResult:
     """Best coverage of K >= 2 poses whose overlap ratio lies in [low, high], with a proven bound
     (see the module docstring). ``table`` uint32[H * W * n_dirs, words] (n_dirs read off its

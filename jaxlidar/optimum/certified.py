@@ -122,7 +122,7 @@ def best_pairs(table, instance: CoverInstance) -> tuple[np.ndarray, np.ndarray]:
     return cells, partner
 
 
-def max_coverage(table, grid, k: int, instance: CoverInstance, extend_top: int = 32,
+def max_coverage(table, grid, k: int, instance: CoverInstance, *, extend_top: int = 32,
                  milp_max_nonzeros: int = 2_000_000, time_limit: float = 300.0, pairs=None,
                  triple_max_poses: int = 25_000, heuristic: GreedySwap | None = None, table_dev=None) -> OptimumResult:
     """Best coverage of K poses with a proven bound (see the module docstring). ``table``
@@ -156,6 +156,10 @@ def max_coverage(table, grid, k: int, instance: CoverInstance, extend_top: int =
         i = int(np.argmax(pair_cov))
         return done(instance.poses[[i, partner[i]]], int(pair_cov[i]), "exhaustive pairs")
 
+    if table_dev is not None and tuple(table_dev.shape) != table.shape:
+        raise ValueError(f"table_dev must be this table on the device, shape {table.shape}, got {tuple(table_dev.shape)}")
+    if heuristic is not None and len(heuristic.greedy_rows) != k:
+        raise ValueError(f"heuristic must be greedy_then_swap for k = {k}, got one for k = {len(heuristic.greedy_rows)}")
     table_dev = jax.device_put(table) if table_dev is None else table_dev  # once, not once per search
     heuristic = heuristic if heuristic is not None else greedy_then_swap(table, k, table_dev)
     candidates = [np.asarray(heuristic.swap.rows)]

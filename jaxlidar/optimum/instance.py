@@ -76,7 +76,7 @@ def strictly_dominated(table, shape: tuple[int, int], n_dirs: int, radius: int =
     return out
 
 
-def reduce_instance(table, grid, radius: int = 4) -> CoverInstance:
+def reduce_instance(table, grid, *, radius: int = 4) -> CoverInstance:
     """Build and reduce the instance of one map. ``table``: uint32[H * W * n_dirs, words] (see
     :func:`jaxlidar.visibility.visibility_table`; n_dirs is read off its shape); ``grid``:
     bool[H, W], True = obstacle."""

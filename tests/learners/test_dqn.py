@@ -4,7 +4,7 @@ import jax
 import numpy as np
 import pytest
 
-from jaxlidar.learners.dqn import DQNConfig, evaluate, init_params, make_train
+from jaxlidar.learners.dqn import DQNConfig, evaluate, init_net_params, make_train
 from jaxlidar.actions import N_ACTIONS
 from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
 from jaxlidar.visibility import SensorConfig
@@ -53,7 +53,7 @@ def test_short_training_beats_a_random_policy():
 def test_frozen_evaluation_leaves_parameters_unchanged_and_is_deterministic():
     env = tiny_env(k=2)
     params = env.make_params(GRID)
-    net = init_params(env, SMALL, jax.random.key(1))
+    net = init_net_params(env, SMALL, jax.random.key(1))
     before = jax.tree.map(np.asarray, net)
     start = env.sample_start(jax.random.key(2), params)
     ev = jax.jit(lambda n, k: evaluate(env, SMALL, n, params, start, k))

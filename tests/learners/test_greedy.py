@@ -11,7 +11,6 @@ from jaxlidar.learners.greedy import LocalSearchConfig, make_solve, make_sweep, 
 from jaxlidar.reward import band_reward, colliding_pairs
 from jaxlidar.bits import np_unpack_bits
 from jaxlidar.env import EnvConfig, LidarEnv
-from jaxlidar.learners.keys import split_run_key
 from jaxlidar.maps import paper_map
 from jaxlidar.reference import greedy as ref
 from jaxlidar.reference import visibility as ref_vis
@@ -89,7 +88,7 @@ def test_local_search_matches_reference(rng, k):
     keys = jax.random.split(jax.random.key(0), 3)
     res = solve(keys, params)
     for i in range(3):
-        start = np.asarray(env.sample_start(split_run_key(keys[i]).start, params))  # the run's start stream
+        start = np.asarray(env.sample_start(jax.random.split(keys[i], 3)[0], params))  # the run's start stream
         np.testing.assert_array_equal(np.asarray(res.start_pose[i]), start)
         poses, sweeps = ref.local_search(grid, visible, start, 8, weights, float(res.tau[i]), 30)
         assert np.asarray(res.pose[i]).tolist() == [list(p) for p in poses]

@@ -25,7 +25,8 @@ def test_greedy_iql_and_dqn_start_from_the_same_poses():
         "iql": jax.jit(jax.vmap(iql.make_train(pose_env, iql.IQLConfig(n_episodes=1)), in_axes=(0, None)))(keys, params),
         "dqn": jax.jit(jax.vmap(dqn.make_train(rich_env, tiny), in_axes=(0, None)))(keys, maps),
     }
-    expected = np.stack([np.asarray(pose_env.sample_start(split_run_key(k).start, params)) for k in keys])
+    # the start stream is the first of three splits, as IQL has always drawn it (pinned, not derived)
+    expected = np.stack([np.asarray(pose_env.sample_start(jax.random.split(k, 3)[0], params)) for k in keys])
     for name, res in runs.items():
         np.testing.assert_array_equal(np.asarray(res.start_pose), expected, err_msg=name)
 
@@ -35,3 +36,6 @@ def test_streams_are_distinct_and_extra_maps_get_their_own():
     raw = [keys.start, keys.train, keys.eval] + [k for pair in extra for k in pair]
     data = {tuple(np.asarray(jax.random.key_data(k)).tolist()) for k in raw}
     assert len(data) == len(raw)  # nine different keys: nothing is reused
+    # the run's streams are the three splits of its key, in this order (what IQL has always used)
+    for got, want in zip((keys.start, keys.train, keys.eval), jax.random.split(jax.random.key(0), 3)):
+        np.testing.assert_array_equal(jax.random.key_data(got), jax.random.key_data(want))
