@@ -23,7 +23,7 @@ def test_greedy_iql_and_dqn_start_from_the_same_poses():
     runs = {
         "greedy": jax.jit(jax.vmap(greedy.make_solve(pose_env, greedy.LocalSearchConfig(max_sweeps=2)), in_axes=(0, None)))(keys, params),
         "iql": jax.jit(jax.vmap(iql.make_train(pose_env, iql.IQLConfig(n_episodes=1)), in_axes=(0, None)))(keys, params),
-        "dqn": jax.jit(jax.vmap(dqn.make_train(rich_env, tiny), in_axes=(0, None)))(keys, maps),
+        "dqn": jax.jit(jax.vmap(dqn.make_train(rich_env, tiny, evaluate_after=False), in_axes=(0, None)))(keys, maps),
     }
     # the start stream is the first of three splits, as IQL has always drawn it (pinned, not derived)
     expected = np.stack([np.asarray(pose_env.sample_start(jax.random.split(k, 3)[0], params)) for k in keys])
