@@ -38,7 +38,7 @@ from jaxlidar.optimum.instance import CoverInstance
 from jaxlidar.optimum.table import check_table, coverage_overlap, covered_cells, distinct_rows
 from jaxlidar.optimum.triples import best_triple
 from jaxlidar.validation import check_int, check_real
-from jaxlidar.visibility import pose_of
+from jaxlidar.visibility import pose_of, table_n_dirs
 
 
 @dataclasses.dataclass(frozen=True)
@@ -62,7 +62,7 @@ def placement_result(table, grid, rows, ub_cells, n_free, seconds, status) -> Op
     """The :class:`OptimumResult` of placement ``rows`` (table rows; repeats dropped and the rest
     filled up to K distinct poses) against a bound of ``ub_cells`` cells, its coverage recounted."""
     h, w = grid.shape
-    n_dirs = table.shape[0] // (h * w)
+    n_dirs = table_n_dirs(table, grid.shape)
     rows = distinct_rows(table, rows, len(rows))
     covered, c, o = coverage_overlap(table, rows, h * w, n_free)
     ub_cells = min(ub_cells, n_free)
@@ -170,7 +170,8 @@ def max_coverage(table, grid, k: int, instance: CoverInstance, *, extend_top: in
             candidates.append(np.asarray(swap_search(table_dev, start).rows))
             if covered_cells(table, candidates[-1]) == n_free:  # every free cell is covered: nothing left to find
                 break
-    best_cells = max(covered_cells(table, c) for c in candidates)
+    scores = [covered_cells(table, c) for c in candidates]
+    best_cells = max(scores)
     bound, status = n_free, f"heuristic; trivial bound (instance has {instance.incidence.nnz:,} nonzeros > {milp_max_nonzeros:,})"
     if best_cells == n_free:
         bound, status = n_free, "heuristic covers every free cell"
@@ -178,6 +179,7 @@ def max_coverage(table, grid, k: int, instance: CoverInstance, *, extend_top: in
         res = best_triple(table[instance.poses], known=best_cells, time_limit=time_limit)
         if res.rows is not None:
             candidates.append(instance.poses[res.rows])
+            scores.append(res.cells)
         how = "finished" if res.complete else f"stopped at the {time_limit:g} s limit"
         bound, status = res.bound, (f"exact triples ({how}; {res.pairs_scored:,} pairs scored, "
                                     f"{res.triples_counted:,} triples counted)")
@@ -185,5 +187,5 @@ def max_coverage(table, grid, k: int, instance: CoverInstance, *, extend_top: in
         bound, chosen, status = _milp_bound(instance, k, time_limit)
         if chosen is not None and 0 < len(chosen) <= k:
             candidates.append(np.asarray(greedy_completion(table, list(instance.poses[chosen]), k, table_dev)))
-    best = max(candidates, key=lambda c: covered_cells(table, c))
-    return done(best, bound, status)
+            scores.append(covered_cells(table, candidates[-1]))
+    return done(candidates[int(np.argmax(scores))], bound, status)  # the first of the best, as max() took

@@ -25,15 +25,8 @@ import numpy as np
 from flax import struct
 
 from jaxlidar.bits import popcount
+from jaxlidar.optimum.table import check_rows
 from jaxlidar.validation import check_int
-
-
-def _check_table(table, k) -> np.ndarray:
-    table = np.asarray(table)
-    if table.ndim != 2 or table.dtype != np.uint32:
-        raise ValueError(f"table must be uint32[n_poses, words], got {table.dtype}{table.shape}")
-    check_int(k, "k", 1, table.shape[0])
-    return table
 
 
 def _device_table(table) -> jax.Array:
@@ -42,7 +35,7 @@ def _device_table(table) -> jax.Array:
         if table.ndim != 2 or table.dtype != jnp.uint32:
             raise ValueError(f"table must be uint32[n_poses, words], got {table.dtype}{table.shape}")
         return table
-    return jax.device_put(_check_table(table, 1))
+    return jax.device_put(check_rows(table, 1))
 
 
 def lazy_greedy(table, k: int, batch: int = 4096) -> tuple[np.ndarray, int, int]:
@@ -54,7 +47,7 @@ def lazy_greedy(table, k: int, batch: int = 4096) -> tuple[np.ndarray, int, int]
     gain, and no lower row can tie it (its bound would tie too and argmax would pick it), so the
     picks are exactly static greedy's.
     """
-    table = _check_table(table, k)
+    table = check_rows(table, k)
     check_int(batch, "batch", 1)
     bound = np.bitwise_count(table).sum(axis=1, dtype=np.int64)
     fresh = np.ones(len(table), bool)
@@ -142,7 +135,7 @@ def _extend(table: jax.Array, covered: jax.Array) -> jax.Array:
 def greedy_completion(table: np.ndarray, rows, k: int, table_dev=None) -> list:
     """``rows`` extended greedily to k poses (``table_dev``: the same table on the device, if
     already there)."""
-    table = _check_table(table, k)
+    table = check_rows(table, k)
     table_dev = _device_table(table if table_dev is None else table_dev)
     covered = np.bitwise_or.reduce(table[list(rows)], axis=0) if len(rows) else np.zeros(table.shape[1], np.uint32)
     rows = [int(r) for r in rows]

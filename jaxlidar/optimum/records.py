@@ -29,17 +29,18 @@ def run_optimum(tables, ks=(1, 2, 3, 4, 5), extend_top=32, time_limit=300.0, rad
     (low, high) to add, for K >= 2, the best placement whose overlap lies in the band
     (:mod:`jaxlidar.optimum.band`) as ``band_*`` fields."""
     obstacles = sorted(tables)
+    host = {n: (np.asarray(tables[n][0]), np.asarray(tables[n][1])) for n in obstacles}  # one host copy per map
     instances, reduce_s = {}, {}
     for n in obstacles:
         t0 = time.perf_counter()
-        instances[n] = reduce_instance(np.asarray(tables[n][1]), np.asarray(tables[n][0]), radius=radius)
+        instances[n] = reduce_instance(host[n][1], host[n][0], radius=radius)
         reduce_s[n] = time.perf_counter() - t0
     records, pairs, on_device = [], {}, {}
     for k in ks:
         for n in obstacles:
             if (n, k) in skip:
                 continue
-            grid, table = (np.asarray(x) for x in tables[n])
+            grid, table = host[n]
             inst = instances[n]
             if k >= 2 and n not in pairs and extend_top:  # K-independent: once per map
                 pairs[n] = best_pairs(table, inst)

@@ -14,13 +14,21 @@ from jaxlidar.validation import check_grid, check_int
 from jaxlidar.visibility import table_n_dirs
 
 
+def check_rows(table, k: int | None = None) -> np.ndarray:
+    """A uint32[n_poses, words] table of bit rows as NumPy (``k``, if given, in [1, n_poses])."""
+    table = np.asarray(table)
+    if table.ndim != 2 or table.dtype != np.uint32:
+        raise ValueError(f"table must be uint32[n_poses, words], got {table.dtype}{table.shape}")
+    if k is not None:
+        check_int(k, "k", 1, table.shape[0])
+    return table
+
+
 def check_table(table, grid, k: int | None = None) -> tuple[np.ndarray, np.ndarray, int]:
     """(table uint32 NumPy, grid bool NumPy, n_dirs) after checking that the table fits the grid
     and, if ``k`` is given, that K distinct poses on free cells exist (1 <= k <= their number)."""
     grid = check_grid(grid)
-    table = np.asarray(table)
-    if table.dtype != np.uint32:
-        raise ValueError(f"table must have dtype uint32, got {table.dtype}")
+    table = check_rows(table)
     n_dirs = table_n_dirs(table, grid.shape)
     if k is not None:
         n_poses = int((~grid).sum()) * n_dirs  # every pose on a free cell sees at least its own cell

@@ -24,6 +24,12 @@ def small_env(k, shape=(7, 7)):
     return LidarEnv(EnvConfig(height=shape[0], width=shape[1], n_agents=k, sensor=SENSOR))
 
 
+def reference_visible(grid):
+    """pose -> bool[H, W] by the plain-Python ray caster (cached per pose)."""
+    cache = {}
+    return lambda p: ref_vis.visible_mask(grid, p, SENSOR.n_dirs, SENSOR.fov_deg, SENSOR.max_range, cache)
+
+
 def bool_table(params, shape):
     return np_unpack_bits(np.asarray(params.table), shape[0] * shape[1])
 
@@ -66,8 +72,7 @@ def test_one_step_scores_match_reference(rng, k):
     grid = random_grid(rng, (7, 7), 0.3)
     params = env.make_params(grid)
     weights = dataclasses.asdict(params.reward)
-    cache = {}
-    visible = lambda p: ref_vis.visible_mask(grid, p, 8, 90.0, None, cache)
+    visible = reference_visible(grid)
     scores_fn = jax.jit(lambda s, p: one_step_scores(env, s, 0, p)[0])
     for seed in range(4):
         _, state = env.reset(jax.random.key(seed), params)
@@ -82,8 +87,7 @@ def test_local_search_matches_reference(rng, k):
     grid = random_grid(rng, (7, 7), 0.25)
     params = env.make_params(grid)
     weights = dataclasses.asdict(params.reward)
-    cache = {}
-    visible = lambda p: ref_vis.visible_mask(grid, p, 8, 90.0, None, cache)
+    visible = reference_visible(grid)
     solve = jax.jit(jax.vmap(make_solve(env, LocalSearchConfig(max_sweeps=30)), in_axes=(0, None)))
     keys = jax.random.split(jax.random.key(0), 3)
     res = solve(keys, params)
