@@ -4,7 +4,9 @@
     python -m experiments.reproduce --quick    # the same pipeline on tiny budgets (smoke test)
 
 Each method's records are written atomically to ``<out>/records/<method>.json`` when it finishes;
-a rerun with the same settings skips methods already done, so an interrupted run resumes.
+a rerun with the same settings skips methods already done, so an interrupted run resumes. A rerun
+with other settings into the same folder (``--quick`` into a full run's ``results/``) refuses
+rather than overwrite finished work. Bad arguments: one line on stderr, exit status 2.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import jax
 import numpy as np
 from tqdm import tqdm
 
+from experiments import cli
 from experiments.common import cpu_name
 from jaxlidar import paper, plotting, protocol, report
 from jaxlidar.io import atomic_write_text
@@ -121,28 +124,50 @@ def figures(out: Path, records, tables, st):
     return sorted(figs)
 
 
+def saved_records(path: Path, desc: dict):
+    """A method's saved records if ``path`` holds them for these settings; None if there is no
+    file; ValueError if it is unreadable or was computed with other settings (never overwritten)."""
+    if not path.exists():
+        return None
+    try:
+        saved = json.loads(path.read_text())
+        stored = saved["settings"]
+        recs = saved["records"]
+        if not isinstance(recs, list) or not recs or not isinstance(saved["wall_s"], (int, float)):
+            raise TypeError("records must be a non-empty list and wall_s a number")
+        if not all(isinstance(r, dict) and r.get("method") == path.stem and {"n_obstacles", "K", "seed"} <= set(r) for r in recs):
+            raise TypeError(f"every record must be a {path.stem} record with n_obstacles, K and seed")
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ValueError(f"{path} is not a records file of this script ({type(exc).__name__}: {exc}); move it aside") from None
+    if stored != json.loads(json.dumps(desc)):
+        raise ValueError(f"{path} holds records computed with other settings (another --quick?); "
+                         f"use another --out, or move it aside to recompute")
+    return saved
+
+
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = cli.Parser(prog="experiments.reproduce", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="tiny budgets: the whole pipeline in about a minute")
     ap.add_argument("--out", default="results", help="output folder (default: results)")
     ap.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
     args = ap.parse_args(argv)
+    cli.check_unique(args.methods, "--methods")
     out = Path(args.out)
-    (out / "records").mkdir(parents=True, exist_ok=True)
+    cli.check_output_dir(out)
     st = settings(args.quick)
     desc = describe(st)
+    saved = {m: saved_records(out / "records" / f"{m}.json", desc) for m in args.methods}
+    (out / "records").mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
     tables = protocol.paper_tables()
     records, walls = [], {}
     for method in args.methods:
         path = out / "records" / f"{method}.json"
-        if path.exists():
-            saved = json.loads(path.read_text())
-            if saved["settings"] == json.loads(json.dumps(desc)):
-                print(f"{method}: done earlier, {len(saved['records'])} runs (delete {path} to redo)")
-                records += saved["records"]
-                walls[method] = saved["wall_s"]
-                continue
+        if saved[method] is not None:
+            print(f"{method}: done earlier, {len(saved[method]['records'])} runs (delete {path} to redo)")
+            records += saved[method]["records"]
+            walls[method] = saved[method]["wall_s"]
+            continue
         t0 = time.perf_counter()
         with tqdm(total=len(st["ks"]), desc=method, unit="K", leave=False) as bar:
             recs = run_method(method, tables, st, on_k=lambda k: bar.update(1))
@@ -186,4 +211,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    cli.run(main, "experiments.reproduce")

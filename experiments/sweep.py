@@ -5,12 +5,25 @@
 
 Maps: ``paper:N`` (N in 1, 2, 4), ``random-train:N_OBS:I`` / ``random-test:N_OBS:I`` (map I of the
 paper's zero-shot distributions, the same map the protocol trains or tests on:
-``jaxlidar.maps.zero_shot_map``), ``file:PATH`` (.txt or .npy). Runs are batched under vmap in
+``jaxlidar.maps.zero_shot_map``), ``file:PATH`` (.txt, .map or .npy). Runs are batched under vmap in
 chunks of at most ``--chunk`` seeds, sharded over every JAX device (``jaxlidar.sharding``; several
 hosts after ``jax.distributed.initialize()``, see README "Scaling out"), and halved until XLA's
 compiled memory fits ``--memory-budget-mb`` per device. Every finished chunk is appended to the
-JSONL file (by process 0), one line per run, and fsynced; a rerun (after an interruption, even ``kill -9``) skips the runs already there, drops a
-torn last line, and ends with the same records as an uninterrupted run. Run (map, K, seed) always
+JSONL file (by process 0), one line per run, and fsynced; a rerun (after an interruption, even
+``kill -9``) skips the runs already there, drops a torn last line, and ends with the same records
+as an uninterrupted run.
+
+What identifies a run (the resume contract): its (map, K, seed) and its ``settings``, stored in
+every record: the method, every hyperparameter, the base seed, the env and sensor, the reward
+weights, and a digest of the map's content. A rerun whose settings differ from the records in
+the file (another ``--base-seed``, ``--episodes``, method, an edited map file...) refuses, naming
+what differs; ``--beside`` writes such a run to ``<out stem>.<settings id><suffix>`` instead. A
+sweep holds a lock (``fcntl.flock`` on ``<out>.lock``) while it reads, truncates, repairs or
+appends, so two sweeps cannot interleave on one file. A corrupt line in the middle (a torn one can only be the last) stops the
+rerun with its line number; ``--repair`` moves bad lines to ``<out>.bad`` and keeps the good ones.
+
+Bad arguments are refused before any compute: one line on stderr, exit status 2
+(:mod:`experiments.cli`). Run (map, K, seed) always
 uses the same key, so the same seed gives the same numbers whatever the chunking and the device
 count (bit for bit for greedy and IQL, tested; DQN's matmuls may round differently per batch shape).
 """
@@ -20,6 +33,9 @@ from __future__ import annotations
 import experiments.cpu_devices  # noqa: F401  (must precede jax: one XLA device per core)
 
 import argparse
+import dataclasses
+import fcntl
+import hashlib
 import json
 import os
 import time
@@ -30,23 +46,48 @@ import jax
 import numpy as np
 from tqdm import tqdm
 
+from experiments import cli
 from jaxlidar import sharding
-from jaxlidar.learners import dqn, greedy, iql
+from jaxlidar.bits import n_words
 from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
-from jaxlidar.maps import load_map, paper_map, zero_shot_map
+from jaxlidar.learners import dqn, greedy, iql
+from jaxlidar.maps import PAPER_OBSTACLE_COUNTS, load_map, paper_map, zero_shot_map
+from jaxlidar.optimum.table import digest
+from jaxlidar.reward import RewardParams
 from jaxlidar.validation import check_int
 
 METHODS = ("greedy", "iql", "dqn_map")
+MAX_MAP_INDEX = 2**31 - 1  # random-*:N:I — keys are folded from int32
+
+
+def _spec_int(spec: str, text: str, what: str, low: int, high: int) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise ValueError(f"map spec {spec!r}: {what} must be an integer, got {text!r}") from None
+    if not low <= value <= high:
+        raise ValueError(f"map spec {spec!r}: {what} must be in [{low}, {high}], got {value}")
+    return value
 
 
 def resolve_map(spec: str) -> np.ndarray:
+    """The grid of one ``--maps`` entry; ValueError naming the spec if it does not parse or load."""
     kind, _, rest = spec.partition(":")
     if kind == "paper":
-        return paper_map(int(rest))
+        n = _spec_int(spec, rest, "N", min(PAPER_OBSTACLE_COUNTS), max(PAPER_OBSTACLE_COUNTS))
+        if n not in PAPER_OBSTACLE_COUNTS:
+            raise ValueError(f"map spec {spec!r}: N must be one of {list(PAPER_OBSTACLE_COUNTS)}, got {n}")
+        return paper_map(n)
     if kind in ("random-train", "random-test"):
-        n_obs, _, index = rest.partition(":")
-        return zero_shot_map(kind.removeprefix("random-"), int(n_obs), int(index))  # the protocol's map I
+        parts = rest.split(":")
+        if len(parts) != 2:
+            raise ValueError(f"map spec {spec!r} must be {kind}:N_OBS:I (two integers), got {rest!r}")
+        n_obs = _spec_int(spec, parts[0], "N_OBS", 0, 64)
+        index = _spec_int(spec, parts[1], "I", 0, MAX_MAP_INDEX)
+        return zero_shot_map(kind.removeprefix("random-"), n_obs, index)  # the protocol's map I
     if kind == "file":
+        if not rest:
+            raise ValueError(f"map spec {spec!r}: give a path, file:PATH")
         return load_map(rest)
     raise ValueError(f"map spec must be paper:N, random-train:N_OBS:I, random-test:N_OBS:I or file:PATH, got {spec!r}")
 
@@ -56,20 +97,152 @@ def run_key(base_seed: int, map_spec: str, k: int, seed: int) -> jax.Array:
     return jax.random.fold_in(jax.random.fold_in(key, k), seed)
 
 
-def read_done(path: Path) -> dict:
-    """{(map, K, seed): record} of complete lines; a torn last line is cut off the file."""
+# ---------------------------------------------------------------- what a run is
+
+
+def learner_config(args):
+    """The method's config, built (and so validated) from the arguments."""
+    if args.method == "dqn_map":
+        return dqn.DQNConfig(total_steps=args.steps)
+    if args.method == "iql":
+        return iql.IQLConfig(n_episodes=args.episodes)
+    return greedy.LocalSearchConfig(max_sweeps=args.episode_len)
+
+
+def env_config(args, shape, k: int) -> EnvConfig:
+    if args.method == "dqn_map":
+        return EnvConfig(height=shape[0], width=shape[1], n_agents=k, episode_len=args.episode_len, obs_kind="rich",
+                         obs_pool=args.obs_pool)
+    return EnvConfig(height=shape[0], width=shape[1], n_agents=k, episode_len=args.episode_len)
+
+
+def run_settings(args, grid: np.ndarray) -> dict:
+    """Everything that determines a run's numbers besides (map spec, K, seed), as JSON values.
+    (The chunk size and device count do not: tested bit for bit for greedy and IQL.)"""
+    env = dataclasses.asdict(env_config(args, grid.shape, 1))
+    for field in ("n_agents", "height", "width"):  # K is part of the record's key; the size is map_shape
+        env.pop(field)
+    return json.loads(json.dumps(dict(
+        method=args.method, base_seed=args.base_seed, learner=dataclasses.asdict(learner_config(args)), env=env,
+        reward=dataclasses.asdict(RewardParams()), map_shape=list(grid.shape), map_digest=digest(grid),
+    )))
+
+
+def settings_id(settings) -> str:
+    return hashlib.sha1(json.dumps(settings, sort_keys=True).encode(), usedforsecurity=False).hexdigest()[:12]
+
+
+def _flat(d, prefix=""):
+    out = {}
+    for key, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = v
+    return out
+
+
+def differences(old: dict, new: dict) -> list[str]:
+    """``field: old -> new`` for every field where two settings differ."""
+    a, b = _flat(old), _flat(new)
+    return [f"{k}: {a.get(k, '(absent)')} -> {b.get(k, '(absent)')}" for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]
+
+
+def check_resume(done: dict, settings: dict, path: Path) -> list[str]:
+    """The differences between this run's settings ({map spec: settings}) and the records already
+    in the file for those maps, plus any record of another method or base seed (one file holds
+    one kind of run); [] when the rerun may resume."""
+    for (spec, k, seed), rec in sorted(done.items()):
+        if "settings" not in rec:
+            return [f"{path} line for ({spec}, K={k}, seed {seed}) has no settings (written before runs were identified)"]
+        want = settings.get(spec)
+        if want is None:
+            any_spec = next(iter(settings.values()))
+            shared = {f: rec["settings"].get(f) for f in ("method", "base_seed", "learner", "env", "reward")}
+            diff = differences(shared, {f: any_spec[f] for f in shared})
+        else:
+            diff = differences(rec["settings"], want)
+        if diff:
+            return [f"{spec} K={k} seed {seed}: " + "; ".join(diff)]
+    return []
+
+
+# ---------------------------------------------------------------- the file
+
+
+def lock_path(path: Path) -> Path:
+    return path.with_name(path.name + ".lock")
+
+
+def lock(path: Path):
+    """An exclusive lock for writing ``path``, held for the life of the returned file; a
+    ValueError at once if another sweep holds it. The lock is on a sidecar ``<path>.lock`` that
+    is never replaced (a lock on ``path`` itself would not survive an atomic rewrite)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    f = open(lock_path(path), "ab")
+    try:
+        fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        f.close()
+        raise ValueError(f"another sweep is writing {path} (it holds the file's lock); wait for it or use another --out") from None
+    return f
+
+
+def _parse(line: bytes, number: int, path: Path) -> dict:
+    try:
+        rec = json.loads(line)
+        if not isinstance(rec, dict):
+            raise ValueError("not a JSON object")
+        check = (rec["map"], int(rec["K"]), int(rec["seed"]))
+        if not isinstance(check[0], str):
+            raise ValueError("map is not a string")
+    except (ValueError, KeyError, TypeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path} line {number} is not a sweep record ({type(exc).__name__}: {exc}); "
+                         f"rerun with --repair to move bad lines to {bad_path(path)}") from None
+    return rec
+
+
+def bad_path(path: Path) -> Path:
+    return path.with_name(path.name + ".bad")
+
+
+def read_done(path: Path, repair: bool = False, write: bool = True) -> dict:
+    """{(map, K, seed): record} of the file's complete lines; call it holding :func:`lock`. A torn
+    last line (no newline: a write cut off) is cut off the file; a bad complete line raises with
+    its line number, or with ``repair`` is appended to ``<path>.bad`` and the good lines are
+    written back in place (the file is not replaced). ``write=False`` only reads (the processes
+    other than 0 of a multi-host sweep, after process 0 has read and repaired)."""
     if not path.exists():
         return {}
     data = path.read_bytes()
     keep = data[: data.rfind(b"\n") + 1]  # everything up to the last complete line
-    if len(keep) != len(data):
+    if len(keep) != len(data) and write:
         with open(path, "r+b") as f:
             f.truncate(len(keep))
-    done = {}
-    for line in keep.decode().splitlines():
-        if line.strip():
-            rec = json.loads(line)
-            done[(rec["map"], rec["K"], rec["seed"])] = rec
+    done, good, bad = {}, [], []
+    for number, line in enumerate(keep.split(b"\n")[:-1], start=1):
+        if not line.strip():
+            continue
+        try:
+            rec = _parse(line, number, path)
+        except ValueError:
+            if not (repair and write):
+                raise
+            bad.append(line)
+            continue
+        good.append(line)
+        done[(rec["map"], int(rec["K"]), int(rec["seed"]))] = rec
+    if bad:
+        with open(bad_path(path), "ab") as f:
+            f.write(b"".join(b + b"\n" for b in bad))
+            f.flush()
+            os.fsync(f.fileno())
+        with open(path, "r+b") as f:  # in place: the file (and what a reader holds open) stays the same inode
+            f.write(b"".join(g + b"\n" for g in good))
+            f.truncate()
+            f.flush()
+            os.fsync(f.fileno())
+        print(f"moved {len(bad)} bad line(s) of {path} to {bad_path(path)}")
     return done
 
 
@@ -81,44 +254,123 @@ def append(path: Path, records) -> None:
         os.fsync(f.fileno())
 
 
+# ---------------------------------------------------------------- running
+
+
 def make_runner(method: str, k: int, shape, args):
     """(env, run(one_key, params) -> result, metric fields) for one (map size, K)."""
+    env = LidarEnv(env_config(args, shape, k))
+    config = learner_config(args)
     if method == "dqn_map":
-        env = LidarEnv(EnvConfig(height=shape[0], width=shape[1], n_agents=k, episode_len=args.episode_len, obs_kind="rich", obs_pool=args.obs_pool))
-        train = dqn.make_train(env, dqn.DQNConfig(total_steps=args.steps))
+        train = dqn.make_train(env, config)
         return env, lambda key, params: train(key, stack_maps([params])[0]).replace(net_params=None), (
             "train_best_coverage", "final_coverage", "best_coverage", "final_overlap")
-    env = LidarEnv(EnvConfig(height=shape[0], width=shape[1], n_agents=k, episode_len=args.episode_len))
     if method == "iql":
-        return env, iql.make_train(env, iql.IQLConfig(n_episodes=args.episodes)), ("train_best_coverage", "final_coverage", "best_coverage", "final_overlap")
-    return env, greedy.make_solve(env, greedy.LocalSearchConfig(max_sweeps=args.episode_len)), ("coverage", "overlap", "tau")
+        return env, iql.make_train(env, config), ("train_best_coverage", "final_coverage", "best_coverage", "final_overlap")
+    return env, greedy.make_solve(env, config), ("coverage", "overlap", "tau")
 
 
-def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def table_bytes(shape, n_dirs: int) -> int:
+    """Bytes of a map's visibility table (every pose's bit row)."""
+    return shape[0] * shape[1] * n_dirs * n_words(shape[0] * shape[1]) * 4
+
+
+def parse_args(argv):
+    ap = cli.Parser(prog="experiments.sweep", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--method", required=True, choices=METHODS)
     ap.add_argument("--maps", nargs="+", default=["paper:1", "paper:2", "paper:4"])
     ap.add_argument("--ks", nargs="+", type=int, default=[1, 2, 3, 4, 5])
     ap.add_argument("--seeds", type=int, default=5, help="seeds 0 .. N-1 per (map, K)")
     ap.add_argument("--chunk", type=int, default=25, help="at most this many seeds per sharded, vmapped batch")
-    ap.add_argument("--memory-budget-mb", type=int, default=4096, help="XLA memory per device for one batch (chunks shrink to fit)")
+    ap.add_argument("--memory-budget-mb", type=int, default=4096,
+                    help="memory per device for one batch (chunks shrink to fit); a map's table must fit it too")
     ap.add_argument("--base-seed", type=int, default=0)
     ap.add_argument("--episodes", type=int, default=50, help="IQL episodes")
     ap.add_argument("--episode-len", type=int, default=800)
     ap.add_argument("--steps", type=int, default=40_000, help="DQN env steps per run")
     ap.add_argument("--obs-pool", type=int, default=6, help="DQN observation pooling")
     ap.add_argument("--out", required=True, help="JSONL file (appended; rerun to resume)")
+    ap.add_argument("--beside", action="store_true",
+                    help="if the file holds runs with other settings, write this run to <out>.<settings id>.jsonl instead of refusing")
+    ap.add_argument("--repair", action="store_true", help="move corrupt lines of --out to <out>.bad, keep the good ones")
     args = ap.parse_args(argv)
-    check_int(args.seeds, "seeds", 1)
-    check_int(args.chunk, "chunk", 1)
-    check_int(args.memory_budget_mb, "memory_budget_mb", 1)
+    check_int(args.seeds, "--seeds", 1)
+    check_int(args.chunk, "--chunk", 1)
+    check_int(args.memory_budget_mb, "--memory-budget-mb", 1)
+    check_int(args.base_seed, "--base-seed", 0, 2**31 - 1)
+    check_int(args.episode_len, "--episode-len", 1)
     for k in args.ks:
-        check_int(k, "ks", 1, 5)
-    out = Path(args.out)
+        check_int(k, "--ks", 1, 5)
+    cli.check_unique(args.ks, "--ks")
+    cli.check_unique(args.maps, "--maps")
+    learner_config(args)  # every hyperparameter checked before any compute
+    args.out = Path(args.out)
+    cli.check_output_file(args.out)
+    return args
+
+
+def main(argv=None) -> None:
+    args = parse_args(argv)
     grids = {spec: resolve_map(spec) for spec in args.maps}
-    done = read_done(out)
-    mesh = sharding.runs_mesh()
+    budget = args.memory_budget_mb * 2**20
+    for spec, grid in grids.items():
+        env_config(args, grid.shape, max(args.ks))  # map size against the env's rules (obs_pool, K)
+        n_dirs = env_config(args, grid.shape, 1).sensor.n_dirs
+        need = table_bytes(grid.shape, n_dirs)
+        if need > budget:
+            side = int((8 * budget / n_dirs) ** 0.25)  # (H W)^2 n_dirs / 8 bytes
+            raise ValueError(f"{spec}: its visibility table would take {need / 2**20:,.0f} MiB, over --memory-budget-mb "
+                             f"{args.memory_budget_mb}; maps up to about {side} x {side} cells fit")
+        if max(args.ks) > int((~grid).sum()):
+            raise ValueError(f"{spec} has {int((~grid).sum())} free cells, fewer than K = {max(args.ks)}")
+    settings = {spec: run_settings(args, grid) for spec, grid in grids.items()}
     writer = jax.process_index() == 0
+    held = []
+    try:
+        # process 0 locks, reads (and repairs) and decides; the others then read the same file
+        refusal = None
+        if writer:
+            try:
+                out, done = open_run(args, settings, held, write=True)
+            except ValueError as exc:
+                refusal = exc
+        if jax.process_count() > 1:
+            from jax.experimental import multihost_utils
+
+            if not bool(multihost_utils.broadcast_one_to_all(np.int32(refusal is None))):
+                raise refusal or ValueError("process 0 refused this sweep (see its message)")
+            if not writer:
+                out, done = open_run(args, settings, held, write=False)
+        if refusal is not None:
+            raise refusal
+        sweep(args, grids, settings, done, out, writer)
+    finally:
+        for f in held:
+            f.close()
+
+
+def open_run(args, settings, held: list, write: bool):
+    """(the file this run writes, its finished records): ``--out``, or with ``--beside`` and other
+    settings there, ``<out stem>.<settings id><suffix>``. ``write``: lock it (kept in ``held``),
+    cut a torn last line, repair if asked; else only read."""
+    out = args.out
+    candidates = [out, out.with_name(f"{out.stem}.{settings_id(settings)}{out.suffix or '.jsonl'}")]
+    diffs = []
+    for path in candidates[: 2 if args.beside else 1]:
+        if write:
+            held.append(lock(path))
+        done = read_done(path, repair=args.repair, write=write)
+        diffs.append(check_resume(done, settings, path))
+        if not diffs[-1]:
+            if len(diffs) > 1 and write:
+                print(f"{out} holds runs with other settings ({diffs[0][0]}); writing this run to {path}")
+            return path, done
+    hint = "" if args.beside else ", or --beside to write this run next to it"
+    raise ValueError(f"{path} holds runs with other settings than this one ({diffs[-1][0]}); use another --out{hint}")
+
+
+def sweep(args, grids, settings, done, out, writer) -> None:
+    mesh = sharding.runs_mesh()
     total = len(grids) * len(args.ks) * args.seeds
     print(f"{len(done)} runs already in {out}; {mesh.size} device(s) over {jax.process_count()} process(es)")
     bar = tqdm(total=total, initial=sum(1 for key in done if key[0] in grids and key[1] in args.ks and key[2] < args.seeds),
@@ -140,7 +392,7 @@ def main(argv=None) -> None:
                 res = sharding.gather(jax.block_until_ready(fn(raw)))
                 wall = time.perf_counter() - t0
                 rows = [
-                    dict(method=args.method, map=spec, K=k, seed=s, wall_s=wall / len(seeds),
+                    dict(method=args.method, map=spec, K=k, seed=s, wall_s=wall / len(seeds), settings=settings[spec],
                          **{f: float(np.asarray(getattr(res, f))[j]) for f in fields})
                     for j, s in enumerate(seeds)
                 ]
@@ -163,4 +415,4 @@ def summary(done: dict, args) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    cli.run(main, "experiments.sweep")

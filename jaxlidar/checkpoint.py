@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import io
 import json
+import zipfile
+import zlib
 from pathlib import Path
 
 import jax
@@ -26,18 +28,27 @@ def _flatten(tree) -> dict[str, np.ndarray]:
 
 
 def save(path, tree, meta: dict | None = None) -> None:
-    """Write ``tree`` (arrays only) and JSON-serialisable ``meta`` to ``path`` (.npz) atomically."""
+    """Write ``tree`` (arrays only) and JSON-serialisable ``meta`` to ``path`` (.npz, any case) atomically."""
     path = Path(path)
+    _check_suffix(path)
     arrays = _flatten(tree)
     if _META_KEY in arrays:
         raise ValueError(f"tree may not contain a leaf named {_META_KEY!r}")
     for name, arr in arrays.items():
         if arr.dtype == object:
             raise ValueError(f"leaf {name} has dtype object; only numeric arrays can be saved")
-    arrays[_META_KEY] = np.array(json.dumps(meta or {}, sort_keys=True))
+    try:
+        arrays[_META_KEY] = np.array(json.dumps(meta or {}, sort_keys=True, allow_nan=False))
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"meta must be JSON-serialisable (plain numbers, strings, lists, dicts): {exc}") from None
     buf = io.BytesIO()
     np.savez(buf, **arrays)
     atomic_write_bytes(path, buf.getvalue())
+
+
+def _check_suffix(path: Path) -> None:
+    if path.suffix.lower() != ".npz":
+        raise ValueError(f"checkpoint {path} must end in .npz (the format written), got {path.suffix!r}")
 
 
 def load(path, like, meta: dict | None = None):
@@ -47,14 +58,27 @@ def load(path, like, meta: dict | None = None):
     Returns ``(tree, stored_meta)``.
     """
     path = Path(path)
+    _check_suffix(path)
+    if not path.is_file():
+        raise ValueError(f"checkpoint {path} {'is a folder' if path.is_dir() else 'does not exist'}")
     try:
-        with np.load(path, allow_pickle=False) as f:
+        archive = np.load(path, allow_pickle=False)
+        if not isinstance(archive, np.lib.npyio.NpzFile):
+            raise ValueError("it holds one array (a .npy), not a checkpoint archive")
+        with archive as f:
             stored = {k: f[k] for k in f.files}
-    except (ValueError, OSError) as exc:
-        raise ValueError(f"checkpoint {path} is not a readable .npz file: {exc}") from exc
+    except (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile, zlib.error, NotImplementedError, RuntimeError,
+            MemoryError) as exc:
+        # zipfile raises NotImplementedError / RuntimeError for flag bits a damaged header may set, and
+        # NumPy allocates the shape an array's header claims (MemoryError when a damaged one is huge)
+        raise ValueError(f"checkpoint {path} is not a readable .npz file (truncated or corrupt?): "
+                         f"{exc or type(exc).__name__}") from None
     if _META_KEY not in stored:
         raise ValueError(f"checkpoint {path} has no metadata record; not written by jaxlidar.checkpoint.save")
-    stored_meta = json.loads(str(stored.pop(_META_KEY)))
+    try:
+        stored_meta = json.loads(str(stored.pop(_META_KEY)))
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"checkpoint {path} has a corrupt metadata record (not JSON: {exc})") from None
     if meta is not None and json.loads(json.dumps(meta, sort_keys=True)) != stored_meta:
         raise ValueError(f"checkpoint {path} was written with meta {stored_meta}, expected {meta}")
     want = _flatten(like)

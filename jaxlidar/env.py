@@ -15,7 +15,9 @@ traced leaf of :class:`EnvParams`, so one compiled step serves many maps/weights
 The pieces are module-level pure functions: :func:`visible_masks`, :func:`state_from_pose`,
 :func:`transition` (movement, :mod:`jaxlidar.actions`, then the new coverage), :func:`step_reward`
 (Eq. 8, :mod:`jaxlidar.reward`) and :func:`observe` (:mod:`jaxlidar.observation`); the class only
-validates concrete input and composes them. Sensors may share a cell; each pair that does is a
+validates input (:mod:`jaxlidar.env_checks`: shapes always, values out of jit) and composes them.
+The module-level pieces check no values of their own (only :func:`~jaxlidar.visibility.pose_index`
+range-checks concrete poses): they are what runs inside compiled programs. Sensors may share a cell; each pair that does is a
 collision (Xi) and each sensor in such a pair pays w_collide.
 """
 
@@ -32,9 +34,10 @@ from jaxlidar import reward as rw
 from jaxlidar import spaces
 from jaxlidar.actions import N_ACTIONS, Movement, apply_actions
 from jaxlidar.bits import n_words, pack_bits
+from jaxlidar.env_checks import check_actions, check_key, check_params, check_pose, check_state, is_concrete
 from jaxlidar.observation import Observation, observation_space, rich_observation, state_index
 from jaxlidar.validation import check_grid, check_int
-from jaxlidar.visibility import SensorConfig, pose_index, ray_cast_mask, visibility_table
+from jaxlidar.visibility import SensorConfig, check_table_sees_free_cells_only, pose_index, ray_cast_mask, visibility_table
 
 OBS_KINDS = ("pose", "rich")
 
@@ -62,6 +65,10 @@ class EnvConfig:
     start: str = "random"
 
     def __post_init__(self):
+        if not isinstance(self.sensor, SensorConfig):
+            raise ValueError(f"sensor must be a SensorConfig, got {type(self.sensor).__name__}")
+        if not isinstance(self.use_table, bool):
+            raise ValueError(f"use_table must be True or False, got {self.use_table!r}")
         check_int(self.height, "height", 1)
         check_int(self.width, "width", 1)
         check_int(self.n_agents, "n_agents", 1, self.height * self.width)
@@ -171,9 +178,14 @@ def sample_start(config: EnvConfig, key: jax.Array, params: EnvParams) -> jax.Ar
 
 @dataclasses.dataclass(frozen=True)
 class LidarEnv:
-    """The env: host-side validation of concrete input, then the pure pieces above."""
+    """The env: host-side validation of its input (:mod:`jaxlidar.env_checks`), then the pure
+    pieces above."""
 
     config: EnvConfig = EnvConfig()
+
+    def __post_init__(self):
+        if not isinstance(self.config, EnvConfig):
+            raise ValueError(f"config must be an EnvConfig, got {type(self.config).__name__}")
 
     def make_params(self, grid, table=None, start=None, reward: rw.RewardParams = rw.RewardParams()) -> EnvParams:
         """Validated params for one map. Builds the visibility table when ``use_table`` and none is
@@ -186,37 +198,36 @@ class LidarEnv:
         n_free = int((~grid).sum())
         if cfg.n_agents > n_free:
             raise ValueError(f"n_agents must be in [1, {n_free}] (the number of free cells), got {cfg.n_agents}")
+        if not isinstance(reward, rw.RewardParams):
+            raise ValueError(f"reward must be a RewardParams, got {type(reward).__name__}")
         reward.validate()
         rows = cfg.height * cfg.width * cfg.sensor.n_dirs
         if not cfg.use_table:
             table = jnp.zeros((0, cfg.n_words), jnp.uint32)
         elif table is None:
             table = visibility_table(grid, cfg.sensor)
-        elif tuple(table.shape) != (rows, cfg.n_words) or table.dtype != jnp.uint32:
-            raise ValueError(f"table must be uint32[{rows}, {cfg.n_words}], got {table.dtype}{tuple(table.shape)}")
+        else:
+            self._check_table(grid, table, rows)
         if start is None:
             start = np.zeros((cfg.n_agents, 3), np.int32)
             if cfg.start == "fixed":
                 raise ValueError("start poses are required when config.start == 'fixed'")
         else:
-            start = self._check_start(grid, start)
+            check_pose(cfg, start, grid, "start")
         return EnvParams(
             grid=jnp.asarray(grid), table=jnp.asarray(table), n_free=jnp.int32(n_free),
             free_cells=jnp.asarray(np.argsort(grid.reshape(-1), kind="stable"), jnp.int32),
             start=jnp.asarray(start, jnp.int32), reward=reward, table_offset=jnp.int32(0),
         )
 
-    def _check_start(self, grid, start):
+    def _check_table(self, grid, table, rows):
+        """A given table: its shape and dtype, and (when concrete) its content against the grid."""
         cfg = self.config
-        start = np.asarray(start)
-        if start.shape != (cfg.n_agents, 3):
-            raise ValueError(f"start must have shape ({cfg.n_agents}, 3), got {start.shape}")
-        for k, (name, hi) in enumerate((("start row", cfg.height - 1), ("start column", cfg.width - 1), ("start heading", cfg.sensor.n_dirs - 1))):
-            if (start[:, k] < 0).any() or (start[:, k] > hi).any():
-                raise ValueError(f"{name} must be in [0, {hi}], got {start[:, k].tolist()}")
-        if grid[start[:, 0], start[:, 1]].any():
-            raise ValueError("start poses must lie on free cells")
-        return start
+        if tuple(np.shape(table)) != (rows, cfg.n_words) or getattr(table, "dtype", None) != np.uint32:
+            raise ValueError(f"table must be uint32[{rows}, {cfg.n_words}], got {getattr(table, 'dtype', type(table).__name__)}"
+                             f"{tuple(np.shape(table))}")
+        if is_concrete(table):
+            check_table_sees_free_cells_only(table, grid)
 
     def action_space(self, params: EnvParams | None = None) -> spaces.Discrete:
         """int32[K] joint actions, each in [0, 11) (see :mod:`jaxlidar.actions`)."""
@@ -230,12 +241,20 @@ class LidarEnv:
         return visible_masks(self.config, pose, params)
 
     def state_from_pose(self, pose: jax.Array, params: EnvParams, t=0) -> EnvState:
-        return state_from_pose(self.config, pose, params, t)
+        """The state of sensors at ``pose`` int[K, 3] (checked: see :mod:`jaxlidar.env_checks`)."""
+        check_params(self.config, params)
+        check_pose(self.config, pose, params.grid)
+        return state_from_pose(self.config, jnp.asarray(pose, jnp.int32), params, t)
 
     def sample_start(self, key: jax.Array, params: EnvParams) -> jax.Array:
+        if is_concrete(key):
+            check_key(key)
+        check_params(self.config, params)
         return sample_start(self.config, key, params)
 
     def observe(self, state: EnvState, params: EnvParams) -> Observation:
+        check_params(self.config, params)
+        check_state(self.config, state, params)
         return observe(self.config, state, params)
 
     def initial_pose(self, key: jax.Array, params: EnvParams) -> jax.Array:
@@ -244,16 +263,21 @@ class LidarEnv:
         return self.sample_start(key, params) if self.config.start == "random" else params.start
 
     def reset(self, key: jax.Array, params: EnvParams) -> tuple[Observation, EnvState]:
-        state = self.state_from_pose(self.initial_pose(key, params), params, 0)
-        return self.observe(state, params), state
+        if is_concrete(key):
+            check_key(key)
+        check_params(self.config, params)
+        state = state_from_pose(self.config, self.initial_pose(key, params), params, 0)
+        return observe(self.config, state, params), state
 
     def step(self, key: jax.Array, state: EnvState, actions: jax.Array, params: EnvParams):
         """One joint step. actions int32[K]. Returns (obs, state, reward float32, terminated bool,
         truncated bool, info dict). The key is unused (transitions are deterministic) but kept for
-        the gymnax signature. No automatic reset: call ``reset`` when ``truncated``."""
+        the gymnax signature. No automatic reset: call ``reset`` when ``truncated``. Params, state
+        and actions are checked (:mod:`jaxlidar.env_checks`: shapes always, values out of jit)."""
         del key
-        if not isinstance(actions, jax.core.Tracer):
-            self._check_actions(actions)
+        check_params(self.config, params)
+        check_state(self.config, state, params)
+        check_actions(self.config, actions)
         new_state, movement = transition(self.config, state, actions, params)
         reward = step_reward(state, new_state, movement, params)
         xi, _ = rw.colliding_pairs(movement.pose[:, :2])
@@ -264,14 +288,7 @@ class LidarEnv:
             "n_colliding_pairs": xi,
         }
         truncated = new_state.t >= self.config.episode_len
-        return self.observe(new_state, params), new_state, reward, jnp.bool_(False), truncated, info
-
-    def _check_actions(self, actions):
-        a = np.asarray(actions)
-        if a.shape != (self.config.n_agents,):
-            raise ValueError(f"actions must have shape ({self.config.n_agents},), got {a.shape}")
-        if (a < 0).any() or (a >= N_ACTIONS).any():
-            raise ValueError(f"actions must be in [0, {N_ACTIONS - 1}], got {a.tolist()}")
+        return observe(self.config, new_state, params), new_state, reward, jnp.bool_(False), truncated, info
 
 
 def reward_axes(params: EnvParams) -> EnvParams:
@@ -303,6 +320,10 @@ def stack_maps(params: list[EnvParams]) -> tuple[EnvParams, EnvParams]:
 
 
 def select_map(stacked: EnvParams, index: jax.Array) -> EnvParams:
-    """The params of map ``index`` from :func:`stack_maps` output (the shared table stays whole)."""
+    """The params of map ``index`` from :func:`stack_maps` output (the shared table stays whole).
+    A concrete index is checked; a traced one out of range is wrapped if negative, then clamped
+    (JAX's indexing)."""
+    if is_concrete(index):
+        check_int(np.asarray(index)[()] if np.ndim(index) == 0 else index, "index", 0, int(np.shape(stacked.n_free)[0]) - 1)
     one = jax.tree.map(lambda x: x[index], stacked.replace(table=None))
     return one.replace(table=stacked.table)

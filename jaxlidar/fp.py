@@ -13,6 +13,7 @@ import jax.numpy as jnp
 
 
 def rounded(x: jax.Array) -> jax.Array:
-    """``x`` unchanged, rounded to its dtype before any consumer (a select between the product and
-    the add stops FMA contraction; it maps NaN to 0, which no caller produces)."""
-    return jnp.where(x == x, x, jnp.zeros_like(x))
+    """``x`` unchanged, rounded to its dtype before any consumer: a select between the product and
+    the add stops FMA contraction. NaN stays NaN (the select's other branch is NaN), so a NaN that
+    reaches it, e.g. from a NaN reward weight inside jit, shows in the result instead of becoming 0."""
+    return jnp.where(x == x, x, jnp.full_like(x, jnp.nan))

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import io
+import os
 from pathlib import Path
 
 import jax
@@ -15,7 +16,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxlidar.io import atomic_write_bytes
-from jaxlidar.validation import check_grid, check_int, check_real
+from jaxlidar.env_checks import check_key, is_concrete
+from jaxlidar.validation import check_grid, check_int, check_real, check_type
 
 PAPER_SIZE = 60
 
@@ -32,7 +34,7 @@ _PAPER_LAYOUTS = {
 
 def paper_map(n_obstacles: int) -> np.ndarray:
     """bool[60, 60]: the fixed evaluation map with 1, 2 or 4 rectangular obstacles."""
-    if n_obstacles not in _PAPER_LAYOUTS:
+    if isinstance(n_obstacles, (bool, np.bool_)) or not isinstance(n_obstacles, (int, np.integer)) or n_obstacles not in _PAPER_LAYOUTS:
         raise ValueError(f"n_obstacles must be one of {sorted(_PAPER_LAYOUTS)}, got {n_obstacles!r}")
     grid = np.zeros((PAPER_SIZE, PAPER_SIZE), bool)
     for r, c, h, w in _PAPER_LAYOUTS[n_obstacles]:
@@ -114,6 +116,9 @@ def _zero_shot_stream(split: str, n_obstacles: int):
 
 def random_map(key: jax.Array, spec: RandomMapSpec) -> tuple[jax.Array, jax.Array]:
     """(bool[H, W] grid, int32 number of obstacles placed). Pure; vmap over keys for a batch."""
+    check_type(spec, RandomMapSpec, "spec")
+    if is_concrete(key):
+        check_key(key)
     h, w = spec.height, spec.width
     rr = jnp.arange(h)[:, None]
     cc = jnp.arange(w)[None, :]
@@ -150,6 +155,9 @@ def random_map(key: jax.Array, spec: RandomMapSpec) -> tuple[jax.Array, jax.Arra
 def random_maps(key: jax.Array, spec: RandomMapSpec, n: int) -> tuple[jax.Array, jax.Array]:
     """A batch: (bool[n, H, W], int32[n]) from ``n`` independent keys split off ``key``."""
     check_int(n, "n", 1)
+    check_type(spec, RandomMapSpec, "spec")
+    if is_concrete(key):
+        check_key(key)
     return _random_maps(jax.random.split(key, n), spec)
 
 
@@ -168,6 +176,8 @@ def map_to_text(grid) -> str:
 
 def map_from_text(text: str) -> np.ndarray:
     """Parse the text format (blank lines and trailing whitespace ignored)."""
+    if not isinstance(text, str):
+        raise ValueError(f"map text must be a str, got {type(text).__name__}")
     lines = [ln.rstrip() for ln in text.splitlines() if ln.strip()]
     if not lines:
         raise ValueError("map text is empty; expected rows of '#' (obstacle) and '.' (free)")
@@ -181,11 +191,29 @@ def map_from_text(text: str) -> np.ndarray:
     return check_grid(np.array([[ch == "#" for ch in ln] for ln in lines], bool))
 
 
+MAP_SUFFIXES = {".txt": "text", ".map": "text", ".npy": "npy"}
+
+
+def _map_path(path) -> Path:
+    if not isinstance(path, (str, os.PathLike)):
+        raise ValueError(f"map file path must be a str or path, got {type(path).__name__}")
+    return Path(path)
+
+
+def _map_format(path: Path) -> str:
+    fmt = MAP_SUFFIXES.get(path.suffix.lower())
+    if fmt is None:
+        raise ValueError(f"map file {path} must end in one of {sorted(MAP_SUFFIXES)} (text or NumPy), got {path.suffix!r}")
+    return fmt
+
+
 def save_map(path, grid) -> None:
-    """Write a grid atomically as text (``.txt``/``.map``) or NumPy (``.npy``), by suffix."""
-    path = Path(path)
+    """Write a grid atomically as text (``.txt``/``.map``) or NumPy (``.npy``), by suffix (any case;
+    another suffix is refused rather than written in a format it does not name)."""
+    path = _map_path(path)
+    fmt = _map_format(path)
     grid = check_grid(grid)
-    if path.suffix == ".npy":
+    if fmt == "npy":
         buf = io.BytesIO()
         np.save(buf, grid, allow_pickle=False)
         atomic_write_bytes(path, buf.getvalue())
@@ -194,12 +222,25 @@ def save_map(path, grid) -> None:
 
 
 def load_map(path) -> np.ndarray:
-    """Read a grid saved by :func:`save_map` (``.npy`` or text), validated."""
-    path = Path(path)
-    if path.suffix == ".npy":
+    """Read a grid saved by :func:`save_map` (``.npy`` or text, by suffix), validated. Every
+    problem with the file is a ValueError naming it."""
+    path = _map_path(path)
+    fmt = _map_format(path)
+    if not path.is_file():
+        raise ValueError(f"map file {path} {'is a folder' if path.is_dir() else 'does not exist'}")
+    if fmt == "npy":
         try:
             arr = np.load(path, allow_pickle=False)
-        except ValueError as exc:
-            raise ValueError(f"map file {path} is not a plain .npy array: {exc}") from exc
+        except (ValueError, OSError, EOFError) as exc:
+            raise ValueError(f"map file {path} is not a plain .npy array: {exc or type(exc).__name__}") from None
         return check_grid(arr, name=f"map file {path}")
-    return map_from_text(path.read_text())
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"map file {path} is not UTF-8 text (byte {exc.start}); expected rows of '#' and '.'") from None
+    except OSError as exc:
+        raise ValueError(f"map file {path} cannot be read: {exc.strerror}") from None
+    try:
+        return map_from_text(text)
+    except ValueError as exc:
+        raise ValueError(f"map file {path}: {exc}") from None

@@ -86,7 +86,7 @@ class LidarParallelEnv(ParallelEnv):
 
     def reset(self, seed: int | None = None, options: dict | None = None):
         if seed is not None:
-            self._key = jax.random.key(seed)
+            self._key = jax.random.key(check_int(seed, "seed", 0, 2**32 - 1))
         elif self._key is None:
             self._key = jax.random.key(np.random.SeedSequence().entropy % 2**32)
         self._key, k = jax.random.split(self._key)
@@ -98,12 +98,24 @@ class LidarParallelEnv(ParallelEnv):
     def step(self, actions: dict):
         if not self.agents:
             raise RuntimeError("step() called on a finished episode; call reset() first")
+        if not isinstance(actions, dict):
+            raise ValueError(f"actions must be a dict {{agent: action}}, got {type(actions).__name__}")
         missing = [a for a in self.agents if a not in actions]
-        if missing:
-            raise ValueError(f"actions must hold one action per live agent, missing {missing}")
-        a = np.array([int(actions[name]) for name in self.possible_agents], np.int32)
-        if (a < 0).any() or (a >= N_ACTIONS).any():
-            raise ValueError(f"actions must be in [0, {N_ACTIONS - 1}], got {a.tolist()}")
+        unknown = [a for a in actions if a not in self.agents]
+        if missing or unknown:
+            raise ValueError(f"actions must hold one action per live agent {self.agents}; "
+                             f"missing {missing}, unknown {unknown}")
+        for name in self.possible_agents:
+            v = actions[name]
+            arr = np.asarray(v) if isinstance(v, (np.ndarray, jax.Array)) else None  # a 0-d array from a policy
+            is_int = (isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))) or (
+                arr is not None and arr.shape == () and np.issubdtype(arr.dtype, np.integer))
+            if not is_int:
+                raise ValueError(f"action of {name} must be an integer in [0, {N_ACTIONS - 1}], got {v!r}")
+        values = [int(actions[name]) for name in self.possible_agents]
+        if any(v < 0 or v >= N_ACTIONS for v in values):
+            raise ValueError(f"actions must be in [0, {N_ACTIONS - 1}], got {values}")
+        a = np.array(values, np.int32)
         obs, self._state, reward, terminated, truncated, info = self._step(None, self._state, a, self.params)
         agents = self.agents
         info = {k: float(v) for k, v in info.items()}

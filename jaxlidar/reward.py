@@ -70,6 +70,8 @@ def stack(settings: list[RewardParams]) -> RewardParams:
     if not settings:
         raise ValueError("settings must hold at least one RewardParams")
     for s in settings:
+        if not isinstance(s, RewardParams):
+            raise ValueError(f"settings must be RewardParams, got {type(s).__name__}")
         s.validate()
     return jax.tree.map(lambda *v: jnp.asarray(np.stack([np.float32(x) for x in v])), *settings)
 

@@ -24,11 +24,49 @@ def check_grid(grid, name: str = "grid") -> np.ndarray:
     return arr
 
 
+def _scalar(value, kind):
+    """``value`` as a Python int (kind "integer") or float ("real"), or None if it is not one:
+    Python and NumPy numbers (0-d NumPy arrays too) count, bools never do. JAX arrays do not:
+    these checks guard static, hashable settings (traced numbers go through check_real_array)."""
+    if isinstance(value, (bool, np.bool_)):
+        return None
+    if isinstance(value, np.ndarray) and value.shape == () and value.dtype != np.bool_:
+        value = value[()]
+    if kind == "integer":
+        return int(value) if isinstance(value, numbers.Integral) else None
+    if isinstance(value, numbers.Real):
+        try:
+            return float(value)
+        except OverflowError:  # an int beyond float range
+            return None
+    return None
+
+
+def _jax_hint(value) -> str:
+    return " (a JAX array: this is a static setting, pass a Python number, e.g. float(x))" if type(value).__module__.startswith("jax") else ""
+
+
+def check_bool(value, name: str) -> bool:
+    """True or False (NumPy bools count; 0/1 and strings such as "no" do not)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+def check_type(value, cls, name: str):
+    """``value`` if it is a ``cls``, else a ValueError naming what was given."""
+    if not isinstance(value, cls):
+        article = "an" if cls.__name__[0] in "AEIOU" else "a"
+        raise ValueError(f"{name} must be {article} {cls.__name__}, got {type(value).__name__}")
+    return value
+
+
 def check_int(value, name: str, low: int, high: int | None = None) -> int:
-    """An integer in [low, high] (high None = unbounded)."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise ValueError(f"{name} must be an integer, got {value!r}")
-    value = int(value)
+    """An integer in [low, high] (high None = unbounded); NumPy integers count."""
+    number = _scalar(value, "integer")
+    if number is None:
+        raise ValueError(f"{name} must be an integer, got {value!r}{_jax_hint(value)}")
+    value = number
     if value < low or (high is not None and value > high):
         allowed = f">= {low}" if high is None else f"in [{low}, {high}]"
         raise ValueError(f"{name} must be {allowed}, got {value}")
@@ -36,10 +74,11 @@ def check_int(value, name: str, low: int, high: int | None = None) -> int:
 
 
 def check_real(value, name: str, low: float, high: float, low_open: bool = False, high_open: bool = False) -> float:
-    """A finite real number in the interval given by low/high and their openness."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not np.isfinite(value):
-        raise ValueError(f"{name} must be a finite real number, got {value!r}")
-    value = float(value)
+    """A finite real number in the interval given by low/high and their openness (NumPy numbers count)."""
+    number = _scalar(value, "real")
+    if number is None or not np.isfinite(number):
+        raise ValueError(f"{name} must be a finite real number, got {value!r}{_jax_hint(value)}")
+    value = number
     bad_low = value <= low if low_open else value < low
     bad_high = value >= high if high_open else value > high
     if bad_low or bad_high:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import os
 
 import jax
 import jax.numpy as jnp
@@ -55,10 +56,15 @@ class SensorConfig:
             )
 
 
-def pose_index(pose, width: int, n_dirs: int):
+def pose_index(pose, width: int, n_dirs: int, height: int | None = None):
     """Table row(s) of pose(s) int[..., 3] = (r, c, d): ``(r * width + c) * n_dirs + d``. The one
     pose codec, with :func:`pose_of` its inverse. A NumPy array (host code) gives int64 NumPy;
-    anything else (JAX arrays, traced or not, lists) gives int32 JAX."""
+    anything else (JAX arrays, traced or not, lists) gives int32 JAX. Concrete poses are checked
+    (:func:`check_pose`; rows against ``height`` when given): an out-of-range pose would encode
+    another pose's row. Traced ones cannot be."""
+    check_int(width, "width", 1)
+    check_int(n_dirs, "n_dirs", 1)
+    check_pose(pose, n_dirs, height, width)
     if isinstance(pose, np.ndarray):
         pose = pose.astype(np.int64)
     else:
@@ -66,10 +72,21 @@ def pose_index(pose, width: int, n_dirs: int):
     return (pose[..., 0] * width + pose[..., 1]) * n_dirs + pose[..., 2]
 
 
-def pose_of(index, width: int, n_dirs: int):
+def pose_of(index, width: int, n_dirs: int, height: int | None = None):
     """int32[..., 3] (r, c, d) of table row(s) ``index`` (inverse of :func:`pose_index`). NumPy
-    in, NumPy out (host code); a JAX array, traced or not, gives a JAX array."""
+    in, NumPy out (host code); a JAX array, traced or not, gives a JAX array. Concrete indices
+    must be integers >= 0 (and < height * width * n_dirs when ``height`` is given)."""
+    check_int(width, "width", 1)
+    check_int(n_dirs, "n_dirs", 1)
     xp = jnp if isinstance(index, jax.Array) else np
+    if not isinstance(index, jax.core.Tracer):
+        i = np.asarray(index)
+        if i.dtype == np.bool_ or not np.issubdtype(i.dtype, np.integer):
+            raise ValueError(f"index must be integers (table rows), got dtype {i.dtype}")
+        n_rows = None if height is None else height * width * n_dirs
+        if i.size and (i.min() < 0 or (n_rows is not None and i.max() >= n_rows)):
+            allowed = ">= 0" if n_rows is None else f"in [0, {n_rows - 1}]"
+            raise ValueError(f"index must be {allowed}, got values from {i.min()} to {i.max()}")
     index = index.astype(jnp.int32) if xp is jnp else np.asarray(index, np.int64)
     cell, d = index // n_dirs, index % n_dirs
     return xp.stack([cell // width, cell % width, d], axis=-1).astype(xp.int32)
@@ -91,10 +108,9 @@ def pose_masks(table, poses, shape: tuple[int, int]) -> np.ndarray:
     n_dirs = table_n_dirs(table, shape)
     poses = np.asarray(poses)
     h, w = shape
-    if poses.ndim != 2 or poses.shape[1] != 3 or (poses < 0).any() or (poses >= (h, w, n_dirs)).any():
-        raise ValueError(f"poses must be int[K, 3] with (r, c, d) in [0, {h - 1}] x [0, {w - 1}] x [0, {n_dirs - 1}], "
-                         f"got {poses.tolist()}")
-    rows = pose_index(poses, w, n_dirs)
+    if poses.ndim != 2:
+        raise ValueError(f"poses must be int[K, 3], got shape {poses.shape}")
+    rows = pose_index(poses, w, n_dirs, height=h)
     return np_unpack_bits(np.asarray(table[rows]), h * w).reshape(-1, h, w)  # only the K rows leave the device
 
 
@@ -102,19 +118,30 @@ def _heading_masks(shape, cfg: SensorConfig) -> np.ndarray:
     return _geometry.heading_masks(shape[0], shape[1], cfg.n_dirs, cfg.fov_deg, cfg.max_range)
 
 
-def _check_pose(pose, shape, cfg: SensorConfig):
-    try:
-        p = np.asarray(pose)
-    except Exception:  # traced: shape checked only
-        p = None
-    if jnp.shape(pose)[-1:] != (3,):
-        raise ValueError(f"pose must have shape (..., 3) = (r, c, d), got {jnp.shape(pose)}")
-    if p is not None and p.dtype != object:
-        h, w = shape
-        for k, (name, hi) in enumerate((("pose row", h - 1), ("pose column", w - 1), ("pose heading", cfg.n_dirs - 1))):
-            v = p[..., k]
-            if (v < 0).any() or (v > hi).any():
-                raise ValueError(f"{name} must be in [0, {hi}], got values in [{v.min()}, {v.max()}]")
+def check_pose(pose, n_dirs: int, height: int | None = None, width: int | None = None, name: str = "pose") -> None:
+    """pose int[..., 3] = (row, column, heading): the shape always; when concrete (not traced),
+    integers with rows in [0, height), columns in [0, width), headings in [0, n_dirs) (rows and
+    columns only >= 0 where the bound is None). ValueError naming ``name`` otherwise."""
+    if np.shape(pose)[-1:] != (3,):
+        raise ValueError(f"{name} must have shape (..., 3) = (row, column, heading), got {np.shape(pose)}")
+    if isinstance(pose, jax.core.Tracer):
+        return
+    p = np.asarray(pose)
+    if p.dtype == np.bool_ or not np.issubdtype(p.dtype, np.integer):
+        raise ValueError(f"{name} must be integers (row, column, heading), got dtype {p.dtype}")
+    if not p.size:
+        return
+    for j, (what, hi) in enumerate((("row", None if height is None else height - 1),
+                                    ("column", None if width is None else width - 1), ("heading", n_dirs - 1))):
+        v = p[..., j]
+        if v.min() < 0 or (hi is not None and v.max() > hi):
+            raise ValueError(f"{name} {what}s must be in [0, {'H - 1' if hi is None else hi}], "
+                             f"got {v.tolist() if v.size <= 8 else f'values from {v.min()} to {v.max()}'}")
+
+
+def check_sensor(cfg) -> None:
+    if not isinstance(cfg, SensorConfig):
+        raise ValueError(f"sensor config must be a SensorConfig, got {type(cfg).__name__}")
 
 
 def visible_mask(grid: jax.Array, pose: jax.Array, cfg: SensorConfig = SensorConfig()) -> jax.Array:
@@ -123,9 +150,10 @@ def visible_mask(grid: jax.Array, pose: jax.Array, cfg: SensorConfig = SensorCon
     grid: bool[H, W], True = obstacle. pose: int[3] = (r, c, d). Pure and jittable (validation runs
     only on concrete inputs); vmap over poses and/or grids of one shape.
     """
+    check_sensor(cfg)
     if not isinstance(grid, jax.core.Tracer):
         check_grid(grid)
-    _check_pose(pose, jnp.shape(grid), cfg)
+    check_pose(pose, cfg.n_dirs, *jnp.shape(grid))
     return ray_cast_mask(jnp.asarray(grid, bool), jnp.asarray(pose, jnp.int32), cfg)
 
 
@@ -211,9 +239,60 @@ def visibility_table(grid: jax.Array, cfg: SensorConfig = SensorConfig()) -> jax
     the layout). The one table builder: it checks a concrete grid, then runs one compiled program
     per grid shape and sensor (traced grids, e.g. under ``vmap``, skip the check).
     """
+    check_sensor(cfg)
     if not isinstance(grid, jax.core.Tracer):
-        check_grid(grid)
+        check_table_memory(check_grid(grid).shape, cfg)
     return _table(jnp.asarray(grid, bool), cfg)
+
+
+def check_table_sees_free_cells_only(table, grid) -> None:
+    """ValueError if any row of a concrete table sees an obstacle cell of ``grid`` or a padding bit
+    past its last cell: no visibility table of this grid does (one of another map would)."""
+    grid = np.asarray(grid)
+    n_cells = grid.size
+    seen = np.bitwise_or.reduce(np.asarray(table), axis=0)
+    outside = np.ones(seen.shape[0] * 32, bool)
+    outside[:n_cells] = grid.reshape(-1)
+    bad = np_unpack_bits(seen[None], outside.size)[0] & outside
+    if bad.any():
+        raise ValueError(f"table rows see {int(bad[:n_cells].sum())} obstacle cell(s) and {int(bad[n_cells:].sum())} "
+                         f"padding bit(s); a visibility table of this grid sees neither (was it built for another map?)")
+
+
+def table_build_bytes(shape: tuple[int, int], cfg: SensorConfig) -> int:
+    """An upper estimate of the memory :func:`visibility_table` needs for one map: the table and
+    XLA's temporaries, which grow as about 0.7 max(H, W) (H W)^2 bytes (XLA's memory analysis of
+    the builder: 0.42 GB at 60 x 60, 6.9 GB at 100 x 100, 198 GB at 200 x 200)."""
+    h, w = shape
+    return h * w * cfg.n_dirs * n_words(h * w) * 4 + int(0.75 * max(h, w) * (h * w) ** 2)
+
+
+def memory_budget_bytes() -> int:
+    """The memory a table build may take: ``JAXLIDAR_MEMORY_BUDGET_MB`` if set, else 9/10 of the
+    default device's memory where it reports a limit (GPUs), else 3/4 of the host's physical
+    memory (CPU devices live there)."""
+    env = os.environ.get("JAXLIDAR_MEMORY_BUDGET_MB")
+    if env is not None:
+        try:
+            return check_int(int(env), "JAXLIDAR_MEMORY_BUDGET_MB", 1) * 2**20
+        except ValueError:
+            raise ValueError(f"JAXLIDAR_MEMORY_BUDGET_MB must be a whole number of MiB >= 1, got {env!r}") from None
+    stats = jax.devices()[0].memory_stats() or {}
+    if stats.get("bytes_limit"):
+        return int(0.9 * stats["bytes_limit"])
+    return int(0.75 * os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+
+
+def check_table_memory(shape: tuple[int, int], cfg: SensorConfig) -> None:
+    """ValueError before the build if the table of a map of ``shape`` would not fit the budget."""
+    need, budget = table_build_bytes(shape, cfg), memory_budget_bytes()
+    if need > budget:
+        side = int((budget / 0.75) ** 0.2) + 1
+        while side > 1 and table_build_bytes((side, side), cfg) > budget:  # the largest square map that fits
+            side -= 1
+        raise ValueError(f"the visibility table of a {shape[0]} x {shape[1]} map needs about {need / 2**30:,.1f} GiB to build, "
+                         f"over the memory budget of {budget / 2**30:,.1f} GiB (JAXLIDAR_MEMORY_BUDGET_MB); maps up to about "
+                         f"{side} x {side} cells fit, or cast rays on the fly (EnvConfig(use_table=False))")
 
 
 @functools.partial(jax.jit, static_argnums=1)

@@ -43,3 +43,33 @@ def test_mismatches_are_refused(tmp_path):
     np.savez(tmp_path / "pickled.npz", q=np.array([{"a": 1}], dtype=object), __meta__=np.array("{}"))
     with pytest.raises(ValueError, match="not a readable"):
         checkpoint.load(tmp_path / "pickled.npz", {"q": jnp.zeros((1,), jnp.float32)})
+
+
+def test_every_damaged_or_wrong_file_is_a_value_error_naming_it(tmp_path):
+    tree = {"q": np.arange(1000, dtype=np.float32)}
+    path = tmp_path / "q.npz"
+    checkpoint.save(path, tree, meta={"K": 1})
+    data = path.read_bytes()
+    cases = {"truncated.npz": data[: len(data) // 2], "empty.npz": b""}
+    flipped = bytearray(data)
+    flipped[len(data) // 3] ^= 0xFF  # inside the array's bytes: the zip CRC check fails
+    cases["flipped.npz"] = bytes(flipped)
+    for name, content in cases.items():
+        (tmp_path / name).write_bytes(content)
+        with pytest.raises(ValueError, match=f"checkpoint .*{name} is not a readable .npz file"):
+            checkpoint.load(tmp_path / name, tree)
+    np.save(tmp_path / "one.npy", np.zeros(3))
+    (tmp_path / "one.npz").write_bytes((tmp_path / "one.npy").read_bytes())
+    with pytest.raises(ValueError, match="holds one array"):
+        checkpoint.load(tmp_path / "one.npz", tree)
+    np.savez(tmp_path / "meta.npz", q=tree["q"], __meta__=np.array("{not json"))
+    with pytest.raises(ValueError, match="corrupt metadata record"):
+        checkpoint.load(tmp_path / "meta.npz", tree)
+    with pytest.raises(ValueError, match="does not exist"):
+        checkpoint.load(tmp_path / "missing.npz", tree)
+    with pytest.raises(ValueError, match="must end in .npz"):
+        checkpoint.load(tmp_path / "one.npy", tree)
+    with pytest.raises(ValueError, match="must end in .npz"):
+        checkpoint.save(tmp_path / "q.pkl", tree)
+    checkpoint.save(tmp_path / "Q.NPZ", tree)  # suffixes in any case
+    checkpoint.load(tmp_path / "Q.NPZ", tree)

@@ -138,3 +138,24 @@ def test_zero_shot_map_i_is_one_map_for_the_protocol_and_the_sweep():
     assert not np.array_equal(zero_shot_map("train", 2, 0), zero_shot_map("test", 2, 0))
     with pytest.raises(ValueError, match="split"):
         zero_shot_maps("validation", 2, 1)
+
+
+def test_map_files_check_their_suffix_and_every_read_error_names_the_file(tmp_path):
+    from jaxlidar.maps import load_map, save_map
+
+    grid = np.zeros((3, 4), bool)
+    grid[1, 1] = True
+    with pytest.raises(ValueError, match="must end in one of"):
+        save_map(tmp_path / "x.npz", grid)  # was: written as text under a NumPy name
+    save_map(tmp_path / "X.NPY", grid)  # any case, the format the suffix names
+    assert np.load(tmp_path / "X.NPY").dtype == np.bool_
+    np.testing.assert_array_equal(load_map(tmp_path / "X.NPY"), grid)
+    (tmp_path / "empty.npy").write_bytes(b"")
+    (tmp_path / "latin.txt").write_bytes("#.\xe9\n".encode("latin-1"))
+    (tmp_path / "ragged.txt").write_text("#..\n#.\n")
+    (tmp_path / "folder.txt").mkdir()
+    for name, match in (("empty.npy", "is not a plain .npy array"), ("latin.txt", "is not UTF-8 text"),
+                        ("ragged.txt", "ragged.txt: map text row 1 has length 2"), ("folder.txt", "is a folder"),
+                        ("missing.txt", "does not exist"), ("plan.csv", "must end in one of")):
+        with pytest.raises(ValueError, match=f"map file .*{match}" if "map text" not in match else match):
+            load_map(tmp_path / name)

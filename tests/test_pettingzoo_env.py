@@ -1,6 +1,7 @@
 """The PettingZoo adapter passes PettingZoo's own API test and steps like the JAX env; render gives RGB."""
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -69,3 +70,20 @@ def test_render_shows_obstacles_and_coverage(rng):
         render(env, state, params, size_px=10)
     with pytest.raises(ValueError, match="one unbatched state"):
         render(env, jax.tree.map(lambda x: x[None], state), params)
+
+
+def test_unknown_agents_and_non_integer_actions_are_refused(rng):
+    env = LidarParallelEnv(random_grid(rng, (6, 6), 0.1), n_agents=2, episode_len=5)
+    env.reset(seed=0)
+    ok = {"lidar_0": 10, "lidar_1": np.int64(10)}
+    env.step({"lidar_0": jnp.int32(10), "lidar_1": jnp.argmax(jnp.arange(11))})  # a JAX policy's actions are integers too
+    for bad, match in (({**ok, "lidar_7": 0}, r"unknown \['lidar_7'\]"),
+                       ({"lidar_0": 10}, r"missing \['lidar_1'\]"),
+                       ({**ok, "lidar_0": 2.7}, "action of lidar_0 must be an integer"),
+                       ({**ok, "lidar_0": float("nan")}, "action of lidar_0 must be an integer"),
+                       ({**ok, "lidar_1": True}, "action of lidar_1 must be an integer"),
+                       ({**ok, "lidar_1": "3"}, "action of lidar_1 must be an integer"),
+                       ([10, 10], "actions must be a dict")):
+        with pytest.raises(ValueError, match=match):
+            env.step(bad)
+    env.step(ok)  # still usable after the refusals

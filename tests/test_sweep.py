@@ -80,5 +80,126 @@ def test_memory_budget_shrinks_the_chunk_or_fails_clearly(tmp_path, capsys):
     chunk = int(printed.split("K=2: ")[1].split(" runs per batch")[0])
     assert 1 <= chunk < 6
     assert len(records(tmp_path / "fits.jsonl")) == 6
-    with pytest.raises(ValueError, match="memory budget 1 MiB per device is too small"):
+    with pytest.raises(ValueError, match="its visibility table would take 2 MiB, over --memory-budget-mb 1"):
         sweep.main(args(map_file, tmp_path / "tiny.jsonl", chunk=6) + ["--ks", "2", "--memory-budget-mb", "1"])
+    # the table (2.4 MiB) fits 3 MiB, a batch of one run (the table and 1.9 MB of Q-tables) does not
+    with pytest.raises(ValueError, match="memory budget 3 MiB per device is too small"):
+        sweep.main(args(map_file, tmp_path / "tiny.jsonl", chunk=6) + ["--ks", "2", "--memory-budget-mb", "3"])
+
+
+def greedy_args(map_file, out, *extra):
+    return ["--method", "greedy", "--maps", f"file:{map_file}", "--ks", "1", "--seeds", "2", "--episode-len", "4",
+            "--out", str(out), *extra]
+
+
+@pytest.fixture
+def greedy_file(tmp_path):
+    """A finished greedy sweep on a 6 x 6 file map: (map file, its JSONL)."""
+    grid = np.zeros((6, 6), bool)
+    grid[2, 2:4] = True
+    map_file = tmp_path / "room.txt"
+    save_map(map_file, grid)
+    out = tmp_path / "greedy.jsonl"
+    sweep.main(greedy_args(map_file, out))
+    return map_file, out
+
+
+def test_a_rerun_with_other_settings_refuses_naming_what_differs(greedy_file, tmp_path):
+    map_file, out = greedy_file
+    before = out.read_bytes()
+    with pytest.raises(ValueError, match="base_seed: 0 -> 7"):
+        sweep.main(greedy_args(map_file, out, "--base-seed", "7"))
+    with pytest.raises(ValueError, match=r"learner.max_sweeps: 4 -> 5"):
+        sweep.main(greedy_args(map_file, out)[:-4] + ["--episode-len", "5", "--out", str(out)])
+    with pytest.raises(ValueError, match="method: greedy -> iql"):  # was: everything skipped, then a KeyError
+        sweep.main(["--method", "iql", *greedy_args(map_file, out)[2:], "--episodes", "1"])
+    edited = np.zeros((6, 6), bool)
+    edited[4, 1] = True
+    save_map(map_file, edited)
+    with pytest.raises(ValueError, match="map_digest"):
+        sweep.main(greedy_args(map_file, out))
+    assert out.read_bytes() == before  # nothing appended, nothing truncated
+    assert all("settings" in r for r in records(out))
+
+
+def test_beside_writes_a_run_with_other_settings_next_to_the_file(greedy_file, tmp_path):
+    map_file, out = greedy_file
+    sweep.main(greedy_args(map_file, out, "--base-seed", "7", "--beside"))
+    (beside,) = [p for p in tmp_path.glob("greedy.*.jsonl")]
+    sweep.main(greedy_args(map_file, tmp_path / "fresh.jsonl", "--base-seed", "7"))
+    assert records(beside) == records(tmp_path / "fresh.jsonl")  # the same as a fresh file with those settings
+    assert records(beside) != records(out)
+
+
+def test_two_sweeps_cannot_write_one_file_at_once(greedy_file):
+    map_file, out = greedy_file
+    held = sweep.lock(out)  # as a running sweep holds it
+    try:
+        with pytest.raises(ValueError, match="another sweep is writing"):
+            sweep.main(greedy_args(map_file, out))
+    finally:
+        held.close()
+    sweep.main(greedy_args(map_file, out))  # released: the rerun resumes (nothing to do)
+
+
+def test_a_corrupt_middle_line_is_reported_by_number_and_repair_moves_it_aside(greedy_file):
+    map_file, out = greedy_file
+    good = out.read_text().splitlines()
+    out.write_text("\n".join([good[0], '{"map": broken', good[1]]) + "\n")
+    with pytest.raises(ValueError, match=r"greedy.jsonl line 2 is not a sweep record .*--repair"):
+        sweep.main(greedy_args(map_file, out))
+    sweep.main(greedy_args(map_file, out, "--repair"))
+    assert out.read_text().splitlines() == good  # the good lines kept, nothing recomputed
+    assert (out.parent / "greedy.jsonl.bad").read_text() == '{"map": broken\n'
+    held = sweep.lock(out)
+    try:  # a repair rewrites the file in place: the lock still guards it
+        out.write_text(good[0] + "\n[1]\n")
+        sweep.read_done(out, repair=True)
+        with pytest.raises(ValueError, match="another sweep is writing"):
+            sweep.lock(out)
+    finally:
+        held.close()
+
+
+def test_a_file_with_maps_of_other_sizes_resumes(greedy_file, tmp_path):
+    """Runs of a 60 x 60 and a 6 x 6 map in one file: a rerun on either map alone resumes."""
+    map_file, out = greedy_file
+    sweep.main(["--method", "greedy", "--maps", "paper:1", "--ks", "1", "--seeds", "1", "--episode-len", "4", "--out", str(out)])
+    before = out.read_bytes()
+    sweep.main(greedy_args(map_file, out))  # nothing to do: refused before the fix (env.height: 60 -> 6)
+    assert out.read_bytes() == before
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["--maps", "paper:x"], "map spec 'paper:x': N must be an integer"),
+    (["--maps", "paper:3"], r"N must be one of \[1, 2, 4\]"),
+    (["--maps", "random-train:2"], "must be random-train:N_OBS:I"),
+    (["--maps", "random-train:-1:0"], r"N_OBS must be in \[0, 64\]"),
+    (["--maps", "random-test:1:99999999999999999999"], r"I must be in \[0, 2147483647\]"),
+    (["--maps", "file:"], "give a path"),
+    (["--ks", "1", "1"], r"--ks lists \[1\] more than once"),
+    (["--ks", "6"], r"--ks must be in \[1, 5\]"),
+    (["--seeds", "0"], "--seeds must be >= 1"),
+])
+def test_bad_arguments_are_refused_before_any_compute(tmp_path, argv, match):
+    base = {"--method": "greedy", "--maps": "paper:1", "--out": str(tmp_path / "x.jsonl")}
+    flags = [a for a in argv if a.startswith("--")]
+    full = [x for k, v in base.items() if k not in flags for x in (k, v)] + argv
+    with pytest.raises(ValueError, match=match):
+        sweep.main(full)
+    assert not (tmp_path / "x.jsonl").exists()
+
+
+def test_the_cli_prints_one_line_and_exits_2(tmp_path):
+    """As a user sees it: no traceback, status 2, for bad specs, a folder as --out and an oversized map."""
+    big = tmp_path / "big.npy"
+    save_map(big, np.zeros((200, 200), bool))
+    for argv, match in ((["--maps", "paper:x"], "N must be an integer"),
+                        (["--out", str(tmp_path)], "is a folder"),
+                        (["--maps", f"file:{big}"], "its visibility table would take 4,578 MiB")):
+        full = ["--method", "greedy", "--maps", "paper:1", "--out", str(tmp_path / "x.jsonl")] + argv
+        proc = subprocess.run([sys.executable, "-m", "experiments.sweep", *full], cwd=ROOT, capture_output=True, text=True,
+                              timeout=120)
+        assert proc.returncode == 2, proc.stderr
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("experiments.sweep: error:") and match in lines[0], proc.stderr

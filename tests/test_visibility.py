@@ -237,7 +237,36 @@ def test_pose_masks_and_table_n_dirs_check_their_input(rng):
     masks = pose_masks(table, [(1, 2, 3), (0, 0, 0)], grid.shape)
     assert masks.shape == (2, 5, 6)
     np.testing.assert_array_equal(masks[0], ref.visible_mask(grid, (1, 2, 3), 4, 90.0))
-    with pytest.raises(ValueError, match="poses must be"):
+    with pytest.raises(ValueError, match=r"pose rows must be in \[0, 4\], got \[5\]"):
         pose_masks(table, [(5, 0, 0)], grid.shape)  # row 5 is off a 5-row grid: no silent clamp
+    with pytest.raises(ValueError, match="pose must be integers"):
+        pose_masks(table, [(1.5, 0, 0)], grid.shape)  # was: truncated to row 1
+    with pytest.raises(ValueError, match="pose must be integers"):
+        visible_mask(grid, np.array([1.5, 1.5, 0.5]), cfg)
     with pytest.raises(ValueError, match="table must have shape"):
         pose_masks(table[:-1], [(0, 0, 0)], grid.shape)
+
+
+def test_a_table_that_would_not_fit_the_memory_budget_is_refused_before_the_build(monkeypatch):
+    monkeypatch.setenv("JAXLIDAR_MEMORY_BUDGET_MB", "4096")
+    for side in (100, 200):  # XLA's temporaries: 6.9 GB and 198 GB (was: 30 s, then RESOURCE_EXHAUSTED)
+        with pytest.raises(ValueError, match=f"a {side} x {side} map needs about .* GiB to build, over the memory budget "
+                                             r"of 4.0 GiB .*maps up to about 88 x 88 cells fit"):  # 88: 0.75*88*7744^2 + 7744*24*242*4 = 4.14e9 <= 4096 MiB; 89: 4.38e9
+            visibility_table(np.zeros((side, side), bool))
+    monkeypatch.setenv("JAXLIDAR_MEMORY_BUDGET_MB", "lots")
+    with pytest.raises(ValueError, match="JAXLIDAR_MEMORY_BUDGET_MB must be a whole number"):
+        visibility_table(np.zeros((4, 4), bool))
+    with pytest.raises(ValueError, match="sensor config must be a SensorConfig, got dict"):
+        visibility_table(np.zeros((4, 4), bool), {"n_dirs": 4})
+
+
+def test_pose_of_checks_concrete_indices():
+    np.testing.assert_array_equal(pose_of(np.array([7]), 2, 4, height=1), [[0, 1, 3]])
+    with pytest.raises(ValueError, match=r"index must be in \[0, 7\]"):
+        pose_of(np.array([8]), 2, 4, height=1)
+    with pytest.raises(ValueError, match="index must be >= 0"):
+        pose_of(np.array([-1]), 2, 4)
+    with pytest.raises(ValueError, match="index must be integers"):
+        pose_of(np.array([1.5]), 2, 4)
+    with pytest.raises(ValueError, match="width must be >= 1"):
+        pose_index(np.array([0, 0, 0]), 0, 4)

@@ -33,7 +33,7 @@ from jaxlidar.learners import replay
 from jaxlidar.learners.keys import split_run_key
 from jaxlidar.learners.rollout import Rollout, epsilon_greedy, greedy_rollout, keep_best
 from jaxlidar.observation import Observation
-from jaxlidar.validation import check_int, check_real
+from jaxlidar.validation import check_bool, check_int, check_real, check_type
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,15 +61,21 @@ class DQNConfig:
     train_start: str = "fixed"  # "fixed": every episode from the run's start on its one map (as IQL); "random": random map and poses
 
     def __post_init__(self):
+        if not isinstance(self.hidden, tuple):
+            raise ValueError(f"hidden must be a tuple of layer widths (() for a linear Q-function), got {self.hidden!r}")
         for h in self.hidden:
             check_int(h, "hidden", 1)
         check_real(self.lr, "lr", 0.0, 1.0, low_open=True)
         check_real(self.gamma, "gamma", 0.0, 1.0)
+        check_int(self.curve_points, "curve_points", 1)  # before total_steps, whose bound it sets
         check_int(self.batch_size, "batch_size", 1)
         check_int(self.n_envs, "n_envs", 1)
         check_int(self.buffer_size, "buffer_size", self.n_envs)
         check_int(self.total_steps, "total_steps", self.n_envs * self.curve_points)
-        check_int(self.learning_starts, "learning_starts", 0)
+        last = (self.total_steps // self.n_envs) * self.n_envs - 1  # the last env step of the last iteration
+        check_int(self.learning_starts, "learning_starts", 0, last)  # past it: never trains
+        if self.batch_size > self.buffer_size:
+            raise ValueError(f"batch_size must be <= buffer_size ({self.buffer_size}), got {self.batch_size}")
         check_int(self.train_every, "train_every", 1)
         check_int(self.target_every, "target_every", 1)
         check_real(self.eps_start, "eps_start", 0.0, 1.0)
@@ -77,7 +83,7 @@ class DQNConfig:
         check_real(self.eps_fraction, "eps_fraction", 0.0, 1.0, low_open=True)
         check_real(self.huber_delta, "huber_delta", 0.0, float("inf"), low_open=True, high_open=True)
         check_real(self.max_grad_norm, "max_grad_norm", 0.0, float("inf"), low_open=True, high_open=True)
-        check_int(self.curve_points, "curve_points", 1)
+        check_bool(self.double, "double")
         if self.train_start not in ("random", "fixed"):
             raise ValueError(f"train_start must be 'random' or 'fixed', got {self.train_start!r}")
         if self.eval_steps is not None:
@@ -175,6 +181,9 @@ def make_train(env: LidarEnv, config: DQNConfig = DQNConfig(), evaluate_after: b
     ValueError). Evaluation runs on map 0 from the run's start poses; ``evaluate_after=False``
     skips it (the rollout fields are then None), for callers that evaluate the frozen networks
     elsewhere (zero-shot)."""
+    check_type(env, LidarEnv, "env")
+    check_type(config, DQNConfig, "config")
+    check_bool(evaluate_after, "evaluate_after")
     _check_env(env)
     cfg = env.config
     net = QNetwork(config.hidden)

@@ -21,7 +21,7 @@ from jaxlidar.bits import popcount
 from jaxlidar.env import EnvParams, LidarEnv, transition
 from jaxlidar.fp import rounded
 from jaxlidar.learners.keys import split_run_key
-from jaxlidar.validation import check_int
+from jaxlidar.validation import check_int, check_type
 from jaxlidar.visibility import pose_of
 
 # Actions in the order ties are broken: staying wins a tie, so a converged sweep changes nothing.
@@ -120,6 +120,8 @@ def make_solve(env: LidarEnv, config: LocalSearchConfig = LocalSearchConfig()):
     Many seeds: ``jax.jit(jax.vmap(solve, in_axes=(0, None)))(keys, params)``; maps too by
     vmapping over params.
     """
+    check_type(env, LidarEnv, "env")
+    check_type(config, LocalSearchConfig, "config")
 
     def solve(key: jax.Array, params: EnvParams) -> GreedyResult:
         tau = static_greedy(env, params).coverage

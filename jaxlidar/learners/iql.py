@@ -32,7 +32,7 @@ from jaxlidar.env import EnvParams, LidarEnv
 from jaxlidar.learners.keys import split_run_key
 from jaxlidar.learners.rollout import Rollout, epsilon_greedy, greedy_rollout, keep_best
 from jaxlidar.fp import rounded
-from jaxlidar.validation import check_int, check_real
+from jaxlidar.validation import check_bool, check_int, check_real, check_type
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,6 +56,8 @@ class IQLConfig:
         check_real(self.eps_start, "eps_start", 0.0, 1.0)
         check_real(self.eps_end, "eps_end", 0.0, self.eps_start)
         check_int(self.n_episodes, "n_episodes", 1)
+        check_int(self.unroll, "unroll", 1)
+        check_bool(self.return_q, "return_q")
         check_int(self.n_starts, "n_starts", 1, self.n_episodes)
         if self.start_order not in ("blocks", "cycle"):
             raise ValueError(f"start_order must be 'blocks' or 'cycle', got {self.start_order!r}")
@@ -101,6 +103,8 @@ def td_update(q, s, a, r, s2, alpha, gamma):
 
 def make_train(env: LidarEnv, config: IQLConfig = IQLConfig()):
     """Returns pure ``train(key, params) -> IQLResult``."""
+    check_type(env, LidarEnv, "env")
+    check_type(config, IQLConfig, "config")
     if config.n_starts > 1 and env.config.start == "fixed":
         raise ValueError(f"n_starts must be 1 with EnvConfig(start='fixed') (every episode starts at params.start), got {config.n_starts}")
     k = env.config.n_agents

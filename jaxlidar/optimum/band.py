@@ -31,8 +31,8 @@ import numpy as np
 from jaxlidar.bits import np_as_u64, np_popcount
 from jaxlidar.optimum.certified import OptimumResult
 from jaxlidar.optimum.heuristics import lazy_greedy
-from jaxlidar.optimum.table import check_table
-from jaxlidar.validation import check_int, check_real
+from jaxlidar.optimum.table import check_source, check_table, source_of
+from jaxlidar.validation import check_int, check_real, check_type
 from jaxlidar.visibility import pose_index, pose_of
 
 
@@ -123,6 +123,11 @@ def band_max_coverage(table, grid, k: int, unconstrained: OptimumResult, low: fl
     is 0 and ``pose`` empty when no in-band placement was found."""
     table, grid, n_dirs = check_table(table, grid, k)
     check_int(k, "k", 2)
+    source = source_of(table, grid)
+    check_source("unconstrained", check_type(unconstrained, OptimumResult, "unconstrained").source, source)
+    check_int(seed, "seed", 0)
+    if len(unconstrained.pose) != k:
+        raise ValueError(f"unconstrained must be max_coverage of this map for k = {k}, got a placement of {len(unconstrained.pose)} poses")
     check_real(low, "low", 0.0, 1.0)
     check_real(high, "high", low, 1.0)
     check_real(time_limit, "time_limit", 0.0, float("inf"), low_open=True, high_open=True)
@@ -158,11 +163,11 @@ def band_max_coverage(table, grid, k: int, unconstrained: OptimumResult, low: fl
     if best_rows is None:
         return OptimumResult(pose=np.zeros((0, 3), np.int32), coverage=0.0, overlap=0.0, upper_bound=ub_cells / n_free,
                              gap=1.0 if ub_cells else 0.0, proven_optimal=ub_cells == 0,
-                             seconds=time.perf_counter() - t0, status=status + "; no in-band placement found")
+                             seconds=time.perf_counter() - t0, status=status + "; no in-band placement found", source=source)
     chosen = seeing[np.asarray(best_rows)]
     _, multi = _cover_and_multi(t, best_rows)
     return OptimumResult(
         pose=pose_of(np.sort(chosen), w, n_dirs), coverage=best / n_free, overlap=int(np_popcount(multi)) / best,
         upper_bound=ub_cells / n_free, gap=(ub_cells - best) / ub_cells, proven_optimal=best == ub_cells,
-        seconds=time.perf_counter() - t0, status=status,
+        seconds=time.perf_counter() - t0, status=status, source=source,
     )

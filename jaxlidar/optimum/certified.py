@@ -35,9 +35,9 @@ import scipy.sparse as sp
 from jaxlidar.bits import np_as_u64, np_popcount
 from jaxlidar.optimum.heuristics import GreedySwap, greedy_completion, greedy_then_swap, swap_search
 from jaxlidar.optimum.instance import CoverInstance
-from jaxlidar.optimum.table import check_table, coverage_overlap, covered_cells, distinct_rows
+from jaxlidar.optimum.table import check_source, check_table, coverage_overlap, covered_cells, digest, distinct_rows, source_of
 from jaxlidar.optimum.triples import best_triple
-from jaxlidar.validation import check_int, check_real
+from jaxlidar.validation import check_int, check_real, check_type
 from jaxlidar.visibility import pose_of, table_n_dirs
 
 
@@ -46,7 +46,8 @@ class OptimumResult:
     """pose int32[K, 3] the best placement found; coverage, overlap its exact C and O (Eq. 4);
     upper_bound a proven bound on C over all placements (band variant: over in-band placements);
     gap (upper_bound - coverage) / upper_bound; proven_optimal gap == 0; seconds wall time of the
-    solve (the reduction excluded); status how the bound was obtained (or HiGHS's message)."""
+    solve (the reduction excluded); status how the bound was obtained (or HiGHS's message);
+    source the digest of the table and grid solved (:func:`~jaxlidar.optimum.table.source_of`)."""
 
     pose: np.ndarray
     coverage: float
@@ -56,9 +57,10 @@ class OptimumResult:
     proven_optimal: bool
     seconds: float
     status: str
+    source: str
 
 
-def placement_result(table, grid, rows, ub_cells, n_free, seconds, status) -> OptimumResult:
+def placement_result(table, grid, rows, ub_cells, n_free, seconds, status, source) -> OptimumResult:
     """The :class:`OptimumResult` of placement ``rows`` (table rows; repeats dropped and the rest
     filled up to K distinct poses) against a bound of ``ub_cells`` cells, its coverage recounted."""
     h, w = grid.shape
@@ -71,7 +73,7 @@ def placement_result(table, grid, rows, ub_cells, n_free, seconds, status) -> Op
     return OptimumResult(
         pose=pose_of(np.sort(rows), w, n_dirs), coverage=c, overlap=o, upper_bound=ub_cells / n_free,
         gap=(ub_cells - covered) / ub_cells if ub_cells else 0.0, proven_optimal=covered == ub_cells,
-        seconds=seconds, status=status,
+        seconds=seconds, status=status, source=source,
     )
 
 
@@ -94,8 +96,18 @@ def _milp_bound(instance: CoverInstance, k: int, time_limit: float):
     return cells, chosen, res.message
 
 
-def best_pairs(table, instance: CoverInstance) -> tuple[np.ndarray, np.ndarray]:
-    """Exhaustive pairs over the kept poses, pruned by size: (cells int64[P], partner int64[P]).
+@dataclasses.dataclass(frozen=True)
+class BestPairs:
+    """The exhaustive pair scan of one reduced instance (see :func:`best_pairs`): cells int64[P],
+    partner int64[P], and the instance's source (the table and grid it came from)."""
+
+    cells: np.ndarray
+    partner: np.ndarray
+    source: str
+
+
+def best_pairs(table, grid, instance: CoverInstance) -> BestPairs:
+    """Exhaustive pairs over the kept poses, pruned by size: cells int64[P], partner int64[P].
 
     Poses are taken largest first; pose i is paired with every later (smaller or equal) pose j
     for which |S_i| + |S_j| beats the best pair found so far (no other j can: a union is at most
@@ -103,7 +115,9 @@ def best_pairs(table, instance: CoverInstance) -> tuple[np.ndarray, np.ndarray]:
     pairs tried for i (-1 if none) and partner[i] that j, so max(cells) is the exact pair optimum
     (with one kept pose nothing is tried: that pose alone is the optimum, see :func:`max_coverage`).
     """
-    t = np_as_u64(np.asarray(table, np.uint32)[instance.poses])
+    table, grid, _ = check_table(table, grid)
+    check_source("instance", check_type(instance, CoverInstance, "instance").source, source_of(table, grid))
+    t = np_as_u64(table[instance.poses])
     size = np_popcount(t)
     order = np.argsort(-size, kind="stable")
     t, size = t[order], size[order]
@@ -119,7 +133,7 @@ def best_pairs(table, instance: CoverInstance) -> tuple[np.ndarray, np.ndarray]:
         j = int(np.argmax(union))
         cells[order[i]], partner[order[i]] = union[j], order[i + 1 + j]
         best = max(best, int(union[j]))
-    return cells, partner
+    return BestPairs(cells=cells, partner=partner, source=instance.source)
 
 
 def max_coverage(table, grid, k: int, instance: CoverInstance, *, extend_top: int = 32,
@@ -133,8 +147,19 @@ def max_coverage(table, grid, k: int, instance: CoverInstance, *, extend_top: in
     (it does not depend on K); ``triple_max_poses``: the most kept poses the K = 3 branch and bound
     takes on (its pair tables take 6 P^2 bytes: 3.75 GB at 25,000); beyond it K = 3 falls back to
     the K >= 4 path; ``heuristic``: :func:`~jaxlidar.optimum.heuristics.greedy_then_swap` of this
-    map and K if already computed; ``table_dev``: the table already on the device."""
+    map and K if already computed; ``table_dev``: the table already on the device. ``instance``,
+    ``pairs`` and ``heuristic`` must come from this table and grid (their recorded digests are
+    checked: a bound from another map would certify nothing)."""
     table, grid, _ = check_table(table, grid, k)
+    source = source_of(table, grid)
+    check_source("instance", check_type(instance, CoverInstance, "instance").source, source)
+    if pairs is not None:
+        check_source("pairs", check_type(pairs, BestPairs, "pairs").source, source)
+    if heuristic is not None:
+        check_type(heuristic, GreedySwap, "heuristic")
+        if len(heuristic.greedy_rows) != k:
+            raise ValueError(f"heuristic must be greedy_then_swap for k = {k}, got one for k = {len(heuristic.greedy_rows)}")
+        check_source("heuristic", f"table {heuristic.table}, grid {digest(grid)}", source)
     check_int(extend_top, "extend_top", 0)
     check_int(milp_max_nonzeros, "milp_max_nonzeros", 0)
     check_int(triple_max_poses, "triple_max_poses", 0)
@@ -143,7 +168,7 @@ def max_coverage(table, grid, k: int, instance: CoverInstance, *, extend_top: in
     t0 = time.perf_counter()
 
     def done(rows, bound, status):
-        return placement_result(table, grid, rows, bound, n_free, time.perf_counter() - t0, status)
+        return placement_result(table, grid, rows, bound, n_free, time.perf_counter() - t0, status, source)
 
     if k == 1:
         gains = np_popcount(table)
@@ -152,21 +177,19 @@ def max_coverage(table, grid, k: int, instance: CoverInstance, *, extend_top: in
     if k == 2:
         if len(instance.poses) == 1:  # every pose is a duplicate of, or dominated by, this one
             return done(list(instance.poses) * 2, covered_cells(table, instance.poses), "one kept pose")
-        pair_cov, partner = pairs if pairs is not None else best_pairs(table, instance)
-        i = int(np.argmax(pair_cov))
-        return done(instance.poses[[i, partner[i]]], int(pair_cov[i]), "exhaustive pairs")
+        pairs = pairs if pairs is not None else best_pairs(table, grid, instance)
+        i = int(np.argmax(pairs.cells))
+        return done(instance.poses[[i, pairs.partner[i]]], int(pairs.cells[i]), "exhaustive pairs")
 
     if table_dev is not None and tuple(table_dev.shape) != table.shape:
         raise ValueError(f"table_dev must be this table on the device, shape {table.shape}, got {tuple(table_dev.shape)}")
-    if heuristic is not None and len(heuristic.greedy_rows) != k:
-        raise ValueError(f"heuristic must be greedy_then_swap for k = {k}, got one for k = {len(heuristic.greedy_rows)}")
     table_dev = jax.device_put(table) if table_dev is None else table_dev  # once, not once per search
     heuristic = heuristic if heuristic is not None else greedy_then_swap(table, k, table_dev)
     candidates = [np.asarray(heuristic.swap.rows)]
     if extend_top and covered_cells(table, candidates[0]) < n_free:
-        pair_cov, partner = pairs if pairs is not None else best_pairs(table, instance)
-        for i in np.argsort(-pair_cov, kind="stable")[:extend_top]:
-            start = greedy_completion(table, [int(instance.poses[i]), int(instance.poses[partner[i]])], k, table_dev)
+        pairs = pairs if pairs is not None else best_pairs(table, grid, instance)
+        for i in np.argsort(-pairs.cells, kind="stable")[:extend_top]:
+            start = greedy_completion(table, [int(instance.poses[i]), int(instance.poses[pairs.partner[i]])], k, table_dev)
             candidates.append(np.asarray(swap_search(table_dev, start).rows))
             if covered_cells(table, candidates[-1]) == n_free:  # every free cell is covered: nothing left to find
                 break

@@ -25,7 +25,7 @@ import numpy as np
 from flax import struct
 
 from jaxlidar.bits import popcount
-from jaxlidar.optimum.table import check_rows
+from jaxlidar.optimum.table import check_rows, digest
 from jaxlidar.validation import check_int
 
 
@@ -149,12 +149,14 @@ def greedy_completion(table: np.ndarray, rows, k: int, table_dev=None) -> list:
 @dataclasses.dataclass(frozen=True)
 class GreedySwap:
     """greedy_rows int64[K] lazy greedy's picks and greedy_cells what they cover; swap the
-    1-swap local search from them; seconds the wall time of both."""
+    1-swap local search from them; seconds the wall time of both; table the digest of the table
+    searched (:func:`~jaxlidar.optimum.table.digest`)."""
 
     greedy_rows: np.ndarray
     greedy_cells: int
     swap: SwapResult
     seconds: float
+    table: str
 
 
 def greedy_then_swap(table, k: int, table_dev=None) -> GreedySwap:
@@ -163,4 +165,5 @@ def greedy_then_swap(table, k: int, table_dev=None) -> GreedySwap:
     rows, cells, _ = lazy_greedy(table, k)
     swap = swap_search(table if table_dev is None else table_dev, rows)
     jax.block_until_ready(swap)
-    return GreedySwap(greedy_rows=rows, greedy_cells=cells, swap=swap, seconds=time.perf_counter() - t0)
+    return GreedySwap(greedy_rows=rows, greedy_cells=cells, swap=swap, seconds=time.perf_counter() - t0,
+                      table=digest(check_rows(table)))

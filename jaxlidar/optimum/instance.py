@@ -22,7 +22,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from jaxlidar.bits import np_as_u64, np_unpack_bits
-from jaxlidar.optimum.table import check_table
+from jaxlidar.optimum.table import check_table, source_of
 from jaxlidar.visibility import pose_index, pose_of
 from jaxlidar.validation import check_int
 
@@ -35,6 +35,8 @@ class CoverInstance:
     incidence: scipy CSR bool (G, P): group g is seen by kept pose p.
     weights: int64[G] free cells in each group (sums to n_free).
     n_free: free cells of the map. stats: sizes before and after each reduction step.
+    source: the digest of the table and grid it was reduced from
+    (:func:`~jaxlidar.optimum.table.source_of`); the solvers refuse it with any other map.
     """
 
     poses: np.ndarray
@@ -42,6 +44,7 @@ class CoverInstance:
     weights: np.ndarray
     n_free: int
     stats: dict
+    source: str
 
 
 def _offsets(radius: int, n_dirs: int) -> list[tuple[int, int, int]]:
@@ -99,4 +102,5 @@ def reduce_instance(table, grid, *, radius: int = 4) -> CoverInstance:
     incidence = sp.csr_matrix(np.unpackbits(groups, axis=1, count=len(poses)).astype(bool))
     stats = dict(poses=len(table), seeing=int(seeing.sum()), unique=n_unique, kept=len(poses),
                  free_cells=int(free.sum()), groups=len(groups), nonzeros=int(incidence.nnz))
-    return CoverInstance(poses=poses, incidence=incidence, weights=weights.astype(np.int64), n_free=int(free.sum()), stats=stats)
+    return CoverInstance(poses=poses, incidence=incidence, weights=weights.astype(np.int64), n_free=int(free.sum()), stats=stats,
+                         source=source_of(table, grid))

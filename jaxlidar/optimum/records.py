@@ -43,7 +43,7 @@ def run_optimum(tables, ks=(1, 2, 3, 4, 5), extend_top=32, time_limit=300.0, rad
             grid, table = host[n]
             inst = instances[n]
             if k >= 2 and n not in pairs and extend_top:  # K-independent: once per map
-                pairs[n] = best_pairs(table, inst)
+                pairs[n] = best_pairs(table, grid, inst)
             if n not in on_device:
                 on_device[n] = jax.device_put(table)  # uploaded once per map, not per search
             heuristic = greedy_then_swap(table, k, on_device[n])

@@ -7,11 +7,13 @@ builds it; ``n_dirs`` is read off its shape, never assumed.
 
 from __future__ import annotations
 
+import hashlib
+
 import numpy as np
 
 from jaxlidar.bits import np_popcount, np_unpack_bits
 from jaxlidar.validation import check_grid, check_int
-from jaxlidar.visibility import table_n_dirs
+from jaxlidar.visibility import check_table_sees_free_cells_only, table_n_dirs
 
 
 def check_rows(table, k: int | None = None) -> np.ndarray:
@@ -30,10 +32,33 @@ def check_table(table, grid, k: int | None = None) -> tuple[np.ndarray, np.ndarr
     grid = check_grid(grid)
     table = check_rows(table)
     n_dirs = table_n_dirs(table, grid.shape)
+    check_table_sees_free_cells_only(table, grid)
     if k is not None:
         n_poses = int((~grid).sum()) * n_dirs  # every pose on a free cell sees at least its own cell
         check_int(k, "k", 1, n_poses)
     return table, grid, n_dirs
+
+
+def digest(array) -> str:
+    """A short content digest of one array (shape, dtype and bytes): what a derived result records
+    of its input, so that handing it back with another table or grid is refused, not trusted."""
+    arr = np.ascontiguousarray(array)
+    h = hashlib.sha1(f"{arr.dtype.str}{arr.shape}".encode(), usedforsecurity=False)
+    h.update(memoryview(arr).cast("B") if arr.size else b"")
+    return h.hexdigest()[:20]
+
+
+def source_of(table, grid) -> str:
+    """The digest of a (table, grid) pair: every certified result carries the one it came from."""
+    return f"table {digest(table)}, grid {digest(grid)}"
+
+
+def check_source(what: str, recorded: str, expected: str) -> None:
+    """ValueError unless ``what`` (an instance, a pair scan, a result...) was computed from the
+    table and grid now given."""
+    if recorded != expected:
+        raise ValueError(f"{what} was computed from another table or grid ({recorded}) than the one given ({expected}); "
+                         f"compute it from this table and grid")
 
 
 def placement_counts(table: np.ndarray, rows, n_cells: int) -> np.ndarray:

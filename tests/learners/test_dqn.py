@@ -116,3 +116,18 @@ def test_best_visited_pose_is_recorded_with_its_map():
         other = env.state_from_pose(res.train_best_pose[s], params[1 - m])
         mismatch_elsewhere += float(other.coverage) != float(res.train_best_coverage[s])
     assert mismatch_elsewhere > 0  # the map matters, so the test can tell them apart
+
+
+def test_configs_that_could_never_train_or_sample_are_refused():
+    with pytest.raises(ValueError, match=r"batch_size must be <= buffer_size \(64\), got 128"):
+        DQNConfig(batch_size=128, buffer_size=64)
+    with pytest.raises(ValueError, match=r"learning_starts must be in \[0, 639\], got 640"):
+        DQNConfig(total_steps=640, n_envs=4, learning_starts=640, buffer_size=640, curve_points=4)  # would never train
+    with pytest.raises(ValueError, match=r"learning_starts must be in \[0, 639\]"):
+        DQNConfig(total_steps=642, n_envs=4, learning_starts=640, buffer_size=640, curve_points=4)  # 160 iterations: steps 0-639
+    for bad, match in ((dict(hidden=64), "hidden must be a tuple"), (dict(double="no"), "double must be True or False")):
+        with pytest.raises(ValueError, match=match):
+            DQNConfig(**bad)
+    env = LidarEnv(EnvConfig(height=6, width=6, n_agents=1, obs_kind="rich", obs_pool=3))
+    with pytest.raises(ValueError, match="config must be a DQNConfig, got dict"):
+        make_train(env, {"lr": 1e-3})

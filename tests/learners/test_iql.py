@@ -144,3 +144,13 @@ def test_multi_start_is_deterministic_and_changes_training(rng):
     np.testing.assert_array_equal(np.asarray(a.q), np.asarray(b.q))
     assert not np.array_equal(np.asarray(a.q), np.asarray(one(jax.random.key(1), params).q))
     assert np.isfinite(np.asarray(a.q)).all()
+
+
+def test_unchecked_fields_and_wrong_types_are_refused():
+    for bad, match in ((dict(unroll=0), "unroll must be >= 1"), (dict(return_q="no"), "return_q must be True or False")):
+        with pytest.raises(ValueError, match=match):
+            IQLConfig(**bad)
+    with pytest.raises(ValueError, match="config must be an IQLConfig, got str"):
+        make_train(LidarEnv(EnvConfig(height=4, width=4, n_agents=1)), "fast")
+    with pytest.raises(ValueError, match="env must be a LidarEnv, got NoneType"):
+        make_train(None, IQLConfig())

@@ -97,3 +97,14 @@ def test_bad_inputs(rng):
         band_max_coverage(table, grid, 1, free)
     with pytest.raises(ValueError, match="high"):
         band_max_coverage(table, grid, 2, free, 0.4, 0.3)
+
+
+def test_an_unconstrained_result_of_another_map_or_k_is_refused(rng):
+    grid, table = small_map(rng)
+    other_grid, other_table = small_map(rng)
+    other = max_coverage(other_table, other_grid, 2, reduce_instance(other_table, other_grid))
+    with pytest.raises(ValueError, match="unconstrained was computed from another table or grid"):
+        band_max_coverage(table, grid, 2, other, LOW, HIGH)
+    free3 = max_coverage(table, grid, 3, reduce_instance(table, grid))
+    with pytest.raises(ValueError, match="for k = 2, got a placement of 3 poses"):
+        band_max_coverage(table, grid, 2, free3, LOW, HIGH)

@@ -147,3 +147,36 @@ def test_any_k_on_tiny_maps_gives_the_brute_force_optimum_with_k_distinct_free_p
     assert round(res.coverage * n_free) == brute_force(table, min(k, 3)) and res.proven_optimal
     assert len({tuple(p) for p in res.pose.tolist()}) == k  # K distinct poses
     assert not grid[res.pose[:, 0], res.pose[:, 1]].any()  # all on free cells
+
+
+def test_inputs_from_another_map_are_refused_not_certified(rng):
+    """An instance, pair scan or heuristic from another map of the same shape would bound the wrong
+    problem: every one is refused by its recorded digest (the table, or the grid, differing)."""
+    from jaxlidar.optimum.certified import best_pairs
+    from jaxlidar.optimum.heuristics import greedy_then_swap
+
+    grid, table = small_map(rng, (8, 8), 0.1)
+    other_grid, other_table = small_map(rng, (8, 8), 0.3)
+    assert not np.array_equal(table, other_table)
+    foreign = reduce_instance(other_table, other_grid)
+    for k in (1, 2, 3):
+        with pytest.raises(ValueError, match="instance was computed from another table or grid"):
+            max_coverage(table, grid, k, foreign)
+    inst = reduce_instance(table, grid)
+    with pytest.raises(ValueError, match="pairs was computed from another"):
+        max_coverage(table, grid, 2, inst, pairs=best_pairs(other_table, other_grid, foreign))
+    with pytest.raises(ValueError, match="heuristic was computed from another"):
+        max_coverage(table, grid, 4, inst, heuristic=greedy_then_swap(other_table, 4))
+    with pytest.raises(ValueError, match="heuristic must be greedy_then_swap for k = 3, got one for k = 5"):
+        max_coverage(table, grid, 3, inst, heuristic=greedy_then_swap(table, 5))
+    with pytest.raises(ValueError, match="instance was computed from another"):
+        best_pairs(table, grid, foreign)
+    flipped = grid.copy()
+    flipped[np.argwhere(~grid)[0][0], np.argwhere(~grid)[0][1]] = True
+    with pytest.raises(ValueError, match=r"table rows see 1 obstacle cell\(s\)"):
+        max_coverage(table, flipped, 2, inst)  # same table, another grid: the table sees the new obstacle
+    with pytest.raises(ValueError, match=r"table rows see \d+ obstacle cell"):
+        reduce_instance(other_table, grid)  # another map's table with this grid
+    res = max_coverage(table, grid, 2, inst, pairs=best_pairs(table, grid, inst),
+                       heuristic=greedy_then_swap(table, 2))  # the matching inputs are accepted
+    assert res.proven_optimal and round(res.coverage * inst.n_free) == brute_force(table, 2)
