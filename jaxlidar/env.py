@@ -121,7 +121,7 @@ class EnvState:
 def visible_masks(config: EnvConfig, pose: jax.Array, params: EnvParams) -> jax.Array:
     """uint32[K, n_words]: the bit-packed visible sets of poses int32[K, 3]."""
     if config.use_table:
-        return params.table[pose_index(pose, config.width, config.sensor.n_dirs) + params.table_offset]
+        return params.table[pose_index(pose, config.width, config.sensor.n_dirs, height=config.height) + params.table_offset]
     masks = jax.vmap(lambda p: ray_cast_mask(params.grid, p, config.sensor))(pose)
     return pack_bits(masks.reshape(config.n_agents, -1))
 

@@ -63,7 +63,7 @@ def observation_space(config: EnvConfig) -> spaces.Dict:
 
 def state_index(pose: jax.Array, config: EnvConfig) -> jax.Array:
     """int32[K]: the tabular state (the visibility-table row) of each sensor."""
-    return pose_index(jnp.asarray(pose, jnp.int32), config.width, config.sensor.n_dirs)
+    return pose_index(jnp.asarray(pose, jnp.int32), config.width, config.sensor.n_dirs, height=config.height)
 
 
 def pooled_fraction(cells: jax.Array, shape: tuple[int, int], pool: int) -> jax.Array:

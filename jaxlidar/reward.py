@@ -76,6 +76,15 @@ def stack(settings: list[RewardParams]) -> RewardParams:
     return jax.tree.map(lambda *v: jnp.asarray(np.stack([np.float32(x) for x in v])), *settings)
 
 
+def nan_unless_finite(tree, reward: RewardParams):
+    """``tree`` with every float leaf NaN when any reward weight is not finite, else unchanged (bit
+    for bit). Inside jit a NaN or infinite weight cannot raise; a learner's result passes through
+    this so that it shows in every number the run reports, not only in rewards it never returns."""
+    ok = jnp.all(jnp.stack([jnp.all(jnp.isfinite(jnp.asarray(v, jnp.float32))) for v in jax.tree.leaves(reward)]))
+    return jax.tree.map(lambda x: jnp.where(ok, x, jnp.nan).astype(x.dtype) if jnp.issubdtype(x.dtype, jnp.floating) else x,
+                        tree)
+
+
 def coverage_counts(masks: jax.Array) -> tuple[jax.Array, jax.Array]:
     """(covered, multi): int32 numbers of cells seen by >= 1 and by >= 2 of the K masks (uint32[K, w])."""
     once = masks[0]

@@ -56,12 +56,13 @@ class SensorConfig:
             )
 
 
-def pose_index(pose, width: int, n_dirs: int, height: int | None = None):
+def pose_index(pose, width: int, n_dirs: int, *, height: int):
     """Table row(s) of pose(s) int[..., 3] = (r, c, d): ``(r * width + c) * n_dirs + d``. The one
     pose codec, with :func:`pose_of` its inverse. A NumPy array (host code) gives int64 NumPy;
     anything else (JAX arrays, traced or not, lists) gives int32 JAX. Concrete poses are checked
-    (:func:`check_pose`; rows against ``height`` when given): an out-of-range pose would encode
-    another pose's row. Traced ones cannot be."""
+    against the grid's ``height`` and ``width`` and ``n_dirs`` (:func:`check_pose`): an out-of-range
+    pose would encode another pose's row (or one past the table). Traced ones cannot be."""
+    check_int(height, "height", 1)
     check_int(width, "width", 1)
     check_int(n_dirs, "n_dirs", 1)
     check_pose(pose, n_dirs, height, width)
@@ -72,10 +73,11 @@ def pose_index(pose, width: int, n_dirs: int, height: int | None = None):
     return (pose[..., 0] * width + pose[..., 1]) * n_dirs + pose[..., 2]
 
 
-def pose_of(index, width: int, n_dirs: int, height: int | None = None):
+def pose_of(index, width: int, n_dirs: int, *, height: int):
     """int32[..., 3] (r, c, d) of table row(s) ``index`` (inverse of :func:`pose_index`). NumPy
     in, NumPy out (host code); a JAX array, traced or not, gives a JAX array. Concrete indices
-    must be integers >= 0 (and < height * width * n_dirs when ``height`` is given)."""
+    must be integers in [0, height * width * n_dirs)."""
+    check_int(height, "height", 1)
     check_int(width, "width", 1)
     check_int(n_dirs, "n_dirs", 1)
     xp = jnp if isinstance(index, jax.Array) else np
@@ -83,10 +85,9 @@ def pose_of(index, width: int, n_dirs: int, height: int | None = None):
         i = np.asarray(index)
         if i.dtype == np.bool_ or not np.issubdtype(i.dtype, np.integer):
             raise ValueError(f"index must be integers (table rows), got dtype {i.dtype}")
-        n_rows = None if height is None else height * width * n_dirs
-        if i.size and (i.min() < 0 or (n_rows is not None and i.max() >= n_rows)):
-            allowed = ">= 0" if n_rows is None else f"in [0, {n_rows - 1}]"
-            raise ValueError(f"index must be {allowed}, got values from {i.min()} to {i.max()}")
+        n_rows = height * width * n_dirs
+        if i.size and (i.min() < 0 or i.max() >= n_rows):
+            raise ValueError(f"index must be in [0, {n_rows - 1}], got values from {i.min()} to {i.max()}")
     index = index.astype(jnp.int32) if xp is jnp else np.asarray(index, np.int64)
     cell, d = index // n_dirs, index % n_dirs
     return xp.stack([cell // width, cell % width, d], axis=-1).astype(xp.int32)

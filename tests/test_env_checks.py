@@ -123,8 +123,8 @@ def test_pose_index_refuses_poses_it_would_encode_as_another_pose():
         with pytest.raises(ValueError, match=f"pose {what} must be in"):
             pose_index(np.array(bad), 5, 4, height=3)
     with pytest.raises(ValueError, match="pose columns must be in"):
-        pose_index(jnp.array([0, 10**6, 0]), 5, 4)  # concrete JAX input is checked as well
-    assert int(jax.jit(lambda p: pose_index(p, 5, 4))(jnp.array([0, 1, 2]))) == 6  # traced: not checkable, computed
+        pose_index(jnp.array([0, 10**6, 0]), 5, 4, height=3)  # concrete JAX input is checked as well
+    assert int(jax.jit(lambda p: pose_index(p, 5, 4, height=3))(jnp.array([0, 1, 2]))) == 6  # traced: not checkable
 
 
 def test_valid_jax_and_numpy_scalars_are_accepted_as_reward_weights():

@@ -222,12 +222,12 @@ def test_one_table_builder_compiles_once_per_shape(rng, caplog):
 
 def test_pose_codec_round_trips_on_host_and_device():
     idx = np.arange(6 * 7 * 8)
-    rcd = pose_of(idx, 7, 8)
+    rcd = pose_of(idx, 7, 8, height=6)
     assert rcd.dtype == np.int32 and ((rcd[:, 0] * 7 + rcd[:, 1]) * 8 + rcd[:, 2] == idx).all()  # by hand, not by the codec
-    np.testing.assert_array_equal(pose_index(rcd, 7, 8), idx)
-    dev = pose_of(jnp.asarray(idx), 7, 8)
+    np.testing.assert_array_equal(pose_index(rcd, 7, 8, height=6), idx)
+    dev = pose_of(jnp.asarray(idx), 7, 8, height=6)
     assert isinstance(dev, jax.Array) and dev.dtype == jnp.int32
-    np.testing.assert_array_equal(np.asarray(jax.jit(lambda i: pose_of(i, 7, 8))(jnp.asarray(idx))), rcd)
+    np.testing.assert_array_equal(np.asarray(jax.jit(lambda i: pose_of(i, 7, 8, height=6))(jnp.asarray(idx))), rcd)
 
 
 def test_pose_masks_and_table_n_dirs_check_their_input(rng):
@@ -264,9 +264,9 @@ def test_pose_of_checks_concrete_indices():
     np.testing.assert_array_equal(pose_of(np.array([7]), 2, 4, height=1), [[0, 1, 3]])
     with pytest.raises(ValueError, match=r"index must be in \[0, 7\]"):
         pose_of(np.array([8]), 2, 4, height=1)
-    with pytest.raises(ValueError, match="index must be >= 0"):
-        pose_of(np.array([-1]), 2, 4)
+    with pytest.raises(ValueError, match=r"index must be in \[0, 7\]"):
+        pose_of(np.array([-1]), 2, 4, height=1)
     with pytest.raises(ValueError, match="index must be integers"):
-        pose_of(np.array([1.5]), 2, 4)
+        pose_of(np.array([1.5]), 2, 4, height=1)
     with pytest.raises(ValueError, match="width must be >= 1"):
-        pose_index(np.array([0, 0, 0]), 0, 4)
+        pose_index(np.array([0, 0, 0]), 0, 4, height=1)

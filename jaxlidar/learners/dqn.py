@@ -28,6 +28,7 @@ import optax
 from flax import struct
 
 from jaxlidar.actions import N_ACTIONS
+from jaxlidar.reward import nan_unless_finite
 from jaxlidar.env import EnvParams, EnvState, LidarEnv, select_map
 from jaxlidar.learners import replay
 from jaxlidar.learners.keys import split_run_key
@@ -304,9 +305,9 @@ def make_train(env: LidarEnv, config: DQNConfig = DQNConfig(), evaluate_after: b
         else:
             result = DQNResult(final_coverage=None, final_overlap=None, best_coverage=None, best_overlap=None,
                                best_pose=None, start_pose=start, net_params=carry.net_params)
-        return result.replace(
+        return nan_unless_finite(result.replace(
             train_curve=curve, loss_curve=loss_curve, train_best_coverage=carry.best.coverage,
             train_best_overlap=carry.best.overlap, train_best_pose=carry.best.pose, train_best_map=carry.best_map,
-        )
+        ), maps.reward)
 
     return train

@@ -58,7 +58,7 @@ def static_greedy(env: LidarEnv, params: EnvParams) -> GreedyResult:
 
     covered, picks = jax.lax.scan(pick, jnp.zeros((cfg.n_words,), jnp.uint32), None, length=cfg.n_agents)
     c, o = rw.coverage_and_overlap(table[picks], params.n_free)
-    return GreedyResult(pose=pose_of(picks, cfg.width, cfg.sensor.n_dirs), coverage=c, overlap=o)
+    return GreedyResult(pose=pose_of(picks, cfg.width, cfg.sensor.n_dirs, height=cfg.height), coverage=c, overlap=o)
 
 
 def one_step_scores(env: LidarEnv, state, agent: int, params: EnvParams) -> tuple[jax.Array, object]:
@@ -142,7 +142,7 @@ def make_solve(env: LidarEnv, config: LocalSearchConfig = LocalSearchConfig()):
             return nxt, t + 1, changed, curve
 
         state, t, _, curve = jax.lax.while_loop(cond, body, (state, jnp.int32(0), jnp.bool_(True), curve0))
-        return GreedyResult(pose=state.pose, coverage=state.coverage, overlap=state.overlap, sweeps=t,
-                            coverage_curve=curve, tau=tau, start_pose=start)
+        return rw.nan_unless_finite(GreedyResult(pose=state.pose, coverage=state.coverage, overlap=state.overlap, sweeps=t,
+                                              coverage_curve=curve, tau=tau, start_pose=start), params.reward)
 
     return solve

@@ -28,6 +28,7 @@ import jax.numpy as jnp
 from flax import struct
 
 from jaxlidar.actions import N_ACTIONS
+from jaxlidar.reward import nan_unless_finite
 from jaxlidar.env import EnvParams, LidarEnv
 from jaxlidar.learners.keys import split_run_key
 from jaxlidar.learners.rollout import Rollout, epsilon_greedy, greedy_rollout, keep_best
@@ -144,10 +145,10 @@ def make_train(env: LidarEnv, config: IQLConfig = IQLConfig()):
         xs = (jax.random.split(keys.train, config.n_episodes), eps, episode_starts(config))
         (q, best), curve = jax.lax.scan(episode, (q0, first), xs)
         result = evaluate(env, q, params, start, keys.eval, eval_steps)
-        return result.replace(
+        return nan_unless_finite(result.replace(
             train_curve=curve, train_best_coverage=best.coverage, train_best_overlap=best.overlap,
             train_best_pose=best.pose, q=q if config.return_q else None,
-        )
+        ), params.reward)
 
     return train
 

@@ -138,7 +138,7 @@ def band_max_coverage(table, grid, k: int, unconstrained: OptimumResult, low: fl
     seeing = np.flatnonzero(table.any(axis=1))
     t = np_as_u64(table[seeing])
     index = {int(r): i for i, r in enumerate(seeing)}
-    start_rows = [index[int(p)] for p in pose_index(unconstrained.pose, w, n_dirs) if int(p) in index]
+    start_rows = [index[int(p)] for p in pose_index(unconstrained.pose, w, n_dirs, height=h) if int(p) in index]
     rng = np.random.default_rng(seed)
     starts = [start_rows, [index[int(r)] for r in lazy_greedy(table, k)[0] if int(r) in index]]
     starts += [rng.choice(len(t), k, replace=False) for _ in range(restarts if k >= 3 else 0)]  # K = 2 is exact below
@@ -167,7 +167,7 @@ def band_max_coverage(table, grid, k: int, unconstrained: OptimumResult, low: fl
     chosen = seeing[np.asarray(best_rows)]
     _, multi = _cover_and_multi(t, best_rows)
     return OptimumResult(
-        pose=pose_of(np.sort(chosen), w, n_dirs), coverage=best / n_free, overlap=int(np_popcount(multi)) / best,
+        pose=pose_of(np.sort(chosen), w, n_dirs, height=h), coverage=best / n_free, overlap=int(np_popcount(multi)) / best,
         upper_bound=ub_cells / n_free, gap=(ub_cells - best) / ub_cells, proven_optimal=best == ub_cells,
         seconds=time.perf_counter() - t0, status=status, source=source,
     )

@@ -71,7 +71,7 @@ def placement_result(table, grid, rows, ub_cells, n_free, seconds, status, sourc
     if ub_cells < covered:  # a solver bound below a verified placement: a bug, not a result
         raise RuntimeError(f"upper bound {ub_cells} cells is below the placement found ({covered} cells)")
     return OptimumResult(
-        pose=pose_of(np.sort(rows), w, n_dirs), coverage=c, overlap=o, upper_bound=ub_cells / n_free,
+        pose=pose_of(np.sort(rows), w, n_dirs, height=h), coverage=c, overlap=o, upper_bound=ub_cells / n_free,
         gap=(ub_cells - covered) / ub_cells if ub_cells else 0.0, proven_optimal=covered == ub_cells,
         seconds=seconds, status=status, source=source,
     )

@@ -64,14 +64,14 @@ def strictly_dominated(table, shape: tuple[int, int], n_dirs: int, radius: int =
     t = np_as_u64(table)  # uint64 words: half the operations per test
     out = np.zeros(len(t), bool)
     alive = np.flatnonzero(np.ones(len(t), bool) if candidates is None else candidates)
-    r, c, d = pose_of(alive, w, n_dirs).astype(np.int64).T
+    r, c, d = pose_of(alive, w, n_dirs, height=h).astype(np.int64).T
     for dr, dc, dd in _offsets(radius, n_dirs):
         keep = ~out[alive]
         alive, r, c, d = alive[keep], r[keep], c[keep], d[keep]
         rr, cc = r + dr, c + dc
         ok = (rr >= 0) & (rr < h) & (cc >= 0) & (cc < w)
         p_idx = alive[ok]
-        q_idx = pose_index(np.stack([rr[ok], cc[ok], (d[ok] + dd) % n_dirs], axis=-1), w, n_dirs)
+        q_idx = pose_index(np.stack([rr[ok], cc[ok], (d[ok] + dd) % n_dirs], axis=-1), w, n_dirs, height=h)
         p, q = t[p_idx], t[q_idx]
         hit = ~np.any(p & ~q, axis=1)
         hit[hit] = np.any(q[hit] & ~p[hit], axis=1)

@@ -154,3 +154,22 @@ def test_unchecked_fields_and_wrong_types_are_refused():
         make_train(LidarEnv(EnvConfig(height=4, width=4, n_agents=1)), "fast")
     with pytest.raises(ValueError, match="env must be a LidarEnv, got NoneType"):
         make_train(None, IQLConfig())
+
+
+def test_a_nan_reward_weight_inside_jit_shows_in_every_float_the_run_returns():
+    """replace() skips the weights' check and jit cannot raise: the run's numbers become NaN
+    (the coverage it reports used to look normal, 0.486 in the probe)."""
+    import dataclasses
+
+    from jaxlidar.learners.greedy import LocalSearchConfig, make_solve
+
+    env = LidarEnv(EnvConfig(height=5, width=5, n_agents=2, sensor=SensorConfig(n_dirs=4, fov_deg=90.0), episode_len=6))
+    params = env.make_params(np.zeros((5, 5), bool))
+    nan = params.replace(reward=dataclasses.replace(params.reward, w_move=float("nan")))
+    train = jax.jit(make_train(env, IQLConfig(n_episodes=2)))
+    bad, good = train(jax.random.key(0), nan), train(jax.random.key(0), params)
+    assert np.isnan(float(bad.train_best_coverage)) and np.isnan(np.asarray(bad.train_curve)).all()
+    assert np.isfinite(float(good.train_best_coverage)) and np.isfinite(np.asarray(good.train_curve)).all()
+    np.testing.assert_array_equal(np.asarray(bad.train_best_pose).shape, (2, 3))  # integers are left as they are
+    solve = jax.jit(make_solve(env, LocalSearchConfig(max_sweeps=3)))
+    assert np.isnan(float(solve(jax.random.key(0), nan).coverage)) and np.isfinite(float(solve(jax.random.key(0), params).coverage))

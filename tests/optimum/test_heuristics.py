@@ -27,7 +27,7 @@ def test_lazy_greedy_picks_what_static_greedy_picks(rng, k):
     for batch in (1, 5, 64):
         env, params, table = small(rng, k)
         rows, covered, evaluations = lazy_greedy(table, k, batch=batch)
-        expected = pose_index(static_greedy(env, params).pose, env.config.width, SENSOR.n_dirs)
+        expected = pose_index(static_greedy(env, params).pose, env.config.width, SENSOR.n_dirs, height=env.config.height)
         assert rows.tolist() == np.asarray(expected).tolist()
         assert covered == int(np.bitwise_count(np.bitwise_or.reduce(table[rows], axis=0)).sum())
         assert len(table) <= evaluations
@@ -38,7 +38,7 @@ def test_lazy_greedy_on_a_paper_map_skips_most_evaluations():
     params = env.make_params(paper_map(4))
     table = np.asarray(params.table)
     rows, _, evaluations = lazy_greedy(table, 5)
-    assert rows.tolist() == np.asarray(pose_index(static_greedy(env, params).pose, 60, 24)).tolist()
+    assert rows.tolist() == np.asarray(pose_index(static_greedy(env, params).pose, 60, 24, height=60)).tolist()
     assert evaluations < 0.6 * 5 * len(table)  # plain greedy scores every pose 5 times
 
 
