@@ -48,13 +48,13 @@ from tqdm import tqdm
 
 from experiments import cli
 from jaxlidar import sharding
-from jaxlidar.bits import n_words
 from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
 from jaxlidar.learners import dqn, greedy, iql
 from jaxlidar.maps import PAPER_OBSTACLE_COUNTS, load_map, paper_map, zero_shot_map
 from jaxlidar.optimum.table import digest
 from jaxlidar.reward import RewardParams
 from jaxlidar.validation import check_int
+from jaxlidar.visibility import table_bytes
 
 METHODS = ("greedy", "iql", "dqn_map")
 MAX_MAP_INDEX = 2**31 - 1  # random-*:N:I — keys are folded from int32
@@ -268,11 +268,6 @@ def make_runner(method: str, k: int, shape, args):
     if method == "iql":
         return env, iql.make_train(env, config), ("train_best_coverage", "final_coverage", "best_coverage", "final_overlap")
     return env, greedy.make_solve(env, config), ("coverage", "overlap", "tau")
-
-
-def table_bytes(shape, n_dirs: int) -> int:
-    """Bytes of a map's visibility table (every pose's bit row)."""
-    return shape[0] * shape[1] * n_dirs * n_words(shape[0] * shape[1]) * 4
 
 
 def parse_args(argv):

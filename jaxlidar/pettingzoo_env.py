@@ -32,6 +32,7 @@ except ImportError as exc:  # an optional extra
 from jaxlidar import spaces as jl_spaces
 from jaxlidar.actions import N_ACTIONS
 from jaxlidar.env import EnvConfig, LidarEnv
+from jaxlidar.env_checks import check_actions
 from jaxlidar.render import render
 from jaxlidar.reward import RewardParams
 from jaxlidar.validation import check_grid, check_int
@@ -105,17 +106,13 @@ class LidarParallelEnv(ParallelEnv):
         if missing or unknown:
             raise ValueError(f"actions must hold one action per live agent {self.agents}; "
                              f"missing {missing}, unknown {unknown}")
-        for name in self.possible_agents:
-            v = actions[name]
-            arr = np.asarray(v) if isinstance(v, (np.ndarray, jax.Array)) else None  # a 0-d array from a policy
-            is_int = (isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))) or (
-                arr is not None and arr.shape == () and np.issubdtype(arr.dtype, np.integer))
-            if not is_int:
-                raise ValueError(f"action of {name} must be an integer in [0, {N_ACTIONS - 1}], got {v!r}")
-        values = [int(actions[name]) for name in self.possible_agents]
-        if any(v < 0 or v >= N_ACTIONS for v in values):
-            raise ValueError(f"actions must be in [0, {N_ACTIONS - 1}], got {values}")
-        a = np.array(values, np.int32)
+        for name in self.possible_agents:  # one at a time: in one array a bool or a float would be cast
+            v = np.asarray(actions[name])
+            if v.shape != () or v.dtype == np.bool_ or not np.issubdtype(v.dtype, np.integer):
+                raise ValueError(f"action of {name} must be an integer in [0, {N_ACTIONS - 1}], got {actions[name]!r}")
+        a = np.array([int(actions[name]) for name in self.possible_agents], np.int64)
+        check_actions(self.env.config, a)  # the env's own check (the jitted step cannot check values)
+        a = a.astype(np.int32)
         obs, self._state, reward, terminated, truncated, info = self._step(None, self._state, a, self.params)
         agents = self.agents
         info = {k: float(v) for k, v in info.items()}

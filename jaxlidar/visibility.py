@@ -260,12 +260,17 @@ def check_table_sees_free_cells_only(table, grid) -> None:
                          f"padding bit(s); a visibility table of this grid sees neither (was it built for another map?)")
 
 
+def table_bytes(shape: tuple[int, int], n_dirs: int) -> int:
+    """Bytes of the visibility table of a map of ``shape``: a bit row per pose."""
+    return shape[0] * shape[1] * n_dirs * n_words(shape[0] * shape[1]) * 4
+
+
 def table_build_bytes(shape: tuple[int, int], cfg: SensorConfig) -> int:
     """An upper estimate of the memory :func:`visibility_table` needs for one map: the table and
     XLA's temporaries, which grow as about 0.7 max(H, W) (H W)^2 bytes (XLA's memory analysis of
     the builder: 0.42 GB at 60 x 60, 6.9 GB at 100 x 100, 198 GB at 200 x 200)."""
     h, w = shape
-    return h * w * cfg.n_dirs * n_words(h * w) * 4 + int(0.75 * max(h, w) * (h * w) ** 2)
+    return table_bytes(shape, cfg.n_dirs) + int(0.75 * max(h, w) * (h * w) ** 2)
 
 
 def memory_budget_bytes() -> int:

@@ -2,8 +2,7 @@
 checkpoint loader, the env's entry checks and the sweep's map specs. Each must either accept the
 input (and then return something well formed) or raise ValueError; any other exception fails."""
 
-import io
-import json
+import dataclasses
 import string
 
 import hypothesis.strategies as st
@@ -19,7 +18,7 @@ from jaxlidar.learners.dqn import DQNConfig
 from jaxlidar.learners.iql import IQLConfig
 from jaxlidar.maps import RandomMapSpec, load_map, map_from_text
 from jaxlidar.reward import RewardParams
-from jaxlidar.validation import check_grid, check_int, check_real
+from jaxlidar.validation import check_int, check_real
 from jaxlidar.visibility import SensorConfig
 
 FUZZ = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -58,8 +57,6 @@ def test_env_config_fields_accept_or_raise_value_error(field, value):
 @FUZZ
 @given(config=st.sampled_from([SensorConfig, IQLConfig, DQNConfig, RandomMapSpec]), data=st.data())
 def test_learner_and_sensor_configs_accept_or_raise_value_error(config, data):
-    import dataclasses
-
     field = data.draw(st.sampled_from([f.name for f in dataclasses.fields(config)]))
     try:
         config(**{field: data.draw(anything)})
@@ -83,7 +80,7 @@ def test_map_text_parses_to_a_valid_grid_or_raises_value_error(text):
         grid = map_from_text(text)
     except ValueError:
         return
-    assert check_grid(grid) is grid or np.array_equal(check_grid(grid), grid)
+    assert grid.dtype == np.bool_ and grid.ndim == 2 and not grid.all()
 
 
 @FUZZ
@@ -192,5 +189,5 @@ def test_the_fuzzed_checkpoint_is_a_real_one(saved_checkpoint, tmp_path):
     tree, good = saved_checkpoint
     (tmp_path / "g.npz").write_bytes(good)
     back, meta = checkpoint.load(tmp_path / "g.npz", tree)
-    assert meta == {"K": 2} and json.dumps(sorted(back)) == json.dumps(sorted(tree))
-    assert io.BytesIO(good).getvalue()[:2] == b"PK"
+    assert meta == {"K": 2} and sorted(back) == sorted(tree)
+    assert good[:2] == b"PK"  # a zip archive

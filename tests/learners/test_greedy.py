@@ -66,13 +66,17 @@ def test_static_greedy_k2_never_beats_brute_force(rng):
     assert got <= best + 1e-6 and got >= (1 - 1 / np.e) * best
 
 
+def env_beside_reference(rng, k, density):
+    """(env, grid, params, reward weights as a dict, the reference's visible sets) of a random 7 x 7 map."""
+    env = small_env(k)
+    grid = random_grid(rng, (7, 7), density)
+    params = env.make_params(grid)
+    return env, grid, params, dataclasses.asdict(params.reward), reference_visible(grid)
+
+
 @pytest.mark.parametrize("k", [1, 3])
 def test_one_step_scores_match_reference(rng, k):
-    env = small_env(k)
-    grid = random_grid(rng, (7, 7), 0.3)
-    params = env.make_params(grid)
-    weights = dataclasses.asdict(params.reward)
-    visible = reference_visible(grid)
+    env, grid, params, weights, visible = env_beside_reference(rng, k, 0.3)
     scores_fn = jax.jit(lambda s, p: one_step_scores(env, s, 0, p)[0])
     for seed in range(4):
         _, state = env.reset(jax.random.key(seed), params)
@@ -83,11 +87,7 @@ def test_one_step_scores_match_reference(rng, k):
 
 @pytest.mark.parametrize("k", [1, 2, 4])
 def test_local_search_matches_reference(rng, k):
-    env = small_env(k)
-    grid = random_grid(rng, (7, 7), 0.25)
-    params = env.make_params(grid)
-    weights = dataclasses.asdict(params.reward)
-    visible = reference_visible(grid)
+    env, grid, params, weights, visible = env_beside_reference(rng, k, 0.25)
     solve = jax.jit(jax.vmap(make_solve(env, LocalSearchConfig(max_sweeps=30)), in_axes=(0, None)))
     keys = jax.random.split(jax.random.key(0), 3)
     res = solve(keys, params)
