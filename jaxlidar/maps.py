@@ -119,18 +119,36 @@ def random_map(key: jax.Array, spec: RandomMapSpec) -> tuple[jax.Array, jax.Arra
     check_type(spec, RandomMapSpec, "spec")
     if is_concrete(key):
         check_key(key)
-    h, w = spec.height, spec.width
-    rr = jnp.arange(h)[:, None]
-    cc = jnp.arange(w)[None, :]
-    min_free = int(np.ceil(spec.min_free_fraction * h * w))
+    return _draw(key, _counts(spec), spec.height, spec.width, spec.max_tries, _slots(spec.n_obstacles))
+
+
+def _counts(spec: RandomMapSpec) -> jax.Array:
+    """int32[4]: the spec's numbers that are data, not shapes: n_obstacles, side_min, side_max and
+    the free cells a map must keep. Traced, so that every spec of one size compiles one program."""
+    min_free = int(np.ceil(spec.min_free_fraction * spec.height * spec.width))
     if spec.min_free_fraction > 0 and min_free == 0:
         min_free = 1
+    return jnp.array([spec.n_obstacles, spec.side_min, spec.side_max, max(min_free, 1)], jnp.int32)
 
-    def place(carry, key):
+
+def _slots(n_obstacles: int) -> int:
+    """Obstacle slots drawn for ``n_obstacles`` (8, or the next power of two): the slots past
+    n_obstacles are drawn and ignored. ``split(key, n)`` is a prefix of ``split(key, slots)``, so
+    the first n slots draw exactly what a scan over n keys would."""
+    return max(8, 1 << max(n_obstacles - 1, 0).bit_length())
+
+
+def _draw(key, counts, h: int, w: int, max_tries: int, slots: int):
+    n_obstacles, side_min, side_max, min_free = counts[0], counts[1], counts[2], counts[3]
+    rr = jnp.arange(h)[:, None]
+    cc = jnp.arange(w)[None, :]
+
+    def place(carry, slot):
         grid, placed = carry
+        i, key = slot
         k_size, k_pos = jax.random.split(key)
-        sides = jax.random.randint(k_size, (spec.max_tries, 2), spec.side_min, spec.side_max + 1)
-        u = jax.random.uniform(k_pos, (spec.max_tries, 2))
+        sides = jax.random.randint(k_size, (max_tries, 2), side_min, side_max + 1)
+        u = jax.random.uniform(k_pos, (max_tries, 2))
         top = jnp.floor(u[:, 0] * (h - sides[:, 0] + 1)).astype(jnp.int32)
         left = jnp.floor(u[:, 1] * (w - sides[:, 1] + 1)).astype(jnp.int32)
         rect = (
@@ -140,15 +158,14 @@ def random_map(key: jax.Array, spec: RandomMapSpec) -> tuple[jax.Array, jax.Arra
             & (cc < (left + sides[:, 1])[:, None, None])
         )
         candidate = grid[None] | rect
-        ok = jnp.sum(~candidate, axis=(1, 2)) >= jnp.maximum(min_free, 1)
+        ok = jnp.sum(~candidate, axis=(1, 2)) >= min_free
         first = jnp.argmax(ok)
-        any_ok = ok[first]
-        grid = jnp.where(any_ok, candidate[first], grid)
-        return (grid, placed + any_ok.astype(jnp.int32)), None
+        placed_here = ok[first] & (i < n_obstacles)
+        grid = jnp.where(placed_here, candidate[first], grid)
+        return (grid, placed + placed_here.astype(jnp.int32)), None
 
-    keys = jax.random.split(key, max(spec.n_obstacles, 1))[: spec.n_obstacles]
     init = (jnp.zeros((h, w), bool), jnp.int32(0))
-    (grid, placed), _ = jax.lax.scan(place, init, keys)
+    (grid, placed), _ = jax.lax.scan(place, init, (jnp.arange(slots), jax.random.split(key, slots)))
     return grid, placed
 
 
@@ -161,8 +178,18 @@ def random_maps(key: jax.Array, spec: RandomMapSpec, n: int) -> tuple[jax.Array,
     return _random_maps(jax.random.split(key, n), spec)
 
 
-_random_map = jax.jit(random_map, static_argnums=1)  # compiled once per spec
-_random_maps = jax.jit(jax.vmap(random_map, in_axes=(0, None)), static_argnums=1)  # once per spec and batch size
+# Compiled once per map size, max_tries and slot count (not per spec): every paper distribution
+# (1, 2 or 4 obstacles, train or test sides) is one program.
+_draw_one = jax.jit(_draw, static_argnums=(2, 3, 4, 5))
+_draw_many = jax.jit(jax.vmap(_draw, in_axes=(0,) + (None,) * 5), static_argnums=(2, 3, 4, 5))
+
+
+def _random_map(key, spec: RandomMapSpec):
+    return _draw_one(key, _counts(spec), spec.height, spec.width, spec.max_tries, _slots(spec.n_obstacles))
+
+
+def _random_maps(keys, spec: RandomMapSpec):
+    return _draw_many(keys, _counts(spec), spec.height, spec.width, spec.max_tries, _slots(spec.n_obstacles))
 
 
 # ---------------------------------------------------------------- files

@@ -4,6 +4,9 @@ import os
 # then run here as `make reproduce` runs them, whatever order the test modules are collected in.
 if "xla_force_host_platform_device_count" not in os.environ.get("XLA_FLAGS", ""):
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=2").strip()
+# The compiler settings of the experiments (LLVM level 1), so that the tests check the programs
+# `make reproduce` runs; subprocesses and notebook kernels inherit them through the environment.
+import experiments.xla_flags  # noqa: E402,F401
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402

@@ -140,9 +140,9 @@ def test_reset_distinct_free_cells_deterministic_and_finite(rng):
         _, s_again = reset(jax.random.key(seed), params)
         np.testing.assert_array_equal(np.asarray(s.pose), np.asarray(s_again.pose))
     keys = jax.random.split(jax.random.key(0), 32)
-    _, states = jax.vmap(env.reset, (0, None))(keys, params)
+    _, states = jax.jit(jax.vmap(env.reset, (0, None)))(keys, params)
     acts = jnp.asarray(rng.integers(0, N_ACTIONS, (32, 5)))
-    _, _, r, _, _, info = jax.vmap(env.step, (0, 0, 0, None))(keys, states, acts, params)
+    _, _, r, _, _, info = jax.jit(jax.vmap(env.step, (0, 0, 0, None)))(keys, states, acts, params)
     assert np.isfinite(np.asarray(r)).all() and np.isfinite(np.asarray(info["overlap"])).all()
 
 

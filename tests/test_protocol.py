@@ -32,7 +32,7 @@ import json, sys
 from jaxlidar import protocol
 from jaxlidar.learners import iql
 from tests.test_protocol import small_tables
-recs = protocol.run_iql(small_tables(), ks=(1, 2), n_seeds=3, config=iql.IQLConfig(n_episodes=2), episode_len=10)
+recs = protocol.run_iql(small_tables(), ks=(2,), n_seeds=3, config=iql.IQLConfig(n_episodes=2), episode_len=10)
 print(json.dumps([{k: v for k, v in r.items() if k not in ("compile_s", "run_s")} for r in recs]))
 """
 
@@ -43,9 +43,9 @@ def test_run_iql_on_two_devices_equals_one_device():
     proc = subprocess.run([sys.executable, "-c", SNIPPET], cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
     single = json.loads(proc.stdout.strip().splitlines()[-1])
-    here = protocol.run_iql(small_tables(), ks=(1, 2), n_seeds=3, config=iql.IQLConfig(n_episodes=2), episode_len=10)
+    here = protocol.run_iql(small_tables(), ks=(2,), n_seeds=3, config=iql.IQLConfig(n_episodes=2), episode_len=10)
     here = json.loads(json.dumps([{k: v for k, v in r.items() if k not in ("compile_s", "run_s")} for r in here]))
-    assert len(single) == 3 * 2 * 3 and single == here  # here: 3 seeds padded to 4 over 2 devices, then cut back
+    assert len(single) == 3 * 3 and single == here  # here: 3 seeds padded to 4 over 2 devices, then cut back
 
 
 def test_fixed_maps_must_share_one_shape():

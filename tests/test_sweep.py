@@ -2,6 +2,7 @@
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -11,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from experiments import sweep
+from experiments import cli, sweep
 from jaxlidar.maps import save_map
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -29,15 +30,23 @@ def args(map_file, out, chunk):
             "--chunk", str(chunk), "--episodes", "2", "--episode-len", "10", "--out", str(out)]
 
 
-def test_kill_and_resume_gives_the_uninterrupted_result(tmp_path):
+@pytest.fixture(scope="module")
+def iql_sweep(tmp_path_factory):
+    """An uninterrupted IQL sweep on a 10 x 10 file map, in this process (2 devices, one chunk of
+    6 runs per K): (map file, its records), the reference of the kill and device-count tests."""
+    folder = tmp_path_factory.mktemp("iql_sweep")
     grid = np.zeros((10, 10), bool)
     grid[3:6, 4:7] = True
-    map_file = tmp_path / "room.txt"
+    map_file = folder / "room.txt"
     save_map(map_file, grid)
-    sweep.main(args(map_file, tmp_path / "clean.jsonl", chunk=6))
-    clean = records(tmp_path / "clean.jsonl")
+    sweep.main(args(map_file, folder / "clean.jsonl", chunk=6))
+    clean = records(folder / "clean.jsonl")
     assert len(clean) == 12 and len({(r["K"], r["seed"]) for r in clean}) == 12
+    return map_file, clean
 
+
+def test_kill_and_resume_gives_the_uninterrupted_result(iql_sweep, tmp_path):
+    map_file, clean = iql_sweep
     out = tmp_path / "killed.jsonl"
     proc = subprocess.Popen([sys.executable, "-m", "experiments.sweep", *args(map_file, out, chunk=2)], cwd=ROOT,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -54,21 +63,17 @@ def test_kill_and_resume_gives_the_uninterrupted_result(tmp_path):
     assert records(out) == clean
 
 
-def test_results_do_not_depend_on_the_device_count(tmp_path):
-    grid = np.zeros((10, 10), bool)
-    grid[2:4, 5:8] = True
-    map_file = tmp_path / "room.txt"
-    save_map(map_file, grid)
-    outs = {}
-    for n_dev in (1, 4):
-        out = tmp_path / f"dev{n_dev}.jsonl"
-        env = dict(os.environ, XLA_FLAGS=f"--xla_force_host_platform_device_count={n_dev}", JAX_PLATFORMS="cpu")
-        proc = subprocess.run([sys.executable, "-m", "experiments.sweep", *args(map_file, out, chunk=3)], cwd=ROOT, env=env,
-                              capture_output=True, text=True, timeout=600)
-        assert proc.returncode == 0, proc.stderr[-2000:]
-        assert f"over {n_dev} device(s)" in proc.stdout + proc.stderr
-        outs[n_dev] = records(out)
-    assert len(outs[1]) == 12 and outs[1] == outs[4]
+def test_results_do_not_depend_on_the_device_count(iql_sweep, tmp_path):
+    # 4 devices, 3 runs per chunk padded to 4 (one padding run dropped), against 2 devices, 6 per chunk
+    map_file, clean = iql_sweep
+    out = tmp_path / "dev4.jsonl"
+    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=4",
+               JAX_PLATFORMS="cpu")
+    proc = subprocess.run([sys.executable, "-m", "experiments.sweep", *args(map_file, out, chunk=3)], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "over 4 device(s)" in proc.stdout + proc.stderr
+    assert records(out) == clean
 
 
 def test_memory_budget_shrinks_the_chunk_or_fails_clearly(tmp_path, capsys):
@@ -84,7 +89,7 @@ def test_memory_budget_shrinks_the_chunk_or_fails_clearly(tmp_path, capsys):
         sweep.main(args(map_file, tmp_path / "tiny.jsonl", chunk=6) + ["--ks", "2", "--memory-budget-mb", "1"])
     # the table (2.4 MiB) fits 3 MiB, a batch of one run (the table and 1.9 MB of Q-tables) does not
     with pytest.raises(ValueError, match="memory budget 3 MiB per device is too small"):
-        sweep.main(args(map_file, tmp_path / "tiny.jsonl", chunk=6) + ["--ks", "2", "--memory-budget-mb", "3"])
+        sweep.main(args(map_file, tmp_path / "tiny.jsonl", chunk=2) + ["--ks", "2", "--memory-budget-mb", "3"])
 
 
 def greedy_args(map_file, out, *extra):
@@ -92,16 +97,33 @@ def greedy_args(map_file, out, *extra):
             "--out", str(out), *extra]
 
 
-@pytest.fixture
-def greedy_file(tmp_path):
-    """A finished greedy sweep on a 6 x 6 file map: (map file, its JSONL)."""
+GREEDY_FILES = (Path("room.txt"), Path("greedy.jsonl"))  # relative: a run's key depends on its map spec
+
+
+@pytest.fixture(scope="module")
+def finished_greedy(tmp_path_factory):
+    """A finished greedy sweep on a 6 x 6 file map, computed once: the folder holding GREEDY_FILES."""
+    folder = tmp_path_factory.mktemp("greedy_sweep")
     grid = np.zeros((6, 6), bool)
     grid[2, 2:4] = True
-    map_file = tmp_path / "room.txt"
-    save_map(map_file, grid)
-    out = tmp_path / "greedy.jsonl"
-    sweep.main(greedy_args(map_file, out))
-    return map_file, out
+    save_map(folder / GREEDY_FILES[0], grid)
+    here = os.getcwd()
+    os.chdir(folder)
+    try:
+        sweep.main(greedy_args(*GREEDY_FILES))
+    finally:
+        os.chdir(here)
+    return folder
+
+
+@pytest.fixture
+def greedy_file(finished_greedy, tmp_path, monkeypatch):
+    """A copy of the finished sweep in this test's folder, which is the working directory:
+    (map file, its JSONL), both relative as the sweep was run."""
+    for name in GREEDY_FILES:
+        shutil.copyfile(finished_greedy / name, tmp_path / name)
+    monkeypatch.chdir(tmp_path)
+    return GREEDY_FILES
 
 
 def test_a_rerun_with_other_settings_refuses_naming_what_differs(greedy_file, tmp_path):
@@ -162,9 +184,10 @@ def test_a_corrupt_middle_line_is_reported_by_number_and_repair_moves_it_aside(g
 
 
 def test_a_file_with_maps_of_other_sizes_resumes(greedy_file, tmp_path):
-    """Runs of a 60 x 60 and a 6 x 6 map in one file: a rerun on either map alone resumes."""
+    """Runs of a 7 x 5 and a 6 x 6 map in one file: a rerun on either map alone resumes."""
     map_file, out = greedy_file
-    sweep.main(["--method", "greedy", "--maps", "paper:1", "--ks", "1", "--seeds", "1", "--episode-len", "4", "--out", str(out)])
+    save_map("other.txt", np.zeros((7, 5), bool))
+    sweep.main(greedy_args("other.txt", out))
     before = out.read_bytes()
     sweep.main(greedy_args(map_file, out))  # nothing to do: refused before the fix (env.height: 60 -> 6)
     assert out.read_bytes() == before
@@ -190,16 +213,20 @@ def test_bad_arguments_are_refused_before_any_compute(tmp_path, argv, match):
     assert not (tmp_path / "x.jsonl").exists()
 
 
-def test_the_cli_prints_one_line_and_exits_2(tmp_path):
-    """As a user sees it: no traceback, status 2, for bad specs, a folder as --out and an oversized map."""
+def test_the_cli_prints_one_line_and_exits_2(tmp_path, monkeypatch, capsys):
+    """As a user sees it: no traceback, status 2, for bad specs, a folder as --out and an oversized map
+    (that one from a fresh interpreter; the others through the same ``cli.run`` in this process)."""
     big = tmp_path / "big.npy"
     save_map(big, np.zeros((200, 200), bool))
-    for argv, match in ((["--maps", "paper:x"], "N must be an integer"),
-                        (["--out", str(tmp_path)], "is a folder"),
-                        (["--maps", f"file:{big}"], "its visibility table would take 4,578 MiB")):
-        full = ["--method", "greedy", "--maps", "paper:1", "--out", str(tmp_path / "x.jsonl")] + argv
-        proc = subprocess.run([sys.executable, "-m", "experiments.sweep", *full], cwd=ROOT, capture_output=True, text=True,
-                              timeout=120)
-        assert proc.returncode == 2, proc.stderr
-        lines = proc.stderr.strip().splitlines()
-        assert len(lines) == 1 and lines[0].startswith("experiments.sweep: error:") and match in lines[0], proc.stderr
+    base = ["--method", "greedy", "--maps", "paper:1", "--out", str(tmp_path / "x.jsonl")]
+    for argv, match in ((["--maps", "paper:x"], "N must be an integer"), (["--out", str(tmp_path)], "is a folder")):
+        monkeypatch.setattr(sys, "argv", ["experiments.sweep", *base, *argv])
+        with pytest.raises(SystemExit) as stop:
+            cli.run(sweep.main, "experiments.sweep")
+        lines = capsys.readouterr().err.strip().splitlines()
+        assert stop.value.code == 2 and len(lines) == 1 and lines[0].startswith("experiments.sweep: error:") and match in lines[0]
+    proc = subprocess.run([sys.executable, "-m", "experiments.sweep", *base, "--maps", f"file:{big}"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("experiments.sweep: error:") and "its visibility table would take 4,578 MiB" in lines[0], proc.stderr

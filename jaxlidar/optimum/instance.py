@@ -21,7 +21,7 @@ import dataclasses
 import numpy as np
 import scipy.sparse as sp
 
-from jaxlidar.bits import np_as_u64, np_unpack_bits
+from jaxlidar.bits import np_as_u64, np_popcount, np_unpack_bits
 from jaxlidar.optimum.table import check_table, source_of
 from jaxlidar.visibility import pose_index, pose_of
 from jaxlidar.validation import check_int
@@ -62,6 +62,7 @@ def strictly_dominated(table, shape: tuple[int, int], n_dirs: int, radius: int =
     tested again, so the work shrinks as the nearest offsets remove most poses."""
     h, w = shape
     t = np_as_u64(table)  # uint64 words: half the operations per test
+    count = np_popcount(t)  # a strict subset has fewer cells: pairs without that are not tested
     out = np.zeros(len(t), bool)
     alive = np.flatnonzero(np.ones(len(t), bool) if candidates is None else candidates)
     r, c, d = pose_of(alive, w, n_dirs, height=h).astype(np.int64).T
@@ -72,11 +73,44 @@ def strictly_dominated(table, shape: tuple[int, int], n_dirs: int, radius: int =
         ok = (rr >= 0) & (rr < h) & (cc >= 0) & (cc < w)
         p_idx = alive[ok]
         q_idx = pose_index(np.stack([rr[ok], cc[ok], (d[ok] + dd) % n_dirs], axis=-1), w, n_dirs, height=h)
-        p, q = t[p_idx], t[q_idx]
-        hit = ~np.any(p & ~q, axis=1)
-        hit[hit] = np.any(q[hit] & ~p[hit], axis=1)
+        fewer = count[p_idx] < count[q_idx]
+        p_idx, q_idx = p_idx[fewer], q_idx[fewer]
+        hit = ~np.any(t[p_idx] & ~t[q_idx], axis=1)  # p within q and smaller: a strict subset
         out[p_idx[hit]] = True
     return out
+
+
+def first_of_each_row(rows) -> np.ndarray:
+    """bool[N]: row i is the first occurrence of its value in ``rows`` (uint32[N, W]); what
+    ``np.unique(rows, axis=0, return_index=True)`` finds, without its lexicographic sort of whole
+    rows (2 s on a 60 x 60 table). Rows are grouped by a 64-bit hash, every row is compared with the
+    first of its group, and a collision (never seen; possible in principle) falls back to np.unique."""
+    rows = np.ascontiguousarray(rows, np.uint32)
+    mult = np.random.default_rng(0).integers(1, 2**63, size=rows.shape[1], dtype=np.uint64) | np.uint64(1)
+    with np.errstate(over="ignore"):
+        digest = (rows.astype(np.uint64) * mult).sum(axis=1, dtype=np.uint64)  # wraps mod 2**64
+    order = np.lexsort((np.arange(len(rows)), digest))  # by hash, then by index
+    starts = np.r_[True, digest[order][1:] != digest[order][:-1]]
+    first = order[starts]
+    leader = first[np.cumsum(starts) - 1]  # the first row of each row's hash group
+    out = np.zeros(len(rows), bool)
+    if np.array_equal(rows[order], rows[leader]):
+        out[first] = True
+    else:
+        out[np.unique(rows, axis=0, return_index=True)[1]] = True
+    return out
+
+
+def _csr_of_bits(rows: np.ndarray, n_cols: int) -> sp.csr_matrix:
+    """CSR bool (len(rows), n_cols) of packed bit rows (np.packbits layout), built straight from
+    the row-major positions of the set bits: ``sp.csr_matrix(dense)`` builds the same matrix
+    through COO and spends over a second on a 60 x 60 map."""
+    dense = np.unpackbits(rows, axis=1, count=n_cols).view(bool)
+    flat = np.flatnonzero(dense)  # row-major: each row's columns ascending, as CSR keeps them
+    idx = np.int32 if max(len(flat), n_cols) < 2**31 else np.int64
+    indptr = np.zeros(len(rows) + 1, idx)
+    np.cumsum(np.count_nonzero(dense, axis=1), out=indptr[1:])
+    return sp.csr_matrix((np.ones(len(flat), bool), (flat % n_cols).astype(idx), indptr), shape=dense.shape)
 
 
 def reduce_instance(table, grid, *, radius: int = 4) -> CoverInstance:
@@ -87,10 +121,7 @@ def reduce_instance(table, grid, *, radius: int = 4) -> CoverInstance:
     check_int(radius, "radius", 0)
     h, w = grid.shape
     seeing = table.any(axis=1)
-    _, first = np.unique(table, axis=0, return_index=True)
-    keep = np.zeros(len(table), bool)
-    keep[first] = True
-    keep &= seeing
+    keep = first_of_each_row(table) & seeing
     n_unique = int(keep.sum())
     keep &= ~strictly_dominated(table, (h, w), n_dirs, radius, candidates=keep)
     poses = np.flatnonzero(keep)
@@ -99,7 +130,7 @@ def reduce_instance(table, grid, *, radius: int = 4) -> CoverInstance:
     cols = np_unpack_bits(table[poses], h * w)[:, free]  # (P, n_free): kept pose sees free cell
     signatures = np.packbits(cols.T, axis=1)  # one row per free cell: which kept poses see it
     groups, weights = np.unique(signatures, axis=0, return_counts=True)
-    incidence = sp.csr_matrix(np.unpackbits(groups, axis=1, count=len(poses)).astype(bool))
+    incidence = _csr_of_bits(groups, len(poses))
     stats = dict(poses=len(table), seeing=int(seeing.sum()), unique=n_unique, kept=len(poses),
                  free_cells=int(free.sum()), groups=len(groups), nonzeros=int(incidence.nnz))
     return CoverInstance(poses=poses, incidence=incidence, weights=weights.astype(np.int64), n_free=int(free.sum()), stats=stats,

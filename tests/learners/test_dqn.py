@@ -63,20 +63,6 @@ def test_frozen_evaluation_leaves_parameters_unchanged_and_is_deterministic():
     assert float(a.best_coverage) == float(b.best_coverage) and float(a.final_coverage) == float(b.final_coverage)
 
 
-def test_training_is_deterministic_and_multi_map():
-    env = tiny_env(k=2, episode_len=20)
-    other = GRID.T.copy()
-    maps, _ = stack_maps([env.make_params(GRID), env.make_params(other)])
-    cfg = DQNConfig(hidden=(16,), total_steps=800, n_envs=4, learning_starts=100, batch_size=16, buffer_size=800,
-                    curve_points=5, train_start="random")
-    train = jax.jit(make_train(env, cfg))
-    a, b = train(jax.random.key(4), maps), train(jax.random.key(4), maps)
-    jax.tree.map(np.testing.assert_array_equal, a.net_params, b.net_params)
-    assert float(a.train_best_coverage) == float(b.train_best_coverage)
-    c = train(jax.random.key(5), maps)
-    assert not np.array_equal(np.asarray(jax.tree.leaves(a.net_params)[0]), np.asarray(jax.tree.leaves(c.net_params)[0]))
-
-
 def test_bad_config_and_env():
     with pytest.raises(ValueError, match="lr"):
         DQNConfig(lr=0.0)
@@ -97,7 +83,7 @@ def test_fixed_start_refuses_several_maps():
         make_train(env, cfg)(jax.random.key(0), maps)
 
 
-def test_best_visited_pose_is_recorded_with_its_map():
+def test_multi_map_training_is_deterministic_and_records_the_best_pose_with_its_map():
     # two maps whose obstacles differ: the recorded best pose, recomputed on the recorded map,
     # must give the recorded coverage (on the other map it would not, for some seed)
     env = tiny_env(k=1, episode_len=10)
@@ -106,7 +92,12 @@ def test_best_visited_pose_is_recorded_with_its_map():
     maps, _ = stack_maps(params)
     cfg = DQNConfig(hidden=(8,), total_steps=320, n_envs=4, learning_starts=40, batch_size=8, buffer_size=320,
                     curve_points=2, train_start="random")
-    res = jax.jit(jax.vmap(make_train(env, cfg, evaluate_after=False), in_axes=(0, None)))(jax.random.split(jax.random.key(7), 6), maps)
+    train = jax.jit(jax.vmap(make_train(env, cfg, evaluate_after=False), in_axes=(0, None)))
+    keys = jax.random.split(jax.random.key(7), 6)
+    res, again = train(keys, maps), train(keys, maps)
+    jax.tree.map(np.testing.assert_array_equal, res, again)  # the same keys: the same networks and records
+    first = np.asarray(jax.tree.leaves(res.net_params)[0])
+    assert not np.array_equal(first[0], first[1])  # another key: another network
     mismatch_elsewhere = 0
     for s in range(6):
         m = int(res.train_best_map[s])
