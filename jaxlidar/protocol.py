@@ -61,14 +61,20 @@ def _records(method, obstacles, k, result, fields, extra=None, lists=()):
     return out
 
 
-def _timed(fn, keys, *args):
-    """Compile and run ``fn(keys[m, s], *args)``, timed apart. With several devices the seed axis
-    is sharded over all of them (padded with copies of the last seed, dropped after), the other
-    arguments replicated: on a 2-core CPU split into 2 XLA devices this runs 2-3x faster than one
-    device, whose loop bodies run on one core. A run's numbers do not depend on it (Greedy, IQL)."""
-    n_dev, n_seeds = jax.device_count(), keys.shape[1]
-    if n_dev > 1:
-        mesh = sharding.runs_mesh()
+def _timed(fn, keys, *args, devices=None):
+    """Compile and run ``fn(keys[m, s], *args)``, timed apart, on ``devices`` (default: all). With
+    several devices the seed axis is sharded over them (padded with copies of the last seed, dropped
+    after), the other arguments replicated: on a 2-core CPU split into 2 XLA devices this runs 2-3x
+    faster than one device, whose loop bodies run on one core. A run's numbers do not depend on it
+    (Greedy, IQL)."""
+    devices = jax.devices() if devices is None else list(devices)
+    if not devices or not all(isinstance(d, jax.Device) for d in devices):
+        raise ValueError(f"devices must be a non-empty list of jax devices (e.g. jax.devices()[:1]), got {devices!r}")
+    n_dev, n_seeds = len(devices), keys.shape[1]
+    if n_dev == 1:
+        keys, args = jax.device_put((keys, args), devices[0])
+    else:
+        mesh = sharding.runs_mesh(devices)
         pad = sharding.padded_size(n_seeds, n_dev) - n_seeds
         keys = jnp.concatenate([keys, jnp.repeat(keys[:, -1:], pad, axis=1)], axis=1)
         keys = jax.device_put(keys, sharding.NamedSharding(mesh, sharding.PartitionSpec(None, sharding.AXIS)))
@@ -103,7 +109,7 @@ def map_shape(tables) -> tuple[int, int]:
     return shapes.pop()
 
 
-def _run_on_fixed_maps(method, make_batched, fields, lists, tables, ks, n_seeds, base_seed, episode_len, on_k):
+def _run_on_fixed_maps(method, make_batched, fields, lists, tables, ks, n_seeds, base_seed, episode_len, on_k, devices):
     """Records of ``make_batched(env)(keys[m, s], params[m])`` on the fixed maps, for each K."""
     check_int(n_seeds, "n_seeds", 1)
     obstacles = sorted(tables)
@@ -112,26 +118,29 @@ def _run_on_fixed_maps(method, make_batched, fields, lists, tables, ks, n_seeds,
     for k in ks:
         env = LidarEnv(EnvConfig(height=h, width=w, n_agents=k, episode_len=episode_len))
         params, keys = paper_params(env, tables, obstacles), run_keys(base_seed, len(obstacles), n_seeds)
-        res, t = _timed(make_batched(env), keys, params)
+        res, t = _timed(make_batched(env), keys, params, devices=devices)
         records += _records(method, obstacles, k, res, fields, t, lists=lists)
         _notify(on_k, k)
     return records
 
 
-def run_greedy(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=greedy.LocalSearchConfig(), episode_len=800, on_k=None):
-    """Local-search greedy (Eq. 5-6) from each seed's start poses; tau from static greedy (Eq. 7)."""
+def run_greedy(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=greedy.LocalSearchConfig(), episode_len=800, on_k=None,
+               devices=None):
+    """Local-search greedy (Eq. 5-6) from each seed's start poses; tau from static greedy (Eq. 7).
+    ``devices``: the XLA devices the seeds are sharded over (default: all)."""
     def make_batched(env):
         return jax.vmap(jax.vmap(greedy.make_solve(env, config), in_axes=(0, None)), in_axes=(0, 0))
 
     return _run_on_fixed_maps("greedy", make_batched, ["coverage", "overlap", "tau"], ["pose"],
-                              tables, ks, n_seeds, base_seed, episode_len, on_k)
+                              tables, ks, n_seeds, base_seed, episode_len, on_k, devices)
 
 
-def run_iql(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=iql.IQLConfig(), episode_len=800, on_k=None):
-    """IQL trained and evaluated per map (E x M x T = n_episodes x episode_len env steps)."""
+def run_iql(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=iql.IQLConfig(), episode_len=800, on_k=None, devices=None):
+    """IQL trained and evaluated per map (E x M x T = n_episodes x episode_len env steps), the seeds
+    sharded over ``devices`` (default: all)."""
     fields = ["train_best_coverage", "train_best_overlap", "final_coverage", "final_overlap", "best_coverage"]
     return _run_on_fixed_maps("iql", lambda env: iql.make_train_on_maps(env, config), fields, ["train_best_pose", "train_curve"],
-                              tables, ks, n_seeds, base_seed, episode_len, on_k)
+                              tables, ks, n_seeds, base_seed, episode_len, on_k, devices)
 
 
 def dqn_env(k: int, episode_len: int = 800, obs_pool: int = 6, shape: tuple[int, int] = (60, 60)) -> LidarEnv:
@@ -143,15 +152,18 @@ def dqn_env(k: int, episode_len: int = 800, obs_pool: int = 6, shape: tuple[int,
 DQN_FIELDS = ["train_best_coverage", "train_best_overlap", "final_coverage", "final_overlap", "best_coverage"]
 
 
-def run_dqn_map_specific(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQNConfig(), episode_len=800, on_k=None):
-    """DQN trained from scratch on each fixed map and evaluated on it."""
+def run_dqn_map_specific(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQNConfig(), episode_len=800, on_k=None,
+                         devices=None):
+    """DQN trained from scratch on each fixed map and evaluated on it, the seeds sharded over
+    ``devices`` (default: all)."""
     obstacles = sorted(tables)
     records = []
     for k in ks:
         env = dqn_env(k, episode_len, shape=map_shape(tables))
         stacks = [stack_maps([env.make_params(tables[n][0], table=tables[n][1])])[0] for n in obstacles]
         train = jax.vmap(jax.vmap(dqn.make_train(env, config), in_axes=(0, None)), in_axes=(0, 0))
-        res, t = _timed(lambda keys, maps: train(keys, maps).replace(net_params=None), run_keys(base_seed, len(obstacles), n_seeds), _stack(stacks))
+        res, t = _timed(lambda keys, maps: train(keys, maps).replace(net_params=None), run_keys(base_seed, len(obstacles), n_seeds), _stack(stacks),
+                        devices=devices)
         records += _records("dqn_map", obstacles, k, res, DQN_FIELDS, t, lists=["train_best_pose", "train_curve"])
         _notify(on_k, k)
     return records
@@ -164,10 +176,11 @@ def zero_shot_maps(split: str, n_obstacles: int, n_maps: int, sensor: SensorConf
 
 
 def run_dqn_zero_shot(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQNConfig(), episode_len=800,
-                      n_train_maps=5, n_test_maps=5, on_k=None):
+                      n_train_maps=5, n_test_maps=5, on_k=None, devices=None):
     """DQN pre-trained on ``n_train_maps`` random maps (sides 5-12) per (#obstacles, K), frozen, and
     evaluated from each seed's start poses on the fixed map with that obstacle count and on
-    ``n_test_maps`` random test maps (sides 6-18; map seeds disjoint from training)."""
+    ``n_test_maps`` random test maps (sides 6-18; map seeds disjoint from training). Training shards
+    the seeds over ``devices`` (default: all)."""
     obstacles = sorted(tables)
     if map_shape(tables) != (60, 60):
         raise ValueError(f"zero-shot DQN trains on the paper's 60 x 60 random maps, so the fixed maps must be 60 x 60, "
@@ -187,7 +200,7 @@ def run_dqn_zero_shot(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQ
         keys = run_keys(base_seed, len(obstacles), n_seeds)
         # no evaluation inside training: the frozen networks are evaluated below, on other maps
         train = jax.vmap(jax.vmap(dqn.make_train(env, config, evaluate_after=False), in_axes=(0, None)), in_axes=(0, 0))
-        res, t = _timed(train, keys, _stack(train_stacks))
+        res, t = _timed(train, keys, _stack(train_stacks), devices=devices)
         eval_maps = _stack([_stack([env.make_params(tables[n][0], table=tables[n][1])] + params_of(test_maps[n])) for n in obstacles])
         fixed_res, test_cov = _zero_shot_eval(env, config)(keys, res.net_params, eval_maps)
         for m, n in enumerate(obstacles):

@@ -65,7 +65,7 @@ def test_batched_steps_match_numpy_vector_env(rng):
     params = env.make_params(grid)
     vec = NumpyVectorEnv(grid, np.asarray(params.table), SENSOR.n_dirs, dataclasses.asdict(params.reward))
     b = 64
-    _, state = jax.vmap(env.reset, (0, None))(jax.random.split(jax.random.key(0), b), params)
+    _, state = jax.jit(jax.vmap(env.reset, (0, None)))(jax.random.split(jax.random.key(0), b), params)
     poses, cov = np.asarray(state.pose), np.asarray(state.coverage, np.float64)
     step = jax.jit(jax.vmap(env.step, (None, 0, 0, None)))
     for t in range(10):

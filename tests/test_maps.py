@@ -74,7 +74,7 @@ def test_random_maps_guarantee_free_fraction_and_are_deterministic():
 def test_vmap_equals_loop():
     spec = paper_train_spec(2)
     keys = jax.random.split(jax.random.key(0), 5)
-    batched, _ = jax.vmap(lambda k: random_map(k, spec))(keys)
+    batched, _ = jax.jit(jax.vmap(lambda k: random_map(k, spec)))(keys)
     for k, b in zip(keys, np.asarray(batched)):
         np.testing.assert_array_equal(np.asarray(random_map(k, spec)[0]), b)
 

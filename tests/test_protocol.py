@@ -1,12 +1,6 @@
 """The protocol shards seeds over devices when there are several; the records must not change.
 
-The test process has two CPU devices (conftest.py); the subprocess runs the same on one."""
-
-import json
-import os
-import subprocess
-import sys
-from pathlib import Path
+The test process has two CPU devices (conftest.py): the same runs on one of them and on both."""
 
 import jax
 import numpy as np
@@ -15,8 +9,6 @@ import pytest
 from jaxlidar import protocol
 from jaxlidar.learners import iql
 from jaxlidar.visibility import visibility_table
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def small_tables():
@@ -27,25 +19,18 @@ def small_tables():
     return {n: (g, visibility_table(g)) for n, g in grids.items()}
 
 
-SNIPPET = """
-import json, sys
-from jaxlidar import protocol
-from jaxlidar.learners import iql
-from tests.test_protocol import small_tables
-recs = protocol.run_iql(small_tables(), ks=(2,), n_seeds=3, config=iql.IQLConfig(n_episodes=2), episode_len=10)
-print(json.dumps([{k: v for k, v in r.items() if k not in ("compile_s", "run_s")} for r in recs]))
-"""
-
-
 def test_run_iql_on_two_devices_equals_one_device():
     assert jax.device_count() == 2
-    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=1", JAX_PLATFORMS="cpu")
-    proc = subprocess.run([sys.executable, "-c", SNIPPET], cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    single = json.loads(proc.stdout.strip().splitlines()[-1])
-    here = protocol.run_iql(small_tables(), ks=(2,), n_seeds=3, config=iql.IQLConfig(n_episodes=2), episode_len=10)
-    here = json.loads(json.dumps([{k: v for k, v in r.items() if k not in ("compile_s", "run_s")} for r in here]))
-    assert len(single) == 3 * 3 and single == here  # here: 3 seeds padded to 4 over 2 devices, then cut back
+    tables = small_tables()
+
+    def run(devices):
+        recs = protocol.run_iql(tables, ks=(2,), n_seeds=3, config=iql.IQLConfig(n_episodes=2), episode_len=10, devices=devices)
+        return [{k: v for k, v in r.items() if k not in ("compile_s", "run_s")} for r in recs]
+
+    single, both = run(jax.devices()[:1]), run(None)  # both: 3 seeds padded to 4 over 2 devices, then cut back
+    assert len(single) == 3 * 3 and single == both
+    with pytest.raises(ValueError, match="devices must be a non-empty list"):
+        run([])
 
 
 def test_fixed_maps_must_share_one_shape():

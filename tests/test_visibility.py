@@ -59,7 +59,7 @@ def test_vmap_over_poses_and_grids_equals_loop(rng):
 
 def test_jit_equals_no_jit(rng):
     cfg = SensorConfig(n_dirs=4, fov_deg=180.0)
-    grid = random_grid(rng, (5, 6), 0.3)
+    grid = random_grid(rng, (3, 5), 0.3)  # small: without jit every op of the builder runs (and compiles) alone
     with jax.disable_jit():
         slow = np.asarray(visibility_table(grid, cfg))
     fast = np.asarray(jax.jit(visibility_table, static_argnums=1)(grid, cfg))

@@ -118,7 +118,8 @@ def test_local_search_never_lowers_its_potential(rng):
 def test_local_search_stops_at_tau_or_when_nothing_changes(rng):
     env = small_env(2)
     params = env.make_params(random_grid(rng, (7, 7), 0.2))
-    res = jax.vmap(make_solve(env, LocalSearchConfig(max_sweeps=50)), in_axes=(0, None))(jax.random.split(jax.random.key(0), 8), params)
+    solve = jax.jit(jax.vmap(make_solve(env, LocalSearchConfig(max_sweeps=50)), in_axes=(0, None)))
+    res = solve(jax.random.split(jax.random.key(0), 8), params)
     sweep = jax.jit(make_sweep(env, params))
     for i in range(8):
         assert int(res.sweeps[i]) < 50

@@ -78,18 +78,6 @@ def test_vmap_over_seeds_and_maps_equals_separate_runs(rng):
             np.testing.assert_array_equal(np.asarray(batched.train_best_pose[m, s]), np.asarray(one.train_best_pose))
 
 
-def test_same_key_same_result_and_finite(rng):
-    env = small(3, episode_len=20)
-    params = env.make_params(random_grid(rng, (7, 7), 0.2))
-    train = jax.jit(make_train(env, IQLConfig(n_episodes=4, return_q=True)))
-    a, b = train(jax.random.key(5), params), train(jax.random.key(5), params)
-    c = train(jax.random.key(6), params)
-    np.testing.assert_array_equal(np.asarray(a.q), np.asarray(b.q))
-    assert not np.array_equal(np.asarray(a.q), np.asarray(c.q))
-    assert np.isfinite(np.asarray(a.q)).all() and a.q.shape == (3, 7 * 7 * 8, 11)
-    assert np.isfinite(np.asarray(a.train_curve)).all() and a.train_curve.shape == (4,)
-
-
 def test_bad_config():
     with pytest.raises(ValueError, match="alpha"):
         IQLConfig(alpha=0.0)
@@ -135,15 +123,20 @@ def test_td_update_and_training_do_not_depend_on_the_batch():
         np.testing.assert_array_equal(np.asarray(res.train_curve[i]), np.asarray(one.train_curve))
 
 
-def test_multi_start_is_deterministic_and_changes_training(rng):
+def test_same_key_same_result_finite_and_multi_start_changes_training(rng):
     env = small(2, episode_len=15)
     params = env.make_params(random_grid(rng, (7, 7), 0.2))
     one = jax.jit(make_train(env, IQLConfig(n_episodes=4, return_q=True)))
     multi = jax.jit(make_train(env, IQLConfig(n_episodes=4, n_starts=4, return_q=True)))
-    a, b = multi(jax.random.key(1), params), multi(jax.random.key(1), params)
+    a, b, c = one(jax.random.key(5), params), one(jax.random.key(5), params), one(jax.random.key(6), params)
     np.testing.assert_array_equal(np.asarray(a.q), np.asarray(b.q))
-    assert not np.array_equal(np.asarray(a.q), np.asarray(one(jax.random.key(1), params).q))
-    assert np.isfinite(np.asarray(a.q)).all()
+    assert not np.array_equal(np.asarray(a.q), np.asarray(c.q))
+    assert np.isfinite(np.asarray(a.q)).all() and a.q.shape == (2, 7 * 7 * 8, 11)
+    assert np.isfinite(np.asarray(a.train_curve)).all() and a.train_curve.shape == (4,)
+    m, m_again = multi(jax.random.key(5), params), multi(jax.random.key(5), params)
+    np.testing.assert_array_equal(np.asarray(m.q), np.asarray(m_again.q))
+    assert not np.array_equal(np.asarray(m.q), np.asarray(a.q))  # four start poses, not one: another run
+    assert np.isfinite(np.asarray(m.q)).all()
 
 
 def test_unchecked_fields_and_wrong_types_are_refused():
