@@ -18,6 +18,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m experiments.bench_visibility
 	$(BIN)/python -m experiments.bench_env
+	$(BIN)/python -m experiments.bench_compile
 
 bench-algorithms: $(STAMP)
 	$(BIN)/python -m experiments.bench_algorithms

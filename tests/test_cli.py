@@ -92,3 +92,10 @@ def test_clis_print_one_line_and_exit_2(tmp_path, module, argv, match):
                           capture_output=True, text=True, timeout=120)
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode == 2 and len(lines) == 1 and lines[0].startswith(f"{module}: error:") and match in lines[0], proc.stderr
+
+
+def test_bench_compile_refuses_a_count_below_one():
+    from experiments import bench_compile
+
+    with pytest.raises(ValueError, match=r"--repeats must be >= 1, got 0"):
+        bench_compile.main(["--repeats", "0"])
