@@ -4,9 +4,10 @@
 
 Each program is lowered and compiled ``repeats`` times, JAX's caches cleared before each (best
 time printed), on the paper's 60 x 60 map with 4 obstacles and K = 4, quick budgets (compile time
-hardly depends on the budget). It runs with the experiments' compiler flags (``experiments/xla_flags.py``: LLVM level 1), as the tests do. The
-DQN rows split its training program into what the evaluation rollout and double DQN add; the
-rest is the learning step inside the training scan.
+hardly depends on the budget). It runs with the experiments' compiler flags
+(``experiments/xla_flags.py``: LLVM level 1), as the tests do. The DQN rows split its training
+program into what the evaluation rollout and double DQN add; the rest is the learning step
+inside the training scan.
 """
 
 from __future__ import annotations

@@ -119,7 +119,12 @@ def random_map(key: jax.Array, spec: RandomMapSpec) -> tuple[jax.Array, jax.Arra
     check_type(spec, RandomMapSpec, "spec")
     if is_concrete(key):
         check_key(key)
-    return _draw(key, _counts(spec), spec.height, spec.width, spec.max_tries, _slots(spec.n_obstacles))
+    return _draw(key, *_draw_args(spec))
+
+
+def _draw_args(spec: RandomMapSpec) -> tuple:
+    """The arguments of :func:`_draw` after the key: the traced counts, then the static shape."""
+    return _counts(spec), spec.height, spec.width, spec.max_tries, _slots(spec.n_obstacles)
 
 
 def _counts(spec: RandomMapSpec) -> jax.Array:
@@ -185,11 +190,11 @@ _draw_many = jax.jit(jax.vmap(_draw, in_axes=(0,) + (None,) * 5), static_argnums
 
 
 def _random_map(key, spec: RandomMapSpec):
-    return _draw_one(key, _counts(spec), spec.height, spec.width, spec.max_tries, _slots(spec.n_obstacles))
+    return _draw_one(key, *_draw_args(spec))
 
 
 def _random_maps(keys, spec: RandomMapSpec):
-    return _draw_many(keys, _counts(spec), spec.height, spec.width, spec.max_tries, _slots(spec.n_obstacles))
+    return _draw_many(keys, *_draw_args(spec))
 
 
 # ---------------------------------------------------------------- files

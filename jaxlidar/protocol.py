@@ -61,15 +61,21 @@ def _records(method, obstacles, k, result, fields, extra=None, lists=()):
     return out
 
 
+def _devices(devices) -> list:
+    """The devices a runner shards over: all by default, else a checked non-empty list."""
+    devices = jax.devices() if devices is None else list(devices)
+    if not devices or not all(isinstance(d, jax.Device) for d in devices):
+        raise ValueError(f"devices must be a non-empty list of jax devices (e.g. jax.devices()[:1]), got {devices!r}")
+    return devices
+
+
 def _timed(fn, keys, *args, devices=None):
     """Compile and run ``fn(keys[m, s], *args)``, timed apart, on ``devices`` (default: all). With
     several devices the seed axis is sharded over them (padded with copies of the last seed, dropped
     after), the other arguments replicated: on a 2-core CPU split into 2 XLA devices this runs 2-3x
     faster than one device, whose loop bodies run on one core. A run's numbers do not depend on it
     (Greedy, IQL)."""
-    devices = jax.devices() if devices is None else list(devices)
-    if not devices or not all(isinstance(d, jax.Device) for d in devices):
-        raise ValueError(f"devices must be a non-empty list of jax devices (e.g. jax.devices()[:1]), got {devices!r}")
+    devices = _devices(devices)
     n_dev, n_seeds = len(devices), keys.shape[1]
     if n_dev == 1:
         keys, args = jax.device_put((keys, args), devices[0])
@@ -111,6 +117,7 @@ def map_shape(tables) -> tuple[int, int]:
 
 def _run_on_fixed_maps(method, make_batched, fields, lists, tables, ks, n_seeds, base_seed, episode_len, on_k, devices):
     """Records of ``make_batched(env)(keys[m, s], params[m])`` on the fixed maps, for each K."""
+    devices = _devices(devices)
     check_int(n_seeds, "n_seeds", 1)
     obstacles = sorted(tables)
     h, w = map_shape(tables)
@@ -156,6 +163,7 @@ def run_dqn_map_specific(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn
                          devices=None):
     """DQN trained from scratch on each fixed map and evaluated on it, the seeds sharded over
     ``devices`` (default: all)."""
+    devices = _devices(devices)
     obstacles = sorted(tables)
     records = []
     for k in ks:
@@ -185,6 +193,7 @@ def run_dqn_zero_shot(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQ
     if map_shape(tables) != (60, 60):
         raise ValueError(f"zero-shot DQN trains on the paper's 60 x 60 random maps, so the fixed maps must be 60 x 60, "
                          f"got {map_shape(tables)}")
+    devices = _devices(devices)
     config = dataclasses.replace(config, train_start="random")
     sensor = SensorConfig()
     train_maps = {n: zero_shot_maps("train", n, n_train_maps, sensor) for n in obstacles}

@@ -35,7 +35,7 @@ import scipy.sparse as sp
 from jaxlidar.bits import np_as_u64, np_popcount
 from jaxlidar.optimum.heuristics import GreedySwap, greedy_completion, greedy_then_swap, swap_search
 from jaxlidar.optimum.instance import CoverInstance
-from jaxlidar.optimum.table import check_source, check_table, coverage_overlap, covered_cells, digest, distinct_rows, source_of
+from jaxlidar.optimum.table import check_source, check_table, coverage_overlap, covered_cells, digest, distinct_rows, source_of, source_of_digests
 from jaxlidar.optimum.triples import best_triple
 from jaxlidar.validation import check_int, check_real, check_type
 from jaxlidar.visibility import pose_of, table_n_dirs
@@ -159,7 +159,7 @@ def max_coverage(table, grid, k: int, instance: CoverInstance, *, extend_top: in
         check_type(heuristic, GreedySwap, "heuristic")
         if len(heuristic.greedy_rows) != k:
             raise ValueError(f"heuristic must be greedy_then_swap for k = {k}, got one for k = {len(heuristic.greedy_rows)}")
-        check_source("heuristic", f"table {heuristic.table}, grid {digest(grid)}", source)
+        check_source("heuristic", source_of_digests(heuristic.table, digest(grid)), source)
     check_int(extend_top, "extend_top", 0)
     check_int(milp_max_nonzeros, "milp_max_nonzeros", 0)
     check_int(triple_max_poses, "triple_max_poses", 0)

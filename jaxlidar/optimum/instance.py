@@ -90,7 +90,8 @@ def first_of_each_row(rows) -> np.ndarray:
     with np.errstate(over="ignore"):
         digest = (rows.astype(np.uint64) * mult).sum(axis=1, dtype=np.uint64)  # wraps mod 2**64
     order = np.lexsort((np.arange(len(rows)), digest))  # by hash, then by index
-    starts = np.r_[True, digest[order][1:] != digest[order][:-1]]
+    sorted_digest = digest[order]
+    starts = np.r_[True, sorted_digest[1:] != sorted_digest[:-1]]
     first = order[starts]
     leader = first[np.cumsum(starts) - 1]  # the first row of each row's hash group
     out = np.zeros(len(rows), bool)

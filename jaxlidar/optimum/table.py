@@ -50,7 +50,12 @@ def digest(array) -> str:
 
 def source_of(table, grid) -> str:
     """The digest of a (table, grid) pair: every certified result carries the one it came from."""
-    return f"table {digest(table)}, grid {digest(grid)}"
+    return source_of_digests(digest(table), digest(grid))
+
+
+def source_of_digests(table_digest: str, grid_digest: str) -> str:
+    """:func:`source_of` from digests already taken (a heuristic result keeps its table's)."""
+    return f"table {table_digest}, grid {grid_digest}"
 
 
 def check_source(what: str, recorded: str, expected: str) -> None:

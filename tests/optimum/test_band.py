@@ -7,18 +7,15 @@ from jaxlidar.optimum.band import band_max_coverage, band_swap_search, in_band
 from jaxlidar.optimum.instance import reduce_instance
 from jaxlidar.optimum.certified import max_coverage
 from jaxlidar.bits import np_as_u64, np_unpack_bits
-from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.visibility import SensorConfig
-from tests.helpers import random_grid
+from tests.helpers import grid_and_table
 
 SENSOR = SensorConfig(n_dirs=8, fov_deg=60.0, max_range=4.0)
 LOW, HIGH = 0.30, 0.40
 
 
 def small_map(rng, shape=(7, 7)):
-    grid = random_grid(rng, shape, 0.15)
-    env = LidarEnv(EnvConfig(height=shape[0], width=shape[1], sensor=SENSOR))
-    return grid, np.asarray(env.make_params(grid).table)
+    return grid_and_table(rng, shape, 0.15, SENSOR)
 
 
 def brute_force_band(table, grid, k):

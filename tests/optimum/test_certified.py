@@ -10,15 +10,13 @@ from jaxlidar.optimum.certified import max_coverage
 from jaxlidar.bits import np_unpack_bits
 from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.visibility import SensorConfig
-from tests.helpers import random_grid
+from tests.helpers import grid_and_table, random_grid
 
 SENSOR = SensorConfig(n_dirs=8, fov_deg=90.0)
 
 
 def small_map(rng, shape=(6, 6), density=0.2):
-    grid = random_grid(rng, shape, density)
-    env = LidarEnv(EnvConfig(height=shape[0], width=shape[1], sensor=SENSOR))
-    return grid, np.asarray(env.make_params(grid).table)
+    return grid_and_table(rng, shape, density, SENSOR)
 
 
 def as_u64(table):  # <= 64 cells: one integer bitmask per pose

@@ -6,7 +6,10 @@ import scipy.sparse as sp
 
 from jaxlidar.bits import np_unpack_bits
 from jaxlidar.optimum.instance import _csr_of_bits, first_of_each_row, strictly_dominated
-from tests.optimum.test_certified import SENSOR, small_map
+from jaxlidar.visibility import SensorConfig
+from tests.helpers import grid_and_table
+
+SENSOR = SensorConfig(n_dirs=8, fov_deg=90.0)
 
 
 def test_first_of_each_row_is_what_np_unique_finds(rng):
@@ -21,7 +24,7 @@ def test_first_of_each_row_is_what_np_unique_finds(rng):
 
 @pytest.mark.parametrize("radius", [0, 1, 2])
 def test_strictly_dominated_is_its_definition(rng, radius):
-    grid, table = small_map(rng, shape=(6, 7))
+    grid, table = grid_and_table(rng, (6, 7), 0.2, SENSOR)
     h, w = grid.shape
     n = SENSOR.n_dirs
     cells = np_unpack_bits(table, grid.size)
