@@ -12,8 +12,11 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -q -e ".[dev]"
 	touch $(STAMP)
 
+# one pytest worker per core (at most 4; 2 on CI): compiling is most of the suite's time and XLA
+# compiles one program mostly on one core. Tests sharing an expensive fixture run on one worker
+# (tests/conftest.py groups them), so it is computed once.
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --maxprocesses 4 --dist loadgroup
 
 bench: $(STAMP)
 	$(BIN)/python -m experiments.bench_visibility

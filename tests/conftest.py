@@ -1,4 +1,6 @@
 import os
+import shutil
+import tempfile
 
 # One XLA CPU device per core, before anything imports jax: the sharded paths (protocol, sweep)
 # then run here as `make reproduce` runs them, whatever order the test modules are collected in.
@@ -7,6 +9,19 @@ if "xla_force_host_platform_device_count" not in os.environ.get("XLA_FLAGS", "")
 # The compiler settings of the experiments (LLVM level 1), so that the tests check the programs
 # `make reproduce` runs; subprocesses and notebook kernels inherit them through the environment.
 import experiments.xla_flags  # noqa: E402,F401
+
+# JAX's persistent compilation cache in a temporary folder for this run only, set before anything
+# imports jax and inherited by the xdist workers, the notebook kernels and the subprocess tests:
+# a program one of them compiled (the sweep CLI's, a notebook's) is loaded, not compiled again, by
+# the others. Never needed for a result (a hit returns the same executable), removed at the end.
+# JAXLIDAR_TEST_XLA_CACHE=off runs without it.
+_OWN_CACHE = "JAXLIDAR_TEST_XLA_CACHE" not in os.environ  # the controller (or a plain pytest run)
+if _OWN_CACHE:
+    os.environ["JAXLIDAR_TEST_XLA_CACHE"] = tempfile.mkdtemp(prefix="jaxlidar-test-xla-cache-")
+if os.environ["JAXLIDAR_TEST_XLA_CACHE"] != "off":
+    # JAX's default threshold (programs that took >= 1 s to compile): the small ones are compiled
+    # again faster than they are worth storing (a threshold of 0 measured no faster)
+    os.environ["JAX_COMPILATION_CACHE_DIR"] = os.environ["JAXLIDAR_TEST_XLA_CACHE"]
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
@@ -26,3 +41,24 @@ def quick_results(tmp_path_factory):
     out = tmp_path_factory.mktemp("quick") / "results"
     reproduce.main(["--quick", "--out", str(out)])
     return out
+
+
+# Expensive fixtures shared by several tests, by the xdist group their tests run in: under
+# `make test` (pytest-xdist, --dist loadgroup) a group runs on one worker, so each fixture is
+# computed once per run, not once per worker. Without xdist the marks do nothing.
+SHARED_FIXTURES = {"quick_results": "quick_reproduction", "golden": "golden_runs",
+                   "iql_sweep": "sweeps", "finished_greedy": "sweeps"}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        groups = {SHARED_FIXTURES[f] for f in getattr(item, "fixturenames", ()) if f in SHARED_FIXTURES}
+        if len(groups) > 1:
+            raise pytest.UsageError(f"{item.nodeid} uses fixtures of two xdist groups {sorted(groups)}: merge them")
+        if groups:
+            item.add_marker(pytest.mark.xdist_group(groups.pop()))
+
+
+def pytest_unconfigure(config):
+    if _OWN_CACHE:
+        shutil.rmtree(os.environ["JAXLIDAR_TEST_XLA_CACHE"], ignore_errors=True)

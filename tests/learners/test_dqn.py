@@ -35,7 +35,7 @@ def random_policy_coverage(env, params, keys, steps):
         state, _ = jax.lax.scan(step, state, jax.random.split(k_eval, steps))
         return state.coverage
 
-    return np.asarray(jax.vmap(run)(keys))
+    return np.asarray(jax.jit(jax.vmap(run))(keys))
 
 
 def test_short_training_beats_a_random_policy():
@@ -99,13 +99,13 @@ def test_multi_map_training_is_deterministic_and_records_the_best_pose_with_its_
     first = np.asarray(jax.tree.leaves(res.net_params)[0])
     assert not np.array_equal(first[0], first[1])  # another key: another network
     mismatch_elsewhere = 0
+    coverage_of = jax.jit(lambda pose, p: env.state_from_pose(pose, p).coverage)
     for s in range(6):
         m = int(res.train_best_map[s])
         assert m in (0, 1)
-        here = env.state_from_pose(res.train_best_pose[s], params[m])
-        assert float(here.coverage) == float(res.train_best_coverage[s])
-        other = env.state_from_pose(res.train_best_pose[s], params[1 - m])
-        mismatch_elsewhere += float(other.coverage) != float(res.train_best_coverage[s])
+        assert float(coverage_of(res.train_best_pose[s], params[m])) == float(res.train_best_coverage[s])
+        other = coverage_of(res.train_best_pose[s], params[1 - m])
+        mismatch_elsewhere += float(other) != float(res.train_best_coverage[s])
     assert mismatch_elsewhere > 0  # the map matters, so the test can tell them apart
 
 
