@@ -103,6 +103,16 @@ def heading_in_fov(dr: np.ndarray, dc: np.ndarray, n_dirs: int, fov_deg: float) 
     return np.abs(wrapped) <= math.radians(fov_deg) / 2.0 + FOV_TOLERANCE_RAD
 
 
+def range_admits(d2, max_range: float | None, min_range: float = 0.0):
+    """bool (array): squared distances ``d2`` (cells^2) within the range limits, min_range**2 <=
+    d2 <= max_range**2 (None = unlimited). A cell exactly min_range away is admitted (the 1e-9
+    tolerance: sqrt(2)**2 > 2 in floats). The one range rule of the line-of-sight and beam paths."""
+    ok = d2 >= min_range * min_range - 1e-9
+    if max_range is not None:
+        ok = ok & (d2 <= max_range * max_range)
+    return ok
+
+
 @functools.lru_cache(maxsize=16)
 def heading_masks(height: int, width: int, n_dirs: int, fov_deg: float, max_range: float | None, min_range: float = 0.0):
     """uint32[n_dir_words, 2H-1, 2W-1]: bit d of word d // 32 set iff heading d admits the offset.
@@ -114,11 +124,8 @@ def heading_masks(height: int, width: int, n_dirs: int, fov_deg: float, max_rang
     dr = np.arange(-(height - 1), height)[:, None] * np.ones((1, 2 * width - 1), dtype=np.int64)
     dc = np.arange(-(width - 1), width)[None, :] * np.ones((2 * height - 1, 1), dtype=np.int64)
     ok = heading_in_fov(dr, dc, n_dirs, fov_deg)
-    if max_range is not None:
-        ok &= (dr * dr + dc * dc <= max_range * max_range)[None]
-    ok[:, height - 1, width - 1] = True
-    if min_range > 0:
-        ok &= (dr * dr + dc * dc >= min_range * min_range - 1e-9)[None]  # exactly min_range away is seen (sqrt(2)**2 > 2)
+    ok[:, height - 1, width - 1] = True  # the own cell, whatever the heading (the blind zone may still hide it)
+    ok &= range_admits(dr * dr + dc * dc, max_range, min_range)[None]
     n_words = (n_dirs + 31) // 32
     masks = np.zeros((n_words,) + dr.shape, dtype=np.uint32)
     for d in range(n_dirs):

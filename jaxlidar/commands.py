@@ -98,8 +98,6 @@ def _mask(rule, flag: str, site, grid, map_image, cell):
         return None
     if kind == "near-walls":
         return placement.mount_near_walls(grid, arg / site.frame.resolution)
-    if map_image is None:
-        raise ValueError(f"{flag} mask:IMAGE needs a map with an image of known size (a map YAML or a plain image)")
     base, (h, w) = map_image
     painted = sites.load_image_map(arg, base.frame.resolution, origin=base.frame.origin)
     if painted.shape != (h, w):

@@ -51,6 +51,7 @@ from jaxlidar.sensors import SensorModel
 from jaxlidar.sites import Site
 from jaxlidar.validation import check_int, check_real, check_type
 from jaxlidar.visibility import check_pose, memory_budget_bytes, pose_index, pose_of, visibility_rows
+from jaxlidar.visibility import table_bytes as visibility_table_bytes
 
 METHODS = ("optimum", "greedy")
 MAX_N_DIRS = 360
@@ -119,7 +120,7 @@ def make_problem(site: Site, sensors, *, mount=None, target=None, fixed=(), min_
     h, w = grid.shape
     if not free.any():
         raise ValueError("the map has no free cell: nothing to cover and nowhere to stand")
-    n_dirs = check_int(n_dirs, "n_dirs", 1)
+    n_dirs = check_int(n_dirs, "n_dirs", 1, MAX_N_DIRS)  # at most a heading every degree
     sensors = tuple(sensors) if isinstance(sensors, (list, tuple)) else sensors
     if not isinstance(sensors, tuple) or not sensors:
         raise ValueError("sensors must be a non-empty list of (SensorModel, count) pairs")
@@ -164,8 +165,6 @@ def make_problem(site: Site, sensors, *, mount=None, target=None, fixed=(), min_
         raise ValueError(f"{k} sensors but only {n_mount} mountable cells; place at most {n_mount} (one sensor per cell)")
     diagonal = math.hypot(h, w)
     min_spacing = check_real(min_spacing, "min_spacing", 0.0, diagonal)  # (cells) beyond the diagonal no two sensors fit
-    if n_dirs > MAX_N_DIRS:
-        raise ValueError(f"n_dirs must be in [1, {MAX_N_DIRS}] (a heading every degree at most), got {n_dirs}")
     return SiteProblem(site=site, grid=grid, sensors=sensors, mount=mount, target=target, fixed=fixed,
                        min_spacing=min_spacing, n_dirs=n_dirs)
 
@@ -182,8 +181,7 @@ def _mask(mask, name, shape) -> np.ndarray:
 
 def table_bytes(problem: SiteProblem) -> int:
     """Bytes of the problem's table: a row per (cell, model, heading)."""
-    h, w = problem.grid.shape
-    return h * w * len(problem.sensors) * problem.n_dirs * n_words(h * w) * 4
+    return visibility_table_bytes(problem.grid.shape, len(problem.sensors) * problem.n_dirs)
 
 
 def check_table_memory(problem: SiteProblem) -> None:
@@ -298,12 +296,11 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
     n_res = int(targets.sum())
     search = _Search(problem, residual)
     exact = method == "optimum" and len(problem.sensors) == 1 and problem.k <= n_res * problem.n_dirs
+    rows, bound = search.greedy()
     if n_res == 0 or not search.t.any():
-        rows, bound = search.greedy()
         status = ("the pre-placed sensors cover every target cell" if n_res == 0 else
                   "no mountable pose sees a target cell the pre-placed sensors leave uncovered")
     else:
-        rows, bound = search.greedy()
         placed_by, bound_by = "greedy", "submodular"
         if method == "optimum":
             rows, swap_bound = search.swap(rows)

@@ -323,9 +323,7 @@ def _beam_rows(grid: jax.Array, positions: jax.Array, cfg: SensorConfig) -> jax.
     n_beams, n_w, per_heading = _geometry.beam_grid(cfg.n_dirs, cfg.fov_deg, cfg.beam_step_deg)
     offsets, valid = _geometry.beam_offsets(h, w, n_beams)
     d2 = offsets[..., 0].astype(np.int64) ** 2 + offsets[..., 1].astype(np.int64) ** 2
-    in_range = valid & (d2 >= cfg.min_range**2 - 1e-9)
-    if cfg.max_range is not None:
-        in_range &= d2 <= cfg.max_range**2
+    in_range = valid & _geometry.range_admits(d2, cfg.max_range, cfg.min_range)
     off, val, in_range = jnp.asarray(offsets), jnp.asarray(valid), jnp.asarray(in_range)
     free = (~grid).reshape(-1)
     level = max(0, n_w.bit_length() - 1)  # 2**level <= n_w
