@@ -26,9 +26,11 @@ bench: $(STAMP)
 bench-algorithms: $(STAMP)
 	$(BIN)/python -m experiments.bench_algorithms
 
-# make reproduce QUICK=1 runs the same pipeline on tiny budgets
+# make reproduce QUICK=1 runs the same pipeline on tiny budgets into results-quick/; SEEDS=50 runs
+# the protocol with 50 seeds per (map, K) into results-seeds50/ (results-quick-seeds50/ with QUICK)
+REPRODUCE_OUT = results$(if $(QUICK),-quick,)$(if $(SEEDS),-seeds$(SEEDS),)
 reproduce: $(STAMP)
-	$(BIN)/python -m experiments.reproduce $(if $(QUICK),--quick --out results-quick,)
+	$(BIN)/python -m experiments.reproduce $(if $(QUICK),--quick,) $(if $(SEEDS),--seeds $(SEEDS),) --out $(REPRODUCE_OUT)
 
 # the three example sites (maps drawn by examples/make_examples.py) and their plans in examples/plans/
 examples: $(STAMP)

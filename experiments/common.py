@@ -1,4 +1,5 @@
-"""Shared bits of the benchmark and experiment scripts: the machine header and a timer."""
+"""Shared bits of the benchmark and experiment scripts: the machine header, a timer, and which
+of ``experiments.reproduce``'s settings determine each method's records."""
 
 from __future__ import annotations
 
@@ -37,3 +38,16 @@ def time_call(fn, *args, repeats: int = 3):
         out = jax.block_until_ready(fn(*args))
         best = min(best, time.perf_counter() - t0)
     return first, best, out
+
+
+# The keys of experiments.reproduce's settings that each method's runs depend on (besides the
+# episode length, and the seeds and K values that say which runs there are).
+METHOD_SETTINGS = {"greedy": ("greedy",), "iql": ("iql",), "dqn_map": ("dqn",),
+                   "dqn_zero_shot": ("dqn", "n_train_maps", "n_test_maps"), "optimum": ("optimum",)}
+
+
+def method_settings(method: str, settings: dict, runs: bool = True) -> dict:
+    """The part of a reproduce settings dict that determines ``method``'s records; with ``runs``
+    also the seed count and K values (which runs there are), else only how each run is made."""
+    keys = set(METHOD_SETTINGS.get(method, ())) | {"episode_len"} | ({"n_seeds", "ks"} if runs else set())
+    return {k: v for k, v in settings.items() if k in keys}

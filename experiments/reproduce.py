@@ -2,6 +2,7 @@
 
     python -m experiments.reproduce            # the paper's protocol: 5 seeds, 40,000 steps per run
     python -m experiments.reproduce --quick    # the same pipeline on tiny budgets (smoke test)
+    python -m experiments.reproduce --seeds 50 --out results-seeds50   # the protocol with more seeds
 
 Each method's records are written atomically to ``<out>/records/<method>.json`` when it finishes;
 a rerun with the same settings skips methods already done, so an interrupted run resumes. A rerun
@@ -17,6 +18,7 @@ import argparse
 import dataclasses
 import json
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -25,18 +27,33 @@ import numpy as np
 from tqdm import tqdm
 
 from jaxlidar import cli
-from experiments.common import cpu_name
-from jaxlidar import paper, plotting, protocol, report
+from experiments.common import cpu_name, method_settings
+from experiments import stats
+from jaxlidar import paper, plotting, protocol, report, scores, statistics
 from jaxlidar.io import atomic_write_text
 from jaxlidar.learners import dqn, greedy, iql
 from jaxlidar.optimum.records import run_optimum
+from jaxlidar.validation import check_int
 from jaxlidar.visibility import pose_masks
 
 METHODS = ("greedy", "iql", "dqn_map", "dqn_zero_shot", "optimum")
+# Every seed of a method runs in one vmapped batch (memory grows with the seeds: IQL's Q-tables are
+# 19 MB per run at K = 5, so 200 seeds x 3 maps take 11 GB); more seeds: experiments.sweep, which chunks.
+MAX_SEEDS = 200
+QUICK_STATS_REPS = 200  # bootstrap resamples with --quick (not a setting of the records: a rerun resumes)
 LEARNERS = ("greedy", "iql", "dqn_map", "dqn_zero_shot")  # the paper's methods; "optimum" is the certified reference
 
 
-def settings(quick: bool) -> dict:
+def settings(quick: bool, n_seeds: int | None = None) -> dict:
+    """The protocol's budgets (the paper's, or tiny ones with ``quick``); ``n_seeds`` replaces the
+    default seed count (5; 2 when quick)."""
+    st = _settings(quick)
+    if n_seeds is not None:
+        st["n_seeds"] = check_int(n_seeds, "--seeds", 1, MAX_SEEDS)
+    return st
+
+
+def _settings(quick: bool) -> dict:
     if quick:
         return dict(n_seeds=2, ks=(1, 4), episode_len=40, iql=iql.IQLConfig(n_episodes=4),
                     dqn=dqn.DQNConfig(total_steps=640, n_envs=4, learning_starts=80, buffer_size=640, curve_points=4),
@@ -75,16 +92,16 @@ def describe(st) -> dict:
 
 
 def learning_curve_series(records, st) -> dict:
-    """{label: (env steps per point, float[runs, points])} of the IQL and map-specific DQN training
-    curves, each on its own method's budget (IQL: one point per episode; DQN: ``curve_points``
-    points over ``total_steps``)."""
+    """{K: {label: (env steps per point, float[runs, points])}} of the IQL and map-specific DQN
+    training curves, each on its own method's budget (IQL: one point per episode; DQN:
+    ``curve_points`` points over ``total_steps``)."""
     steps_per_point = {"iql": st["episode_len"], "dqn_map": st["dqn"].total_steps // st["dqn"].curve_points}
     curves = {}
-    for m in ("iql", "dqn_map"):
-        for k in st["ks"]:
+    for k in st["ks"]:
+        for m in ("iql", "dqn_map"):
             c = [r["train_curve"] for r in records if r["method"] == m and r["K"] == k]
             if c:
-                curves[f"{report.LABELS[m]}, K={k}"] = (steps_per_point[m], np.array(c))
+                curves.setdefault(k, {})[report.LABELS[m]] = (steps_per_point[m], np.array(c))
     return curves
 
 
@@ -104,19 +121,16 @@ def figures(out: Path, records, tables, st):
         plotting.placement(grid, poses, masks, title=f"IQL, {n_obs} obstacle(s), {k} LiDAR(s): coverage {100 * best['train_best_coverage']:.2f}%", ax=ax)
         figs[name] = fig
     summary = {}
-    for m in METHODS:
+    for m in LEARNERS:
         for n in (1, 2, 4):
             by_k = {k: report.stats(records, m, K=k, n_obstacles=n) for k in st["ks"]}
             if all(v is not None for v in by_k.values()):
                 summary[(m, n)] = by_k
-    fig, ax = plt.subplots(figsize=(8, 5))
-    plotting.coverage_by_k(summary, ax=ax)
-    figs["fig3_coverage_by_k"] = fig
+    optimum = {key: 100 * v for key, v in report.best_known(records).items()}
+    figs["fig3_coverage_by_k"] = plotting.coverage_by_k(summary, optimum)
     curves = learning_curve_series(records, st)
     if curves:
-        fig, ax = plt.subplots(figsize=(8, 5))
-        plotting.learning_curves(curves, ax=ax)
-        figs["learning_curves"] = fig
+        figs["learning_curves"] = plotting.learning_curves(curves)
     for name, fig in figs.items():
         fig.tight_layout()
         fig.savefig(out / f"{name}.png", dpi=110)
@@ -139,8 +153,9 @@ def saved_records(path: Path, desc: dict):
             raise TypeError(f"every record must be a {path.stem} record with n_obstacles, K and seed")
     except (ValueError, KeyError, TypeError) as exc:
         raise ValueError(f"{path} is not a records file of this script ({type(exc).__name__}: {exc}); move it aside") from None
-    if stored != json.loads(json.dumps(desc)):
-        raise ValueError(f"{path} holds records computed with other settings (another --quick?); "
+    method = path.stem  # settings of other methods (or methods added since) do not matter here
+    if method_settings(method, stored) != method_settings(method, json.loads(json.dumps(desc))):
+        raise ValueError(f"{path} holds records computed with other settings (another --quick or --seeds?); "
                          f"use another --out, or move it aside to recompute")
     return saved
 
@@ -148,13 +163,15 @@ def saved_records(path: Path, desc: dict):
 def main(argv=None) -> None:
     ap = cli.Parser(prog="experiments.reproduce", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="tiny budgets: the whole pipeline in about a minute")
+    ap.add_argument("--seeds", type=int, default=None,
+                    help=f"seeds per (map, K), 1..{MAX_SEEDS} (default: the paper's 5; 2 with --quick)")
     ap.add_argument("--out", default="results", help="output folder (default: results)")
     ap.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
     args = ap.parse_args(argv)
     cli.check_unique(args.methods, "--methods")
     out = Path(args.out)
     cli.check_output_dir(out)
-    st = settings(args.quick)
+    st = settings(args.quick, args.seeds)
     desc = describe(st)
     saved = {m: saved_records(out / "records" / f"{m}.json", desc) for m in args.methods}
     (out / "records").mkdir(parents=True, exist_ok=True)
@@ -177,16 +194,27 @@ def main(argv=None) -> None:
         print(f"{method}: {len(recs)} runs in {walls[method]:.1f} s; average {report.fmt(report.stats(recs, method))} %")
 
     learners = [m for m in ("greedy", "iql", "dqn_map") if m in args.methods]
+    transfer = [m for m in ("iql", "dqn_map", "dqn_zero_shot") if m in args.methods]
     outputs = {
         "table1_by_obstacles": report.table_by_obstacles(records, [m for m in LEARNERS if m in args.methods]),
         "table2_by_lidars": report.table_by_k(records, learners, paper.TABLE_II, st["ks"]),
-        "table3_transfer": report.table_by_k(records, [m for m in ("iql", "dqn_map", "dqn_zero_shot") if m in args.methods], paper.TABLE_III, st["ks"]),
+        "table2_vs_optimum": report.table_by_k_vs_optimum(records, learners, st["ks"]),
+        "table3_transfer": report.table_by_k(records, transfer, paper.TABLE_III, st["ks"]),
+        "table3_vs_optimum": report.table_by_k_vs_optimum(records, transfer, st["ks"]),
     }
+    outputs = {name: t for name, t in outputs.items() if t is not None}
     for name, (header, rows) in outputs.items():
         atomic_write_text(out / f"{name}.csv", report.to_csv(header, rows))
         atomic_write_text(out / f"{name}.md", report.to_markdown(header, rows))
-        print(summary_line(name, header, rows))
-    fig_names = figures(out, records, tables, st)
+        if not name.endswith("_vs_optimum"):
+            print(summary_line(name, header, rows))
+    statistics_md, stat_figs = "", []
+    if "optimum" in args.methods and any(m in args.methods for m in LEARNERS):
+        sources = {m: dict(wall_s=walls[m]) for m in args.methods}
+        stat_report = stats.build(records, scores.optima(records), sources, reps=QUICK_STATS_REPS if args.quick else statistics.DEFAULT_REPS)
+        stat_figs = stats.write(out, stat_report)
+        statistics_md = stat_report.markdown()
+    fig_names = figures(out, records, tables, st) + stat_figs
     try:
         rev = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
         dirty = bool(subprocess.run(["git", "status", "--porcelain"], capture_output=True, text=True).stdout.strip())
@@ -195,7 +223,7 @@ def main(argv=None) -> None:
     wall = time.perf_counter() - t_start
     lines = [
         "# Reproduction results", "",
-        f"- command: `python -m experiments.reproduce{' --quick' if args.quick else ''}`",
+        f"- command: `{' '.join(['python -m experiments.reproduce', *(sys.argv[1:] if argv is None else argv)])}`",
         f"- git revision: {rev}{' (with uncommitted changes)' if dirty else ''}",
         f"- jax {jax.__version__}, cpu: {cpu_name()}, devices: {jax.devices()}",
         f"- seeds: {st['n_seeds']} per (map, K); K: {list(st['ks'])}; episode length {st['episode_len']}",
@@ -203,6 +231,7 @@ def main(argv=None) -> None:
         + ", ".join(f"{m} {w:.1f} s" for m, w in walls.items()) + f"; methods together: {sum(walls.values()):.1f} s",
         "", "Which coverage each column reports: see the project README, 'Which coverage is reported'.", "",
     ]
+    lines += [statistics_md] if statistics_md else []
     for name, (header, rows) in outputs.items():
         lines += [f"## {name}", "", report.to_markdown(header, rows)]
     lines += ["## Figures", ""] + [f"![{n}]({n}.png)" for n in fig_names]

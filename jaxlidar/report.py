@@ -57,11 +57,9 @@ def _columns(methods):
 
 
 def table_by_k(records, methods, paper_table, ks=(1, 2, 3, 4, 5)):
-    """Tables II / III: rows K and 'Average'; per method our headline, our greedy-policy number, the paper's."""
-    best = best_known(records)
+    """Tables II / III beside the paper: rows K and 'Average'; per method our headline, our
+    greedy-policy number and the paper's (mean +- std % over seeds)."""
     header = ["LiDARs"] + [c[2] for c in _columns(methods)]
-    if best:  # the optimum columns, then each method as a percentage of the best known
-        header += [label for _, label in OPTIMUM_COLUMNS] + [f"{LABELS[m]} % of best known" for m in methods]
     rows = []
     for k in list(ks) + ["Average"]:
         where = {} if k == "Average" else {"K": k}
@@ -71,10 +69,23 @@ def table_by_k(records, methods, paper_table, ks=(1, 2, 3, 4, 5)):
                 row.append(fmt(paper_table.get(m, {}).get(k if k != "Average" else "average")))
             else:
                 row.append(fmt(stats(records, m, field, **where)))
-        if best:
-            row += [fmt(stats(records, "optimum", field, **where)) for field, _ in OPTIMUM_COLUMNS]
-            row += [fmt(fraction_of_best(records, m, best, **where)) for m in methods]
         rows.append(row)
+    return header, rows
+
+
+def table_by_k_vs_optimum(records, methods, ks=(1, 2, 3, 4, 5)):
+    """Tables II / III against the optimum: rows K and 'Average'; the "optimum" records' columns
+    (best known, proven upper bound, greedy + 1-swap), then each method's headline as a
+    percentage of the best known on its own (map, K). None without optimum records."""
+    best = best_known(records)
+    if not best:
+        return None
+    header = ["LiDARs"] + [label for _, label in OPTIMUM_COLUMNS] + [f"{LABELS[m]} % of best known" for m in methods]
+    rows = []
+    for k in list(ks) + ["Average"]:
+        where = {} if k == "Average" else {"K": k}
+        rows.append([str(k)] + [fmt(stats(records, "optimum", field, **where)) for field, _ in OPTIMUM_COLUMNS]
+                    + [fmt(fraction_of_best(records, m, best, **where)) for m in methods])
     return header, rows
 
 

@@ -87,6 +87,8 @@ def test_reproduce_refuses_to_overwrite_records_of_other_settings(tmp_path):
 @pytest.mark.parametrize("module, argv, match", [
     ("experiments.optimum", ["--time-limit", "nan"], "must be a finite number"),
     ("experiments.reproduce", ["--methods", "nope"], "invalid choice"),
+    ("experiments.reproduce", ["--seeds", "0"], "--seeds must be in [1, 200]"),
+    ("experiments.stats", ["no-such-results"], "no such file or folder"),
 ])
 def test_clis_print_one_line_and_exit_2(tmp_path, module, argv, match):
     proc = subprocess.run([sys.executable, "-m", module, "--out", str(tmp_path / "o"), *argv], cwd=ROOT,

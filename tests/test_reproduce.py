@@ -11,13 +11,18 @@ def test_quick_reproduction_writes_everything_and_resumes(quick_results, capsys)
         assert (out / f"{name}.csv").stat().st_size > 0
         md = (out / f"{name}.md").read_text()
         assert "paper" in md and "±" in md
-    for fig in ("fig1_placement_1obs_1lidar", "fig2_placement_4obs_4lidar", "fig3_coverage_by_k", "learning_curves"):
+    for fig in ("fig1_placement_1obs_1lidar", "fig2_placement_4obs_4lidar", "fig3_coverage_by_k", "learning_curves",
+                "aggregate_metrics", "performance_profile"):
         assert (out / f"{fig}.png").read_bytes()[:4] == b"\x89PNG"
     readme = (out / "README.md").read_text()
-    assert "git revision" in readme and "jax" in readme
+    assert "git revision" in readme and "jax" in readme and "--seeds" not in readme
+    assert readme.index("## The paper's claims, checked") < readme.index("## table1_by_obstacles")
     table2 = (out / "table2_by_lidars.md").read_text()
     assert "89.5 ± 11.0" in table2  # the paper's IQL average, beside ours
-    assert "Best known" in table2 and "IQL % of best known" in table2 and "Greedy + 1-swap" in table2
+    assert "Best known" not in table2  # the comparison with the optimum is a table of its own
+    vs_optimum = (out / "table2_vs_optimum.md").read_text()
+    assert "Best known" in vs_optimum and "IQL % of best known" in vs_optimum and "Greedy + 1-swap" in vs_optimum
+    assert "DQN(zero-shot) % of best known" in (out / "table3_vs_optimum.md").read_text()
     opt = json.loads((out / "records" / "optimum.json").read_text())["records"]
     assert {(r["n_obstacles"], r["K"]) for r in opt} == {(n, k) for n in (1, 2, 4) for k in (1, 4)}
     assert all(r["greedy"] <= r["greedy_swap"] <= r["coverage"] <= r["upper_bound"] for r in opt)
@@ -43,6 +48,14 @@ def test_learning_curves_use_each_method_s_own_budget():
     records = [dict(method="iql", K=1, train_curve=[0.1] * st["iql"].n_episodes),
                dict(method="dqn_map", K=1, train_curve=[0.2] * st["dqn"].curve_points)]
     series = reproduce.learning_curve_series(records, st)
-    (iql_step, iql), (dqn_step, dqn) = series["IQL, K=1"], series["DQN(map-specific), K=1"]
+    assert list(series) == [1]  # a panel per K
+    (iql_step, iql), (dqn_step, dqn) = series[1]["IQL"], series[1]["DQN(map-specific)"]
     assert iql_step * iql.shape[1] == 4 * 40 == 160  # the last point at the end of each budget
     assert dqn_step * dqn.shape[1] == 640
+
+
+def test_more_seeds_change_nothing_else():
+    five, fifty = reproduce.settings(quick=False), reproduce.settings(quick=False, n_seeds=50)
+    assert fifty.pop("n_seeds") == 50 and five.pop("n_seeds") == 5
+    assert reproduce.describe(five) == reproduce.describe(fifty)
+    assert reproduce.settings(quick=True, n_seeds=3)["n_seeds"] == 3
