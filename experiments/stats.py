@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import time
 from pathlib import Path
 
@@ -57,7 +58,8 @@ def read_inputs(paths) -> tuple[list, dict]:
     for f in files:
         for method, recs, settings, wall in _read_file(f):
             src = sources.setdefault(method, {"settings": _settings_key(method, settings), "files": [], "wall_s": 0.0})
-            if src["settings"] != _settings_key(method, settings):
+            # optimum records are facts about a (map, K), whatever solved them: any source may add some
+            if method != "optimum" and src["settings"] != _settings_key(method, settings):
                 raise ValueError(f"{method} records in {f} have other settings than those in {src['files'][0]}; "
                                  f"give one set of settings per method")
             if str(f) not in src["files"]:
@@ -66,7 +68,47 @@ def read_inputs(paths) -> tuple[list, dict]:
             records += recs
     if not any(r["method"] != "optimum" for r in records):
         raise ValueError("the inputs hold no method's runs, only optimum records")
+    known = {m.method for m in scores.MEASURES} | {"optimum"}
+    if not any(r["method"] in known - {"optimum"} for r in records):
+        raise ValueError(f"the inputs hold no runs of a method this report knows ({', '.join(sorted(known - {'optimum'}))})")
+    _check_runs(records)
     return records, sources
+
+
+def _check_runs(records) -> None:
+    """Before any compute: every measure's field present and finite, seeds integers, no
+    (method, map, K, seed) twice, and an optimum record's map the map its runs were made on."""
+    for r in records:
+        if isinstance(r["seed"], bool) or not isinstance(r["seed"], int) or isinstance(r["K"], bool) or not isinstance(r["K"], int):
+            raise ValueError(f"a {r['method']} record has a seed or K that is not an integer: seed {r['seed']!r}, K {r['K']!r}")
+    for measure in scores.MEASURES:
+        for r in records:
+            if r["method"] != measure.method:
+                continue
+            _check_number(r, measure.field)
+        scores.runs_by_task(records, measure)  # a repeated (map, K, seed) is refused here
+    for r in records:
+        if r["method"] == "optimum":
+            for field in ("coverage", "upper_bound"):
+                _check_number(r, field)
+    recorded = {}
+    for r in records:
+        if r["method"] != "optimum" and "map_digest" in r.get("settings", {}):
+            recorded.setdefault(scores.map_name(r), set()).add(r["settings"]["map_digest"])
+    for name, digests in recorded.items():
+        if len(digests) > 1:
+            raise ValueError(f"runs on map {name} were made on {len(digests)} different versions of it")
+    for r in records:
+        if r["method"] == "optimum" and "map_digest" in r and recorded.get(scores.map_name(r), {r["map_digest"]}) != {r["map_digest"]}:
+            raise ValueError(f"the optimum record of map {scores.map_name(r)} K={r['K']} is for another version of that map "
+                             f"than its runs (it changed since): certify it again (leave its optimum file out)")
+
+
+def _check_number(r, field) -> None:
+    value = r.get(field)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"a {r['method']} record (map {scores.map_name(r)}, K {r['K']}, seed {r['seed']}) has no finite "
+                         f"number in {field!r}: {value!r}")
 
 
 def _read_file(path: Path):
@@ -144,7 +186,7 @@ def certify_missing(records, best, time_limit: float, sources) -> list:
         ks = sorted(k for m, k in tasks if m == name)
         for rec in run_optimum({i: (grid, visibility_table(grid, SensorConfig()))}, ks=ks, time_limit=time_limit):
             rec.pop("n_obstacles")
-            out.append(dict(rec, map=name))
+            out.append(dict(rec, map=name, map_digest=digest(grid)))
     return out
 
 
@@ -162,13 +204,9 @@ def _default_sensor():
 
 def score_matrices(records, best) -> dict[str, scores.ScoreMatrix]:
     """{measure label: ScoreMatrix} of every measure present, all over the tasks they share."""
-    mats = {m.label: scores.score_matrix(records, m, best) for m in scores.MEASURES}
-    mats = {k: v for k, v in mats.items() if v is not None}
-    common = set.intersection(*(set(m.tasks) for m in mats.values()))
-    if not common:
-        raise ValueError("the methods share no (map, K) task: " + "; ".join(f"{k}: {scores.task_names(m.tasks)}" for k, m in mats.items()))
-    common = tuple(sorted(common))
-    return {m.label: scores.score_matrix(records, m, best, tasks=common) for m in scores.MEASURES if m.label in mats}
+    tasks = scores.common_tasks(records, scores.MEASURES, best)
+    mats = {m.label: scores.score_matrix(records, m, best, tasks=tasks) for m in scores.MEASURES}
+    return {k: v for k, v in mats.items() if v is not None}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -208,7 +246,7 @@ def build(records, best, sources, reps: int = statistics.DEFAULT_REPS, seed: int
     labels = list(mats)
     poi_rows = [[a] + ["—" if a == b else str(statistics.improvement_interval(mats[a].scores, mats[b].scores, reps, seed, f"{a}>{b}"))
                        for b in labels] for a in labels]
-    claims = paper_claims.check(records, best, reps, seed)
+    claims = paper_claims.check(records, best, reps, seed, tasks=tasks)
     summary = dict(
         tasks=[list(t) for t in tasks], measures=labels, reps=reps, seed=seed,
         aggregates={k: {a: vars(iv) for a, iv in v.items()} for k, v in agg.items()},
@@ -258,6 +296,10 @@ def main(argv=None) -> None:
         records += new
         best = scores.optima(records)
     report = build(records, best, sources, args.reps, args.seed)
+    dropped = {k: n for k, n in report.summary["dropped_runs"].items() if n}
+    if dropped:
+        print("left out (their seed is missing on some other task): "
+              + ", ".join(f"{k}: {n} run(s)" for k, n in dropped.items()))
     write(out, report)
     print(report.markdown())
     print(f"wrote {out}/ (stats.md, stats.json, aggregate_metrics.png, performance_profile.png)")

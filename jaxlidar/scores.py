@@ -86,10 +86,10 @@ def runs_by_task(records, measure: Measure) -> dict[tuple[str, int], dict[int, f
         if r["method"] != measure.method:
             continue
         task = task_of(r)
-        seeds = out.setdefault(task, {})
-        if r["seed"] in seeds:
-            raise ValueError(f"{measure.method}: two records for map {task[0]}, K = {task[1]}, seed {r['seed']}")
-        seeds[int(r["seed"])] = float(r[measure.field])
+        seeds, seed = out.setdefault(task, {}), int(r["seed"])
+        if seed in seeds:
+            raise ValueError(f"{measure.method}: two records for map {task[0]}, K = {task[1]}, seed {seed}")
+        seeds[seed] = float(r[measure.field])
     return out
 
 
@@ -115,6 +115,18 @@ def score_matrix(records, measure: Measure, best: dict, tasks=None, normalise: b
     scores = np.array([[by_task[t][s] / (best[t].coverage if normalise else 1.0) for t in tasks] for s in seeds])
     dropped = sum(len(by_task[t]) for t in tasks) - scores.size
     return ScoreMatrix(scores, tasks, tuple(seeds), dropped)
+
+
+def common_tasks(records, measures, best) -> tuple[tuple[str, int], ...]:
+    """The (map, K) tasks every present measure ran, sorted (ValueError if they share none):
+    comparisons between methods are only made on these."""
+    mats = [m for m in (score_matrix(records, measure, best) for measure in measures) if m is not None]
+    if not mats:
+        raise ValueError("no records of a known method (" + ", ".join(sorted({m.method for m in measures})) + ")")
+    common = set.intersection(*(set(m.tasks) for m in mats))
+    if not common:
+        raise ValueError("the methods share no (map, K) task")
+    return tuple(sorted(common))
 
 
 def task_names(tasks) -> str:

@@ -69,9 +69,20 @@ def optimality_gap(scores, gamma: float = 1.0) -> float:
 
 
 def seed_spread(scores) -> float:
-    """The spread between seeds: the standard deviation over runs (ddof 0) of each task, averaged
-    over tasks (the paper's "variance" claim, on normalised scores)."""
-    return float(np.mean(np.std(np.asarray(scores, float), axis=0)))
+    """The spread between seeds: the sample standard deviation over runs (ddof 1) of each task,
+    averaged over tasks (the paper's "variance" claim, on normalised scores). Its intervals take
+    :func:`resampled_seed_spread` as the bootstrap statistic."""
+    scores = np.asarray(scores, float)
+    return float(np.mean(np.std(scores, axis=0, ddof=1))) if scores.shape[0] > 1 else 0.0
+
+
+def resampled_seed_spread(scores) -> float:
+    """:func:`seed_spread` of a bootstrap resample, rescaled by sqrt(n / (n - 1)): a resample of n
+    runs drawn with replacement has, on average, (n - 1) / n of the variance of the runs it was
+    drawn from (it repeats some), which would pull a percentile interval below the estimate
+    (with 5 seeds, entirely below it)."""
+    n = np.shape(scores)[0]
+    return seed_spread(scores) * float(np.sqrt(n / (n - 1))) if n > 1 else 0.0
 
 
 AGGREGATES: dict[str, Callable[[np.ndarray], float]] = {"IQM": iqm, "Mean": mean, "Optimality gap": optimality_gap}
@@ -122,11 +133,13 @@ def _check_reps(reps) -> int:
 
 
 def interval(scores, statistic: Callable[[np.ndarray], float], reps: int = DEFAULT_REPS, seed: int = 0,
-             name: str = "") -> Interval:
-    """``statistic(scores)`` and its stratified-bootstrap percentile interval."""
+             name: str = "", confidence: float = CONFIDENCE, on_resamples: Callable | None = None) -> Interval:
+    """``statistic(scores)`` and its stratified-bootstrap percentile interval, of
+    ``on_resamples`` (default: ``statistic``) over the resamples."""
     scores = _check_scores(scores, "scores")
     bs = _StratifiedBootstrap(scores, seed=_generator(seed, name))
-    low, high = bs.conf_int(lambda s: np.array([statistic(s)]), reps=_check_reps(reps), size=CONFIDENCE,
+    resampled = on_resamples or statistic
+    low, high = bs.conf_int(lambda s: np.array([resampled(s)]), reps=_check_reps(reps), size=confidence,
                             method="percentile")[:, 0]
     return Interval(float(statistic(scores)), float(low), float(high))
 
@@ -148,12 +161,14 @@ def improvement_interval(x, y, reps: int = DEFAULT_REPS, seed: int = 0, name: st
 
 
 def difference_interval(x, y, statistic: Callable[[np.ndarray], float] = mean, reps: int = DEFAULT_REPS, seed: int = 0,
-                        name: str = "") -> Interval:
-    """statistic(Y) - statistic(X) and its interval (X and Y resampled independently within tasks)."""
+                        name: str = "", confidence: float = CONFIDENCE, on_resamples: Callable | None = None) -> Interval:
+    """statistic(Y) - statistic(X) and its interval (X and Y resampled independently within
+    tasks; ``confidence`` and ``on_resamples`` as in :func:`interval`)."""
     x, y = _check_scores(x, "x"), _check_scores(y, "y")
     bs = _StratifiedIndependentBootstrap(x, y, seed=_generator(seed, f"diff/{name}"))
-    low, high = bs.conf_int(lambda a, b: np.array([statistic(b) - statistic(a)]), reps=_check_reps(reps),
-                            size=CONFIDENCE, method="percentile")[:, 0]
+    resampled = on_resamples or statistic
+    low, high = bs.conf_int(lambda a, b: np.array([resampled(b) - resampled(a)]), reps=_check_reps(reps),
+                            size=confidence, method="percentile")[:, 0]
     return Interval(statistic(y) - statistic(x), float(low), float(high))
 
 

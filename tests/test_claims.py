@@ -105,3 +105,19 @@ def test_a_claim_split_by_measure_says_which_holds():
     verdicts = by_verdict(claims.check(recs, scores.optima(recs), reps=300))
     assert verdicts["IQL outperforms the Greedy baseline"] == "holds (best visited); does not hold (policy)"
     assert "DQN exhibits irregular scaling with the number of LiDARs" not in verdicts  # no DQN records
+
+
+def test_too_few_seeds_or_other_tasks_give_no_false_verdict():
+    rng = np.random.default_rng(3)
+    few = (optimum_records()
+           + method_records("iql", LEARNED, 3, lambda n, k, s, r: 0.95 + 0.005 * r.standard_normal(), rng)
+           + method_records("greedy", ("coverage",), 3, lambda n, k, s, r: 0.6 + 0.01 * r.standard_normal(), rng))
+    assert set(by_verdict(claims.check(few, scores.optima(few), reps=300)).values()) == {claims.OPEN}  # 3 < MIN_SEEDS
+    # Greedy also ran K = 1 on an extra map: the comparison stays on the tasks both ran
+    recs = (optimum_records() + [dict(method="optimum", map="file:x", K=1, seed=0, coverage=0.5, upper_bound=0.5,
+                                      proven_optimal=True)]
+            + method_records("iql", LEARNED, 8, lambda n, k, s, r: 0.95 + 0.005 * r.standard_normal(), rng)
+            + method_records("greedy", ("coverage",), 8, lambda n, k, s, r: 0.6 + 0.01 * r.standard_normal(), rng)
+            + [dict(method="greedy", map="file:x", K=1, seed=s, coverage=0.5) for s in range(8)])
+    verdicts = by_verdict(claims.check(recs, scores.optima(recs), reps=300))
+    assert verdicts["IQL outperforms the Greedy baseline"] == claims.HOLDS

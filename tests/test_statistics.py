@@ -20,7 +20,19 @@ def test_mean_gap_and_spread_by_hand():
     assert st.mean(s) == pytest.approx(0.875)
     assert st.optimality_gap(s) == pytest.approx(1 - (0.5 + 1.0 + 1.0 + 0.8) / 4)  # above 1 counts as 1
     assert st.optimality_gap(s) == pytest.approx(metrics.aggregate_optimality_gap(s))
-    assert st.seed_spread([[0.0, 1.0], [2.0, 1.0]]) == 0.5  # task stds 1 and 0
+    assert st.seed_spread([[0.0, 1.0], [2.0, 1.0]]) == pytest.approx(np.sqrt(2) / 2)  # sample stds sqrt(2) and 0
+    assert st.seed_spread([[0.3, 0.4]]) == 0.0  # one run: no spread to measure
+
+
+def test_the_bias_corrected_spread_interval_holds_its_estimate():
+    """A resample repeats runs, so its spread is smaller: with 5 seeds x 15 tasks the plain
+    percentile interval misses its own estimate; rescaled resamples must not."""
+    x = np.random.default_rng(11).normal(0.7, 0.2, (5, 15))
+    plain = st.interval(x, st.seed_spread, reps=1000)
+    assert plain.high < plain.estimate
+    iv = st.interval(x, st.seed_spread, reps=1000, on_resamples=st.resampled_seed_spread)
+    assert iv.low <= iv.estimate <= iv.high
+    assert st.resampled_seed_spread(x) == pytest.approx(st.seed_spread(x) * np.sqrt(5 / 4))
 
 
 def test_probability_of_improvement_by_hand_and_against_rliable():

@@ -76,7 +76,16 @@ def test_bad_inputs_are_refused_before_any_compute(tmp_path):
         ([str(tmp_path / "a.jsonl"), "--reps", "5"], r"--reps must be in \[100, 1000000\]"),
         ([str(tmp_path / "a.jsonl"), "--optimum-time-limit", "0"], "--optimum-time-limit must be in"),
         ([str(tmp_path / "empty")], "no records/"),
+        ([str(tmp_path / "twice.jsonl")], "two records for map paper:1, K = 1, seed 0"),
+        ([str(tmp_path / "nofield.jsonl")], "has no finite number in 'coverage'"),
+        ([str(tmp_path / "unknown.jsonl")], "no runs of a method this report knows"),
+        ([str(tmp_path / "a.jsonl"), str(tmp_path / "oldopt.json")], "another version of that map"),
     ]
+    (tmp_path / "twice.jsonl").write_text("\n".join(good + good) + "\n")
+    (tmp_path / "nofield.jsonl").write_text(good[0].replace('"coverage": 0.5', '"coverage": null') + "\n")
+    (tmp_path / "unknown.jsonl").write_text(good[0].replace('"method": "greedy"', '"method": "vdn"') + "\n")
+    (tmp_path / "oldopt.json").write_text(json.dumps(dict(records=[dict(method="optimum", map="paper:1", K=1, seed=0, coverage=0.9,
+                                                                        upper_bound=0.9, proven_optimal=True, map_digest="0" * 16)])))
     (tmp_path / "empty").mkdir()
     for argv, match in cases:
         with pytest.raises(ValueError, match=match):
