@@ -164,14 +164,14 @@ def certify_missing(records, best, time_limit: float, sources) -> list:
     from jaxlidar.optimum.records import run_optimum
     from jaxlidar.optimum.table import digest
     from jaxlidar.visibility import SensorConfig, visibility_table
-    from experiments.sweep import resolve_map
+    from experiments.sweep import recorded_sensor, resolve_map
 
     tasks = sorted({scores.task_of(r) for r in records if r["method"] != "optimum"} - set(best))
     if not tasks:
         return []
     for method, src in sources.items():
         sensor = json.loads(src["settings"])["settings"].get("env", {}).get("sensor")
-        if sensor is not None and sensor != json.loads(json.dumps(_default_sensor())):
+        if sensor is not None and sensor != json.loads(json.dumps(recorded_sensor(dataclasses.asdict(SensorConfig())))):
             raise ValueError(f"{method}: certifying optima for a non-default sensor is not supported; "
                              f"give its optimum records")
     maps = sorted({m for m, _ in tasks})
@@ -188,16 +188,6 @@ def certify_missing(records, best, time_limit: float, sources) -> list:
             rec.pop("n_obstacles")
             out.append(dict(rec, map=name, map_digest=digest(grid)))
     return out
-
-
-def _default_sensor():
-    from jaxlidar.visibility import SensorConfig
-
-    sensor = dataclasses.asdict(SensorConfig())
-    for field, default in (("min_range", 0.0), ("beam_step_deg", None)):  # as the sweep records it
-        if sensor[field] == default:
-            sensor.pop(field)
-    return sensor
 
 
 # ---------------------------------------------------------------- the report

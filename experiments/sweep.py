@@ -116,15 +116,19 @@ def env_config(args, shape, k: int) -> EnvConfig:
     return EnvConfig(height=shape[0], width=shape[1], n_agents=k, episode_len=args.episode_len)
 
 
+def recorded_sensor(sensor: dict) -> dict:
+    """A sensor as sweep records store it: fields added later (min_range, beam_step_deg) only
+    when set, so older sweeps resume."""
+    return {k: v for k, v in sensor.items() if not (k, v) in (("min_range", 0.0), ("beam_step_deg", None))}
+
+
 def run_settings(args, grid: np.ndarray) -> dict:
     """Everything that determines a run's numbers besides (map spec, K, seed), as JSON values.
     (The chunk size and device count do not: tested bit for bit for greedy and IQL.)"""
     env = dataclasses.asdict(env_config(args, grid.shape, 1))
     for field in ("n_agents", "height", "width"):  # K is part of the record's key; the size is map_shape
         env.pop(field)
-    for field, default in (("min_range", 0.0), ("beam_step_deg", None)):  # added later: recorded only when set,
-        if env["sensor"][field] == default:                                  # so older sweeps resume
-            env["sensor"].pop(field)
+    env["sensor"] = recorded_sensor(env["sensor"])
     return json.loads(json.dumps(dict(
         method=args.method, base_seed=args.base_seed, learner=dataclasses.asdict(learner_config(args)), env=env,
         reward=dataclasses.asdict(RewardParams()), map_shape=list(grid.shape), map_digest=digest(grid),

@@ -101,10 +101,10 @@ def score_matrix(records, measure: Measure, best: dict, tasks=None, normalise: b
     by_task = runs_by_task(records, measure)
     tasks = tuple(sorted(by_task) if tasks is None else tasks)
     missing_runs = [t for t in tasks if t not in by_task]
-    if not by_task or missing_runs:
-        if missing_runs and len(missing_runs) < len(tasks):
-            raise ValueError(f"{measure.label}: no runs on {task_names(missing_runs)}")
+    if len(missing_runs) == len(tasks):  # no runs of this method here (none at all, or none on these tasks)
         return None
+    if missing_runs:
+        raise ValueError(f"{measure.label}: no runs on {task_names(missing_runs)}")
     if normalise:
         missing = [t for t in tasks if t not in best]
         if missing:

@@ -132,15 +132,18 @@ def _check_reps(reps) -> int:
     return int(reps)
 
 
+def _percentile_interval(bs, fn, reps, confidence=CONFIDENCE) -> np.ndarray:
+    """float[2, outputs]: the percentile interval of ``fn`` over ``reps`` resamples of ``bs``."""
+    return bs.conf_int(lambda *a: np.atleast_1d(fn(*a)), reps=_check_reps(reps), size=confidence, method="percentile")
+
+
 def interval(scores, statistic: Callable[[np.ndarray], float], reps: int = DEFAULT_REPS, seed: int = 0,
              name: str = "", confidence: float = CONFIDENCE, on_resamples: Callable | None = None) -> Interval:
     """``statistic(scores)`` and its stratified-bootstrap percentile interval, of
     ``on_resamples`` (default: ``statistic``) over the resamples."""
     scores = _check_scores(scores, "scores")
     bs = _StratifiedBootstrap(scores, seed=_generator(seed, name))
-    resampled = on_resamples or statistic
-    low, high = bs.conf_int(lambda s: np.array([resampled(s)]), reps=_check_reps(reps), size=confidence,
-                            method="percentile")[:, 0]
+    low, high = _percentile_interval(bs, on_resamples or statistic, reps, confidence)[:, 0]
     return Interval(float(statistic(scores)), float(low), float(high))
 
 
@@ -155,8 +158,7 @@ def improvement_interval(x, y, reps: int = DEFAULT_REPS, seed: int = 0, name: st
     x, y = _check_scores(x, "x"), _check_scores(y, "y")
     probability_of_improvement(x, y)  # shape check
     bs = _StratifiedIndependentBootstrap(x, y, seed=_generator(seed, f"poi/{name}"))
-    low, high = bs.conf_int(lambda a, b: np.array([probability_of_improvement(a, b)]), reps=_check_reps(reps),
-                            size=CONFIDENCE, method="percentile")[:, 0]
+    low, high = _percentile_interval(bs, probability_of_improvement, reps)[:, 0]
     return Interval(probability_of_improvement(x, y), float(low), float(high))
 
 
@@ -167,8 +169,7 @@ def difference_interval(x, y, statistic: Callable[[np.ndarray], float] = mean, r
     x, y = _check_scores(x, "x"), _check_scores(y, "y")
     bs = _StratifiedIndependentBootstrap(x, y, seed=_generator(seed, f"diff/{name}"))
     resampled = on_resamples or statistic
-    low, high = bs.conf_int(lambda a, b: np.array([resampled(b) - resampled(a)]), reps=_check_reps(reps),
-                            size=confidence, method="percentile")[:, 0]
+    low, high = _percentile_interval(bs, lambda a, b: resampled(b) - resampled(a), reps, confidence)[:, 0]
     return Interval(statistic(y) - statistic(x), float(low), float(high))
 
 
@@ -186,6 +187,6 @@ def performance_profiles(scores: Mapping[str, np.ndarray], taus=PROFILE_TAUS, re
     for m, s in scores.items():
         s = _check_scores(s, m)
         bs = _StratifiedBootstrap(s, seed=_generator(seed, f"profile/{m}"))
-        ci = bs.conf_int(lambda a: score_distribution(a, taus), reps=_check_reps(reps), size=CONFIDENCE, method="percentile")
+        ci = _percentile_interval(bs, lambda a: score_distribution(a, taus), reps)
         out[m] = (score_distribution(s, taus), ci[0], ci[1])
     return out

@@ -8,6 +8,7 @@ import pytest
 from experiments import stats
 from jaxlidar.maps import save_map
 from jaxlidar.optimum.table import digest
+from jaxlidar.reference import visibility as ref_vis
 
 
 def test_report_of_the_quick_reproduction(quick_results, tmp_path, capsys):
@@ -46,8 +47,15 @@ def test_a_sweep_on_a_map_file_is_certified_here_once(tmp_path, capsys):
     assert "certifying 2 (map, K) task(s)" in capsys.readouterr().out
     opt = json.loads((out / "optimum.json").read_text())["records"]
     assert {(r["map"], r["K"]) for r in opt} == {(spec, 1), (spec, 2)} and all(r["proven_optimal"] for r in opt)
+    # the optima by brute force over the plain-Python reference's visible sets
+    table = ref_vis.visibility_table(grid).astype(np.int64)[np.repeat(~grid.reshape(-1), 24)]
+    sizes = table.sum(1)
+    best = {1: sizes.max(), 2: (sizes[:, None] + sizes[None, :] - table @ table.T).max()}
+    n_free = int((~grid).sum())
+    for r in opt:
+        assert r["coverage"] == pytest.approx(best[r["K"]] / n_free)
     first = json.loads((out / "stats.json").read_text())
-    scores = np.array([[values[(k, s)] / next(r["coverage"] for r in opt if r["K"] == k) for k in (1, 2)] for s in range(6)])
+    scores = np.array([[values[(k, s)] * n_free / best[k] for k in (1, 2)] for s in range(6)])
     assert first["aggregates"]["Greedy"]["Mean"]["estimate"] == pytest.approx(scores.mean())
     stats.main([str(tmp_path / "g.jsonl"), str(out / "optimum.json"), "--out", str(out), "--reps", "200"])
     assert "certifying" not in capsys.readouterr().out
