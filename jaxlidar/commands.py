@@ -131,7 +131,7 @@ def _parser() -> cli.Parser:
     p.add_argument("--method", choices=("optimum", "greedy"), default="optimum", help="default: optimum (certified)")
     p.add_argument("--objective", choices=("coverage", "worst-failure"), default="coverage",
                    help="maximise coverage (default), or the coverage left when the worst single sensor fails")
-    p.add_argument("--time-limit", type=cli.finite_float, default=60.0, help="seconds for the exact search (default 60)")
+    p.add_argument("--time-limit", type=cli.finite_float, default=60.0, help="seconds for the exact search, and again for refining the bound (default 60)")
     p.add_argument("--out", required=True, help="output folder for plan.yaml, plan.json, plan.png")
     sub.add_parser("sensors", help="list the LiDAR presets", description="List the LiDAR presets (FOV, range, source).")
     return ap

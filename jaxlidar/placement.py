@@ -26,9 +26,10 @@ by side: row ``(r W + c) M n_dirs + m n_dirs + d`` is model m at pose (r, c, d).
   f(OPT) <= f(A) + sum over models m of the k_m largest marginal gains of model m's poses given A,
   minimised over every placement A the search visits (rules only remove placements, so the bound
   ignores spacing); with one model and ``method="optimum"`` also the optimiser's bound for the
-  problem without spacing, and its placement where it keeps the spacing; with several models the
-  HiGHS MILP with a budget per model (:func:`_partition_bound`) where the reduced instance is small
-  enough. The smallest bound is kept.
+  problem without spacing, and its placement where it keeps the spacing; then, unless that proves
+  the placement optimal, the HiGHS MILP with a budget per model (:func:`_partition_bound`) where
+  the reduced instance is small enough, its Lagrangian relaxation
+  (:mod:`jaxlidar.optimum.lagrangian`) where it is not. The smallest bound is kept.
 * ``method="greedy"``: the greedy placement alone, with the submodular bound.
 
 Coverage, overlap and single-failure robustness of the result are recounted from the tables.
@@ -47,6 +48,7 @@ import scipy.sparse as sp
 from jaxlidar.bits import n_words, np_pack_bits, np_popcount, np_unpack_bits
 from jaxlidar.optimum.certified import max_coverage, milp_upper_bound
 from jaxlidar.optimum.instance import first_of_each_row, reduce_instance, strictly_dominated
+from jaxlidar.optimum.lagrangian import lagrangian_bound
 from jaxlidar.sensors import SensorModel
 from jaxlidar.sites import Site
 from jaxlidar.validation import check_int, check_real, check_type
@@ -316,10 +318,10 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
                 bound, bound_by = opt_bound, f"certified optimiser{without} ({opt_status})"
             else:
                 bound_by = f"submodular (the certified optimiser{without} proved {opt_bound} cells: {opt_status})"
-        if method == "optimum" and len(problem.sensors) > 1:
-            milp = _partition_bound(problem, search, targets, time_limit)
-            if milp is not None and milp[0] < bound:
-                bound, bound_by = milp[0], f"MILP with a budget per model over the reduced instance ({milp[1]})"
+        if method == "optimum" and bound > search.cells(rows):  # not proven optimal yet
+            cells, how = _partition_bound(problem, search, targets, rows, time_limit)
+            if cells < bound:
+                bound, bound_by = cells, how
         if bound >= n_res:
             bound, bound_by = n_res, "trivial (every target cell)"
         status = f"placement: {placed_by}; bound: {bound_by}"
@@ -338,14 +340,15 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
     return dataclasses.replace(plan, objective=objective, robust_upper_bound=ub / plan.n_target)
 
 
-def _partition_bound(problem, search, targets, time_limit, max_nonzeros: int = 150_000):
-    """(a proven bound in residual cells, HiGHS's message) for mixed models, or None when the
-    instance is too large: the max-coverage MILP with one budget per model (spacing and one
-    sensor per cell relaxed), over each model's poses reduced exactly *within* the model (a
-    duplicate, or a pose dominated by one of the same model, can be swapped for it without
-    breaking a budget; across models it could not) and target cells grouped by who sees them.
-    HiGHS does not always keep to its time limit (a 670,000-nonzero instance ran 78 s against a
-    3 s limit), hence the small ``max_nonzeros``."""
+def _partition_bound(problem, search, targets, placed_rows, time_limit, max_nonzeros: int = 150_000) -> tuple[int, str]:
+    """(a proven bound in residual cells, how it was proven) for a placement not yet proven
+    optimal (any number of models): the max-coverage MILP with one budget per model (spacing and one sensor per cell relaxed), over each model's
+    poses reduced exactly *within* the model (a duplicate, or a pose dominated by one of the same
+    model, can be swapped for it without breaking a budget; across models it could not) and
+    target cells grouped by who sees them. HiGHS does not always keep to its time limit (a
+    670,000-nonzero instance ran 78 s against a 3 s limit), so above ``max_nonzeros`` the bound is
+    the Lagrangian one of the same instance (:func:`~jaxlidar.optimum.lagrangian.lagrangian_bound`),
+    started from the placement ``placed_rows`` (global) and given the same time limit."""
     h, w = problem.grid.shape
     n_dirs, n_cells = problem.n_dirs, h * w
     keep = np.zeros(len(search.rows), bool)
@@ -362,13 +365,18 @@ def _partition_bound(problem, search, targets, time_limit, max_nonzeros: int = 1
         keep[idx[alive & ~dominated[pose]]] = True
     kept = np.flatnonzero(keep)
     cols = np_unpack_bits(search.t[kept], n_cells)[:, targets]  # (P, residual targets)
-    groups, weights = np.unique(np.packbits(cols.T, axis=1), axis=0, return_counts=True)
+    groups, group_of, weights = np.unique(np.packbits(cols.T, axis=1), axis=0, return_inverse=True, return_counts=True)
     incidence = sp.csr_matrix(np.unpackbits(groups, axis=1, count=len(kept)).astype(bool))
-    if incidence.nnz > max_nonzeros:
-        return None
     budgets = [(search.model[kept] == m, int(q)) for m, q in enumerate(search.quota)]
-    cells, _, message = milp_upper_bound(incidence, weights, budgets, time_limit)
-    return cells, message
+    if incidence.nnz <= max_nonzeros:
+        cells, _, message = milp_upper_bound(incidence, weights, budgets, time_limit)
+        return cells, f"MILP with a budget per model over the reduced instance ({message})"
+    placed = np.bitwise_or.reduce(search.t[[search.index[int(r)] for r in placed_rows]], axis=0)
+    uncovered = ~np_unpack_bits(placed, n_cells)[targets]  # per residual target cell
+    start = np.bincount(group_of.ravel(), weights=uncovered, minlength=len(weights))  # the submodular bound's multipliers
+    cells, iterations = lagrangian_bound(incidence, weights, budgets, lower=search.cells(placed_rows), start=start, time_limit=time_limit)
+    return cells, (f"Lagrangian relaxation with a budget per model over the reduced instance ({incidence.shape[1]} poses, "
+                   f"{incidence.shape[0]} cell groups, {iterations} subgradient steps)")
 
 
 def _robust_swap(search, full: np.ndarray, fixed: np.ndarray, picks: list, max_rounds: int = 50) -> list:

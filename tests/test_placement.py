@@ -1,6 +1,7 @@
 """Site placement: every rule against brute force on tiny maps (coverage by the plain-Python ray
 caster), the certificate (placement <= optimum <= bound), and the problem's checks."""
 
+import functools
 import itertools
 
 import numpy as np
@@ -99,8 +100,11 @@ def check_plan(problem, plan):
     assert plan.robustness_min == pytest.approx(min(left)) and plan.robustness_mean == pytest.approx(np.mean(left))
 
 
-@pytest.mark.parametrize("case", ["mount-target", "fixed", "spacing", "mixed", "greedy"])
-def test_placement_keeps_the_rules_and_its_bound_holds_against_brute_force(rng, case):
+@pytest.mark.parametrize("case", ["mount-target", "fixed", "spacing", "mixed", "mixed-lagrangian", "greedy"])
+def test_placement_keeps_the_rules_and_its_bound_holds_against_brute_force(rng, case, monkeypatch):
+    if case == "mixed-lagrangian":  # as if every instance were too large for the MILP
+        monkeypatch.setattr(placement, "_partition_bound",
+                            functools.partial(placement._partition_bound, max_nonzeros=0))
     for trial in range(2):
         site = tiny_site(rng)
         free = ~site.obstacles()
@@ -115,8 +119,8 @@ def test_placement_keeps_the_rules_and_its_bound_holds_against_brute_force(rng, 
             kw["fixed"] = [FixedSensor(WIDE, (int(r), int(c), 1))]
         if case == "spacing":
             kw["min_spacing"] = 2.0
-        if case == "mixed":
-            sensors = [(NARROW, 1), (WIDE, 1)]
+        if case.startswith("mixed"):
+            sensors = [(NARROW, 1), (WIDE, 1)] if case == "mixed" else [(NARROW, 2), (WIDE, 1)]
         if case == "greedy":
             sensors, method = [(NARROW, 3)], "greedy"
         problem = make_problem(site, sensors, **kw)
@@ -132,6 +136,8 @@ def test_placement_keeps_the_rules_and_its_bound_holds_against_brute_force(rng, 
             assert plan.coverage == pytest.approx(best)
         if case in ("mount-target", "fixed"):  # one model, no spacing: the certified optimiser's exact answer
             assert plan.proven_optimal and "certified optimiser" in plan.status
+        if case == "mixed-lagrangian" and "bound: Lagrangian" not in plan.status:
+            assert "bound: submodular" in plan.status or "trivial" in plan.status  # those were lower still
 
 
 def test_one_model_without_rules_is_the_paper_s_certified_problem():

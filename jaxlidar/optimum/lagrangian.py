@@ -1,0 +1,78 @@
+"""A proven bound on max coverage with a budget per part, for instances too large for the MILP.
+
+The problem: max sum_g w_g y_g over y_g <= sum_p a_gp x_p, y_g <= 1, x binary with at most k_j
+poses from part j. Relaxing the coverage constraints with multipliers lambda_g >= 0 gives, for
+*every* such lambda, the upper bound
+
+    L(lambda) = sum_g max(0, w_g - lambda_g) + sum_j (the k_j largest sum_g lambda_g a_gp, p in part j)
+
+(the y-part and the x-part separate; the x-part with budgets alone is a top-k per part). Its
+minimum over lambda is the LP relaxation's value (LP duality). Two choices of lambda are familiar:
+lambda = w gives the sum of the K largest sets, and lambda_g = the weight of group g that a
+placement A leaves uncovered gives the submodular bound f(A) + sum of the top marginal gains. We
+start from the latter and descend by subgradient steps (Polyak's step towards the placement's
+value), keeping the least bound seen. Every bound is evaluated exactly: lambda is rounded to a
+multiple of 1/1024, so every sum is of dyadic rationals that float64 holds without rounding.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from jaxlidar.validation import check_int, check_real
+
+SCALE = 1024.0  # lambda is a multiple of 1 / SCALE: the bound's sums are exact in float64
+
+
+def lagrangian_bound(incidence, weights, budgets, lower: int, start=None, iterations: int = 400,
+                     time_limit: float = 10.0) -> tuple[int, int]:
+    """(a proven upper bound in weight units, the iterations run). ``incidence``: CSR bool (G, P)
+    of a_gp; ``weights``: int[G]; ``budgets``: [(bool[P] part, k)]; ``lower``: the value of a known
+    placement (the target of the step, and a stop: the bound cannot go below it); ``start``:
+    float[G] first multipliers in [0, w_g] (default ``weights``: the K-largest-sets bound)."""
+    a = sp.csr_matrix(incidence, dtype=np.float64)
+    at = a.T.tocsr()
+    w = np.asarray(weights, np.float64)
+    g, p = a.shape
+    if w.shape != (g,) or np.any(w < 0):
+        raise ValueError(f"weights must be {g} non-negative numbers, got shape {w.shape}")
+    parts = [(np.flatnonzero(np.asarray(part, bool)), check_int(k, "budget", 0)) for part, k in budgets]
+    if any(len(np.asarray(part)) != p for part, _ in budgets):
+        raise ValueError(f"every budget's part must be bool[{p}]")
+    check_int(iterations, "iterations", 1)
+    check_real(time_limit, "time_limit", 0.0, math.inf, low_open=True, high_open=True)
+    lam = w.copy() if start is None else np.clip(np.asarray(start, np.float64), 0.0, w)
+    best, theta, stale, t0 = math.inf, 2.0, 0, time.perf_counter()
+    for it in range(1, iterations + 1):
+        lam = np.round(lam * SCALE) / SCALE
+        value = at @ lam  # float[P]: sum_g lambda_g a_gp, exact (dyadic)
+        chosen = [_top(value, idx, k) for idx, k in parts]
+        picked = np.concatenate(chosen) if chosen else np.zeros(0, np.int64)
+        bound = float(np.maximum(w - lam, 0.0).sum() + value[picked].sum())
+        if math.floor(bound) < best:
+            best, stale = math.floor(bound), 0
+        else:
+            stale += 1
+            if stale >= 20:
+                theta, stale = theta / 2, 0
+        if best <= lower or time.perf_counter() - t0 > time_limit:
+            break
+        grad = np.asarray(a[:, picked].sum(axis=1)).ravel() - (lam < w)
+        norm = float(grad @ grad)
+        if norm == 0.0:
+            break  # lambda is optimal: no step lowers L
+        lam = np.clip(lam - theta * (bound - lower) / norm * grad, 0.0, w)
+    return int(best), it
+
+
+def _top(value: np.ndarray, idx: np.ndarray, k: int) -> np.ndarray:
+    """The k members of ``idx`` with the largest ``value`` (all of them when k >= len(idx))."""
+    if k == 0 or len(idx) == 0:
+        return np.zeros(0, np.int64)
+    if k >= len(idx):
+        return idx
+    return idx[np.argpartition(-value[idx], k - 1)[:k]]

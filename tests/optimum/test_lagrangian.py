@@ -1,0 +1,80 @@
+"""The Lagrangian bound of max coverage with a budget per part: never below the brute-force
+optimum, its two textbook multipliers give their textbook bounds, and it comes down to the LP."""
+
+import itertools
+
+import numpy as np
+import pytest
+import scipy.optimize as so
+import scipy.sparse as sp
+
+from jaxlidar.optimum.lagrangian import lagrangian_bound
+
+
+def random_instance(rng, g, p, density):
+    a = rng.random((g, p)) < density
+    w = rng.integers(1, 4, g)
+    part = np.arange(p) < p // 2
+    return sp.csr_matrix(a), w, part
+
+
+def brute_force(a, w, budgets):
+    """max over every choice of exactly k_j poses per part (all choices: budgets are small)."""
+    a = a.toarray()
+    choices = [itertools.combinations(np.flatnonzero(part), k) for part, k in budgets]
+    best = 0
+    for pick in itertools.product(*choices):
+        cols = [c for group in pick for c in group]
+        best = max(best, int(w[a[:, cols].any(axis=1)].sum()))
+    return best
+
+
+def lp_value(a, w, budgets):
+    g, p = a.shape
+    cover = sp.hstack([-a.astype(float), sp.identity(g)], format="csr")
+    parts = sp.csr_matrix(np.stack([np.r_[np.asarray(part, float), np.zeros(g)] for part, _ in budgets]))
+    res = so.linprog(np.r_[np.zeros(p), -w.astype(float)], A_ub=sp.vstack([cover, parts]),
+                     b_ub=np.r_[np.zeros(g), [k for _, k in budgets]], bounds=(0, 1), method="highs")
+    return -res.fun
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_never_below_the_optimum_and_down_to_the_lp(seed):
+    rng = np.random.default_rng(seed)
+    a, w, part = random_instance(rng, 30, 10, 0.2)
+    budgets = [(part, 2), (~part, 1)]
+    opt = brute_force(a, w, budgets)
+    bound, _ = lagrangian_bound(a, w, budgets, lower=0, iterations=2000, time_limit=30)
+    lp = lp_value(a, w, budgets)
+    assert opt <= bound  # valid
+    assert np.floor(lp + 1e-9) <= bound <= np.floor(lp + 1e-9) + 0.05 * w.sum()  # weak duality; and close to the LP
+
+
+def test_the_textbook_multipliers():
+    rng = np.random.default_rng(0)
+    a, w, part = random_instance(rng, 40, 12, 0.25)
+    budgets = [(part, 2), (~part, 2)]
+    dense = a.toarray()
+    sizes = w @ dense  # lambda = w: the weight of each set; the bound is the K largest per part
+    by_hand = sum(np.sort(sizes[pt])[-k:].sum() for pt, k in budgets)
+    assert lagrangian_bound(a, w, budgets, lower=0, iterations=1)[0] == by_hand
+    # lambda = what a placement leaves uncovered: f(A) + the top marginal gains per part
+    picks = [0, 1, part.size - 1, part.size - 2]
+    covered = dense[:, picks].any(axis=1)
+    gains = (w * ~covered) @ dense
+    submodular = w[covered].sum() + sum(np.sort(gains[pt])[-k:].sum() for pt, k in budgets)
+    start = np.where(covered, 0, w)
+    assert lagrangian_bound(a, w, budgets, lower=0, start=start, iterations=1)[0] == submodular
+    # more steps only lower it, never below the placement's own value
+    more, _ = lagrangian_bound(a, w, budgets, lower=int(w[covered].sum()), start=start, iterations=300)
+    assert w[covered].sum() <= more <= submodular
+
+
+def test_bad_input_is_refused():
+    a = sp.csr_matrix(np.eye(3, dtype=bool))
+    with pytest.raises(ValueError, match="weights must be 3"):
+        lagrangian_bound(a, np.ones(2), [(np.ones(3, bool), 1)], lower=0)
+    with pytest.raises(ValueError, match="part must be bool"):
+        lagrangian_bound(a, np.ones(3), [(np.ones(2, bool), 1)], lower=0)
+    with pytest.raises(ValueError, match="iterations"):
+        lagrangian_bound(a, np.ones(3), [(np.ones(3, bool), 1)], lower=0, iterations=0)
