@@ -290,3 +290,22 @@ def test_worst_failure_objective_trades_coverage_for_robustness_where_it_can():
     check_plan(problem, robust)
     assert robust.robustness_min > plain.robustness_min  # 0.577 against 0.462 when written
     assert robust.robustness_min <= robust.robust_upper_bound
+
+
+def test_the_bound_s_refinement_is_skipped_not_run_out_of_memory(monkeypatch):
+    """Its dense steps are not in the table's memory check: where they would not fit the budget
+    (here 16 MiB: the 40 x 40 table's 6 copies take 14.6 MiB, its steps 19 MiB), it returns the
+    trivial bound instead of building them."""
+    rng = np.random.default_rng(3)
+    grid = np.where(rng.random((40, 40)) < 0.15, OCCUPIED, FREE).astype(np.uint8)
+    problem = make_problem(Site(grid, MapFrame(0.3)), [(NARROW, 2), (WIDE, 2)], n_dirs=N_DIRS)
+    table = placement.build_table(problem)
+    search = placement._Search(problem, table)
+    targets = problem.target.reshape(-1)
+    rows, _ = search.greedy()
+    monkeypatch.setenv("JAXLIDAR_MEMORY_BUDGET_MB", "16")
+    cells, how = placement._partition_bound(problem, search, targets, rows, 5.0)
+    assert cells == targets.sum() and "over the memory budget" in how
+    monkeypatch.delenv("JAXLIDAR_MEMORY_BUDGET_MB")
+    cells, how = placement._partition_bound(problem, search, targets, rows, 5.0)
+    assert search.cells(rows) <= cells < targets.sum() and "over the memory budget" not in how

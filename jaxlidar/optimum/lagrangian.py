@@ -31,26 +31,35 @@ SCALE = 1024.0  # lambda is a multiple of 1 / SCALE: the bound's sums are exact 
 def lagrangian_bound(incidence, weights, budgets, lower: int, start=None, iterations: int = 400,
                      time_limit: float = 10.0) -> tuple[int, int]:
     """(a proven upper bound in weight units, the iterations run). ``incidence``: CSR bool (G, P)
-    of a_gp; ``weights``: int[G]; ``budgets``: [(bool[P] part, k)]; ``lower``: the value of a known
-    placement (the target of the step, and a stop: the bound cannot go below it); ``start``:
-    float[G] first multipliers in [0, w_g] (default ``weights``: the K-largest-sets bound)."""
+    of a_gp; ``weights``: int[G]; ``budgets``: [(bool[P] part, k)] (a pose in no part is
+    unconstrained, as in :func:`~jaxlidar.optimum.certified.milp_upper_bound`; in several, it
+    counts in each); ``lower``: the value of a known placement (the target of the step, and a
+    stop: the bound cannot go below it); ``start``: float[G] first multipliers, clipped to
+    [0, w_g] (default ``weights``: the K-largest-sets bound)."""
     a = sp.csr_matrix(incidence, dtype=np.float64)
     at = a.T.tocsr()
     w = np.asarray(weights, np.float64)
     g, p = a.shape
-    if w.shape != (g,) or np.any(w < 0):
-        raise ValueError(f"weights must be {g} non-negative numbers, got shape {w.shape}")
-    parts = [(np.flatnonzero(np.asarray(part, bool)), check_int(k, "budget", 0)) for part, k in budgets]
-    if any(len(np.asarray(part)) != p for part, _ in budgets):
+    if w.shape != (g,) or not np.all(np.isfinite(w)) or np.any(w < 0) or np.any(w != np.floor(w)):
+        raise ValueError(f"weights must be {g} non-negative whole numbers (the bound is floored), got shape {w.shape}")
+    if any(np.shape(part) != (p,) for part, _ in budgets):
         raise ValueError(f"every budget's part must be bool[{p}]")
+    parts = [(np.flatnonzero(np.asarray(part, bool)), check_int(k, "budget", 0)) for part, k in budgets]
+    free = np.ones(p, bool)
+    for idx, _ in parts:
+        free[idx] = False
+    free = np.flatnonzero(free)  # in no part: every one of them may be picked
+    check_int(lower, "lower", 0)
     check_int(iterations, "iterations", 1)
     check_real(time_limit, "time_limit", 0.0, math.inf, low_open=True, high_open=True)
+    if start is not None and (np.shape(start) != (g,) or not np.all(np.isfinite(start))):
+        raise ValueError(f"start must be {g} finite numbers, got shape {np.shape(start)}")
     lam = w.copy() if start is None else np.clip(np.asarray(start, np.float64), 0.0, w)
     best, theta, stale, t0 = math.inf, 2.0, 0, time.perf_counter()
     for it in range(1, iterations + 1):
         lam = np.round(lam * SCALE) / SCALE
         value = at @ lam  # float[P]: sum_g lambda_g a_gp, exact (dyadic)
-        chosen = [_top(value, idx, k) for idx, k in parts]
+        chosen = [_top(value, idx, k) for idx, k in parts] + [free]
         picked = np.concatenate(chosen) if chosen else np.zeros(0, np.int64)
         bound = float(np.maximum(w - lam, 0.0).sum() + value[picked].sum())
         if math.floor(bound) < best:

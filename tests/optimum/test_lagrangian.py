@@ -78,3 +78,24 @@ def test_bad_input_is_refused():
         lagrangian_bound(a, np.ones(3), [(np.ones(2, bool), 1)], lower=0)
     with pytest.raises(ValueError, match="iterations"):
         lagrangian_bound(a, np.ones(3), [(np.ones(3, bool), 1)], lower=0, iterations=0)
+
+
+def test_poses_in_no_part_are_unconstrained_as_in_the_milp():
+    a = sp.csr_matrix(np.array([[True, True], [False, True]]))
+    w = np.array([1, 2])
+    budgets = [(np.array([True, False]), 0)]  # pose 1 is in no part: it may be picked freely
+    # by hand: pose 1 alone sees both groups, so the optimum is 3; with lambda = w the bound is
+    # 0 (no group left over) + pose 1's weight 3 (taken, being in no part) + nothing from part 0
+    assert lagrangian_bound(a, w, budgets, lower=0, iterations=1)[0] == 3
+    assert lagrangian_bound(a, w, budgets, lower=0)[0] == 3
+
+
+def test_fractional_weights_nan_starts_and_negative_lower_are_refused():
+    a = sp.csr_matrix(np.eye(2, dtype=bool))
+    part = [(np.ones(2, bool), 1)]
+    with pytest.raises(ValueError, match="whole numbers"):
+        lagrangian_bound(a, np.array([1.5, 1.5]), part, lower=0)
+    with pytest.raises(ValueError, match="start must be 2 finite"):
+        lagrangian_bound(a, np.ones(2), part, lower=0, start=np.array([np.nan, 0.0]))
+    with pytest.raises(ValueError, match="lower"):
+        lagrangian_bound(a, np.ones(2), part, lower=-1)
