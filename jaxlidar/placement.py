@@ -351,9 +351,10 @@ def _partition_bound(problem, search, targets, placed_rows, time_limit, max_nonz
     started from the placement ``placed_rows`` (global) and given the same time limit."""
     h, w = problem.grid.shape
     n_dirs, n_cells = problem.n_dirs, h * w
-    # its dense steps (a bool per kept pose and target cell, each model's table in full) are not in
-    # the table's memory check: skip it, rather than risk the memory, where they would not fit
-    need = len(search.rows) * (int(targets.sum()) + 2 * n_cells // 8) + n_cells * n_dirs * search.t.shape[1] * 4
+    # its dense steps are not in the table's memory check: a bool per kept pose and cell (the rows
+    # unpacked), then per kept pose and target cell twice (the cut, the group incidence), and each
+    # model's table in full; skip it, rather than risk the memory, where they would not fit
+    need = len(search.rows) * (n_cells + 2 * int(targets.sum())) + n_cells * n_dirs * search.t.shape[1] * 4
     if need > memory_budget_bytes():
         return int(targets.sum()), f"trivial (the bound's refinement would need {need / 2**30:.1f} GiB, over the memory budget)"
     keep = np.zeros(len(search.rows), bool)

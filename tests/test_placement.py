@@ -294,7 +294,7 @@ def test_worst_failure_objective_trades_coverage_for_robustness_where_it_can():
 
 def test_the_bound_s_refinement_is_skipped_not_run_out_of_memory(monkeypatch):
     """Its dense steps are not in the table's memory check: where they would not fit the budget
-    (here 16 MiB: the 40 x 40 table's 6 copies take 14.6 MiB, its steps 19 MiB), it returns the
+    (here 16 MiB: the 40 x 40 table's 6 copies take 14.6 MiB, its steps 45 MiB), it returns the
     trivial bound instead of building them."""
     rng = np.random.default_rng(3)
     grid = np.where(rng.random((40, 40)) < 0.15, OCCUPIED, FREE).astype(np.uint8)
