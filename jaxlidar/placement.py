@@ -342,8 +342,8 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
 
 def _partition_bound(problem, search, targets, placed_rows, time_limit, max_nonzeros: int = 150_000) -> tuple[int, str]:
     """(a proven bound in residual cells, how it was proven) for a placement not yet proven
-    optimal (any number of models): the max-coverage MILP with one budget per model (spacing and one sensor per cell relaxed), over each model's
-    poses reduced exactly *within* the model (a duplicate, or a pose dominated by one of the same
+    optimal (any number of models): the max-coverage MILP with one budget per model (spacing and
+    one sensor per cell relaxed), over each model's poses reduced exactly *within* the model (a duplicate, or a pose dominated by one of the same
     model, can be swapped for it without breaking a budget; across models it could not) and
     target cells grouped by who sees them. HiGHS does not always keep to its time limit (a
     670,000-nonzero instance ran 78 s against a 3 s limit), so above ``max_nonzeros`` the bound is
@@ -377,8 +377,7 @@ def _partition_bound(problem, search, targets, placed_rows, time_limit, max_nonz
     if incidence.nnz <= max_nonzeros:
         cells, _, message = milp_upper_bound(incidence, weights, budgets, time_limit)
         return cells, f"MILP with a budget per model over the reduced instance ({message})"
-    placed = np.bitwise_or.reduce(search.t[[search.index[int(r)] for r in placed_rows]], axis=0)
-    uncovered = ~np_unpack_bits(placed, n_cells)[targets]  # per residual target cell
+    uncovered = ~np_unpack_bits(search.cover(placed_rows), n_cells)[targets]  # per residual target cell
     start = np.bincount(group_of.ravel(), weights=uncovered, minlength=len(weights))  # the submodular bound's multipliers
     cells, iterations = lagrangian_bound(incidence, weights, budgets, lower=search.cells(placed_rows), start=start, time_limit=time_limit)
     return cells, (f"Lagrangian relaxation with a budget per model over the reduced instance ({incidence.shape[1]} poses, "
@@ -567,12 +566,16 @@ class _Search:
                 return False
         return True
 
+    def cover(self, rows) -> np.ndarray:
+        """uint32[words]: the residual target cells that placement ``rows`` (global, mountable) sees."""
+        return np.bitwise_or.reduce(self.t[[self.index[int(r)] for r in rows]], axis=0)
+
     def bound_at(self, rows) -> int:
         """The submodular bound at placement ``rows`` (global, mountable)."""
-        return self._bound(np.bitwise_or.reduce(self.t[[self.index[int(r)] for r in rows]], axis=0))[1]
+        return self._bound(self.cover(rows))[1]
 
     def cells(self, rows) -> int:
-        return int(np_popcount(np.bitwise_or.reduce(self.t[[self.index[int(r)] for r in rows]], axis=0)))
+        return int(np_popcount(self.cover(rows)))
 
 
 def _plan(problem, table, fixed, rows, bound_cells, method, status, seconds) -> Plan:

@@ -102,9 +102,13 @@ def check_plan(problem, plan):
 
 @pytest.mark.parametrize("case", ["mount-target", "fixed", "spacing", "mixed", "mixed-lagrangian", "greedy"])
 def test_placement_keeps_the_rules_and_its_bound_holds_against_brute_force(rng, case, monkeypatch):
+    lagrangian = []  # the bounds (residual cells) the Lagrangian relaxation returned
     if case == "mixed-lagrangian":  # as if every instance were too large for the MILP
         monkeypatch.setattr(placement, "_partition_bound",
                             functools.partial(placement._partition_bound, max_nonzeros=0))
+        bound_of = placement.lagrangian_bound
+        monkeypatch.setattr(placement, "lagrangian_bound", lambda *a, **k: lagrangian.append(bound_of(*a, **k)[0]) or
+                            (lagrangian[-1], 0))
     for trial in range(2):
         site = tiny_site(rng)
         free = ~site.obstacles()
@@ -136,8 +140,9 @@ def test_placement_keeps_the_rules_and_its_bound_holds_against_brute_force(rng, 
             assert plan.coverage == pytest.approx(best)
         if case in ("mount-target", "fixed"):  # one model, no spacing: the certified optimiser's exact answer
             assert plan.proven_optimal and "certified optimiser" in plan.status
-        if case == "mixed-lagrangian" and "bound: Lagrangian" not in plan.status:
-            assert "bound: submodular" in plan.status or "trivial" in plan.status  # those were lower still
+        if case == "mixed-lagrangian":  # no fixed sensors: residual cells are target cells
+            assert lagrangian and lagrangian[-1] >= round(best * problem.target.sum())
+            lagrangian.clear()
 
 
 def test_one_model_without_rules_is_the_paper_s_certified_problem():

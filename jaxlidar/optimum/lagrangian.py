@@ -36,10 +36,9 @@ def lagrangian_bound(incidence, weights, budgets, lower: int, start=None, iterat
     counts in each); ``lower``: the value of a known placement (the target of the step, and a
     stop: the bound cannot go below it); ``start``: float[G] first multipliers, clipped to
     [0, w_g] (default ``weights``: the K-largest-sets bound)."""
-    a = sp.csr_matrix(incidence, dtype=np.float64)
-    at = a.T.tocsr()
+    at = sp.csr_matrix(incidence, dtype=np.float64).T.tocsr()  # (P, G): a pose's row is the groups it sees
     w = np.asarray(weights, np.float64)
-    g, p = a.shape
+    p, g = at.shape
     if w.shape != (g,) or not np.all(np.isfinite(w)) or np.any(w < 0) or np.any(w != np.floor(w)):
         raise ValueError(f"weights must be {g} non-negative whole numbers (the bound is floored), got shape {w.shape}")
     if any(np.shape(part) != (p,) for part, _ in budgets):
@@ -59,8 +58,7 @@ def lagrangian_bound(incidence, weights, budgets, lower: int, start=None, iterat
     for it in range(1, iterations + 1):
         lam = np.round(lam * SCALE) / SCALE
         value = at @ lam  # float[P]: sum_g lambda_g a_gp, exact (dyadic)
-        chosen = [_top(value, idx, k) for idx, k in parts] + [free]
-        picked = np.concatenate(chosen) if chosen else np.zeros(0, np.int64)
+        picked = np.concatenate([_top(value, idx, k) for idx, k in parts] + [free])
         bound = float(np.maximum(w - lam, 0.0).sum() + value[picked].sum())
         if math.floor(bound) < best:
             best, stale = math.floor(bound), 0
@@ -70,7 +68,7 @@ def lagrangian_bound(incidence, weights, budgets, lower: int, start=None, iterat
                 theta, stale = theta / 2, 0
         if best <= lower or time.perf_counter() - t0 > time_limit:
             break
-        grad = np.asarray(a[:, picked].sum(axis=1)).ravel() - (lam < w)
+        grad = np.asarray(at[picked].sum(axis=0)).ravel() - (lam < w)  # rows of the CSR transpose: no column slicing
         norm = float(grad @ grad)
         if norm == 0.0:
             break  # lambda is optimal: no step lowers L
