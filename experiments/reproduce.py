@@ -29,7 +29,7 @@ from tqdm import tqdm
 from jaxlidar import cli
 from experiments.common import cpu_name, method_settings
 from experiments import stats
-from jaxlidar import paper, plotting, protocol, report, scores, statistics
+from jaxlidar import compile_cache, paper, plotting, protocol, report, scores, statistics
 from jaxlidar.io import atomic_write_text
 from jaxlidar.learners import dqn, greedy, iql
 from jaxlidar.optimum.records import run_optimum
@@ -175,7 +175,7 @@ def main(argv=None) -> None:
     desc = describe(st)
     saved = {m: saved_records(out / "records" / f"{m}.json", desc) for m in args.methods}
     (out / "records").mkdir(parents=True, exist_ok=True)
-    t_start = time.perf_counter()
+    t_start, compiled_before = time.perf_counter(), compile_cache.compile_seconds()
     tables = protocol.paper_tables()
     records, walls = [], {}
     for method in args.methods:
@@ -221,6 +221,10 @@ def main(argv=None) -> None:
     except (OSError, subprocess.CalledProcessError):
         rev, dirty = "unknown", False
     wall = time.perf_counter() - t_start
+    compiling = compile_cache.compile_seconds() - compiled_before
+    cache = jax.config.jax_compilation_cache_dir
+    compile_line = (f"- compiling (tracing, lowering, XLA or the persistent cache): {compiling:.1f} s of this invocation's "
+                    f"{wall:.1f} s; persistent compilation cache: {cache or 'off'}")
     lines = [
         "# Reproduction results", "",
         f"- command: `{' '.join(['python -m experiments.reproduce', *(sys.argv[1:] if argv is None else argv)])}`",
@@ -229,6 +233,7 @@ def main(argv=None) -> None:
         f"- seeds: {st['n_seeds']} per (map, K); K: {list(st['ks'])}; episode length {st['episode_len']}",
         f"- wall time this invocation: {wall:.1f} s; per method (recorded when it was computed): "
         + ", ".join(f"{m} {w:.1f} s" for m, w in walls.items()) + f"; methods together: {sum(walls.values()):.1f} s",
+        compile_line,
         "", "Which coverage each column reports: see the project README, 'Which coverage is reported'.", "",
     ]
     lines += [statistics_md] if statistics_md else []
@@ -236,7 +241,8 @@ def main(argv=None) -> None:
         lines += [f"## {name}", "", report.to_markdown(header, rows)]
     lines += ["## Figures", ""] + [f"![{n}]({n}.png)" for n in fig_names]
     atomic_write_text(out / "README.md", "\n".join(lines) + "\n")
-    print(f"wrote {out}/ (tables, figures, README.md) in {wall:.1f} s")
+    print(f"wrote {out}/ (tables, figures, README.md) in {wall:.1f} s, {compiling:.1f} s of it compiling "
+          f"(persistent compilation cache: {cache or 'off'})")
 
 
 if __name__ == "__main__":

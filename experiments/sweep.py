@@ -7,7 +7,7 @@ Maps: ``paper:N`` (N in 1, 2, 4), ``random-train:N_OBS:I`` / ``random-test:N_OBS
 paper's zero-shot distributions, the same map the protocol trains or tests on:
 ``jaxlidar.maps.zero_shot_map``), ``file:PATH`` (.txt, .map or .npy). Runs are batched under vmap in
 chunks of at most ``--chunk`` seeds, sharded over every JAX device (``jaxlidar.sharding``; several
-hosts after ``jax.distributed.initialize()``, see README "Scaling out"), and halved until XLA's
+processes or hosts through ``experiments.launch``, see README "Scaling out"), and halved until XLA's
 compiled memory fits ``--memory-budget-mb`` per device. Every finished chunk is appended to the
 JSONL file (by process 0), one line per run, and fsynced; a rerun (after an interruption, even
 ``kill -9``) skips the runs already there, drops a torn last line, and ends with the same records

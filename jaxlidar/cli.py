@@ -24,9 +24,16 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def run(main, prog: str) -> None:
-    """Call ``main()``; a ValueError becomes one line on stderr and exit status 2."""
+def run(main, prog: str, compile_cache: bool = True) -> None:
+    """Call ``main()``; a ValueError becomes one line on stderr and exit status 2. With
+    ``compile_cache`` (the default) JAX's persistent compilation cache is turned on first
+    (:func:`jaxlidar.compile_cache.enable`; ``JAXLIDAR_CACHE=0`` turns it off): a script compiles
+    each program once, not once per run."""
     try:
+        if compile_cache:
+            from jaxlidar import compile_cache as cache
+
+            cache.enable()
         main()
     except ValueError as exc:
         first = " ".join(str(exc).split())

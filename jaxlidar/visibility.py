@@ -402,7 +402,7 @@ def memory_budget_bytes() -> int:
             return check_int(int(env), "JAXLIDAR_MEMORY_BUDGET_MB", 1) * 2**20
         except ValueError:
             raise ValueError(f"JAXLIDAR_MEMORY_BUDGET_MB must be a whole number of MiB >= 1, got {env!r}") from None
-    stats = jax.devices()[0].memory_stats() or {}
+    stats = jax.local_devices()[0].memory_stats() or {}  # this process's: another's (multi-process) has no stats here
     if stats.get("bytes_limit"):
         return int(0.9 * stats["bytes_limit"])
     return int(0.75 * os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))

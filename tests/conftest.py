@@ -22,6 +22,9 @@ if os.environ["JAXLIDAR_TEST_XLA_CACHE"] != "off":
     # JAX's default threshold (programs that took >= 1 s to compile): the small ones are compiled
     # again faster than they are worth storing (a threshold of 0 measured no faster)
     os.environ["JAX_COMPILATION_CACHE_DIR"] = os.environ["JAXLIDAR_TEST_XLA_CACHE"]
+# the scripts' and notebooks' own cache (jaxlidar.compile_cache) is this run's, or off: never the
+# user's folder
+os.environ["JAXLIDAR_CACHE"] = "0" if os.environ["JAXLIDAR_TEST_XLA_CACHE"] == "off" else os.environ["JAXLIDAR_TEST_XLA_CACHE"]
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
@@ -41,6 +44,26 @@ def quick_results(tmp_path_factory):
     out = tmp_path_factory.mktemp("quick") / "results"
     reproduce.main(["--quick", "--out", str(out)])
     return out
+
+
+@pytest.fixture(scope="session")
+def iql_sweep(tmp_path_factory):
+    """An uninterrupted IQL sweep on a 10 x 10 file map, in this process (2 devices, one chunk of
+    6 runs per K): (map file, its records), the reference of the sweep's kill and device-count
+    tests and of the launcher's."""
+    from experiments import sweep
+    from jaxlidar.maps import save_map
+    from tests.helpers import iql_sweep_args, sweep_records
+
+    folder = tmp_path_factory.mktemp("iql_sweep")
+    grid = np.zeros((10, 10), bool)
+    grid[3:6, 4:7] = True
+    map_file = folder / "room.txt"
+    save_map(map_file, grid)
+    sweep.main(iql_sweep_args(map_file, folder / "clean.jsonl", chunk=6))
+    clean = sweep_records(folder / "clean.jsonl")
+    assert len(clean) == 12 and len({(r["K"], r["seed"]) for r in clean}) == 12
+    return map_file, clean
 
 
 # Expensive fixtures shared by several tests, by the xdist group their tests run in: under

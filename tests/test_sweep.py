@@ -1,6 +1,5 @@
 """The sweep CLI: same numbers whatever the chunking, and a kill -9 loses and duplicates nothing."""
 
-import json
 import os
 import shutil
 import signal
@@ -15,41 +14,15 @@ import pytest
 from experiments import sweep
 from jaxlidar import cli
 from jaxlidar.maps import save_map
+from tests.helpers import iql_sweep_args, sweep_records
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def records(path):
-    rows = [json.loads(line) for line in Path(path).read_text().splitlines()]
-    for r in rows:
-        r.pop("wall_s")
-    return sorted(rows, key=lambda r: (r["map"], r["K"], r["seed"]))
-
-
-def args(map_file, out, chunk):
-    return ["--method", "iql", "--maps", f"file:{map_file}", "--ks", "1", "2", "--seeds", "6",
-            "--chunk", str(chunk), "--episodes", "2", "--episode-len", "10", "--out", str(out)]
-
-
-@pytest.fixture(scope="module")
-def iql_sweep(tmp_path_factory):
-    """An uninterrupted IQL sweep on a 10 x 10 file map, in this process (2 devices, one chunk of
-    6 runs per K): (map file, its records), the reference of the kill and device-count tests."""
-    folder = tmp_path_factory.mktemp("iql_sweep")
-    grid = np.zeros((10, 10), bool)
-    grid[3:6, 4:7] = True
-    map_file = folder / "room.txt"
-    save_map(map_file, grid)
-    sweep.main(args(map_file, folder / "clean.jsonl", chunk=6))
-    clean = records(folder / "clean.jsonl")
-    assert len(clean) == 12 and len({(r["K"], r["seed"]) for r in clean}) == 12
-    return map_file, clean
 
 
 def test_kill_and_resume_gives_the_uninterrupted_result(iql_sweep, tmp_path):
     map_file, clean = iql_sweep
     out = tmp_path / "killed.jsonl"
-    proc = subprocess.Popen([sys.executable, "-m", "experiments.sweep", *args(map_file, out, chunk=2)], cwd=ROOT,
+    proc = subprocess.Popen([sys.executable, "-m", "experiments.sweep", *iql_sweep_args(map_file, out, chunk=2)], cwd=ROOT,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 240
     while time.time() < deadline and (not out.exists() or len(out.read_text().splitlines()) < 2):
@@ -60,8 +33,8 @@ def test_kill_and_resume_gives_the_uninterrupted_result(iql_sweep, tmp_path):
     assert 2 <= n_before < 12, n_before  # interrupted part-way
     with open(out, "a") as f:
         f.write('{"method": "iql", "map": "torn')  # a line cut off mid-write
-    sweep.main(args(map_file, out, chunk=4))  # different chunking on purpose
-    assert records(out) == clean
+    sweep.main(iql_sweep_args(map_file, out, chunk=4))  # different chunking on purpose
+    assert sweep_records(out) == clean
 
 
 def test_results_do_not_depend_on_the_device_count(iql_sweep, tmp_path):
@@ -70,27 +43,27 @@ def test_results_do_not_depend_on_the_device_count(iql_sweep, tmp_path):
     out = tmp_path / "dev4.jsonl"
     env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=4",
                JAX_PLATFORMS="cpu")
-    proc = subprocess.run([sys.executable, "-m", "experiments.sweep", *args(map_file, out, chunk=3)], cwd=ROOT, env=env,
+    proc = subprocess.run([sys.executable, "-m", "experiments.sweep", *iql_sweep_args(map_file, out, chunk=3)], cwd=ROOT, env=env,
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "over 4 device(s)" in proc.stdout + proc.stderr
-    assert records(out) == clean
+    assert sweep_records(out) == clean
 
 
 def test_memory_budget_shrinks_the_chunk_or_fails_clearly(tmp_path, capsys):
     map_file = tmp_path / "hall.txt"
     save_map(map_file, np.zeros((30, 30), bool))  # IQL tables: 2 x 21,600 states x 11 x 4 B = 1.9 MB per run
-    sweep.main(args(map_file, tmp_path / "fits.jsonl", chunk=6) + ["--ks", "2", "--memory-budget-mb", "6"])
+    sweep.main(iql_sweep_args(map_file, tmp_path / "fits.jsonl", chunk=6) + ["--ks", "2", "--memory-budget-mb", "6"])
     captured = capsys.readouterr()
     printed = captured.out + captured.err
     chunk = int(printed.split("K=2: ")[1].split(" runs per batch")[0])
     assert 1 <= chunk < 6
-    assert len(records(tmp_path / "fits.jsonl")) == 6
+    assert len(sweep_records(tmp_path / "fits.jsonl")) == 6
     with pytest.raises(ValueError, match="its visibility table would take 2 MiB, over --memory-budget-mb 1"):
-        sweep.main(args(map_file, tmp_path / "tiny.jsonl", chunk=6) + ["--ks", "2", "--memory-budget-mb", "1"])
+        sweep.main(iql_sweep_args(map_file, tmp_path / "tiny.jsonl", chunk=6) + ["--ks", "2", "--memory-budget-mb", "1"])
     # the table (2.4 MiB) fits 3 MiB, a batch of one run (the table and 1.9 MB of Q-tables) does not
     with pytest.raises(ValueError, match="memory budget 3 MiB per device is too small"):
-        sweep.main(args(map_file, tmp_path / "tiny.jsonl", chunk=2) + ["--ks", "2", "--memory-budget-mb", "3"])
+        sweep.main(iql_sweep_args(map_file, tmp_path / "tiny.jsonl", chunk=2) + ["--ks", "2", "--memory-budget-mb", "3"])
 
 
 def greedy_args(map_file, out, *extra):
@@ -142,7 +115,7 @@ def test_a_rerun_with_other_settings_refuses_naming_what_differs(greedy_file, tm
     with pytest.raises(ValueError, match="map_digest"):
         sweep.main(greedy_args(map_file, out))
     assert out.read_bytes() == before  # nothing appended, nothing truncated
-    assert all("settings" in r for r in records(out))
+    assert all("settings" in r for r in sweep_records(out))
 
 
 def test_beside_writes_a_run_with_other_settings_next_to_the_file(greedy_file, tmp_path):
@@ -150,8 +123,8 @@ def test_beside_writes_a_run_with_other_settings_next_to_the_file(greedy_file, t
     sweep.main(greedy_args(map_file, out, "--base-seed", "7", "--beside"))
     (beside,) = [p for p in tmp_path.glob("greedy.*.jsonl")]
     sweep.main(greedy_args(map_file, tmp_path / "fresh.jsonl", "--base-seed", "7"))
-    assert records(beside) == records(tmp_path / "fresh.jsonl")  # the same as a fresh file with those settings
-    assert records(beside) != records(out)
+    assert sweep_records(beside) == sweep_records(tmp_path / "fresh.jsonl")  # the same as a fresh file with those settings
+    assert sweep_records(beside) != sweep_records(out)
 
 
 def test_two_sweeps_cannot_write_one_file_at_once(greedy_file):
