@@ -239,20 +239,23 @@ def _shifted_free_rows(free: jax.Array) -> jax.Array:
 
 
 def _los_by_offset(free: jax.Array) -> jax.Array:
-    """bool[2H-1, 2W-1, H, W]: L[dr, dc, r, c] = line of sight (r, c) -> (r + dr, c + dc).
+    """uint32[(2H-1)(2W-1), H, ceil(W/32)]: row ``off`` is the line of sight (r, c) -> (r + dr, c + dc)
+    of every source (r, c), bit-packed over c, for offset ``off = (dr + H - 1) (2W - 1) + dc + W - 1``.
 
     Only entries whose target lies in the grid are meaningful. For each offset the segment's
     intermediate cells are a fixed list, so the test for all source positions at once is an AND of
-    shifted, bit-packed free masks.
+    shifted, bit-packed free masks, taken one list entry at a time (memory: one bucket of offsets'
+    rows, not the bucket times its list length).
     """
-    h, w = free.shape
-    n_off, buckets = _geometry.offset_geometry(h, w)
+    n_off, buckets = _geometry.offset_geometry(*free.shape)
     shifted = _shifted_free_rows(free)
     out = jnp.zeros((n_off,) + shifted.shape[1:], jnp.uint32)
     for off_ids, ids in buckets:
-        anded = jax.lax.reduce(shifted[jnp.asarray(ids)], np.uint32(0xFFFFFFFF), jax.lax.bitwise_and, (1,))
+        ids = jnp.asarray(ids)
+        anded = jax.lax.fori_loop(0, ids.shape[1], lambda j, acc, ids=ids: acc & shifted[ids[:, j]],
+                                  jnp.full((ids.shape[0],) + shifted.shape[1:], 0xFFFFFFFF, jnp.uint32))
         out = out.at[jnp.asarray(off_ids)].set(anded)
-    return unpack_bits(out, w).reshape(2 * h - 1, 2 * w - 1, h, w)
+    return out
 
 
 def visibility_table(grid: jax.Array, cfg: SensorConfig = SensorConfig()) -> jax.Array:
@@ -265,7 +268,7 @@ def visibility_table(grid: jax.Array, cfg: SensorConfig = SensorConfig()) -> jax
     check_sensor(cfg)
     if not isinstance(grid, jax.core.Tracer):
         check_table_memory(check_grid(grid).shape, cfg)
-    return _table(jnp.asarray(grid, bool), cfg)
+    return _table(jnp.asarray(grid, bool), cfg, table_rows_per_chunk(jnp.shape(grid), cfg))
 
 
 def visibility_rows(grid, cfg: SensorConfig, positions, chunk: int = 64) -> np.ndarray:
@@ -384,12 +387,33 @@ def table_bytes(shape: tuple[int, int], n_dirs: int) -> int:
     return shape[0] * shape[1] * n_dirs * n_words(shape[0] * shape[1]) * 4
 
 
-def table_build_bytes(shape: tuple[int, int], cfg: SensorConfig) -> int:
-    """An upper estimate of the memory :func:`visibility_table` needs for one map: the table and
-    XLA's temporaries, which grow as about 0.7 max(H, W) (H W)^2 bytes (XLA's memory analysis of
-    the builder: 0.42 GB at 60 x 60, 6.9 GB at 100 x 100, 198 GB at 200 x 200)."""
+TABLE_CHUNK_BYTES = 2**29  # the builder's working set per chunk of source rows (one chunk at 60 x 60)
+
+
+def _chunk_bytes_per_row(shape, cfg: SensorConfig) -> int:
+    """Working bytes of one source row of the table build: per (source, target) pair the line-of-
+    sight word, the heading-mask words and a bool per heading (an upper estimate: XLA fuses most)."""
     h, w = shape
-    return table_bytes(shape, cfg.n_dirs) + int(0.75 * max(h, w) * (h * w) ** 2)
+    n_dw = -(-cfg.n_dirs // 32)
+    return w * h * w * (cfg.n_dirs + 4 * n_dw + 8)
+
+
+def table_rows_per_chunk(shape, cfg: SensorConfig) -> int:
+    """Source rows per step of the table build: the largest divisor of H whose working set stays
+    within :data:`TABLE_CHUNK_BYTES` (at least 1). Any value gives the same table (tested)."""
+    per_row = _chunk_bytes_per_row(shape, cfg)
+    return max(r for r in range(1, shape[0] + 1) if shape[0] % r == 0 and (r == 1 or r * per_row <= TABLE_CHUNK_BYTES))
+
+
+def table_build_bytes(shape: tuple[int, int], cfg: SensorConfig) -> int:
+    """An upper estimate of the memory :func:`visibility_table` needs for one map: twice the table,
+    the packed line of sight by offset and its shifted free masks, and one chunk's working set.
+    Measured (the peak RSS a fresh process gained over the build): 0.60 GB at 96 x 96 (table
+    0.24 GB), 1.52 GB at 128 x 128 (0.81 GB), 3.42 GB at 160 x 160 (1.97 GB); the estimate is
+    above each (1.10, 2.18 and 4.88 GB)."""
+    h, w = shape
+    los = (2 * h - 1) * (2 * w - 1) * h * n_words(w) * 4
+    return 2 * table_bytes(shape, cfg.n_dirs) + 2 * los + table_rows_per_chunk(shape, cfg) * _chunk_bytes_per_row(shape, cfg)
 
 
 def memory_budget_bytes() -> int:
@@ -412,7 +436,7 @@ def check_table_memory(shape: tuple[int, int], cfg: SensorConfig) -> None:
     """ValueError before the build if the table of a map of ``shape`` would not fit the budget."""
     need, budget = table_build_bytes(shape, cfg), memory_budget_bytes()
     if need > budget:
-        side = int((budget / 0.75) ** 0.2) + 1
+        side = int((8 * budget / cfg.n_dirs) ** 0.25) + 1  # the table alone is (side^2)^2 n_dirs / 8 bytes
         while side > 1 and table_build_bytes((side, side), cfg) > budget:  # the largest square map that fits
             side -= 1
         raise ValueError(f"the visibility table of a {shape[0]} x {shape[1]} map needs about {need / 2**30:,.1f} GiB to build, "
@@ -420,23 +444,29 @@ def check_table_memory(shape: tuple[int, int], cfg: SensorConfig) -> None:
                          f"{side} x {side} cells fit, or cast rays on the fly (EnvConfig(use_table=False))")
 
 
-@functools.partial(jax.jit, static_argnums=1)
-def _table(grid: jax.Array, cfg: SensorConfig) -> jax.Array:
+@functools.partial(jax.jit, static_argnums=(1, 2))
+def _table(grid: jax.Array, cfg: SensorConfig, rows_per_chunk: int) -> jax.Array:
+    """The table, ``rows_per_chunk`` source rows (a divisor of H) at a time: memory grows with the
+    chunk and the table, not with the (H W)^2 n_dirs bits of the whole build at once."""
     h, w = grid.shape
     if cfg.beam_step_deg is not None:
         return _beam_table(grid, cfg)
     free = ~grid
-    los = _los_by_offset(free)  # (2H-1, 2W-1, H, W)
+    los = _los_by_offset(free)  # ((2H-1)(2W-1), H, ceil(W/32)), packed over the source column
     hm = jnp.asarray(_heading_masks(grid.shape, cfg))  # (n_dw, 2H-1, 2W-1)
-    r = jnp.arange(h)[:, None, None, None]
+    d = np.arange(cfg.n_dirs)
     c = jnp.arange(w)[None, :, None, None]
     r2 = jnp.arange(h)[None, None, :, None]
     c2 = jnp.arange(w)[None, None, None, :]
-    odr, odc = r2 - r + h - 1, c2 - c + w - 1
-    seen = los[odr, odc, r, c] & free[None, None] & free[:, :, None, None]  # (H, W, H, W)
-    heads = jnp.where(seen[None], hm[:, odr, odc], jnp.uint32(0))  # (n_dw, H, W, H, W)
-    heads = heads.reshape(hm.shape[0], h * w, h * w)
-    d = np.arange(cfg.n_dirs)
-    bits = (heads[d // 32] >> jnp.asarray(d % 32, jnp.uint32)[:, None, None]) & jnp.uint32(1)  # (n_dirs, HW, HW)
-    packed = pack_bits(bits.astype(bool))  # (n_dirs, HW, words)
-    return jnp.transpose(packed, (1, 0, 2)).reshape(h * w * cfg.n_dirs, n_words(h * w))
+
+    def rows_from(r0):  # (R W, n_dirs, words): the rows of sources r0 .. r0 + R - 1, every column
+        r = r0 + jnp.arange(rows_per_chunk)[:, None, None, None]
+        odr, odc = r2 - r + h - 1, c2 - c + w - 1  # (R, W, H, W)
+        word = los[odr * (2 * w - 1) + odc, r, c // 32]
+        seen = ((word >> (c % 32).astype(jnp.uint32)) & 1).astype(bool) & free[None, None] & free[r, c]
+        heads = jnp.where(seen[None], hm[:, odr, odc], jnp.uint32(0)).reshape(hm.shape[0], rows_per_chunk * w, h * w)
+        bits = (heads[d // 32] >> jnp.asarray(d % 32, jnp.uint32)[:, None, None]) & jnp.uint32(1)  # (n_dirs, R W, H W)
+        return jnp.transpose(pack_bits(bits.astype(bool)), (1, 0, 2))
+
+    rows = jax.lax.map(rows_from, jnp.arange(0, h, rows_per_chunk))  # (H / R, R W, n_dirs, words)
+    return rows.reshape(h * w * cfg.n_dirs, n_words(h * w))

@@ -6,6 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from jaxlidar import visibility
 from jaxlidar.bits import np_unpack_bits
 from jaxlidar.reference import visibility as ref
 from jaxlidar.visibility import SensorConfig, pose_index, pose_masks, pose_of, visibility_table, visible_mask
@@ -30,6 +31,17 @@ def test_table_equals_reference_on_random_maps(rng, cfg):
             grid = random_grid(rng, shape, density=rng.uniform(0.1, 0.45))
             got = np_unpack_bits(np.asarray(build(grid, cfg)), shape[0] * shape[1])
             np.testing.assert_array_equal(got, ref_table(grid, cfg))
+
+
+@pytest.mark.parametrize("cfg", CONFIGS, ids=lambda c: f"{c.n_dirs}dirs-{c.fov_deg}-{c.max_range}-{c.min_range:g}")
+def test_the_table_does_not_depend_on_how_many_source_rows_a_step_builds(rng, cfg):
+    grid = random_grid(rng, (6, 8), density=0.3)
+    expected = ref_table(grid, cfg)
+    for rows in (1, 2, 3, 6):  # every divisor of H = 6
+        np.testing.assert_array_equal(np_unpack_bits(np.asarray(visibility._table(jnp.asarray(grid), cfg, rows)), 48), expected)
+    assert visibility.table_rows_per_chunk((60, 60), SensorConfig()) == 60  # the paper maps: one step
+    assert visibility.table_rows_per_chunk((128, 128), SensorConfig()) == 4  # 128 x 128: 32 steps of 4 rows
+    assert visibility.table_rows_per_chunk((127, 127), SensorConfig()) == 1  # a prime side: a row at a time
 
 
 def test_on_the_fly_equals_reference_and_table(rng):
@@ -264,9 +276,12 @@ def test_pose_masks_and_table_n_dirs_check_their_input(rng):
 
 def test_a_table_that_would_not_fit_the_memory_budget_is_refused_before_the_build(monkeypatch):
     monkeypatch.setenv("JAXLIDAR_MEMORY_BUDGET_MB", "4096")
-    for side in (100, 200):  # XLA's temporaries: 6.9 GB and 198 GB (was: 30 s, then RESOURCE_EXHAUSTED)
+    # 155 (one source row a step: 5 rows would pass the chunk's 512 MiB): 2 x (24025 x 24 x 751 words x 4 B) + 2 x
+    # (309 x 309 x 155 x 5 words x 4 B) + 155^3 x 36 B = 4,190,254,500 <= 4096 MiB = 4,294,967,296;
+    # 156 (3 rows a step): 4,569,333,600
+    for side in (156, 300):
         with pytest.raises(ValueError, match=f"a {side} x {side} map needs about .* GiB to build, over the memory budget "
-                                             r"of 4.0 GiB .*maps up to about 88 x 88 cells fit"):  # 88: 0.75*88*7744^2 + 7744*24*242*4 = 4.14e9 <= 4096 MiB; 89: 4.38e9
+                                             r"of 4.0 GiB .*maps up to about 155 x 155 cells fit"):
             visibility_table(np.zeros((side, side), bool))
     monkeypatch.setenv("JAXLIDAR_MEMORY_BUDGET_MB", "lots")
     with pytest.raises(ValueError, match="JAXLIDAR_MEMORY_BUDGET_MB must be a whole number"):

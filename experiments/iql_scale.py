@@ -1,0 +1,61 @@
+"""How far tabular IQL stays useful as the map grows, on the paper's budget.
+
+    python -m experiments.iql_scale [--sides 60 96 128] [--k 4] [--seeds 3]
+
+IQL with the paper's hyperparameters and budget (50 episodes x 800 env steps per run) on square
+rooms of growing side (``experiments.bench_visibility.room``: a few random boxes), against lazy
+greedy + 1-swap on the same table, which needs no training. Per side: IQL's Q-tables per run
+(K x H W n_dirs x 11 float32), the best placement IQL visited and its trained policy's
+placement (mean over seeds, % of free cells), greedy + 1-swap's, IQL's best as a fraction of
+greedy + 1-swap's, and the wall times (IQL: compile apart; greedy + 1-swap: after the table).
+The Q-table grows with the map while the step budget does not, so the share of state-actions
+IQL ever visits falls as 1 / (H W): the question is where that starts to cost coverage.
+"""
+
+from __future__ import annotations
+
+import experiments.cpu_devices  # noqa: F401  (must precede jax: one XLA device per core)
+
+import argparse
+
+import numpy as np
+
+from experiments.bench_visibility import room
+from experiments.common import print_header
+from jaxlidar import cli, protocol
+from jaxlidar.optimum.heuristics import greedy_then_swap
+from jaxlidar.validation import check_int
+from jaxlidar.visibility import SensorConfig, visibility_table
+
+
+def main(argv=None) -> None:
+    ap = cli.Parser(prog="experiments.iql_scale", description=__doc__)
+    ap.add_argument("--sides", nargs="+", type=int, default=[60, 96, 128])
+    ap.add_argument("--k", type=int, default=4)
+    ap.add_argument("--seeds", type=int, default=3)
+    args = ap.parse_args(argv)
+    for side in args.sides:
+        check_int(side, "--sides", 4, 200)
+    check_int(args.k, "--k", 1, 8)
+    check_int(args.seeds, "--seeds", 1, 50)
+    cli.check_unique(args.sides, "--sides")
+    print_header(f"tabular IQL against map size: K={args.k}, {args.seeds} seeds, 50 x 800 env steps per run")
+    n_dirs = SensorConfig().n_dirs
+    print(f"{'side':>5} {'Q MB/run':>9} {'IQL best %':>11} {'IQL policy %':>13} {'greedy+swap %':>14} {'IQL / g+s':>10} "
+          f"{'IQL compile s':>14} {'IQL run s':>10} {'g+s s':>7}")
+    for side in args.sides:
+        grid = room(side)
+        table = visibility_table(grid)
+        n_free = int((~grid).sum())
+        recs = protocol.run_iql({0: (grid, table)}, ks=(args.k,), n_seeds=args.seeds)
+        best = 100 * np.mean([r["train_best_coverage"] for r in recs])
+        policy = 100 * np.mean([r["final_coverage"] for r in recs])
+        gs = greedy_then_swap(np.asarray(table), args.k)
+        swap = 100 * int(gs.swap.covered) / n_free
+        q_mb = args.k * side * side * n_dirs * 11 * 4 / 2**20
+        print(f"{side:>5} {q_mb:>9.0f} {best:>11.2f} {policy:>13.2f} {swap:>14.2f} {best / swap:>10.3f} "
+              f"{recs[0]['compile_s']:>14.1f} {recs[0]['run_s']:>10.1f} {gs.seconds:>7.1f}", flush=True)
+
+
+if __name__ == "__main__":
+    cli.run(main, "experiments.iql_scale")
