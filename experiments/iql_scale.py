@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import experiments.cpu_devices  # noqa: F401  (must precede jax: one XLA device per core)
 
-import argparse
-
 import numpy as np
 
 from experiments.bench_visibility import room

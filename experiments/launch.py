@@ -4,7 +4,7 @@
 
 starts 2 processes here, joined by ``jax.distributed`` through a coordinator on 127.0.0.1 (a free
 port, or ``--port``), each with ``--devices-per-process`` CPU devices (default: the cores shared
-out) and CPU collectives over Gloo; together they run ``experiments.sweep`` with the arguments
+out), pinned to its share of the cores, and CPU collectives over Gloo; together they run ``experiments.sweep`` with the arguments
 after ``--``, as one sweep over every process's devices (process 0 writes the file). On a cluster,
 run one process per host with the same arguments and its own id:
 
@@ -31,6 +31,7 @@ import traceback
 from jaxlidar import cli
 
 MAX_PROCESSES = 64
+CORES_ENV = "JAXLIDAR_LAUNCH_CORES"  # the cores a locally launched process keeps to (set by the launcher)
 
 
 def parse_args(argv):
@@ -76,6 +77,20 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def _core_shares(n_processes: int) -> list[set[int]] | None:
+    """The cores each local process is pinned to: this process's cores dealt out in equal runs,
+    when there are at least as many as processes (else None: no pinning). Pinned, each process's
+    XLA threads keep to its own cores: 2 processes x 1 device ran an IQL sweep at 45.4 runs/s
+    pinned, 27.1 unpinned (2-core VM, experiments.bench_processes)."""
+    if not hasattr(os, "sched_setaffinity"):
+        return None
+    mine = sorted(os.sched_getaffinity(0))
+    if len(mine) < n_processes:
+        return None
+    per = len(mine) // n_processes
+    return [set(mine[i * per:(i + 1) * per]) for i in range(n_processes)]
+
+
 def _device_flags(n_devices: int) -> str:
     """XLA_FLAGS with the host device count set to ``n_devices`` (any other flag kept)."""
     kept = [f for f in os.environ.get("XLA_FLAGS", "").split() if not f.startswith("--xla_force_host_platform_device_count")]
@@ -85,6 +100,8 @@ def _device_flags(n_devices: int) -> str:
 def run_process(args) -> None:
     """One process of the group: join it, then run the sweep (its errors are the sweep's)."""
     os.environ["XLA_FLAGS"] = _device_flags(args.devices_per_process)  # before jax is imported
+    if os.environ.get(CORES_ENV):  # set by a local launcher: keep to this process's cores, before XLA's threads start
+        os.sched_setaffinity(0, {int(c) for c in os.environ.pop(CORES_ENV).split(",")})
     import jax
 
     jax.config.update("jax_cpu_collectives_implementation", "gloo")
@@ -125,6 +142,7 @@ def launch(args) -> int:
     sweep.parse_args(args.sweep_args)  # every sweep argument checked before anything starts
     coordinator = f"127.0.0.1:{args.port or _free_port()}"
     env = dict(os.environ, XLA_FLAGS=_device_flags(args.devices_per_process))
+    cores = _core_shares(args.processes)
     procs = []
 
     def on_signal(signum, frame):
@@ -136,7 +154,8 @@ def launch(args) -> int:
         for i in range(args.processes):
             cmd = [sys.executable, "-m", "experiments.launch", "--processes", str(args.processes), "--devices-per-process",
                    str(args.devices_per_process), "--coordinator", coordinator, "--process-id", str(i), "--", *args.sweep_args]
-            procs.append(subprocess.Popen(cmd, env=env))
+            pinned = {} if cores is None else {CORES_ENV: ",".join(map(str, sorted(cores[i])))}
+            procs.append(subprocess.Popen(cmd, env=env | pinned))
         print(f"experiments.launch: {args.processes} processes x {args.devices_per_process} device(s), coordinator {coordinator}, "
               f"pids {' '.join(str(p.pid) for p in procs)}", file=sys.stderr, flush=True)
         while True:

@@ -57,3 +57,10 @@ def test_bad_arguments_are_refused_before_any_process_starts(argv, message, monk
     with pytest.raises(ValueError) as exc:
         launch.main(argv)
     assert message in str(exc.value) and not started
+
+
+def test_local_processes_get_equal_shares_of_the_cores(monkeypatch):
+    monkeypatch.setattr(launch.os, "sched_getaffinity", lambda pid: {3, 0, 2, 1, 5})
+    assert launch._core_shares(2) == [{0, 1}, {2, 3}]  # runs of 5 // 2 cores; core 5 is left over
+    assert launch._core_shares(5) == [{0}, {1}, {2}, {3}, {5}]
+    assert launch._core_shares(6) is None  # more processes than cores: no pinning
