@@ -131,6 +131,8 @@ def _parser() -> cli.Parser:
     p.add_argument("--method", choices=("optimum", "greedy"), default="optimum", help="default: optimum (certified)")
     p.add_argument("--objective", choices=("coverage", "worst-failure"), default="coverage",
                    help="maximise coverage (default), or the coverage left when the worst single sensor fails")
+    p.add_argument("--memory-budget-mb", type=int, default=4096,
+                   help="memory the tables and the solvers may take, in MiB (default 4096); a site that would need more is refused before any compute")
     p.add_argument("--time-limit", type=cli.finite_float, default=60.0, help="seconds for the exact search, and again for refining the bound (default 60)")
     p.add_argument("--out", required=True, help="output folder for plan.yaml, plan.json, plan.png")
     sub.add_parser("sensors", help="list the LiDAR presets", description="List the LiDAR presets (FOV, range, source).")
@@ -162,9 +164,9 @@ def _load_site(args):
 
 def place(args) -> None:
     import numpy as np
-    from tqdm import tqdm
 
-    from jaxlidar import placement, plan_files
+    from jaxlidar import placement
+    from jaxlidar.visibility import memory_budget
 
     if args.min_spacing < 0:
         raise ValueError(f"--min-spacing must be >= 0 metres, got {args.min_spacing}")
@@ -174,6 +176,8 @@ def place(args) -> None:
         raise ValueError(f"--n-dirs must be in [1, {placement.MAX_N_DIRS}], got {args.n_dirs}")
     if args.time_limit <= 0:
         raise ValueError(f"--time-limit must be > 0 seconds, got {args.time_limit}")
+    if args.memory_budget_mb < 1:
+        raise ValueError(f"--memory-budget-mb must be >= 1 MiB, got {args.memory_budget_mb}")
     sensors = [_sensor(s) for s in args.sensor]
     cli.check_unique([m.name for m, _ in sensors], "--sensor")
     fixed_specs = [_fixed(f) for f in args.fixed]
@@ -199,9 +203,22 @@ def place(args) -> None:
         raise ValueError(f"--min-spacing {args.min_spacing:g} m is longer than the map's diagonal ({diagonal:.2f} m)")
     problem = placement.make_problem(site, sensors, mount=mount, target=target, fixed=fixed, min_spacing=args.min_spacing / res,
                                      n_dirs=args.n_dirs, unknown=args.unknown)
-    placement.check_table_memory(problem)
-    out = Path(args.out)
-    cli.check_output_dir(out)
+    budget = args.memory_budget_mb * 2**20
+    with memory_budget(budget):
+        placement.check_table_memory(problem)
+        out = Path(args.out)
+        cli.check_output_dir(out)
+        need = placement.table_bytes(problem)
+        print(f"memory plan: the table {need / 2**30:.2f} GiB, about {6 * need / 2**30:.2f} GiB with the solvers' copies, "
+              f"of a {budget / 2**30:.2f} GiB budget (--memory-budget-mb)")
+        _solve_and_write(args, site, res, problem, out)
+
+
+def _solve_and_write(args, site, res, problem, out) -> None:
+    from tqdm import tqdm
+
+    from jaxlidar import placement, plan_files
+
     with tqdm(total=3, desc="jaxlidar place", unit="step", leave=False, file=sys.stderr) as bar:
         bar.set_postfix_str(f"visibility of {int(problem.mount.sum())} mountable cells")
         table = placement.build_table(problem)

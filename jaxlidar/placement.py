@@ -192,9 +192,10 @@ def check_table_memory(problem: SiteProblem) -> None:
     need, budget = 6 * table_bytes(problem), memory_budget_bytes()  # the table, its residual, the search's rows, the
     # optimiser's 64-bit copy (2x) and its device copy
     if need > budget:
-        raise ValueError(f"the site's table needs about {need / 2**30:,.1f} GiB (a {problem.grid.shape[0]} x "
+        raise ValueError(f"the site's table needs about {need / 2**20:,.0f} MiB with the solvers' copies (a {problem.grid.shape[0]} x "
                          f"{problem.grid.shape[1]} map, {len(problem.sensors)} model(s) x {problem.n_dirs} headings), over the "
-                         f"memory budget of {budget / 2**30:,.1f} GiB: use a coarser cell or fewer headings")
+                         f"memory budget of {budget / 2**20:,.0f} MiB: use a coarser cell, fewer headings or a larger budget "
+                         f"(--memory-budget-mb, JAXLIDAR_MEMORY_BUDGET_MB)")
 
 
 def build_table(problem: SiteProblem) -> np.ndarray:

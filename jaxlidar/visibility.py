@@ -21,6 +21,8 @@ per-offset heading masks), so the only map-dependent work is ANDing free-cell ma
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import dataclasses
 import functools
 import os
@@ -424,10 +426,26 @@ def table_build_bytes(shape: tuple[int, int], cfg: SensorConfig) -> int:
     return 2 * table_bytes(shape, cfg.n_dirs) + 2 * los + table_rows_per_chunk(shape, cfg) * _chunk_bytes_per_row(shape, cfg)
 
 
+_BUDGET = contextvars.ContextVar("jaxlidar_memory_budget", default=None)
+
+
+@contextlib.contextmanager
+def memory_budget(n_bytes: int):
+    """Within the ``with`` block, :func:`memory_budget_bytes` is ``n_bytes`` (a whole number >= 1),
+    whatever the environment says: a command's ``--memory-budget-mb``."""
+    token = _BUDGET.set(check_int(n_bytes, "memory budget (bytes)", 1))
+    try:
+        yield
+    finally:
+        _BUDGET.reset(token)
+
+
 def memory_budget_bytes() -> int:
-    """The memory a table build may take: ``JAXLIDAR_MEMORY_BUDGET_MB`` if set, else 9/10 of the
-    default device's memory where it reports a limit (GPUs), else 3/4 of the host's physical
-    memory (CPU devices live there)."""
+    """The memory a table build may take: the :func:`memory_budget` in force, else
+    ``JAXLIDAR_MEMORY_BUDGET_MB`` if set, else 9/10 of the default device's memory where it
+    reports a limit (GPUs), else 3/4 of the host's physical memory (CPU devices live there)."""
+    if _BUDGET.get() is not None:
+        return _BUDGET.get()
     env = os.environ.get("JAXLIDAR_MEMORY_BUDGET_MB")
     if env is not None:
         try:

@@ -59,6 +59,7 @@ def test_place_writes_a_plan_whose_coverage_an_independent_path_recomputes(tmp_p
     printed = place(["--map", room(tmp_path), "--sensor", "sick-tim571:2", "--fixed", "vlp16@0.75,2.75,0",
                      "--n-dirs", "4", "--out", out], capsys)
     assert "placed 2 sensor(s) on 8 x 10 cells of 0.5 m" in printed
+    assert "memory plan: the table 0.00 GiB, about 0.00 GiB with the solvers' copies, of a 4.00 GiB budget" in printed
     saved = json.loads((out / "plan.json").read_text())
     coverage, plan = recompute(out, tmp_path / "room.yaml", 4)
     assert saved["coverage"] == pytest.approx(coverage, abs=1e-12)
@@ -121,6 +122,9 @@ def bad_inputs(tmp_path):
     yield ["--map", good, "--sensor", "vlp16", "--out", ""], "--out must be a folder path"
     yield ["--map", tmp_path / "bomb.yaml"] + base, "has too many pixels for a site map"
     yield ["--map", tmp_path / "far.yaml"] + base, r"resolution must be in \(0.0, 1000.0\]"
+    yield ["--map", good, "--memory-budget-mb", "0"] + base, "--memory-budget-mb must be >= 1 MiB"
+    # 80 cells x 360 headings x 3 words x 4 B = 345,600 B, six copies 2 MiB: over 1 MiB
+    yield ["--map", good, "--n-dirs", "360", "--memory-budget-mb", "1"] + base, "needs about 2 MiB .* over the memory budget of 1 MiB"
 
 
 def test_bad_input_is_one_line_and_exit_status_2(tmp_path, capsys):
@@ -132,7 +136,7 @@ def test_bad_input_is_one_line_and_exit_status_2(tmp_path, capsys):
         assert exc.value.code == 2, (argv, err)
         assert len(err.splitlines()) == 1 and err.startswith("jaxlidar place: error: "), err
         assert re.search(message, err), (message, err)
-    assert len(cases) == 22
+    assert len(cases) == 24
     assert not (tmp_path / "out").exists()  # nothing is created before the input is checked
 
 

@@ -290,6 +290,20 @@ def test_a_table_that_would_not_fit_the_memory_budget_is_refused_before_the_buil
         visibility_table(np.zeros((4, 4), bool), {"n_dirs": 4})
 
 
+def test_a_memory_budget_in_force_beats_the_environment_and_ends_with_its_block(monkeypatch):
+    from jaxlidar.visibility import memory_budget, memory_budget_bytes
+
+    monkeypatch.setenv("JAXLIDAR_MEMORY_BUDGET_MB", "4096")
+    with memory_budget(2**20):
+        assert memory_budget_bytes() == 2**20
+        with pytest.raises(ValueError, match="over the memory budget of 0.0 GiB"):
+            visibility_table(np.zeros((40, 40), bool))  # 7.7 MB of table
+    assert memory_budget_bytes() == 4096 * 2**20
+    with pytest.raises(ValueError, match="memory budget"):
+        with memory_budget(0):
+            pass
+
+
 def test_pose_of_checks_concrete_indices():
     np.testing.assert_array_equal(pose_of(np.array([7]), 2, 4, height=1), [[0, 1, 3]])
     with pytest.raises(ValueError, match=r"index must be in \[0, 7\]"):
