@@ -3,7 +3,8 @@
     python -m experiments.bench_compile [--repeats 2]
 
 Each program is lowered and compiled ``repeats`` times, JAX's caches cleared before each (best
-time printed), on the paper's 60 x 60 map with 4 obstacles and K = 4, quick budgets (compile time
+time printed; the persistent compilation cache stays off, unless JAX_COMPILATION_CACHE_DIR asks
+for it), on the paper's 60 x 60 map with 4 obstacles and K = 4, quick budgets (compile time
 hardly depends on the budget). It runs with the experiments' compiler flags
 (``experiments/xla_flags.py``: LLVM level 1), as the tests do. The DQN rows split its training
 program into what the evaluation rollout and double DQN add; the rest is the learning step
@@ -83,4 +84,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    cli.run(main, "experiments.bench_compile")
+    cli.run(main, "experiments.bench_compile", compile_cache=False)  # it measures compiling, not loading
