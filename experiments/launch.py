@@ -2,8 +2,8 @@
 
     python -m experiments.launch --processes 2 -- --method iql --maps paper:4 --ks 4 --seeds 1000 --out sweeps/iql.jsonl
 
-starts 2 processes here, joined by ``jax.distributed`` through a coordinator on 127.0.0.1 (a free
-port, or ``--port``), each with ``--devices-per-process`` CPU devices (default: the cores shared
+starts 2 processes here, joined by ``jax.distributed`` through a coordinator at 127.0.0.1 (a free
+port, or ``--port``; JAX's coordinator listens on every interface), each with ``--devices-per-process`` CPU devices (default: the cores shared
 out), pinned to its share of the cores, and CPU collectives over Gloo; together they run ``experiments.sweep`` with the arguments
 after ``--``, as one sweep over every process's devices (process 0 writes the file). On a cluster,
 run one process per host with the same arguments and its own id:
@@ -38,6 +38,8 @@ def parse_args(argv):
     """The launcher's arguments (ValueError naming the bad one); ``sweep_args`` holds those after
     ``--``, checked by the sweep itself."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    if "--" not in argv and ("-h" in argv or "--help" in argv):
+        argv.append("--")  # the launcher's own help
     if "--" not in argv:
         raise ValueError("give the sweep's arguments after --, e.g. --processes 2 -- --method iql --out runs.jsonl")
     split = argv.index("--")
@@ -71,9 +73,14 @@ def parse_args(argv):
     return args
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
+def _free_port(port: int | None) -> int:
+    """``port`` (or a free one) after proving it can be bound on every interface, as the
+    coordinator binds it: ValueError naming --port if it is taken."""
+    with socket.socket(socket.AF_INET6 if socket.has_ipv6 else socket.AF_INET) as s:
+        try:
+            s.bind(("", port or 0))
+        except OSError as exc:
+            raise ValueError(f"--port {port} cannot be used ({exc.strerror or exc}); give another, or none for a free one") from None
         return s.getsockname()[1]
 
 
@@ -106,12 +113,14 @@ def run_process(args) -> None:
 
     jax.config.update("jax_cpu_collectives_implementation", "gloo")
     jax.distributed.initialize(args.coordinator, num_processes=args.processes, process_id=args.process_id)  # before any
-    # use of a device, which importing the sweep makes
+    # use of a device, which importing the sweep makes (so its arguments are checked after joining)
 
     from experiments import sweep
 
     try:
         sweep.main(args.sweep_args)
+    except SystemExit:
+        raise
     except BaseException as exc:  # noqa: BLE001  (any failure, Ctrl-C included)
         # exit now: a normal exit waits in jax.distributed's shutdown for the other processes,
         # which wait for this one in the sweep's next collective
@@ -140,7 +149,7 @@ def launch(args) -> int:
     from experiments import sweep
 
     sweep.parse_args(args.sweep_args)  # every sweep argument checked before anything starts
-    coordinator = f"127.0.0.1:{args.port or _free_port()}"
+    coordinator = f"127.0.0.1:{_free_port(args.port)}"
     env = dict(os.environ, XLA_FLAGS=_device_flags(args.devices_per_process))
     cores = _core_shares(args.processes)
     procs = []

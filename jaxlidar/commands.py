@@ -12,10 +12,13 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from pathlib import Path
 
 from jaxlidar import cli
+
+DEFAULT_MEMORY_BUDGET_MB = 4096  # jaxlidar place's, where neither --memory-budget-mb nor JAXLIDAR_MEMORY_BUDGET_MB says
 
 PLACE_HELP = """\
 Place LiDARs on a site map with a proven bound on what any placement could cover.
@@ -131,8 +134,9 @@ def _parser() -> cli.Parser:
     p.add_argument("--method", choices=("optimum", "greedy"), default="optimum", help="default: optimum (certified)")
     p.add_argument("--objective", choices=("coverage", "worst-failure"), default="coverage",
                    help="maximise coverage (default), or the coverage left when the worst single sensor fails")
-    p.add_argument("--memory-budget-mb", type=int, default=4096,
-                   help="memory the tables and the solvers may take, in MiB (default 4096); a site that would need more is refused before any compute")
+    p.add_argument("--memory-budget-mb", type=int, default=None,
+                   help="memory the tables and the solvers may take, in MiB (default: JAXLIDAR_MEMORY_BUDGET_MB if set, "
+                        "else 4096); a site that would need more is refused before any compute")
     p.add_argument("--time-limit", type=cli.finite_float, default=60.0, help="seconds for the exact search, and again for refining the bound (default 60)")
     p.add_argument("--out", required=True, help="output folder for plan.yaml, plan.json, plan.png")
     sub.add_parser("sensors", help="list the LiDAR presets", description="List the LiDAR presets (FOV, range, source).")
@@ -166,7 +170,7 @@ def place(args) -> None:
     import numpy as np
 
     from jaxlidar import placement
-    from jaxlidar.visibility import memory_budget
+    from jaxlidar.visibility import memory_budget, memory_budget_bytes
 
     if args.min_spacing < 0:
         raise ValueError(f"--min-spacing must be >= 0 metres, got {args.min_spacing}")
@@ -176,7 +180,7 @@ def place(args) -> None:
         raise ValueError(f"--n-dirs must be in [1, {placement.MAX_N_DIRS}], got {args.n_dirs}")
     if args.time_limit <= 0:
         raise ValueError(f"--time-limit must be > 0 seconds, got {args.time_limit}")
-    if args.memory_budget_mb < 1:
+    if args.memory_budget_mb is not None and args.memory_budget_mb < 1:
         raise ValueError(f"--memory-budget-mb must be >= 1 MiB, got {args.memory_budget_mb}")
     sensors = [_sensor(s) for s in args.sensor]
     cli.check_unique([m.name for m, _ in sensors], "--sensor")
@@ -203,7 +207,10 @@ def place(args) -> None:
         raise ValueError(f"--min-spacing {args.min_spacing:g} m is longer than the map's diagonal ({diagonal:.2f} m)")
     problem = placement.make_problem(site, sensors, mount=mount, target=target, fixed=fixed, min_spacing=args.min_spacing / res,
                                      n_dirs=args.n_dirs, unknown=args.unknown)
-    budget = args.memory_budget_mb * 2**20
+    if args.memory_budget_mb is not None:
+        budget = args.memory_budget_mb * 2**20
+    else:
+        budget = memory_budget_bytes() if "JAXLIDAR_MEMORY_BUDGET_MB" in os.environ else DEFAULT_MEMORY_BUDGET_MB * 2**20
     with memory_budget(budget):
         placement.check_table_memory(problem)
         out = Path(args.out)

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import os
 import threading
+import warnings
 from pathlib import Path
 
 import jax
@@ -76,17 +77,19 @@ def cache_dir() -> Path | None:
     value = os.environ.get(ENV)
     if value is None:
         return default_dir()
-    if value.strip() == "0":
+    value = value.strip()
+    if value == "0":
         return None
-    if not value.strip():
+    if not value:
         raise ValueError(f"{ENV} must be 0 (no cache) or a folder path, got an empty value")
-    return Path(value).expanduser()
+    return Path(value).expanduser().absolute()  # the same folder from wherever a script or kernel starts
 
 
 def enable() -> Path | None:
     """Turn JAX's persistent compilation cache on in the folder :func:`cache_dir` gives (made
     now, and checked to take files) and return it; None (and nothing changed) for
-    ``JAXLIDAR_CACHE=0``. A folder JAX already has is kept and returned. Programs compiled
+    ``JAXLIDAR_CACHE=0``, or with a warning where the default folder cannot be used (a folder
+    ``JAXLIDAR_CACHE`` names that cannot be used is a ValueError). A folder JAX already has is kept and returned. Programs compiled
     earlier in this process are not stored; later ones are, from their first compile."""
     current = jax.config.jax_compilation_cache_dir
     if current:
@@ -94,7 +97,13 @@ def enable() -> Path | None:
     folder = cache_dir()
     if folder is None:
         return None
-    cli.check_output_dir(folder, ENV)  # made now, and proven to take a file
+    try:
+        cli.check_output_dir(folder, ENV)  # made now, and proven to take a file
+    except ValueError as exc:
+        if ENV in os.environ:  # the user's folder: their error
+            raise
+        warnings.warn(f"no persistent compilation cache: the default folder cannot be used ({exc}); set {ENV}", stacklevel=2)
+        return None
     jax.config.update("jax_compilation_cache_dir", str(folder))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", MIN_COMPILE_SECONDS)
     if jax.config.jax_compilation_cache_max_size == -1:  # JAX's default: no limit

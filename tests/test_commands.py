@@ -127,6 +127,15 @@ def bad_inputs(tmp_path):
     yield ["--map", good, "--n-dirs", "360", "--memory-budget-mb", "1"] + base, "needs about 2 MiB .* over the memory budget of 1 MiB"
 
 
+def test_the_environment_s_memory_budget_holds_unless_the_flag_says_otherwise(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("JAXLIDAR_MEMORY_BUDGET_MB", "1")  # the 360-heading room's plan is 2 MiB
+    argv = ["--map", room(tmp_path), "--sensor", "vlp16", "--n-dirs", "360", "--out", tmp_path / "out"]
+    with pytest.raises(SystemExit):
+        place(argv, capsys)
+    assert "over the memory budget of 1 MiB" in capsys.readouterr().err
+    assert "of a 0.01 GiB budget" in place(argv + ["--memory-budget-mb", "10"], capsys)
+
+
 def test_bad_input_is_one_line_and_exit_status_2(tmp_path, capsys):
     cases = list(bad_inputs(tmp_path))
     for argv, message in cases:

@@ -55,6 +55,18 @@ def test_enable_turns_jax_s_cache_on_there_and_keeps_a_folder_jax_has(monkeypatc
     assert not (tmp_path / "other").exists()
 
 
+def test_an_unusable_default_folder_means_no_cache_with_a_warning_not_a_failure(monkeypatch, tmp_path, no_jax_cache):
+    (tmp_path / "file").write_text("")
+    monkeypatch.delenv("JAXLIDAR_CACHE", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "file"))  # the default folder would be under a file
+    with pytest.warns(UserWarning, match="no persistent compilation cache"):
+        assert compile_cache.enable() is None
+    assert jax.config.jax_compilation_cache_dir is None
+    monkeypatch.setenv("JAXLIDAR_CACHE", " rel ")
+    monkeypatch.chdir(tmp_path)
+    assert compile_cache.cache_dir() == tmp_path / "rel"  # stripped, and made absolute
+
+
 def test_a_folder_that_cannot_be_is_one_line_and_exit_2_before_the_script_runs(monkeypatch, tmp_path, capsys, no_jax_cache):
     (tmp_path / "file").write_text("")
     monkeypatch.setenv("JAXLIDAR_CACHE", str(tmp_path / "file" / "xla"))
@@ -84,9 +96,12 @@ def test_records_are_the_same_with_the_cache_cold_and_warm(tmp_path):
                               "--seeds", "2", "--episodes", "2", "--episode-len", "20", "--out", str(tmp_path / f"{run}.jsonl")],
                              env=env, cwd=ROOT, capture_output=True, text=True, timeout=300)
         assert out.returncode == 0, out.stderr
+        entries = sorted(p.name for p in (tmp_path / "xla").iterdir() if p.name.endswith("-cache"))
         if run == "cold":
-            stored = {p.name.split("-")[0] for p in (tmp_path / "xla").iterdir()}
-            assert "jit_batch" in stored  # the learner's program
+            stored = entries
+            assert any(e.startswith("jit_batch-") for e in stored)  # the learner's program
+        else:
+            assert entries == stored  # the warm run loaded every program it needed: it stored none
         records.append([{k: v for k, v in json.loads(line).items() if k != "wall_s"}
                         for line in (tmp_path / f"{run}.jsonl").read_text().splitlines()])
     assert records[0] == records[1] and len(records[0]) == 2

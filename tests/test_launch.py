@@ -25,8 +25,9 @@ def test_two_processes_killed_and_rerun_end_with_the_one_process_records(iql_swe
     with open(err, "w") as f:
         proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=f)
     deadline = time.time() + 240
-    while time.time() < deadline and (not out.exists() or len(out.read_text().splitlines()) < 2):
+    while time.time() < deadline and proc.poll() is None and (not out.exists() or len(out.read_text().splitlines()) < 2):
         time.sleep(0.05)
+    assert proc.poll() is None, err.read_text()[-2000:]  # the launcher still running, part-way
     pids = [int(p) for p in re.search(r"pids (\d+) (\d+)", err.read_text()).groups()]
     os.kill(pids[1], signal.SIGKILL)  # process 1: process 0 would wait for it forever
     assert proc.wait(timeout=60) == 128 + signal.SIGKILL
@@ -64,3 +65,17 @@ def test_local_processes_get_equal_shares_of_the_cores(monkeypatch):
     assert launch._core_shares(2) == [{0, 1}, {2, 3}]  # runs of 5 // 2 cores; core 5 is left over
     assert launch._core_shares(5) == [{0}, {1}, {2}, {3}, {5}]
     assert launch._core_shares(6) is None  # more processes than cores: no pinning
+
+
+def test_a_port_in_use_is_refused_before_any_process_starts(monkeypatch):
+    import socket
+
+    started = []
+    monkeypatch.setattr(launch.subprocess, "Popen", lambda *a, **k: started.append(a))
+    with socket.socket(socket.AF_INET6 if socket.has_ipv6 else socket.AF_INET) as held:
+        held.bind(("", 0))
+        held.listen()
+        port = held.getsockname()[1]
+        with pytest.raises(ValueError, match=f"--port {port} cannot be used"):
+            launch.main(["--processes", "2", "--port", str(port), "--", "--method", "iql", "--out", "x.jsonl"])
+    assert not started

@@ -328,6 +328,7 @@ def test_rows_of_chosen_positions_equal_the_table_s(rng):
     np.testing.assert_array_equal(rows, table[idx])
     many = np.argwhere(np.ones(grid.shape, bool))[rng.permutation(63)[:12]]  # >= 63 / 8 positions: from the whole table
     rows = visibility_rows(grid, cfg, many).reshape(12, 8, 2)
+    np.testing.assert_array_equal(visibility_rows(grid, cfg, many.astype(np.uint64)).reshape(12, 8, 2), rows)  # was: float indices
     expected = ref_table(grid, cfg).reshape(7, 9, 8, 63)[many[:, 0], many[:, 1]]
     np.testing.assert_array_equal(np_unpack_bits(rows.reshape(96, 2), 63).reshape(12, 8, 63), expected)
     assert visibility_rows(grid, cfg, np.zeros((0, 2), int)).shape == (0, 2)  # 63 cells: 2 words
