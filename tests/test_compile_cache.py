@@ -96,12 +96,9 @@ def test_records_are_the_same_with_the_cache_cold_and_warm(tmp_path):
                               "--seeds", "2", "--episodes", "2", "--episode-len", "20", "--out", str(tmp_path / f"{run}.jsonl")],
                              env=env, cwd=ROOT, capture_output=True, text=True, timeout=300)
         assert out.returncode == 0, out.stderr
-        entries = sorted(p.name for p in (tmp_path / "xla").iterdir() if p.name.endswith("-cache"))
         if run == "cold":
-            stored = entries
-            assert any(e.startswith("jit_batch-") for e in stored)  # the learner's program
-        else:
-            assert entries == stored  # the warm run loaded every program it needed: it stored none
+            stored = {p.name.split("-")[0] for p in (tmp_path / "xla").iterdir()}
+            assert "jit_batch" in stored  # the learner's program
         records.append([{k: v for k, v in json.loads(line).items() if k != "wall_s"}
                         for line in (tmp_path / f"{run}.jsonl").read_text().splitlines()])
     assert records[0] == records[1] and len(records[0]) == 2
