@@ -196,4 +196,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    cli.run(main, "experiments.launch", compile_cache=True)
+    cli.run(main, "experiments.launch")

@@ -296,7 +296,7 @@ def visibility_rows(grid, cfg: SensorConfig, positions, chunk: int = 64) -> np.n
     if not len(positions):
         return np.zeros((0, words), np.uint32)
     if 8 * len(positions) >= grid.size and table_build_bytes(grid.shape, cfg) <= memory_budget_bytes():
-        table = np.asarray(_table(jnp.asarray(grid), cfg, table_rows_per_chunk(grid.shape, cfg)))
+        table = np.asarray(visibility_table(grid, cfg))
         cells = positions[:, 0].astype(np.int64) * grid.shape[1] + positions[:, 1].astype(np.int64)
         return table.reshape(grid.size, cfg.n_dirs, words)[cells].reshape(len(positions) * cfg.n_dirs, words)
     chunk = max(1, min(chunk, 2**26 // (cfg.n_dirs * grid.size)))  # a chunk's bits stay under 64 M
