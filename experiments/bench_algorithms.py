@@ -24,13 +24,15 @@ HEADLINE = {  # the metric each method's tables use (see README, "Which coverage
     "iql": "train_best_coverage",
     "dqn_map": "train_best_coverage",
     "dqn_zero_shot": "best_coverage",
+    "vdn": "train_best_coverage",
 }
-ALSO = {"iql": "final_coverage", "dqn_map": "final_coverage", "dqn_zero_shot": "test_best_coverage_mean"}
+ALSO = {"iql": "final_coverage", "dqn_map": "final_coverage", "dqn_zero_shot": "test_best_coverage_mean", "vdn": "final_coverage"}
 RUNNERS = {
     "greedy": protocol.run_greedy,
     "iql": protocol.run_iql,
     "dqn_map": protocol.run_dqn_map_specific,
     "dqn_zero_shot": protocol.run_dqn_zero_shot,
+    "vdn": protocol.run_vdn,
 }
 
 

@@ -42,7 +42,7 @@ def time_call(fn, *args, repeats: int = 3):
 
 # The keys of experiments.reproduce's settings that each method's runs depend on (besides the
 # episode length, and the seeds and K values that say which runs there are).
-METHOD_SETTINGS = {"greedy": ("greedy",), "iql": ("iql",), "dqn_map": ("dqn",),
+METHOD_SETTINGS = {"greedy": ("greedy",), "iql": ("iql",), "dqn_map": ("dqn",), "vdn": ("dqn",),
                    "dqn_zero_shot": ("dqn", "n_train_maps", "n_test_maps"), "optimum": ("optimum",)}
 
 

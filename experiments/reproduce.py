@@ -36,12 +36,13 @@ from jaxlidar.optimum.records import run_optimum
 from jaxlidar.validation import check_int
 from jaxlidar.visibility import pose_masks
 
-METHODS = ("greedy", "iql", "dqn_map", "dqn_zero_shot", "optimum")
+METHODS = ("greedy", "iql", "dqn_map", "dqn_zero_shot", "vdn", "optimum")
 # Every seed of a method runs in one vmapped batch (memory grows with the seeds: IQL's Q-tables are
 # 19 MB per run at K = 5, so 200 seeds x 3 maps take 11 GB); more seeds: experiments.sweep, which chunks.
 MAX_SEEDS = 200
 QUICK_STATS_REPS = 200  # bootstrap resamples with --quick (not a setting of the records: a rerun resumes)
 LEARNERS = ("greedy", "iql", "dqn_map", "dqn_zero_shot")  # the paper's methods; "optimum" is the certified reference
+BEYOND = ("vdn",)  # learners the paper does not have: their own table, never in Tables I-III
 
 
 def settings(quick: bool, n_seeds: int | None = None) -> dict:
@@ -72,6 +73,8 @@ def run_method(method, tables, st, on_k=None):
         return protocol.run_iql(tables, config=st["iql"], **common)
     if method == "dqn_map":
         return protocol.run_dqn_map_specific(tables, config=st["dqn"], **common)
+    if method == "vdn":
+        return protocol.run_vdn(tables, config=st["dqn"], **common)
     if method == "optimum":
         return run_optimum(tables, ks=st["ks"], on_k=on_k, **st["optimum"])
     return protocol.run_dqn_zero_shot(tables, config=st["dqn"], n_train_maps=st["n_train_maps"],
@@ -95,10 +98,11 @@ def learning_curve_series(records, st) -> dict:
     """{K: {label: (env steps per point, float[runs, points])}} of the IQL and map-specific DQN
     training curves, each on its own method's budget (IQL: one point per episode; DQN:
     ``curve_points`` points over ``total_steps``)."""
-    steps_per_point = {"iql": st["episode_len"], "dqn_map": st["dqn"].total_steps // st["dqn"].curve_points}
+    dqn_point = st["dqn"].total_steps // st["dqn"].curve_points
+    steps_per_point = {"iql": st["episode_len"], "dqn_map": dqn_point, "vdn": dqn_point}
     curves = {}
     for k in st["ks"]:
-        for m in ("iql", "dqn_map"):
+        for m in ("iql", "dqn_map", "vdn"):
             c = [r["train_curve"] for r in records if r["method"] == m and r["K"] == k]
             if c:
                 curves.setdefault(k, {})[report.LABELS[m]] = (steps_per_point[m], np.array(c))
@@ -202,6 +206,11 @@ def main(argv=None) -> None:
         "table3_transfer": report.table_by_k(records, transfer, paper.TABLE_III, st["ks"]),
         "table3_vs_optimum": report.table_by_k_vs_optimum(records, transfer, st["ks"]),
     }
+    beyond = [m for m in BEYOND if m in args.methods]
+    if beyond:  # beside the paper's DQN, whose loop it shares (same budget, networks and seeds)
+        compared = [m for m in ("iql", "dqn_map") if m in args.methods] + beyond
+        outputs["beyond_the_paper"] = report.table_by_k(records, compared, None, st["ks"])
+        outputs["beyond_the_paper_vs_optimum"] = report.table_by_k_vs_optimum(records, compared, st["ks"])
     outputs = {name: t for name, t in outputs.items() if t is not None}
     for name, (header, rows) in outputs.items():
         atomic_write_text(out / f"{name}.csv", report.to_csv(header, rows))

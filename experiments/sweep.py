@@ -49,14 +49,15 @@ from tqdm import tqdm
 from jaxlidar import cli
 from jaxlidar import sharding
 from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
-from jaxlidar.learners import dqn, greedy, iql
+from jaxlidar.learners import dqn, greedy, iql, vdn
 from jaxlidar.maps import PAPER_OBSTACLE_COUNTS, load_map, paper_map, zero_shot_map
 from jaxlidar.optimum.table import digest
 from jaxlidar.reward import RewardParams
 from jaxlidar.validation import check_int
 from jaxlidar.visibility import table_bytes
 
-METHODS = ("greedy", "iql", "dqn_map")
+METHODS = ("greedy", "iql", "dqn_map", "vdn")
+Q_NETWORKS = {"dqn_map": dqn, "vdn": vdn}  # the learners on DQN's loop and env
 MAX_MAP_INDEX = 2**31 - 1  # random-*:N:I — keys are folded from int32
 
 
@@ -102,7 +103,7 @@ def run_key(base_seed: int, map_spec: str, k: int, seed: int) -> jax.Array:
 
 def learner_config(args):
     """The method's config, built (and so validated) from the arguments."""
-    if args.method == "dqn_map":
+    if args.method in Q_NETWORKS:
         return dqn.DQNConfig(total_steps=args.steps)
     if args.method == "iql":
         return iql.IQLConfig(n_episodes=args.episodes)
@@ -110,7 +111,7 @@ def learner_config(args):
 
 
 def env_config(args, shape, k: int) -> EnvConfig:
-    if args.method == "dqn_map":
+    if args.method in Q_NETWORKS:
         return EnvConfig(height=shape[0], width=shape[1], n_agents=k, episode_len=args.episode_len, obs_kind="rich",
                          obs_pool=args.obs_pool)
     return EnvConfig(height=shape[0], width=shape[1], n_agents=k, episode_len=args.episode_len)
@@ -268,8 +269,8 @@ def make_runner(method: str, k: int, shape, args):
     """(env, run(one_key, params) -> result, metric fields) for one (map size, K)."""
     env = LidarEnv(env_config(args, shape, k))
     config = learner_config(args)
-    if method == "dqn_map":
-        train = dqn.make_train(env, config)
+    if method in Q_NETWORKS:
+        train = Q_NETWORKS[method].make_train(env, config)
         return env, lambda key, params: train(key, stack_maps([params])[0]).replace(net_params=None), (
             "train_best_coverage", "final_coverage", "best_coverage", "final_overlap")
     if method == "iql":
@@ -289,7 +290,7 @@ def parse_args(argv):
     ap.add_argument("--base-seed", type=int, default=0)
     ap.add_argument("--episodes", type=int, default=50, help="IQL episodes")
     ap.add_argument("--episode-len", type=int, default=800)
-    ap.add_argument("--steps", type=int, default=40_000, help="DQN env steps per run")
+    ap.add_argument("--steps", type=int, default=40_000, help="DQN / VDN env steps per run")
     ap.add_argument("--obs-pool", type=int, default=6, help="DQN observation pooling")
     ap.add_argument("--out", required=True, help="JSONL file (appended; rerun to resume)")
     ap.add_argument("--beside", action="store_true",

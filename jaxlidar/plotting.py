@@ -21,9 +21,9 @@ from jaxlidar.sites import OCCUPIED, UNKNOWN  # noqa: E402
 from jaxlidar.visibility import SensorConfig  # noqa: E402
 
 METHOD_LABELS = {"greedy": "Greedy", "iql": "IQL", "dqn_map": "DQN (map-specific)", "dqn_zero_shot": "DQN (zero-shot)",
-                 "optimum": "Best known placement"}
+                 "vdn": "VDN (map-specific)", "optimum": "Best known placement"}
 METHOD_COLORS = {"greedy": "tab:orange", "iql": "tab:blue", "dqn_map": "tab:green", "dqn_zero_shot": "tab:red",
-                 "optimum": "black"}
+                 "vdn": "tab:purple", "optimum": "black"}
 
 
 def placement(grid, poses, masks, sensor: SensorConfig = SensorConfig(), title=None, ax=None):

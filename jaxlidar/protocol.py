@@ -19,7 +19,7 @@ import numpy as np
 
 from jaxlidar import sharding
 from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
-from jaxlidar.learners import dqn, greedy, iql
+from jaxlidar.learners import dqn, greedy, iql, vdn
 from jaxlidar.learners.keys import extra_map_keys, split_run_key
 from jaxlidar.maps import PAPER_OBSTACLE_COUNTS, paper_map
 from jaxlidar.maps import zero_shot_maps as zero_shot_grids
@@ -163,16 +163,26 @@ def run_dqn_map_specific(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn
                          devices=None):
     """DQN trained from scratch on each fixed map and evaluated on it, the seeds sharded over
     ``devices`` (default: all)."""
+    return _run_q_network("dqn_map", dqn.make_train, tables, ks, n_seeds, base_seed, config, episode_len, on_k, devices)
+
+
+def run_vdn(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQNConfig(), episode_len=800, on_k=None, devices=None):
+    """VDN (:mod:`jaxlidar.learners.vdn`, beyond the paper) on each fixed map, exactly as
+    :func:`run_dqn_map_specific` runs DQN: same env, budget, seeds and start poses."""
+    return _run_q_network("vdn", vdn.make_train, tables, ks, n_seeds, base_seed, config, episode_len, on_k, devices)
+
+
+def _run_q_network(method, make_train, tables, ks, n_seeds, base_seed, config, episode_len, on_k, devices):
     devices = _devices(devices)
     obstacles = sorted(tables)
     records = []
     for k in ks:
         env = dqn_env(k, episode_len, shape=map_shape(tables))
         stacks = [stack_maps([env.make_params(tables[n][0], table=tables[n][1])])[0] for n in obstacles]
-        train = jax.vmap(jax.vmap(dqn.make_train(env, config), in_axes=(0, None)), in_axes=(0, 0))
+        train = jax.vmap(jax.vmap(make_train(env, config), in_axes=(0, None)), in_axes=(0, 0))
         res, t = _timed(lambda keys, maps: train(keys, maps).replace(net_params=None), run_keys(base_seed, len(obstacles), n_seeds), _stack(stacks),
                         devices=devices)
-        records += _records("dqn_map", obstacles, k, res, DQN_FIELDS, t, lists=["train_best_pose", "train_curve"])
+        records += _records(method, obstacles, k, res, DQN_FIELDS, t, lists=["train_best_pose", "train_curve"])
         _notify(on_k, k)
     return records
 

@@ -10,10 +10,10 @@ import numpy as np
 from jaxlidar import paper
 
 HEADLINE = {"greedy": "coverage", "iql": "train_best_coverage", "dqn_map": "train_best_coverage", "dqn_zero_shot": "best_coverage",
-            "optimum": "coverage"}
-GREEDY_POLICY = {"iql": "final_coverage", "dqn_map": "final_coverage"}
+            "vdn": "train_best_coverage", "optimum": "coverage"}
+GREEDY_POLICY = {"iql": "final_coverage", "dqn_map": "final_coverage", "vdn": "final_coverage"}
 LABELS = {"greedy": "Greedy", "iql": "IQL", "dqn_map": "DQN(map-specific)", "dqn_zero_shot": "DQN(zero-shot)",
-          "optimum": "Best known"}
+          "vdn": "VDN(map-specific)", "optimum": "Best known"}
 # Columns the "optimum" records add (jaxlidar.optimum.records): field, label.
 OPTIMUM_COLUMNS = (("coverage", "Best known"), ("upper_bound", "Proven upper bound"), ("greedy_swap", "Greedy + 1-swap"))
 
@@ -46,25 +46,28 @@ def fmt(ms) -> str:
     return "—" if ms is None else f"{ms[0]:.1f} ± {ms[1]:.1f}"
 
 
-def _columns(methods):
+def _columns(methods, with_paper=True):
     cols = []
     for m in methods:
         cols.append((m, HEADLINE[m], f"{LABELS[m]} ours"))
         if m in GREEDY_POLICY:
             cols.append((m, GREEDY_POLICY[m], f"{LABELS[m]} ours, greedy policy"))
-        cols.append((m, None, f"{LABELS[m]} paper"))
+        if with_paper:
+            cols.append((m, None, f"{LABELS[m]} paper"))
     return cols
 
 
 def table_by_k(records, methods, paper_table, ks=(1, 2, 3, 4, 5)):
     """Tables II / III beside the paper: rows K and 'Average'; per method our headline, our
-    greedy-policy number and the paper's (mean +- std % over seeds)."""
-    header = ["LiDARs"] + [c[2] for c in _columns(methods)]
+    greedy-policy number and the paper's (mean +- std % over seeds); ``paper_table`` None: no
+    paper columns (methods beyond the paper)."""
+    columns = _columns(methods, with_paper=paper_table is not None)
+    header = ["LiDARs"] + [c[2] for c in columns]
     rows = []
     for k in list(ks) + ["Average"]:
         where = {} if k == "Average" else {"K": k}
         row = [str(k)]
-        for m, field, label in _columns(methods):
+        for m, field, label in columns:
             if field is None:
                 row.append(fmt(paper_table.get(m, {}).get(k if k != "Average" else "average")))
             else:

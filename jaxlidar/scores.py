@@ -32,6 +32,8 @@ MEASURES = (
     Measure("DQN map-specific, best visited", "dqn_map", "train_best_coverage"),
     Measure("DQN map-specific, policy", "dqn_map", "final_coverage"),
     Measure("DQN zero-shot, frozen policy", "dqn_zero_shot", "best_coverage"),
+    Measure("VDN map-specific, best visited", "vdn", "train_best_coverage"),  # beyond the paper
+    Measure("VDN map-specific, policy", "vdn", "final_coverage"),
 )
 
 

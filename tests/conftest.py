@@ -9,6 +9,12 @@ if "xla_force_host_platform_device_count" not in os.environ.get("XLA_FLAGS", "")
 # The compiler settings of the experiments (LLVM level 1), so that the tests check the programs
 # `make reproduce` runs; subprocesses and notebook kernels inherit them through the environment.
 import experiments.xla_flags  # noqa: E402,F401
+from tests import suite_xla_flags  # noqa: E402
+
+# XLA's legacy CPU emitters: the same numbers, a third less compile time (see suite_xla_flags.py);
+# inherited by the workers, notebook kernels and subprocess tests like the flags above
+if os.environ.get("JAXLIDAR_TEST_XLA_EMITTERS", "legacy") != "default" and "xla_cpu_use_fusion_emitters" not in os.environ["XLA_FLAGS"]:
+    os.environ["XLA_FLAGS"] += " " + suite_xla_flags.FLAG
 
 # JAX's persistent compilation cache in a temporary folder for this run only, set before anything
 # imports jax and inherited by the xdist workers, the notebook kernels and the subprocess tests:

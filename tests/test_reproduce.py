@@ -23,6 +23,11 @@ def test_quick_reproduction_writes_everything_and_resumes(quick_results, capsys)
     vs_optimum = (out / "table2_vs_optimum.md").read_text()
     assert "Best known" in vs_optimum and "IQL % of best known" in vs_optimum and "Greedy + 1-swap" in vs_optimum
     assert "DQN(zero-shot) % of best known" in (out / "table3_vs_optimum.md").read_text()
+    beyond = (out / "beyond_the_paper.md").read_text()  # VDN beside the DQN whose loop it shares, no paper column
+    assert "VDN(map-specific) ours" in beyond and "DQN(map-specific) ours" in beyond and "paper" not in beyond
+    assert "VDN(map-specific) % of best known" in (out / "beyond_the_paper_vs_optimum.md").read_text()
+    assert "VDN" not in table2 and "VDN" not in (out / "table1_by_obstacles.md").read_text()  # the paper's tables stay its own
+    assert len(json.loads((out / "records" / "vdn.json").read_text())["records"]) == 3 * 2 * 2
     opt = json.loads((out / "records" / "optimum.json").read_text())["records"]
     assert {(r["n_obstacles"], r["K"]) for r in opt} == {(n, k) for n in (1, 2, 4) for k in (1, 4)}
     assert all(r["greedy"] <= r["greedy_swap"] <= r["coverage"] <= r["upper_bound"] for r in opt)
@@ -31,7 +36,7 @@ def test_quick_reproduction_writes_everything_and_resumes(quick_results, capsys)
     capsys.readouterr()
     reproduce.main(["--quick", "--out", str(out)])  # a rerun resumes: nothing recomputed
     printed = capsys.readouterr().out
-    assert printed.count("done earlier") == 5
+    assert printed.count("done earlier") == 6
     assert (out / "table2_by_lidars.md").read_text() == table2
 
 

@@ -91,7 +91,7 @@ def test_bad_inputs_are_refused_before_any_compute(tmp_path):
     ]
     (tmp_path / "twice.jsonl").write_text("\n".join(good + good) + "\n")
     (tmp_path / "nofield.jsonl").write_text(good[0].replace('"coverage": 0.5', '"coverage": null') + "\n")
-    (tmp_path / "unknown.jsonl").write_text(good[0].replace('"method": "greedy"', '"method": "vdn"') + "\n")
+    (tmp_path / "unknown.jsonl").write_text(good[0].replace('"method": "greedy"', '"method": "qmix"') + "\n")
     (tmp_path / "oldopt.json").write_text(json.dumps(dict(records=[dict(method="optimum", map="paper:1", K=1, seed=0, coverage=0.9,
                                                                         upper_bound=0.9, proven_optimal=True, map_digest="0" * 16)])))
     (tmp_path / "empty").mkdir()

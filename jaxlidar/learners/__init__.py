@@ -4,6 +4,7 @@
 * :mod:`~jaxlidar.learners.greedy`: static greedy (Eq. 7) and local-search greedy (Eq. 5-6).
 * :mod:`~jaxlidar.learners.iql`: independent tabular Q-learning (batched Q-tables).
 * :mod:`~jaxlidar.learners.dqn`: DQN in Flax + optax, map-specific and zero-shot.
+* :mod:`~jaxlidar.learners.vdn`: VDN, beyond the paper: DQN's loop with a value-decomposed team TD loss.
 * :mod:`~jaxlidar.learners.replay`: the ring replay buffer DQN uses.
 * :mod:`~jaxlidar.learners.rollout`: epsilon-greedy, best-state tracking, the greedy evaluation rollout.
 * :mod:`~jaxlidar.learners.keys`: how a run's key splits into start, training and evaluation streams.

@@ -176,16 +176,33 @@ def evaluate(env: LidarEnv, config: DQNConfig, net_params, params: EnvParams, st
     return DQNResult(**rollout.fields(), net_params=net_params)
 
 
-def make_train(env: LidarEnv, config: DQNConfig = DQNConfig(), evaluate_after: bool = True):
+def independent_td_loss(config: DQNConfig):
+    """The paper's independent learners: each agent's own TD error against the team reward,
+    ``loss(q_taken, q_next, reward)`` with q_taken, q_next float32[B, K] (the taken action's
+    Q-value, the bootstrap target's) and reward float32[B]; the Huber loss is averaged over the
+    batch and summed over agents, so each network gets its own TD gradient."""
+    def loss(q_taken, q_next, reward):
+        y = jax.lax.stop_gradient(reward[:, None] + config.gamma * q_next)
+        return jnp.sum(jnp.mean(optax.huber_loss(q_taken, y, delta=config.huber_delta), axis=0))
+
+    return loss
+
+
+def make_train(env: LidarEnv, config: DQNConfig = DQNConfig(), evaluate_after: bool = True, td_loss=None):
     """Returns pure ``train(key, maps) -> DQNResult``; ``maps`` is a :func:`stack_maps` stack
     (one map for the map-specific setting; several need ``train_start="random"``, else a
     ValueError). Evaluation runs on map 0 from the run's start poses; ``evaluate_after=False``
     skips it (the rollout fields are then None), for callers that evaluate the frozen networks
-    elsewhere (zero-shot)."""
+    elsewhere (zero-shot). ``td_loss`` (default :func:`independent_td_loss`) maps the config to
+    ``loss(q_taken, q_next, reward) -> scalar``: the one place a learner built on this loop
+    differs (:mod:`jaxlidar.learners.vdn` sums the agents' values first)."""
     check_type(env, LidarEnv, "env")
     check_type(config, DQNConfig, "config")
     check_bool(evaluate_after, "evaluate_after")
+    if td_loss is not None and not callable(td_loss):
+        raise ValueError(f"td_loss must be a function of the config (e.g. vdn.team_td_loss), got {td_loss!r}")
     _check_env(env)
+    batch_loss = (td_loss or independent_td_loss)(config)
     cfg = env.config
     net = QNetwork(config.hidden)
     tx = optax.chain(optax.clip_by_global_norm(config.max_grad_norm), optax.adam(config.lr))
@@ -215,9 +232,7 @@ def make_train(env: LidarEnv, config: DQNConfig = DQNConfig(), evaluate_after: b
             q_next = jnp.take_along_axis(q_next_target, a_star[..., None], axis=-1)[..., 0]
         else:
             q_next = jnp.max(q_next_target, axis=-1)
-        y = jax.lax.stop_gradient(batch["reward"][:, None] + config.gamma * q_next)
-        # mean over the batch, summed over agents: each network gets its own TD gradient
-        return jnp.sum(jnp.mean(optax.huber_loss(q_a, y, delta=config.huber_delta), axis=0))
+        return batch_loss(q_a, q_next, batch["reward"])
 
     def reset_env(key, maps, start):
         if config.train_start == "fixed":

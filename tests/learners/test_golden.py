@@ -1,8 +1,19 @@
 """Golden numbers: IQL bit for bit and DQN to 4 digits, as release 0f81e1f computed them (before
 the learners/optimum split). A refactor that changes a learner's numbers fails here. The setting
-(map, sensor, K, budgets, keys) is in conftest.py, which runs each learner once per session."""
+(map, sensor, K, budgets, keys) is in golden_runs.py; conftest.py runs each learner once per session."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
+
+from tests import suite_xla_flags
+from tests.learners import golden_runs
+
+ROOT = Path(__file__).resolve().parents[2]
 
 IQL_BEST = ["0x1.0df6b00000000p-1", "0x1.3c82540000000p-1", "0x1.61bed60000000p-1"]
 IQL_FINAL = ["0x1.bed61c0000000p-4", "0x1.bed61c0000000p-3", "0x1.3c82540000000p-2"]
@@ -18,13 +29,39 @@ def _hex(x):
     return [float(v).hex() for v in np.asarray(x).ravel()]
 
 
+def check_iql(run):
+    assert _hex(run["train_best_coverage"]) == IQL_BEST
+    assert _hex(run["final_coverage"]) == IQL_FINAL
+    assert _hex(run["train_curve"]) == IQL_CURVE
+
+
+def check_dqn(run):
+    np.testing.assert_allclose(np.asarray(run["train_best_coverage"]), DQN_BEST, atol=1e-6)
+    np.testing.assert_allclose(np.asarray(run["final_coverage"]), DQN_FINAL, atol=5e-5)
+    np.testing.assert_allclose(np.asarray(run["loss_curve"]).ravel(), DQN_LOSS, atol=5e-5)
+
+
+def _fields(result, method):
+    return {f: getattr(result, f) for f in golden_runs.PINNED[method]}
+
+
 def test_iql_numbers_are_bit_for_bit_those_of_the_previous_release(golden_iql):
-    assert _hex(golden_iql.train_best_coverage) == IQL_BEST
-    assert _hex(golden_iql.final_coverage) == IQL_FINAL
-    assert _hex(golden_iql.train_curve) == IQL_CURVE
+    check_iql(_fields(golden_iql, "iql"))
 
 
 def test_dqn_numbers_are_those_of_the_previous_release_to_four_digits(golden_dqn):
-    np.testing.assert_allclose(np.asarray(golden_dqn.train_best_coverage), DQN_BEST, atol=1e-6)
-    np.testing.assert_allclose(np.asarray(golden_dqn.final_coverage), DQN_FINAL, atol=5e-5)
-    np.testing.assert_allclose(np.asarray(golden_dqn.loss_curve).ravel(), DQN_LOSS, atol=5e-5)
+    check_dqn(_fields(golden_dqn, "dqn"))
+
+
+def test_the_compiler_settings_of_the_experiments_give_the_same_numbers():
+    """The suite compiles with XLA's legacy CPU emitters (tests/suite_xla_flags.py); the
+    experiments with XLA's default ones: the same runs in a fresh process with the experiments'
+    flags (the suite's taken out) give the same golden numbers."""
+    flags = " ".join(f for f in os.environ.get("XLA_FLAGS", "").split() if f != suite_xla_flags.FLAG)
+    env = dict(os.environ, XLA_FLAGS=flags, PYTHONPATH=str(ROOT))
+    proc = subprocess.run([sys.executable, "-m", "tests.learners.golden_runs"], cwd=ROOT, env=env, capture_output=True,
+                          text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    runs = json.loads(proc.stdout.splitlines()[-1])
+    check_iql(runs["iql"])
+    check_dqn(runs["dqn"])
