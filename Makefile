@@ -26,11 +26,12 @@ bench: $(STAMP)
 bench-algorithms: $(STAMP)
 	$(BIN)/python -m experiments.bench_algorithms
 
-# make reproduce QUICK=1 runs the same pipeline on tiny budgets into results-quick/; SEEDS=50 runs
+# make reproduce BEYOND=1 adds the methods beyond the paper (VDN) and their tables (into a finished
+# results/, only those run); make reproduce QUICK=1 runs the same pipeline on tiny budgets into results-quick/; SEEDS=50 runs
 # the protocol with 50 seeds per (map, K) into results-seeds50/ (results-quick-seeds50/ with QUICK)
 REPRODUCE_OUT = results$(if $(QUICK),-quick,)$(if $(SEEDS),-seeds$(SEEDS),)
 reproduce: $(STAMP)
-	$(BIN)/python -m experiments.reproduce $(if $(QUICK),--quick,) $(if $(SEEDS),--seeds $(SEEDS),) --out $(REPRODUCE_OUT)
+	$(BIN)/python -m experiments.reproduce $(if $(QUICK),--quick,) $(if $(SEEDS),--seeds $(SEEDS),) $(if $(BEYOND),--beyond,) --out $(REPRODUCE_OUT)
 
 # the three example sites (maps drawn by examples/make_examples.py) and their plans in examples/plans/
 examples: $(STAMP)

@@ -3,6 +3,7 @@
     python -m experiments.reproduce            # the paper's protocol: 5 seeds, 40,000 steps per run
     python -m experiments.reproduce --quick    # the same pipeline on tiny budgets (smoke test)
     python -m experiments.reproduce --seeds 50 --out results-seeds50   # the protocol with more seeds
+    python -m experiments.reproduce --beyond   # also VDN, beyond the paper (results/beyond_the_paper*.md)
 
 Each method's records are written atomically to ``<out>/records/<method>.json`` when it finishes;
 a rerun with the same settings skips methods already done, so an interrupted run resumes. A rerun
@@ -43,6 +44,10 @@ MAX_SEEDS = 200
 QUICK_STATS_REPS = 200  # bootstrap resamples with --quick (not a setting of the records: a rerun resumes)
 LEARNERS = ("greedy", "iql", "dqn_map", "dqn_zero_shot")  # the paper's methods; "optimum" is the certified reference
 BEYOND = ("vdn",)  # learners the paper does not have: their own table, never in Tables I-III
+# What a plain run computes: the paper's methods and the optimum, within the paper protocol's time
+# budget. `--beyond` adds BEYOND (VDN takes about as long as map-specific DQN); into a finished
+# results/ folder only the added methods run (the others resume as done).
+DEFAULT_METHODS = LEARNERS + ("optimum",)
 
 
 def settings(quick: bool, n_seeds: int | None = None) -> dict:
@@ -170,9 +175,16 @@ def main(argv=None) -> None:
     ap.add_argument("--seeds", type=int, default=None,
                     help=f"seeds per (map, K), 1..{MAX_SEEDS} (default: the paper's 5; 2 with --quick)")
     ap.add_argument("--out", default="results", help="output folder (default: results)")
-    ap.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
+    ap.add_argument("--methods", nargs="+", default=None, choices=list(METHODS),
+                    help="default: " + " ".join(DEFAULT_METHODS) + " (the paper's methods and the optimum)")
+    ap.add_argument("--beyond", action="store_true",
+                    help="also the methods beyond the paper (" + ", ".join(BEYOND) + "): results/beyond_the_paper*.md")
     args = ap.parse_args(argv)
+    if args.methods is None:
+        args.methods = list(DEFAULT_METHODS)
     cli.check_unique(args.methods, "--methods")
+    if args.beyond:
+        args.methods = [m for m in METHODS if m in args.methods or m in BEYOND]
     out = Path(args.out)
     cli.check_output_dir(out)
     st = settings(args.quick, args.seeds)

@@ -1,6 +1,7 @@
 """The reproduction pipeline end to end on tiny budgets, and its resume."""
 
 import json
+import shutil
 
 from experiments import reproduce
 
@@ -23,11 +24,7 @@ def test_quick_reproduction_writes_everything_and_resumes(quick_results, capsys)
     vs_optimum = (out / "table2_vs_optimum.md").read_text()
     assert "Best known" in vs_optimum and "IQL % of best known" in vs_optimum and "Greedy + 1-swap" in vs_optimum
     assert "DQN(zero-shot) % of best known" in (out / "table3_vs_optimum.md").read_text()
-    beyond = (out / "beyond_the_paper.md").read_text()  # VDN beside the DQN whose loop it shares, no paper column
-    assert "VDN(map-specific) ours" in beyond and "DQN(map-specific) ours" in beyond and "paper" not in beyond
-    assert "VDN(map-specific) % of best known" in (out / "beyond_the_paper_vs_optimum.md").read_text()
-    assert "VDN" not in table2 and "VDN" not in (out / "table1_by_obstacles.md").read_text()  # the paper's tables stay its own
-    assert len(json.loads((out / "records" / "vdn.json").read_text())["records"]) == 3 * 2 * 2
+    assert not (out / "records" / "vdn.json").exists() and not (out / "beyond_the_paper.md").exists()  # only with --beyond
     opt = json.loads((out / "records" / "optimum.json").read_text())["records"]
     assert {(r["n_obstacles"], r["K"]) for r in opt} == {(n, k) for n in (1, 2, 4) for k in (1, 4)}
     assert all(r["greedy"] <= r["greedy_swap"] <= r["coverage"] <= r["upper_bound"] for r in opt)
@@ -36,8 +33,24 @@ def test_quick_reproduction_writes_everything_and_resumes(quick_results, capsys)
     capsys.readouterr()
     reproduce.main(["--quick", "--out", str(out)])  # a rerun resumes: nothing recomputed
     printed = capsys.readouterr().out
-    assert printed.count("done earlier") == 6
+    assert printed.count("done earlier") == 5
     assert (out / "table2_by_lidars.md").read_text() == table2
+
+
+def test_beyond_adds_vdn_and_its_tables_to_a_finished_folder(quick_results, tmp_path, capsys):
+    out = tmp_path / "results"
+    shutil.copytree(quick_results, out)  # a finished quick run; the session's folder stays as it is
+    table2 = (out / "table2_by_lidars.md").read_text()
+    capsys.readouterr()
+    reproduce.main(["--quick", "--beyond", "--out", str(out)])
+    assert capsys.readouterr().out.count("done earlier") == 5  # only VDN ran
+    beyond = (out / "beyond_the_paper.md").read_text()  # VDN beside the DQN whose loop it shares, no paper column
+    assert "VDN(map-specific) ours" in beyond and "DQN(map-specific) ours" in beyond and "paper" not in beyond
+    assert "VDN(map-specific) % of best known" in (out / "beyond_the_paper_vs_optimum.md").read_text()
+    assert (out / "table2_by_lidars.md").read_text() == table2  # the paper's tables stay its own
+    assert "VDN" not in (out / "table1_by_obstacles.md").read_text()
+    assert len(json.loads((out / "records" / "vdn.json").read_text())["records"]) == 3 * 2 * 2
+    assert "VDN map-specific, best visited" in (out / "stats.md").read_text()
 
 
 def test_summary_line_gives_our_overall_numbers():
