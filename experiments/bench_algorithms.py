@@ -17,16 +17,10 @@ import time
 import numpy as np
 
 from experiments.common import print_header
-from jaxlidar import paper, protocol
+from jaxlidar import paper, protocol, report
 
-HEADLINE = {  # the metric each method's tables use (see README, "Which coverage is reported")
-    "greedy": "coverage",
-    "iql": "train_best_coverage",
-    "dqn_map": "train_best_coverage",
-    "dqn_zero_shot": "best_coverage",
-    "vdn": "train_best_coverage",
-}
-ALSO = {"iql": "final_coverage", "dqn_map": "final_coverage", "dqn_zero_shot": "test_best_coverage_mean", "vdn": "final_coverage"}
+HEADLINE = report.HEADLINE  # the metric each method's tables use (see README, "Which coverage is reported")
+ALSO = {**report.GREEDY_POLICY, "dqn_zero_shot": "test_best_coverage_mean"}
 RUNNERS = {
     "greedy": protocol.run_greedy,
     "iql": protocol.run_iql,

@@ -100,9 +100,9 @@ def describe(st) -> dict:
 
 
 def learning_curve_series(records, st) -> dict:
-    """{K: {label: (env steps per point, float[runs, points])}} of the IQL and map-specific DQN
-    training curves, each on its own method's budget (IQL: one point per episode; DQN:
-    ``curve_points`` points over ``total_steps``)."""
+    """{K: {label: (env steps per point, float[runs, points])}} of the IQL, map-specific DQN and
+    VDN training curves, each on its own method's budget (IQL: one point per episode; DQN and
+    VDN: ``curve_points`` points over ``total_steps``)."""
     dqn_point = st["dqn"].total_steps // st["dqn"].curve_points
     steps_per_point = {"iql": st["episode_len"], "dqn_map": dqn_point, "vdn": dqn_point}
     curves = {}
