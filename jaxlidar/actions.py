@@ -2,7 +2,8 @@
 
 Actions (int32[K]): 0-7 move to the Moore neighbour at angle 45 * a degrees in the heading
 convention (0 = +column, 2 = +row, ...), 8 rotate +1 heading step, 9 rotate -1, 10 stay. A move off
-the grid or into an obstacle leaves the sensor in place and counts as invalid (not as a move); an
+the grid or onto a cell where no sensor may stand (an obstacle, or a site's cell off its mount mask)
+leaves the sensor in place and counts as invalid (not as a move); an
 action outside 0..10 (possible only for traced actions, under jit or vmap: concrete ones the env
 rejects) is treated the same way: the sensor stays and the action counts as invalid.
 """
@@ -25,7 +26,7 @@ _TURN = np.array([0] * 8 + [1, -1, 0], np.int32)  # per action: heading change
 class Movement:
     """The result of one joint action. pose int32[K, 3] the new poses; moved bool[K] a valid move
     (the sensor changed cell); rotated bool[K] a rotation; invalid bool[K] a move off the grid or
-    into an obstacle, or an unknown action (the sensor stayed)."""
+    onto a blocked cell, or an unknown action (the sensor stayed)."""
 
     pose: jax.Array
     moved: jax.Array
@@ -33,9 +34,10 @@ class Movement:
     invalid: jax.Array
 
 
-def apply_actions(pose: jax.Array, actions: jax.Array, grid: jax.Array, n_dirs: int) -> Movement:
-    """Move sensors at ``pose`` int32[K, 3] by ``actions`` int32[K] on ``grid`` bool[H, W]."""
-    h, w = grid.shape
+def apply_actions(pose: jax.Array, actions: jax.Array, blocked: jax.Array, n_dirs: int) -> Movement:
+    """Move sensors at ``pose`` int32[K, 3] by ``actions`` int32[K]; ``blocked`` bool[H, W] the
+    cells no sensor may move onto (the obstacles; the env passes ``~params.mount``)."""
+    h, w = blocked.shape
     actions = jnp.asarray(actions, jnp.int32)
     known = (actions >= 0) & (actions < N_ACTIONS)
     a = jnp.where(known, actions, STAY)
@@ -43,7 +45,7 @@ def apply_actions(pose: jax.Array, actions: jax.Array, grid: jax.Array, n_dirs: 
     inside = (target[:, 0] >= 0) & (target[:, 0] < h) & (target[:, 1] >= 0) & (target[:, 1] < w)
     cell = jnp.clip(target[:, 0], 0, h - 1) * w + jnp.clip(target[:, 1], 0, w - 1)
     is_move = a < 8
-    moved = is_move & inside & ~grid.reshape(-1)[cell]
+    moved = is_move & inside & ~blocked.reshape(-1)[cell]
     rc = jnp.where(moved[:, None], target, pose[:, :2])
     d = (pose[:, 2] + jnp.asarray(_TURN)[a]) % n_dirs
     return Movement(

@@ -34,6 +34,10 @@ its dark pixels mark cells (a cell is marked if any of its pixels is).
 The default method "optimum" is the certified optimiser (one sensor model, no spacing: the best
 placement with a proven bound, often proven optimal); with mixed models or --min-spacing it is
 greedy + 1-swap under the rules with a submodular bound. "greedy" is the greedy placement alone.
+"iql" and "dqn" train the paper's learner (its budget and hyperparameters, one run from --seed)
+on the site itself and place where it found the most coverage; sensors that share a cell or
+break --min-spacing are placed again by greedy (the plan's status says how many). Greedy and
+the learners report the submodular bound.
 --objective worst-failure then swaps sensors for the best coverage left when any one fails, with a
 proven bound on that too (one sensor fewer cannot do better than the best placement of K - 1).
 
@@ -131,7 +135,9 @@ def _parser() -> cli.Parser:
                    help="a pre-placed sensor (metres, degrees); counts toward coverage, never moved")
     p.add_argument("--unknown", choices=("opaque", "free"), default="opaque", help="unknown cells: walls (default) or floor")
     p.add_argument("--n-dirs", type=int, default=24, help="headings per sensor (default 24, 15 degrees apart)")
-    p.add_argument("--method", choices=("optimum", "greedy"), default="optimum", help="default: optimum (certified)")
+    p.add_argument("--method", choices=("optimum", "greedy", "iql", "dqn"), default="optimum",
+                   help="default: optimum (certified); iql / dqn: the paper's learners trained on this site")
+    p.add_argument("--seed", type=int, default=0, help="the learners' run (--method iql / dqn; default 0)")
     p.add_argument("--objective", choices=("coverage", "worst-failure"), default="coverage",
                    help="maximise coverage (default), or the coverage left when the worst single sensor fails")
     p.add_argument("--memory-budget-mb", type=int, default=None,
@@ -180,6 +186,8 @@ def place(args) -> None:
         raise ValueError(f"--n-dirs must be in [1, {placement.MAX_N_DIRS}], got {args.n_dirs}")
     if args.time_limit <= 0:
         raise ValueError(f"--time-limit must be > 0 seconds, got {args.time_limit}")
+    if not 0 <= args.seed <= 2**31 - 1:
+        raise ValueError(f"--seed must be in [0, {2**31 - 1}], got {args.seed}")
     if args.memory_budget_mb is not None and args.memory_budget_mb < 1:
         raise ValueError(f"--memory-budget-mb must be >= 1 MiB, got {args.memory_budget_mb}")
     sensors = [_sensor(s) for s in args.sensor]
@@ -213,6 +221,10 @@ def place(args) -> None:
         budget = memory_budget_bytes() if "JAXLIDAR_MEMORY_BUDGET_MB" in os.environ else DEFAULT_MEMORY_BUDGET_MB * 2**20
     with memory_budget(budget):
         placement.check_table_memory(problem)
+        if args.method in placement.LEARNED:
+            from jaxlidar import learned_placement
+
+            learned_placement.check_memory(problem, args.method)
         out = Path(args.out)
         cli.check_output_dir(out)
         need = placement.table_bytes(problem)
@@ -231,7 +243,8 @@ def _solve_and_write(args, site, res, problem, out) -> None:
         table = placement.build_table(problem)
         bar.update(1)
         bar.set_postfix_str(f"solving ({args.method})")
-        plan = placement.solve(problem, args.method, time_limit=args.time_limit, table=table, objective=args.objective)
+        plan = placement.solve(problem, args.method, time_limit=args.time_limit, table=table, objective=args.objective,
+                               seed=args.seed)
         bar.update(1)
         bar.set_postfix_str("writing the plan")
         paths = plan_files.write_plan(out, problem, plan)

@@ -50,8 +50,12 @@ class EnvConfig:
     episode_len: steps before ``truncated`` (T; paper: 800). use_table: look visible sets up in a
     precomputed table (fixed map) instead of ray casting on the fly (a different map per copy).
     obs_kind: "pose" (own pose, for tabular IQL) or "rich" (adds a pooled image, for DQN).
-    obs_pool: side of the square pooling window of the rich image (must divide H and W).
-    start: "random" (distinct random free cells, random headings; seeded) or "fixed" (params.start).
+    obs_pool: side of the square pooling window of the rich image, <= max(H, W); where it does not
+    divide H or W the last blocks reach past the map (:func:`~jaxlidar.observation.pooled_fraction`).
+    start: "random" (distinct random mountable cells, random headings; seeded) or "fixed" (params.start).
+    n_models: sensor models in the table (a site's mixed sensors, :mod:`jaxlidar.placement`): the
+    table has ``n_models * n_dirs`` rows per cell, model m's heading d at ``m * n_dirs + d``, and
+    ``params.agent_model`` says which model each sensor is. Needs a given table (``use_table``).
     """
 
     height: int = 60
@@ -63,6 +67,7 @@ class EnvConfig:
     obs_kind: str = "pose"
     obs_pool: int = 4
     start: str = "random"
+    n_models: int = 1
 
     def __post_init__(self):
         if not isinstance(self.sensor, SensorConfig):
@@ -76,29 +81,44 @@ class EnvConfig:
         check_int(self.obs_pool, "obs_pool", 1)
         if self.obs_kind not in OBS_KINDS:
             raise ValueError(f"obs_kind must be one of {OBS_KINDS}, got {self.obs_kind!r}")
+        check_int(self.n_models, "n_models", 1)
+        if self.n_models > 1 and not self.use_table:
+            raise ValueError(f"n_models > 1 needs a table-backed env (use_table=True, a table from jaxlidar.placement.build_table), "
+                             f"got n_models {self.n_models} with use_table=False")
         if self.start not in ("random", "fixed"):
             raise ValueError(f"start must be 'random' or 'fixed', got {self.start!r}")
-        if self.obs_kind == "rich" and (self.height % self.obs_pool or self.width % self.obs_pool):
-            raise ValueError(f"obs_pool must divide height and width, got {self.obs_pool} for {self.height}x{self.width}")
+        if self.obs_kind == "rich" and self.obs_pool > max(self.height, self.width):
+            raise ValueError(f"obs_pool must be in [1, {max(self.height, self.width)}] (the map's longer side), got {self.obs_pool}")
 
     @property
     def n_words(self) -> int:
         return n_words(self.height * self.width)
 
+    @property
+    def table_rows(self) -> int:
+        """Rows of one map's table: a row per (cell, model, heading)."""
+        return self.height * self.width * self.n_models * self.sensor.n_dirs
+
 
 @struct.dataclass
 class EnvParams:
-    """Traced parameters. grid bool[H, W]; table uint32[H*W*n_dirs, n_words] (or [0, n_words] when
-    the env casts rays on the fly); n_free int32; free_cells int32[H*W]: the free cells' flat
-    indices first, in increasing order (then the obstacles); start int32[K, 3] (used when
-    config.start == 'fixed'); reward: :class:`~jaxlidar.reward.RewardParams`; table_offset int32:
-    this map's first row in ``table`` (non-zero when several maps share one stacked table, see
-    :func:`stack_maps`)."""
+    """Traced parameters. grid bool[H, W] obstacles; table uint32[config.table_rows, n_words] (or
+    [0, n_words] when the env casts rays on the fly), its rows seeing target cells only; n_free
+    int32: the cells coverage counts (the denominator of C: every free cell in the paper's setting,
+    a site's target cells); mount bool[H, W]: where a sensor may stand (start, and move to; every
+    free cell by default); mount_cells int32[H*W]: the mountable cells' flat indices first, in
+    increasing order (then the rest); n_mount int32 how many; agent_model int32[K]: each sensor's
+    model (all 0 with one model); start int32[K, 3] (used when config.start == 'fixed'); reward:
+    :class:`~jaxlidar.reward.RewardParams`; table_offset int32: this map's first row in ``table``
+    (non-zero when several maps share one stacked table, see :func:`stack_maps`)."""
 
     grid: jax.Array
     table: jax.Array
     n_free: jax.Array
-    free_cells: jax.Array
+    mount: jax.Array
+    mount_cells: jax.Array
+    n_mount: jax.Array
+    agent_model: jax.Array
     start: jax.Array
     reward: rw.RewardParams = rw.RewardParams()
     table_offset: jax.Array = 0
@@ -121,7 +141,13 @@ class EnvState:
 def visible_masks(config: EnvConfig, pose: jax.Array, params: EnvParams) -> jax.Array:
     """uint32[K, n_words]: the bit-packed visible sets of poses int32[K, 3]."""
     if config.use_table:
-        return params.table[pose_index(pose, config.width, config.sensor.n_dirs, height=config.height) + params.table_offset]
+        if config.n_models == 1:
+            row = pose_index(pose, config.width, config.sensor.n_dirs, height=config.height)
+        else:  # model m's headings are rows m * n_dirs .. of its cell
+            n_dirs = config.sensor.n_dirs
+            model_pose = pose.at[:, 2].add(params.agent_model * n_dirs)
+            row = pose_index(model_pose, config.width, config.n_models * n_dirs, height=config.height)
+        return params.table[row + params.table_offset]
     masks = jax.vmap(lambda p: ray_cast_mask(params.grid, p, config.sensor))(pose)
     return pack_bits(masks.reshape(config.n_agents, -1))
 
@@ -134,7 +160,7 @@ def state_from_pose(config: EnvConfig, pose: jax.Array, params: EnvParams, t=0) 
 
 def transition(config: EnvConfig, state: EnvState, actions: jax.Array, params: EnvParams) -> tuple[EnvState, Movement]:
     """The state after joint ``actions`` int32[K] (no reward), and how each sensor moved."""
-    movement = apply_actions(state.pose, actions, params.grid, config.sensor.n_dirs)
+    movement = apply_actions(state.pose, actions, ~params.mount, config.sensor.n_dirs)
     return state_from_pose(config, movement.pose, params, state.t + 1), movement
 
 
@@ -154,14 +180,15 @@ def observe(config: EnvConfig, state: EnvState, params: EnvParams) -> Observatio
 
 
 def sample_start(config: EnvConfig, key: jax.Array, params: EnvParams) -> jax.Array:
-    """int32[K, 3]: K distinct free cells (uniform without replacement) and uniform headings.
+    """int32[K, 3]: K distinct mountable cells (uniform without replacement) and uniform headings.
 
-    Floyd's algorithm draws a uniform K-subset of the n_free free cells with K draws (not one
-    per cell), then a random permutation assigns the subset to the agents.
+    Floyd's algorithm draws a uniform K-subset of the n_mount mountable cells with K draws (not one
+    per cell), then a random permutation assigns the subset to the agents. (The paper's setting:
+    every free cell is mountable.)
     """
     k = config.n_agents
     keys = jax.random.split(key, k + 2)
-    tops = params.n_free - k + jnp.arange(k)  # draw i from [0, tops[i]]
+    tops = params.n_mount - k + jnp.arange(k)  # draw i from [0, tops[i]]
     # the K draws as one vmapped randint: the same numbers as K separate calls on keys[i] (the
     # random bits are elementwise in the key), at half the compile time of K inlined generators
     draws = jax.vmap(lambda kk, top: jax.random.randint(kk, (), 0, top + 1))(keys[:k], tops)
@@ -171,7 +198,7 @@ def sample_start(config: EnvConfig, key: jax.Array, params: EnvParams) -> jax.Ar
         dup = jnp.any(jnp.stack([t == c for c in chosen])) if chosen else jnp.bool_(False)
         chosen.append(jnp.where(dup, tops[i], t))
     order = jax.random.permutation(keys[k], k)
-    cells = params.free_cells[jnp.stack(chosen)[order]]
+    cells = params.mount_cells[jnp.stack(chosen)[order]]
     d = jax.random.randint(keys[k + 1], (k,), 0, config.sensor.n_dirs)
     return jnp.stack([cells // config.width, cells % config.width, d], axis=-1).astype(jnp.int32)
 
@@ -190,48 +217,86 @@ class LidarEnv:
         if not isinstance(self.config, EnvConfig):
             raise ValueError(f"config must be an EnvConfig, got {type(self.config).__name__}")
 
-    def make_params(self, grid, table=None, start=None, reward: rw.RewardParams = rw.RewardParams()) -> EnvParams:
+    def make_params(self, grid, table=None, start=None, reward: rw.RewardParams = rw.RewardParams(), *, mount=None,
+                    target=None, agent_model=None) -> EnvParams:
         """Validated params for one map. Builds the visibility table when ``use_table`` and none is
         given. ``reward`` fields may be arrays (a batch of settings to vmap over, see
-        :func:`reward_axes`); every value is checked."""
+        :func:`reward_axes`); every value is checked.
+
+        A site's rules (:mod:`jaxlidar.placement` builds them): ``mount`` bool[H, W] the cells a
+        sensor may stand on (within the free cells; default all of them), ``target`` bool[H, W]
+        the cells coverage counts (within the free cells; default all of them; a given table must
+        see no other cell, a built one is cut to them), ``agent_model`` int[K] each sensor's model
+        in [0, config.n_models) (default all 0)."""
         cfg = self.config
         grid = check_grid(grid)
         if grid.shape != (cfg.height, cfg.width):
             raise ValueError(f"grid shape must be ({cfg.height}, {cfg.width}) for this config, got {grid.shape}")
-        n_free = int((~grid).sum())
-        if cfg.n_agents > n_free:
-            raise ValueError(f"n_agents must be in [1, {n_free}] (the number of free cells), got {cfg.n_agents}")
+        mount = self._check_mask(grid, mount, "mount")
+        target = self._check_mask(grid, target, "target")
+        n_mount, n_target = int(mount.sum()), int(target.sum())
+        if cfg.n_agents > n_mount:
+            what = "free" if n_mount == int((~grid).sum()) else "mountable"
+            raise ValueError(f"n_agents must be in [1, {n_mount}] (the number of {what} cells), got {cfg.n_agents}")
+        if n_target == 0:
+            raise ValueError("target must leave at least one free cell to cover")
+        if agent_model is None:
+            agent_model = np.zeros(cfg.n_agents, np.int32)
+        agent_model = np.asarray(agent_model)
+        if agent_model.shape != (cfg.n_agents,) or not np.issubdtype(agent_model.dtype, np.integer):
+            raise ValueError(f"agent_model must be int[{cfg.n_agents}] (a model per sensor), got {agent_model.dtype}{agent_model.shape}")
+        if agent_model.min() < 0 or agent_model.max() >= cfg.n_models:
+            raise ValueError(f"agent_model must be in [0, {cfg.n_models - 1}] (config.n_models = {cfg.n_models}), "
+                             f"got {agent_model.tolist()}")
         if not isinstance(reward, rw.RewardParams):
             raise ValueError(f"reward must be a RewardParams, got {type(reward).__name__}")
         reward.validate()
-        rows = cfg.height * cfg.width * cfg.sensor.n_dirs
         if not cfg.use_table:
+            if n_target != int((~grid).sum()):
+                raise ValueError("target needs a table-backed env (use_table=True): rays cast on the fly count every free cell")
             table = jnp.zeros((0, cfg.n_words), jnp.uint32)
         elif table is None:
+            if cfg.n_models > 1:
+                raise ValueError(f"a table is required with n_models = {cfg.n_models} (jaxlidar.placement.build_table builds one)")
             table = visibility_table(grid, cfg.sensor)
+            if n_target < int((~grid).sum()):
+                table = table & jnp.asarray(pack_bits(jnp.asarray(target.reshape(-1))))
         else:
-            self._check_table(grid, table, rows)
+            self._check_table(target, table)
         if start is None:
             start = np.zeros((cfg.n_agents, 3), np.int32)
             if cfg.start == "fixed":
                 raise ValueError("start poses are required when config.start == 'fixed'")
         else:
-            check_pose(cfg, start, grid, "start")
+            check_pose(cfg, start, grid, "start", mount=mount)
         return EnvParams(
-            grid=jnp.asarray(grid), table=jnp.asarray(table), n_free=jnp.int32(n_free),
-            free_cells=jnp.asarray(np.argsort(grid.reshape(-1), kind="stable"), jnp.int32),
-            start=jnp.asarray(start, jnp.int32), reward=reward, table_offset=jnp.int32(0),
+            grid=jnp.asarray(grid), table=jnp.asarray(table), n_free=jnp.int32(n_target), mount=jnp.asarray(mount),
+            mount_cells=jnp.asarray(np.argsort(~mount.reshape(-1), kind="stable"), jnp.int32), n_mount=jnp.int32(n_mount),
+            agent_model=jnp.asarray(agent_model, jnp.int32), start=jnp.asarray(start, jnp.int32), reward=reward,
+            table_offset=jnp.int32(0),
         )
 
-    def _check_table(self, grid, table, rows):
-        """A given table: its shape and dtype, and (when concrete) its content against the grid."""
+    def _check_mask(self, grid, mask, name) -> np.ndarray:
+        """bool[H, W] within the free cells: ``mask`` (checked), or every free cell for None."""
+        if mask is None:
+            return ~grid
+        arr = np.asarray(mask)
+        if arr.shape != grid.shape or arr.dtype != np.bool_:
+            raise ValueError(f"{name} must be bool[{grid.shape[0]}, {grid.shape[1]}] (a mask of the map's cells), "
+                             f"got {arr.dtype}{arr.shape}")
+        if (arr & grid).any():
+            raise ValueError(f"{name} must lie within the free cells; it marks {int((arr & grid).sum())} obstacle cell(s)")
+        return arr
+
+    def _check_table(self, target, table):
+        """A given table: its shape and dtype, and (when concrete) that it sees target cells only."""
         cfg = self.config
+        rows = cfg.table_rows
         if tuple(np.shape(table)) != (rows, cfg.n_words) or getattr(table, "dtype", None) != np.uint32:
             raise ValueError(f"table must be uint32[{rows}, {cfg.n_words}], got {getattr(table, 'dtype', type(table).__name__)}"
                              f"{tuple(np.shape(table))}")
         if is_concrete(table):
-            check_table_sees_free_cells_only(table, grid)
-
+            check_table_sees_free_cells_only(table, ~target)  # obstacles are never targets
     def action_space(self, params: EnvParams | None = None) -> spaces.Discrete:
         """int32[K] joint actions, each in [0, 11) (see :mod:`jaxlidar.actions`)."""
         return spaces.Discrete(N_ACTIONS, (self.config.n_agents,))
@@ -246,7 +311,7 @@ class LidarEnv:
     def state_from_pose(self, pose: jax.Array, params: EnvParams, t=0) -> EnvState:
         """The state of sensors at ``pose`` int[K, 3] (checked: see :mod:`jaxlidar.env_checks`)."""
         check_params(self.config, params)
-        check_pose(self.config, pose, params.grid)
+        check_pose(self.config, pose, params.grid, mount=params.mount)
         return state_from_pose(self.config, jnp.asarray(pose, jnp.int32), params, t)
 
     def sample_start(self, key: jax.Array, params: EnvParams) -> jax.Array:

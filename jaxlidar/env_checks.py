@@ -52,17 +52,21 @@ def check_params(config, params) -> None:
     if tuple(np.shape(params.grid)) != (h, w):
         raise ValueError(f"params.grid has shape {tuple(np.shape(params.grid))}, but this env is {h} x {w}: "
                          f"params must come from this env's make_params")
-    rows, words = h * w * config.sensor.n_dirs, config.n_words
+    rows, words = config.table_rows, config.n_words
     t_shape = tuple(np.shape(params.table))
     if config.use_table and (len(t_shape) != 2 or t_shape[1] != words or t_shape[0] < rows or t_shape[0] % rows):
         raise ValueError(f"params.table must be uint32[{rows} x n_maps, {words}] for this env, got {t_shape}")
+    for field, shape in (("mount", (h, w)), ("agent_model", (config.n_agents,))):
+        if tuple(np.shape(getattr(params, field))) != shape:
+            raise ValueError(f"params.{field} has shape {tuple(np.shape(getattr(params, field)))}, but this env needs {shape}: "
+                             f"params must come from this env's make_params")
     if is_concrete(params.reward):
         params.reward.validate()
 
 
-def check_pose(config, pose, grid, name: str = "pose") -> None:
+def check_pose(config, pose, grid, name: str = "pose", mount=None) -> None:
     """pose int[K, 3]: shape always; when concrete, integers in range (:func:`jaxlidar.visibility.check_pose`)
-    on free cells of ``grid``."""
+    on free cells of ``grid``, and on ``mount`` cells (bool[H, W]) when given."""
     if tuple(np.shape(pose)) != (config.n_agents, 3):
         raise ValueError(f"{name} must have shape ({config.n_agents}, 3) (K x (row, column, heading)), got {tuple(np.shape(pose))}")
     visibility.check_pose(pose, config.sensor.n_dirs, config.height, config.width, name)
@@ -72,6 +76,10 @@ def check_pose(config, pose, grid, name: str = "pose") -> None:
     on_obstacle = np.asarray(grid)[p[:, 0], p[:, 1]]
     if on_obstacle.any():
         raise ValueError(f"{name} must lie on free cells; sensors {np.flatnonzero(on_obstacle).tolist()} are on obstacles")
+    if mount is not None and is_concrete(mount):
+        off = ~np.asarray(mount)[p[:, 0], p[:, 1]]
+        if off.any():
+            raise ValueError(f"{name} must lie on mountable cells (params.mount); sensors {np.flatnonzero(off).tolist()} are not")
 
 
 def check_state(config, state, params) -> None:
@@ -80,7 +88,7 @@ def check_state(config, state, params) -> None:
 
     if not isinstance(state, EnvState):
         raise ValueError(f"state must be the EnvState that reset/step returned, got {type(state).__name__}")
-    check_pose(config, state.pose, params.grid, "state.pose")
+    check_pose(config, state.pose, params.grid, "state.pose", mount=params.mount)
     if is_concrete(state.t) and (np.ndim(state.t) != 0 or int(state.t) < 0):
         raise ValueError(f"state.t must be a step count >= 0, got {state.t}")
 

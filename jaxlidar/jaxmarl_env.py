@@ -134,9 +134,9 @@ class LidarMARLEnv(MultiAgentEnv):
     @partial(jax.jit, static_argnums=(0,))
     def get_avail_actions(self, state: LidarMARLState) -> dict:
         pose = state.env_state.pose
-        grid, n_dirs = self.params.grid, self.env.config.sensor.n_dirs
+        blocked, n_dirs = ~self.params.mount, self.env.config.sensor.n_dirs
         # every agent tries every action (one at a time: availability is per agent)
-        invalid = jax.vmap(lambda a: apply_actions(pose, jnp.full((self.num_agents,), a, jnp.int32), grid, n_dirs).invalid)(
+        invalid = jax.vmap(lambda a: apply_actions(pose, jnp.full((self.num_agents,), a, jnp.int32), blocked, n_dirs).invalid)(
             jnp.arange(N_ACTIONS))  # bool[11, K]
         return {a: ~invalid[:, i] for i, a in enumerate(self.agents)}
 

@@ -34,7 +34,7 @@ _VECTOR_HIGH = np.ones(len(VECTOR_FIELDS), np.float32)
 @struct.dataclass
 class Observation:
     """pose int32[K, 3]; state_index int32[K] = (r * W + c) * n_dirs + d (the tabular state);
-    image float32[K, H/pool, W/pool, 4] (rich only): the channels of :data:`IMAGE_CHANNELS`;
+    image float32[K, ceil(H/pool), ceil(W/pool), 4] (rich only): the channels of :data:`IMAGE_CHANNELS`;
     vector float32[K, 6] (rich only): :data:`VECTOR_FIELDS`."""
 
     pose: jax.Array
@@ -55,7 +55,7 @@ def observation_space(config: EnvConfig) -> spaces.Dict:
     n_states = config.height * config.width * config.sensor.n_dirs
     fields = {"pose": pose_space(config), "state_index": spaces.Discrete(n_states, (k,))}
     if config.obs_kind == "rich":
-        hp, wp = config.height // config.obs_pool, config.width // config.obs_pool
+        hp, wp = pooled_shape((config.height, config.width), config.obs_pool)
         fields["image"] = spaces.Box(0.0, 1.0, (k, hp, wp, len(IMAGE_CHANNELS)), np.float32)
         fields["vector"] = spaces.Box(_VECTOR_LOW, _VECTOR_HIGH, (k, len(VECTOR_FIELDS)), np.float32)
     return spaces.Dict(fields)
@@ -66,12 +66,22 @@ def state_index(pose: jax.Array, config: EnvConfig) -> jax.Array:
     return pose_index(jnp.asarray(pose, jnp.int32), config.width, config.sensor.n_dirs, height=config.height)
 
 
-def pooled_fraction(cells: jax.Array, shape: tuple[int, int], pool: int) -> jax.Array:
-    """bool[..., H * W] -> float32[..., H/pool, W/pool]: the fraction of each pool x pool block set.
+def pooled_shape(shape: tuple[int, int], pool: int) -> tuple[int, int]:
+    """(ceil(H / pool), ceil(W / pool)): the pooled image's shape."""
+    return -(-shape[0] // pool), -(-shape[1] // pool)
+
+
+def pooled_fraction(cells: jax.Array, shape: tuple[int, int], pool: int, outside: bool = False) -> jax.Array:
+    """bool[..., H * W] -> float32[..., ceil(H/pool), ceil(W/pool)]: the fraction of each pool x
+    pool block set. Where pool does not divide H or W, the last blocks reach past the map: their
+    cells beyond it count as ``outside`` (True for the obstacle channel: beyond the map is wall).
 
     Integer block sums, not pooling matmuls (those were 20x slower per env copy)."""
-    hp, wp = shape[0] // pool, shape[1] // pool
-    blocks = cells.reshape(cells.shape[:-1] + (hp, pool, wp, pool))
+    (h, w), (hp, wp) = shape, pooled_shape(shape, pool)
+    grid = cells.reshape(cells.shape[:-1] + (h, w))
+    if (hp * pool, wp * pool) != (h, w):
+        grid = jnp.pad(grid, [(0, 0)] * (grid.ndim - 2) + [(0, hp * pool - h), (0, wp * pool - w)], constant_values=outside)
+    blocks = grid.reshape(grid.shape[:-2] + (hp, pool, wp, pool))
     return jnp.sum(blocks, axis=(-3, -1), dtype=jnp.int32).astype(jnp.float32) * (1.0 / (pool * pool))
 
 
@@ -79,10 +89,14 @@ def rich_observation(config: EnvConfig, pose, coverage, overlap, masks, grid) ->
     """The rich observation of sensors at ``pose`` int32[K, 3] with visible sets ``masks``
     uint32[K, words] on ``grid`` bool[H, W], team coverage and overlap float32."""
     h, w, p, k = config.height, config.width, config.obs_pool, config.n_agents
-    hp, wp = h // p, w // p
+    hp, wp = pooled_shape((h, w), p)
     team = jax.lax.reduce(masks, jnp.uint32(0), jax.lax.bitwise_or, (0,))
     own = pooled_fraction(unpack_bits(masks, h * w), (h, w), p)  # (K, hp, wp)
-    shared = pooled_fraction(jnp.stack([grid.reshape(-1), unpack_bits(team, h * w)]), (h, w), p)  # (2, hp, wp)
+    if hp * p == h and wp * p == w:
+        shared = pooled_fraction(jnp.stack([grid.reshape(-1), unpack_bits(team, h * w)]), (h, w), p)  # (2, hp, wp)
+    else:  # beyond the map's edge is wall, and nothing there is covered
+        shared = jnp.stack([pooled_fraction(grid.reshape(-1), (h, w), p, outside=True),
+                            pooled_fraction(unpack_bits(team, h * w), (h, w), p)])
     # own position, one-hot over pooled blocks (comparisons, not a scatter: cheap under vmap)
     here = (jnp.arange(hp)[None, :, None] == (pose[:, 0] // p)[:, None, None]) & (
         jnp.arange(wp)[None, None, :] == (pose[:, 1] // p)[:, None, None]

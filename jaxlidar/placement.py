@@ -31,6 +31,9 @@ by side: row ``(r W + c) M n_dirs + m n_dirs + d`` is model m at pose (r, c, d).
   the reduced instance is small enough, its Lagrangian relaxation
   (:mod:`jaxlidar.optimum.lagrangian`) where it is not. The smallest bound is kept.
 * ``method="greedy"``: the greedy placement alone, with the submodular bound.
+* ``method="iql"`` / ``"dqn"``: the paper's learner trained on the site's own table
+  (:mod:`jaxlidar.learned_placement`, one run of the paper's budget from ``seed``), its placement
+  made to keep the rules, with the submodular bound.
 
 Coverage, overlap and single-failure robustness of the result are recounted from the tables.
 """
@@ -55,7 +58,8 @@ from jaxlidar.validation import check_int, check_real, check_type
 from jaxlidar.visibility import check_pose, memory_budget_bytes, pose_index, pose_of, visibility_rows
 from jaxlidar.visibility import table_bytes as visibility_table_bytes
 
-METHODS = ("optimum", "greedy")
+METHODS = ("optimum", "greedy", "iql", "dqn")
+LEARNED = ("iql", "dqn")  # jaxlidar.learned_placement's (imported when used: Flax and optax are for them only)
 MAX_N_DIRS = 360
 OBJECTIVES = ("coverage", "worst-failure")
 
@@ -272,12 +276,19 @@ class Plan:
 
 
 def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.0, table=None,
-          objective: str = "coverage") -> Plan:
+          objective: str = "coverage", seed: int = 0, learner_config=None, episode_len: int = 800) -> Plan:
     """The best placement found for ``problem`` by ``method`` (see the module docstring), with its
     bound. ``table``: :func:`build_table` of this problem if already built. ``objective``:
     "coverage" (default), or "worst-failure" to maximise the coverage left when the worst single
-    sensor fails (see :func:`_robust_swap`; the plan then also carries a bound on that)."""
+    sensor fails (see :func:`_robust_swap`; the plan then also carries a bound on that).
+    ``seed``: the learners' run (the other methods are deterministic); ``learner_config`` (an
+    IQLConfig / DQNConfig, default the paper's) and ``episode_len`` (T) theirs too."""
     check_type(problem, SiteProblem, "problem")
+    seed = check_int(seed, "seed", 0, 2**31 - 1)
+    if method in LEARNED:
+        from jaxlidar import learned_placement
+
+        learner_config, episode_len = learned_placement.check_config(method, learner_config, episode_len)
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     if objective not in OBJECTIVES:
@@ -305,6 +316,14 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
                   "no mountable pose sees a target cell the pre-placed sensors leave uncovered")
     else:
         placed_by, bound_by = "greedy", "submodular"
+        if method in LEARNED:
+            learned_placement.check_memory(problem, method, learner_config)
+            found, facts = learned_placement.train(problem, method, residual, targets, seed, learner_config, episode_len)
+            rows, replaced = search.keep_rules(found)
+            bound = min(bound, search.bound_at(rows))
+            placed_by = (f"{learned_placement.LABELS[method]}, the best state of its {facts['reading']} (seed {seed}, "
+                         f"{facts['env_steps']:,} env steps)"
+                         + (f", {replaced} sensor(s) placed again by greedy to keep the rules" if replaced else ""))
         if method == "optimum":
             rows, swap_bound = search.swap(rows)
             bound, placed_by = min(bound, swap_bound), "greedy + 1-swap under the rules"
@@ -540,6 +559,30 @@ class _Search:
             if not improved:
                 break
         return self.rows[picks], bound
+
+    def keep_rules(self, rows) -> tuple[np.ndarray, int]:
+        """(``rows`` made to keep the rules, how many sensors were placed again): sensors one per
+        cell and at the minimum spacing from each other and the pre-placed ones are kept, in the
+        order of what each sees (most first); each other one is placed again, by its own model,
+        greedily under the rules. For placements found without the rules (the learners')."""
+        idx = [self.index[int(r)] for r in rows]
+        order = sorted(range(len(idx)), key=lambda i: (-int(np_popcount(self.t[idx[i]])), i))
+        kept, dropped = [], []
+        for i in order:
+            (kept if self._far(np.concatenate([self.fixed_rc, self.rc[[idx[j] for j in kept]]]))[idx[i]] else dropped).append(i)
+        if not dropped:
+            return np.asarray(rows, np.int64), 0
+        picks = [idx[i] for i in kept]
+        covered = self.cover(self.rows[picks]) if picks else np.zeros(self.t.shape[1], np.uint32)
+        for i in dropped:
+            ok = (self.model == self.model[idx[i]]) & self._far(np.concatenate([self.fixed_rc, self.rc[picks]]))
+            if not ok.any():
+                raise ValueError(f"the placement breaks the spacing rule and no mountable cell keeps it for sensor {i}; "
+                                 f"lower the spacing or use the method optimum or greedy")
+            j = int(np.argmax(np.where(ok, np_popcount(self.t & ~covered), -1)))
+            picks.append(j)
+            covered |= self.t[j]
+        return self.rows[picks], len(dropped)
 
     def mountable(self, rows) -> np.ndarray:
         """``rows`` with any row off the mount mask (it sees nothing: a solver's filler) replaced by

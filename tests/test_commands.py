@@ -69,6 +69,20 @@ def test_place_writes_a_plan_whose_coverage_an_independent_path_recomputes(tmp_p
     assert (out / "plan.png").read_bytes()[:4] == b"\x89PNG"
 
 
+def test_place_with_a_learner_writes_a_plan_that_keeps_the_spacing_and_recounts(tmp_path, capsys):
+    out = tmp_path / "plan"
+    printed = place(["--map", room(tmp_path), "--sensor", "sick-tim571:2", "--n-dirs", "4", "--method", "iql", "--seed", "1",
+                     "--min-spacing", "1.0", "--out", out], capsys)
+    assert "placed 2 sensor(s) on 8 x 10 cells of 0.5 m" in printed
+    saved = json.loads((out / "plan.json").read_text())
+    coverage, plan = recompute(out, tmp_path / "room.yaml", 4)
+    assert saved["coverage"] == pytest.approx(coverage, abs=1e-12) and coverage > 0
+    assert saved["method"] == "iql" and "IQL, the best state of its" in saved["status"] and "(seed 1, 40,000 env steps" in saved["status"]
+    (a, b) = [s["cell"][:2] for s in plan["sensors"]]
+    assert (a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 >= 2**2  # 1.0 m = 2 cells
+    assert saved["coverage"] <= saved["upper_bound"]
+
+
 @pytest.mark.parametrize("name,sensors", [("office", ["livox-mid70:2", "vlp16:1"]), ("warehouse", ["sick-tim571:3"]),
                                           ("intersection", ["ouster-os1:1", "livox-avia:2"])])
 def test_place_works_on_the_three_examples(tmp_path, capsys, name, sensors):
@@ -123,6 +137,10 @@ def bad_inputs(tmp_path):
     yield ["--map", tmp_path / "bomb.yaml"] + base, "has too many pixels for a site map"
     yield ["--map", tmp_path / "far.yaml"] + base, r"resolution must be in \(0.0, 1000.0\]"
     yield ["--map", good, "--memory-budget-mb", "0"] + base, "--memory-budget-mb must be >= 1 MiB"
+    yield ["--map", good, "--seed", "-1"] + base, r"--seed must be in \[0, 2147483647\]"
+    yield ["--map", good, "--method", "qmix"] + base, "argument --method: invalid choice: 'qmix'"
+    # DQN's replay: 20,000 steps x 2 x (a 2 x 2 x 4 image + 6 floats) = 1.6 MB, over 1 MiB
+    yield ["--map", good, "--method", "dqn", "--memory-budget-mb", "1"] + base, "--method dqn on this site needs about 2 MiB besides the table"
     # 80 cells x 360 headings x 3 words x 4 B = 345,600 B, six copies 2 MiB: over 1 MiB
     yield ["--map", good, "--n-dirs", "360", "--memory-budget-mb", "1"] + base, "needs about 2 MiB .* over the memory budget of 1 MiB"
 
@@ -145,7 +163,7 @@ def test_bad_input_is_one_line_and_exit_status_2(tmp_path, capsys):
         assert exc.value.code == 2, (argv, err)
         assert len(err.splitlines()) == 1 and err.startswith("jaxlidar place: error: "), err
         assert re.search(message, err), (message, err)
-    assert len(cases) == 24
+    assert len(cases) == 27
     assert not (tmp_path / "out").exists()  # nothing is created before the input is checked
 
 

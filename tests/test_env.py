@@ -169,13 +169,40 @@ def test_rich_observation(rng):
     assert covered == pytest.approx(float(s.coverage) * (~grid).sum())
 
 
+def test_rich_observation_pools_a_map_its_pool_does_not_divide(rng):
+    """7 x 10 cells pooled 3 x 3: the last blocks reach past the map, where the obstacle channel
+    counts wall and the coverage channels nothing (hand-padded NumPy means as the reference)."""
+    h, w, p = 7, 10, 3
+    env = LidarEnv(EnvConfig(height=h, width=w, n_agents=2, sensor=SENSOR, obs_kind="rich", obs_pool=p))
+    grid = random_grid(rng, (h, w), 0.2)
+    params = env.make_params(grid)
+    obs, s = env.reset(jax.random.key(0), params)
+    space = env.observation_space(params).spaces["image"]
+    assert obs.image.shape == (2, 3, 4, 4) == space.shape and space.contains(obs.image)
+
+    def pooled(cells, outside):
+        padded = np.full((9, 12), outside)
+        padded[:h, :w] = cells
+        return padded.reshape(3, 3, 4, 3).mean((1, 3))
+
+    masks = np.asarray(env.visible_masks(s.pose, params))
+    from jaxlidar.bits import np_unpack_bits
+
+    seen = np_unpack_bits(masks, h * w).reshape(2, h, w)
+    np.testing.assert_allclose(np.asarray(obs.image[0, ..., 0]), pooled(grid, True), rtol=1e-6)
+    np.testing.assert_allclose(np.asarray(obs.image[0, ..., 1]), pooled(seen.any(0), False), rtol=1e-6)
+    np.testing.assert_allclose(np.asarray(obs.image[1, ..., 2]), pooled(seen[1], False), rtol=1e-6)
+    r, c = np.asarray(s.pose)[1, :2]
+    assert obs.image[1, r // p, c // p, 3] == 1.0 and float(obs.image[1, ..., 3].sum()) == 1.0
+
+
 def test_bad_inputs():
     with pytest.raises(ValueError, match="n_agents"):
         EnvConfig(n_agents=0)
     with pytest.raises(ValueError, match="obs_kind"):
         EnvConfig(obs_kind="pixels")
-    with pytest.raises(ValueError, match="obs_pool"):
-        EnvConfig(height=6, width=6, obs_kind="rich", obs_pool=4)
+    with pytest.raises(ValueError, match=r"obs_pool must be in \[1, 6\]"):
+        EnvConfig(height=6, width=4, obs_kind="rich", obs_pool=7)
     env = LidarEnv(EnvConfig(height=3, width=3, n_agents=3, sensor=SENSOR))
     crowded = np.ones((3, 3), bool)
     crowded[0, :2] = False
@@ -193,3 +220,117 @@ def test_bad_inputs():
         env.step(None, s, jnp.array([0, 1]), params)
     with pytest.raises(ValueError, match="start"):
         env.make_params(np.zeros((3, 3), bool), start=np.array([[0, 0, 0], [0, 1, 0], [5, 0, 0]]))
+
+
+# ---------------------------------------------------------------- a site's rules: mixed models, mount, target
+
+MODELS = (SensorConfig(n_dirs=8, fov_deg=90.0), SensorConfig(n_dirs=8, fov_deg=360.0, max_range=2.5))
+
+
+def site_case(rng, k):
+    """A random grid, mount and target masks, agents' models, and the mixed-model table in
+    jaxlidar.placement's layout (row (cell * M + m) * n_dirs + d), built cell by cell by the
+    reference visibility and cut to the target."""
+    from jaxlidar.bits import np_pack_bits
+
+    grid = random_grid(rng, SHAPE, 0.2)
+    free = ~grid
+    mount = free & (rng.random(SHAPE) < 0.6)
+    target = free & (rng.random(SHAPE) < 0.7)
+    for mask in (mount, target):  # enough cells to start and to count
+        mask[np.unravel_index(np.flatnonzero(free)[:k + 1], SHAPE)] = True
+    h, w = SHAPE
+    caches = [{} for _ in MODELS]
+
+    def visible(m, pose):
+        s = MODELS[m]
+        return ref_vis.visible_mask(grid, pose, s.n_dirs, s.fov_deg, s.max_range, caches[m])
+
+    rows = []
+    for r in range(h):
+        for c in range(w):
+            for m in range(len(MODELS)):
+                for d in range(8):
+                    seen = visible(m, (r, c, d)) & target if free[r, c] else np.zeros(SHAPE, bool)
+                    rows.append(np_pack_bits(seen.reshape(-1)))
+    agent_model = rng.integers(0, len(MODELS), k)
+    return grid, mount, target, agent_model, np.stack(rows), visible
+
+
+@pytest.mark.parametrize("k", [1, 3])
+def test_mixed_models_mount_and_target_match_the_reference_env(rng, k):
+    env = LidarEnv(EnvConfig(height=SHAPE[0], width=SHAPE[1], n_agents=k, sensor=SENSOR, episode_len=30, n_models=len(MODELS)))
+    step, reset = jax.jit(env.step), jax.jit(env.reset)
+    for episode in range(2):
+        grid, mount, target, agent_model, table, visible = site_case(rng, k)
+        params = env.make_params(grid, table=table, mount=mount, target=target, agent_model=agent_model)
+        obs, state = reset(jax.random.key(episode), params)
+        start = np.asarray(state.pose)
+        assert mount[start[:, 0], start[:, 1]].all() and len({(r, c) for r, c, _ in start}) == k
+        ref = ReferenceEnv(grid, [lambda p, m=m: visible(m, p) for m in agent_model], 8, dataclasses.asdict(params.reward),
+                           env.config.episode_len, mount=mount, target=target)
+        ref.reset(start)
+        assert float(state.coverage) == pytest.approx(ref.coverage, abs=1e-6)
+        n_invalid = 0
+        for t in range(30):
+            actions = rng.integers(0, N_ACTIONS, k)
+            obs, state, r, term, trunc, info = step(jax.random.key(t), state, jnp.asarray(actions), params)
+            poses, r_ref, _, info_ref = ref.step(actions)
+            np.testing.assert_array_equal(np.asarray(state.pose), np.array(poses))
+            assert mount[np.asarray(state.pose)[:, 0], np.asarray(state.pose)[:, 1]].all()
+            assert float(r) == pytest.approx(r_ref, abs=1e-5)
+            assert float(info["coverage"]) == pytest.approx(info_ref["coverage"], abs=1e-6)
+            assert float(info["overlap"]) == pytest.approx(info_ref["overlap"], abs=1e-6)
+            assert int(info["n_invalid"]) == info_ref["n_invalid"]
+            n_invalid += info_ref["n_invalid"]
+        assert n_invalid > 0  # the rules were exercised: some moves hit a wall or left the mount mask
+
+
+def test_static_greedy_keeps_each_sensors_model_and_the_mount_mask(rng):
+    from jaxlidar.bits import np_popcount
+    from jaxlidar.learners.greedy import static_greedy
+
+    k = 3
+    env = LidarEnv(EnvConfig(height=SHAPE[0], width=SHAPE[1], n_agents=k, sensor=SENSOR, n_models=len(MODELS)))
+    for _ in range(3):
+        grid, mount, target, agent_model, table, _ = site_case(rng, k)
+        res = static_greedy(env, env.make_params(grid, table=table, mount=mount, target=target, agent_model=agent_model))
+        # plain greedy: sensor i takes the lowest row of its own model on a mountable cell that adds the most
+        covered, want = np.zeros(table.shape[1], np.uint32), []
+        for m in agent_model:
+            best = max((int(np_popcount(table[row] & ~covered)), -row) for row in range(len(table))
+                       if mount.reshape(-1)[row // 16] and (row // 8) % 2 == m)
+            row = -best[1]
+            covered |= table[row]
+            want.append((row // 16 // SHAPE[1], row // 16 % SHAPE[1], row % 8))
+        np.testing.assert_array_equal(np.asarray(res.pose), np.array(want))
+        assert float(res.coverage) == pytest.approx(int(np_popcount(covered)) / target.sum(), abs=1e-6)
+
+
+def test_site_rules_are_checked_before_any_compute(rng):
+    grid, mount, target, agent_model, table, _ = site_case(rng, 2)
+    env = LidarEnv(EnvConfig(height=SHAPE[0], width=SHAPE[1], n_agents=2, sensor=SENSOR, n_models=2))
+    good = dict(table=table, mount=mount, target=target, agent_model=agent_model)
+    obstacle = np.argwhere(grid)[0]
+    cases = [
+        (dict(mount=mount | grid), "mount must lie within the free cells"),
+        (dict(target=target.astype(int)), "target must be bool"),
+        (dict(agent_model=[0, 2]), r"agent_model must be in \[0, 1\]"),
+        (dict(agent_model=[0]), r"agent_model must be int\[2\]"),
+        (dict(table=None), "a table is required with n_models = 2"),
+        (dict(table=table[:-8]), "table must be uint32"),
+        (dict(target=~grid & ~target | target & False), "see"),  # the table sees cells the new target leaves out
+        (dict(mount=np.zeros(SHAPE, bool)), r"n_agents must be in \[1, 0\] \(the number of mountable cells\)"),
+    ]
+    off_mount = np.argwhere(~grid & ~mount)
+    if len(off_mount):
+        cases.append((dict(start=np.array([[*off_mount[0], 0], [*np.argwhere(mount)[0], 0]])), "must lie on mountable cells"))
+    for change, match in cases:
+        with pytest.raises(ValueError, match=match):
+            env.make_params(grid, **(good | change))
+    with pytest.raises(ValueError, match="n_models > 1 needs a table-backed env"):
+        EnvConfig(height=SHAPE[0], width=SHAPE[1], n_agents=2, sensor=SENSOR, n_models=2, use_table=False)
+    params = env.make_params(grid, **good)
+    state = env.state_from_pose(np.array([[*np.argwhere(mount)[0], 0], [*np.argwhere(mount)[1], 0]]), params)
+    with pytest.raises(ValueError, match="on obstacles"):
+        env.step(jax.random.key(0), state.replace(pose=state.pose.at[0, :2].set(jnp.asarray(obstacle))), jnp.zeros(2, jnp.int32), params)

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from jaxlidar import placement
+from jaxlidar.learners import dqn
 from jaxlidar.placement import FixedSensor, make_problem, mount_near_walls, solve
 from jaxlidar.reference.visibility import visible_mask
 from jaxlidar.sensors import SensorModel
@@ -225,9 +226,13 @@ def test_bad_problems_fail_with_one_clear_error():
         make_problem(site, [(NARROW, 1)], fixed=FixedSensor(WIDE, (0, 0, 0)), n_dirs=N_DIRS)
     with pytest.raises(ValueError, match=r"9 sensors but only 8 mountable cells"):  # the pre-placed sensor's cell is taken
         make_problem(site, [(NARROW, 9)], fixed=[FixedSensor(WIDE, (0, 0, 0))], n_dirs=N_DIRS)
-    with pytest.raises(ValueError, match="method must be one of optimum, greedy"):
-        solve(make_problem(site, [(NARROW, 1)], n_dirs=N_DIRS), method="iql")
-    assert placement.METHODS == ("optimum", "greedy")
+    with pytest.raises(ValueError, match="method must be one of optimum, greedy, iql, dqn"):
+        solve(make_problem(site, [(NARROW, 1)], n_dirs=N_DIRS), method="qmix")
+    with pytest.raises(ValueError, match="learner_config must be an IQLConfig, got DQNConfig"):
+        solve(make_problem(site, [(NARROW, 1)], n_dirs=N_DIRS), method="iql", learner_config=dqn.DQNConfig())
+    with pytest.raises(ValueError, match="episode_len must be >= 1, got 0"):
+        solve(make_problem(site, [(NARROW, 1)], n_dirs=N_DIRS), method="dqn", episode_len=0)
+    assert placement.METHODS == ("optimum", "greedy", "iql", "dqn")
 
 
 def test_mixed_models_keep_their_counts_where_another_model_would_see_more():

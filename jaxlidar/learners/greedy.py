@@ -1,7 +1,7 @@
 """Greedy baselines (paper Eq. 5-7) on a table-backed env.
 
 * :func:`static_greedy` - classic sequential greedy over every pose of the map (Eq. 7): K rounds,
-  each picks the pose whose visible set adds the most uncovered free cells (a popcount per pose).
+  each picks the pose whose visible set adds the most uncovered target cells (a popcount per pose).
 * :func:`make_solve` - the local-search greedy baseline (Eq. 5-6): from the run's start poses,
   sweeps over the sensors, each taking the action that maximises its one-step score J_i, until
   coverage reaches the static-greedy coverage tau, or a sweep changes nothing, or ``max_sweeps``.
@@ -45,20 +45,28 @@ class GreedyResult:
 
 
 def static_greedy(env: LidarEnv, params: EnvParams) -> GreedyResult:
-    """Eq. 7 over all H*W*n_dirs poses; ties go to the lowest pose index. Needs a table-backed env."""
+    """Eq. 7 over every pose a sensor may take (its cell mountable; with several sensor models,
+    its own model's headings): K rounds, ties to the lowest pose index. Needs a table-backed env."""
     cfg = env.config
     if not cfg.use_table:
         raise ValueError("static_greedy needs a table-backed env (EnvConfig(use_table=True))")
     table = params.table
+    per_cell = cfg.n_models * cfg.sensor.n_dirs
+    rows = jnp.arange(table.shape[0])
+    mountable = params.mount.reshape(-1)[rows // per_cell]  # bool[rows]
 
-    def pick(covered, _):
-        gains = popcount(table & ~covered[None])  # (n_poses,)
+    def pick(covered, agent):
+        allowed = mountable if cfg.n_models == 1 else mountable & ((rows % per_cell) // cfg.sensor.n_dirs == params.agent_model[agent])
+        gains = jnp.where(allowed, popcount(table & ~covered[None]), -1)  # (n_poses,)
         best = jnp.argmax(gains)
         return covered | table[best], best
 
-    covered, picks = jax.lax.scan(pick, jnp.zeros((cfg.n_words,), jnp.uint32), None, length=cfg.n_agents)
+    covered, picks = jax.lax.scan(pick, jnp.zeros((cfg.n_words,), jnp.uint32), jnp.arange(cfg.n_agents))
     c, o = rw.coverage_and_overlap(table[picks], params.n_free)
-    return GreedyResult(pose=pose_of(picks, cfg.width, cfg.sensor.n_dirs, height=cfg.height), coverage=c, overlap=o)
+    pose = pose_of(picks, cfg.width, per_cell, height=cfg.height)
+    if cfg.n_models > 1:  # model m's heading d is row m * n_dirs + d of its cell
+        pose = pose.at[:, 2].set(pose[:, 2] % cfg.sensor.n_dirs)
+    return GreedyResult(pose=pose, coverage=c, overlap=o)
 
 
 def one_step_scores(env: LidarEnv, state, agent: int, params: EnvParams) -> tuple[jax.Array, object]:

@@ -11,18 +11,24 @@ ROTATE_POS, ROTATE_NEG, STAY = 8, 9, 10
 
 
 class ReferenceEnv:
-    """grid bool[H, W]; visible(pose) -> bool[H, W]; weights: dict of the RewardParams fields."""
+    """grid bool[H, W]; visible(pose) -> bool[H, W], or a list of such functions, one per sensor
+    (mixed sensor models); weights: dict of the RewardParams fields. A site's rules: mount
+    bool[H, W] the cells a sensor may stand on (default the free cells), target bool[H, W] the
+    cells coverage counts (default the free cells)."""
 
-    def __init__(self, grid, visible, n_dirs: int, weights: dict, episode_len: int):
+    def __init__(self, grid, visible, n_dirs: int, weights: dict, episode_len: int, mount=None, target=None):
         self.grid = np.asarray(grid, bool)
         self.visible = visible
         self.n_dirs = n_dirs
         self.w = weights
         self.episode_len = episode_len
+        self.mount = ~self.grid if mount is None else np.asarray(mount, bool)
+        self.uncounted = self.grid if target is None else ~np.asarray(target, bool)
 
     def measure(self, poses):
-        masks = [self.visible(p) for p in poses]
-        return ref_reward.coverage_overlap(masks, self.grid)
+        see = self.visible if isinstance(self.visible, (list, tuple)) else [self.visible] * len(poses)
+        masks = [f(p) for f, p in zip(see, poses)]
+        return ref_reward.coverage_overlap(masks, self.uncounted)
 
     def reset(self, poses):
         self.poses = [tuple(int(x) for x in p) for p in poses]
@@ -38,7 +44,7 @@ class ReferenceEnv:
             m = rot = bad = False
             if a < 8:
                 rr, cc = r + MOVES[a][0], c + MOVES[a][1]
-                if 0 <= rr < h and 0 <= cc < w and not self.grid[rr, cc]:
+                if 0 <= rr < h and 0 <= cc < w and self.mount[rr, cc]:
                     r, c, m = rr, cc, True
                 else:
                     bad = True
