@@ -6,8 +6,8 @@
 
     python -m examples.make_examples     # from the repository root; rewrites the files
 
-Everything is drawn here from rectangles in metres (no third-party map data); outside the outer
-walls nothing is unknown. The images follow map_saver's values (free 254, occupied 0).
+The sites are drawn by :mod:`jaxlidar.example_sites` from rectangles in metres (no third-party
+map data); the images follow map_saver's values (free 254, occupied 0).
 """
 
 from __future__ import annotations
@@ -15,59 +15,10 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import numpy as np
-
-from jaxlidar.sites import FREE, OCCUPIED, MapFrame, Site, save_ros_map
+from jaxlidar.example_sites import EXAMPLES
+from jaxlidar.sites import save_ros_map
 
 HERE = Path(__file__).resolve().parent
-
-
-def draw(width_m, height_m, resolution, walls) -> Site:
-    """A site of ``width_m`` x ``height_m`` metres whose cells inside any rectangle (x0, y0, x1, y1)
-    in metres (map frame, origin at the lower-left corner) are occupied."""
-    w, h = round(width_m / resolution), round(height_m / resolution)
-    cells = np.full((h, w), FREE, np.uint8)
-    for x0, y0, x1, y1 in walls:
-        c0, c1 = round(x0 / resolution), max(round(x1 / resolution), round(x0 / resolution) + 1)
-        r0, r1 = round(y0 / resolution), max(round(y1 / resolution), round(y0 / resolution) + 1)
-        cells[r0:r1, c0:c1] = OCCUPIED
-    return Site(cells, MapFrame(resolution))
-
-
-def border(width_m, height_m, t):
-    return [(0, 0, width_m, t), (0, height_m - t, width_m, height_m), (0, 0, t, height_m), (width_m - t, 0, width_m, height_m)]
-
-
-def office() -> Site:
-    t = 0.1  # 10 cm walls, two pixels at 5 cm
-    walls = border(10.0, 6.0, t)
-    walls += [(0, 2.5, 4.0, 2.5 + t), (5.0, 2.5, 10.0, 2.5 + t),  # corridor, south side, a 1 m opening at 4-5 m
-              (0, 3.5, 1.5, 3.5 + t), (2.5, 3.5, 6.0, 3.5 + t), (7.0, 3.5, 10.0, 3.5 + t)]  # north side, two doors
-    walls += [(5.0, 0, 5.0 + t, 2.5), (4.0, 3.5, 4.0 + t, 6.0)]  # room partitions
-    walls += [(1.0, 0.8, 2.2, 1.4), (6.5, 0.8, 8.0, 1.4), (7.5, 4.5, 8.7, 5.1)]  # desks and a cabinet
-    return draw(10.0, 6.0, 0.05, walls)
-
-
-def warehouse() -> Site:
-    walls = border(12.0, 8.0, 0.2)
-    for i in range(4):  # rack rows 8 m long, 0.6 m deep, 1.4 m aisles
-        y = 1.4 + i * 1.6
-        walls.append((2.0, y, 10.0, y + 0.6))
-    walls += [(0.2, 3.6, 0.8, 4.4), (11.2, 0.2, 11.8, 1.0)]  # a pillar by the dock, a charger
-    return draw(12.0, 8.0, 0.10, walls)
-
-
-def intersection() -> Site:
-    walls = []
-    for x0, y0 in ((0, 0), (10.0, 0), (0, 10.0), (10.0, 10.0)):  # four blocks leave 4 m streets through the centre
-        walls.append((x0, y0, x0 + 6.0, y0 + 6.0))
-    walls += [(7.4, 7.4, 8.6, 8.6)]  # a kiosk in the middle of the crossing
-    walls += [(6.6, 1.0, 7.0, 4.5), (9.0, 11.5, 9.4, 15.0), (1.0, 9.0, 4.5, 9.4), (11.5, 6.6, 15.0, 7.0)]  # parked vans
-    walls += [(6.2, 6.2, 6.5, 6.5), (9.5, 6.2, 9.8, 6.5), (6.2, 9.5, 6.5, 9.8), (9.5, 9.5, 9.8, 9.8)]  # poles at the corners
-    return draw(16.0, 16.0, 0.10, walls)
-
-
-EXAMPLES = {"office": office, "warehouse": warehouse, "intersection": intersection}
 
 
 def main(argv=None) -> None:

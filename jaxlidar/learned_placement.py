@@ -38,17 +38,19 @@ def agent_models(problem) -> np.ndarray:
 
 
 def site_env(problem, residual: np.ndarray, targets: np.ndarray, *, obs_kind: str = "pose",
-             episode_len: int = EPISODE_LEN) -> tuple[LidarEnv, EnvParams]:
+             episode_len: int = EPISODE_LEN, reward=None, **overrides) -> tuple[LidarEnv, EnvParams]:
     """(env, params) of the site: ``residual`` the problem's table cut to what the pre-placed
-    sensors leave (uint32[H W M n_dirs, words]), ``targets`` bool[H W] the target cells they leave.
-    ``obs_kind`` "pose" (IQL) or "rich" (DQN, pooled ``OBS_POOL`` x ``OBS_POOL``)."""
+    sensors leave (uint32[H W M n_dirs, words]), ``targets`` bool[H W] the target cells they leave
+    (:func:`jaxlidar.placement.residual_table`). ``obs_kind`` "pose" (IQL) or "rich" (DQN, pooled
+    ``OBS_POOL`` x ``OBS_POOL`` unless ``obs_pool`` says otherwise); ``overrides``: other
+    :class:`EnvConfig` fields (``start``, ``obs_pool``); ``reward`` a RewardParams."""
     h, w = problem.grid.shape
+    overrides.setdefault("obs_pool", min(OBS_POOL, max(h, w)))
     config = EnvConfig(height=h, width=w, n_agents=problem.k, sensor=SensorConfig(n_dirs=problem.n_dirs),
-                       episode_len=episode_len, obs_kind=obs_kind, obs_pool=min(OBS_POOL, max(h, w)),
-                       n_models=len(problem.sensors))
+                       episode_len=episode_len, obs_kind=obs_kind, n_models=len(problem.sensors), **overrides)
     env = LidarEnv(config)
     params = env.make_params(problem.grid, table=residual, mount=problem.mount, target=targets.reshape(h, w),
-                             agent_model=agent_models(problem))
+                             agent_model=agent_models(problem), **({} if reward is None else {"reward": reward}))
     return env, params
 
 

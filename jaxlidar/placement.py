@@ -231,6 +231,14 @@ def fixed_rows(problem: SiteProblem) -> np.ndarray:
     return out
 
 
+def residual_table(problem: SiteProblem, table: np.ndarray, fixed: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(``table`` cut to what the pre-placed sensors leave uncovered: what a placed sensor can
+    still add, bool[H W] the target cells they leave). ``fixed``: :func:`fixed_rows` if built."""
+    fixed = fixed_rows(problem) if fixed is None else fixed
+    cover = np.bitwise_or.reduce(fixed, axis=0) if len(fixed) else np.zeros(table.shape[1], np.uint32)
+    return table & ~cover, problem.target.reshape(-1) & ~np_unpack_bits(cover, problem.grid.size)
+
+
 # ---------------------------------------------------------------- the plan
 
 
@@ -304,9 +312,7 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
         if table.shape != shape or table.dtype != np.uint32:
             raise ValueError(f"table must be build_table(problem): uint32{shape}, got {table.dtype}{table.shape}")
     fixed = fixed_rows(problem)
-    fixed_cover = np.bitwise_or.reduce(fixed, axis=0) if len(fixed) else np.zeros(table.shape[1], np.uint32)
-    residual = table & ~fixed_cover  # what the placed sensors can still add
-    targets = problem.target.reshape(-1) & ~np_unpack_bits(fixed_cover, problem.grid.size)
+    residual, targets = residual_table(problem, table, fixed)
     n_res = int(targets.sum())
     search = _Search(problem, residual)
     exact = method == "optimum" and len(problem.sensors) == 1 and problem.k <= n_res * problem.n_dirs

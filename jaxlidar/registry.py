@@ -11,9 +11,14 @@ random-map ids also take ``map_index``. Anything else, and any id not registered
 ValueError that lists what exists.
 
 Registered here: the paper's three evaluation maps for K = 1..5
-(``LidarPlacement-Paper{1,2,4}obs-K{K}-v0``) and the zero-shot protocol's random test maps
+(``LidarPlacement-Paper{1,2,4}obs-K{K}-v0``), the zero-shot protocol's random test maps
 (``LidarPlacement-ZeroShotTest{1,2,4}obs-K{K}-v0``, map ``map_index`` of
-:func:`jaxlidar.maps.zero_shot_map`, the same map the protocol and ``random-test:N:I`` use).
+:func:`jaxlidar.maps.zero_shot_map`, the same map the protocol and ``random-test:N:I`` use), and
+the three example sites with the sensors and mount rule of the README's plans
+(``LidarPlacement-SiteOffice-K3-v0``, ``-SiteWarehouse-K4-v0``, ``-SiteIntersection-K3-v0``,
+:mod:`jaxlidar.example_sites`): mixed sensor models, sensors only on mountable cells (the env has
+no spacing rule). Their table is built by ``make`` (seconds); site ids take the overrides
+``episode_len``, ``obs_kind``, ``obs_pool``, ``start`` and ``reward``.
 """
 
 from __future__ import annotations
@@ -43,6 +48,10 @@ class EnvSpec:
     config: EnvConfig
     description: str = ""
     random_maps: bool = False
+    site: Callable[[], object] | None = None  # a site id: its placement problem (jaxlidar.placement.SiteProblem)
+
+
+SITE_OVERRIDES = ("episode_len", "obs_kind", "obs_pool", "start", "reward")
 
 
 _REGISTRY: dict[str, EnvSpec] = {}
@@ -82,6 +91,8 @@ def make(env_id: str, **overrides) -> tuple[LidarEnv, EnvParams]:
     """(env, params) of a registered setting, with ``overrides`` (EnvConfig fields, ``reward``,
     and ``map_index`` for random-map ids) applied; every value is checked before the table is built."""
     s = spec(env_id)
+    if s.site is not None:
+        return _make_site(s, overrides)
     allowed = CONFIG_FIELDS + ("reward",) + (("map_index",) if s.random_maps else ())
     unknown = sorted(set(overrides) - set(allowed))
     if unknown:
@@ -97,6 +108,21 @@ def make(env_id: str, **overrides) -> tuple[LidarEnv, EnvParams]:
     return env, env.make_params(grid, reward=reward)
 
 
+def _make_site(s: EnvSpec, overrides: dict) -> tuple[LidarEnv, EnvParams]:
+    from jaxlidar import learned_placement, placement
+
+    unknown = sorted(set(overrides) - set(SITE_OVERRIDES))
+    if unknown:
+        raise ValueError(f"unknown override(s) {unknown} for {s.env_id!r}; allowed: {', '.join(SITE_OVERRIDES)} (the site fixes "
+                         f"its map, sensors and rules)")
+    config = dataclasses.replace(s.config, **{k: v for k, v in overrides.items() if k != "reward"})  # checks the fields
+    reward = overrides.get("reward", rw.RewardParams())
+    problem = s.site()
+    residual, targets = placement.residual_table(problem, placement.build_table(problem))
+    return learned_placement.site_env(problem, residual, targets, obs_kind=config.obs_kind, episode_len=config.episode_len,
+                                      reward=reward, obs_pool=config.obs_pool, start=config.start)
+
+
 def _next_version(env_id: str) -> int:
     return int(env_id.rsplit("-v", 1)[1]) + 1
 
@@ -110,6 +136,21 @@ def _register_defaults():
             register(f"LidarPlacement-ZeroShotTest{n}obs-K{k}-v0", lambda i, n=n: zero_shot_map("test", n, i),
                      EnvConfig(n_agents=k, **square), random_maps=True,
                      description=f"zero-shot test map map_index ({n} obstacle(s) of sides 6-18), K = {k}")
+    _register_sites()
+
+
+def _register_sites():
+    from jaxlidar import example_sites, sites
+
+    for name, rules in example_sites.RULES.items():
+        k = sum(n for _, n in rules.sensors)
+        site = example_sites.EXAMPLES[name]()  # milliseconds: rectangles drawn, then resampled
+        h, w = (sites.resample(site, rules.cell) if rules.cell is not None else site).shape
+        config = EnvConfig(height=h, width=w, n_agents=k, n_models=len(rules.sensors), obs_pool=min(6, max(h, w)))
+        env_id = f"LidarPlacement-Site{name.capitalize()}-K{k}-v0"
+        spec_ = EnvSpec(env_id, lambda _index: None, config, f"the {name} example site, {rules.flags()} (no spacing in the env)",
+                        site=lambda name=name: example_sites.problem(name))
+        _REGISTRY[env_id] = spec_
 
 
 _register_defaults()

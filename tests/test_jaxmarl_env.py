@@ -166,3 +166,19 @@ def test_bad_arguments_are_refused(marl):
         make(ENV_ID, world_state=1)
     with pytest.raises(ValueError, match="unknown override"):
         make(ENV_ID, colour="red")
+
+
+def test_the_ippo_example_trains_on_a_registered_id(capsys):
+    """examples/jaxmarl_ippo.py, the JaxMARL-baseline-shaped script, on a tiny budget: two updates
+    of 16 envs x 128 steps, episodes of 32 steps, so episodes end and are reported."""
+    import re
+
+    from examples import jaxmarl_ippo
+
+    jaxmarl_ippo.main(["--env-id", "LidarPlacement-Paper1obs-K2-v0", "--timesteps", "4096", "--episode-len", "32", "--seeds", "1"])
+    out = capsys.readouterr().out
+    m = re.search(r"seed 0: mean team return (-?[\d.]+), final coverage ([\d.]+)%", out)
+    assert m and np.isfinite(float(m.group(1))) and 0.0 < float(m.group(2)) <= 100.0, out
+    assert "1 seed(s) x 4096 env steps: compile" in out
+    with pytest.raises(ValueError, match="--timesteps must be at least one update's 2048 env steps"):
+        jaxmarl_ippo.main(["--timesteps", "100"])

@@ -7,19 +7,13 @@ import numpy as np
 import pytest
 
 from jaxlidar import learned_placement, placement
-from jaxlidar.bits import np_unpack_bits
 from jaxlidar.placement import FixedSensor, make_problem, solve
 from jaxlidar.sites import FREE, OCCUPIED, MapFrame, Site
 from tests.test_placement import N_DIRS, NARROW, WIDE, brute_force, check_plan, coverage_of, seen, tiny_site
 
 
 def residual_of(problem):
-    """(the problem's table cut to what its pre-placed sensors leave, those target cells)."""
-    table = placement.build_table(problem)
-    fixed = placement.fixed_rows(problem)
-    cover = np.bitwise_or.reduce(fixed, axis=0) if len(fixed) else np.zeros(table.shape[1], np.uint32)
-    targets = problem.target.reshape(-1) & ~np_unpack_bits(cover, problem.grid.size)
-    return table & ~cover, targets
+    return placement.residual_table(problem, placement.build_table(problem))
 
 
 def test_the_site_env_counts_what_the_reference_sees_for_mixed_models_and_pre_placed_sensors(rng):

@@ -1,6 +1,7 @@
 """jaxlidar.make and the open registry: the paper's ids are the paper's maps and settings,
 overrides reach the env, and every bad id or override is a ValueError listing what exists."""
 
+import jax
 import numpy as np
 import pytest
 
@@ -92,3 +93,33 @@ def test_the_registry_is_open_and_an_id_is_never_silently_redefined(monkeypatch)
 def test_an_unknown_attribute_of_the_package_is_an_attribute_error():
     with pytest.raises(AttributeError, match="no attribute 'mak'"):
         jaxlidar.mak  # noqa: B018
+
+
+def test_the_example_sites_are_registered_with_the_readme_s_sensors_and_mount_rule():
+    from jaxlidar import example_sites, placement, sites
+
+    ids = {"office": "LidarPlacement-SiteOffice-K3-v0", "warehouse": "LidarPlacement-SiteWarehouse-K4-v0",
+           "intersection": "LidarPlacement-SiteIntersection-K3-v0"}
+    assert set(ids.values()) <= set(jaxlidar.registered_environments())
+    for name, env_id in ids.items():
+        assert example_sites.RULES[name].flags() in registry.spec(env_id).description
+    assert example_sites.RULES["office"].flags() == ("--sensor livox-mid70:2 --sensor vlp16:1 --cell 0.1 --mount near-walls:0.3 "
+                                                     "--min-spacing 1.5")  # the README's and the Makefile's office command
+    with pytest.raises(ValueError, match=r"unknown override\(s\) \['n_agents'\] .*allowed: episode_len, obs_kind, obs_pool, start, "
+                                         r"reward \(the site fixes its map, sensors and rules\)"):
+        jaxlidar.make(ids["intersection"], n_agents=2)
+    env, params = jaxlidar.make(ids["intersection"], obs_kind="rich", episode_len=50)
+    cfg = env.config
+    assert (cfg.height, cfg.width, cfg.n_agents, cfg.n_models, cfg.episode_len, cfg.obs_pool) == (80, 80, 3, 2, 50, 6)
+    assert np.asarray(params.agent_model).tolist() == [0, 1, 1]  # one Ouster OS1, two Livox Avia
+    site = sites.resample(example_sites.intersection(), 0.2)
+    grid = site.obstacles()
+    np.testing.assert_array_equal(np.asarray(params.grid), grid)
+    # mountable: free cells within 0.4 m = 2 cells of a wall cell's centre, by brute force
+    walls = np.argwhere(grid)
+    near = np.array([[not grid[r, c] and bool((((walls - (r, c)) ** 2).sum(1) <= 4).any()) for c in range(80)] for r in range(80)])
+    np.testing.assert_array_equal(np.asarray(params.mount), near)
+    assert int(params.n_free) == int((~grid).sum())  # every free cell is a target
+    obs, state = env.reset(jax.random.key(0), params)
+    assert obs.image.shape == (3, 14, 14, 4) and near[np.asarray(state.pose)[:, 0], np.asarray(state.pose)[:, 1]].all()
+    assert placement.table_bytes(example_sites.problem("intersection")) == params.table.size * 4

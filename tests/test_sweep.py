@@ -204,3 +204,34 @@ def test_the_cli_prints_one_line_and_exits_2(tmp_path, monkeypatch, capsys):
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("experiments.sweep: error:") and "its visibility table would take 4,578 MiB" in lines[0], proc.stderr
+
+
+def test_a_vdn_sweep_is_its_runs_one_by_one_and_feeds_the_report(tmp_path, capsys):
+    """The Q-network path of the sweep (the 50-seed VDN rows of the README came through it):
+    sharded and vmapped over seeds, its records are those of plain single runs on the same keys,
+    and experiments.stats reports them."""
+    import jax
+
+    from experiments import stats
+    from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
+    from jaxlidar.learners import dqn, vdn
+
+    grid = np.zeros((8, 8), bool)
+    grid[2:5, 3:5] = True
+    map_file = tmp_path / "room.txt"
+    save_map(map_file, grid)
+    out = tmp_path / "vdn.jsonl"
+    sweep.main(["--method", "vdn", "--maps", f"file:{map_file}", "--ks", "2", "--seeds", "3", "--steps", "1600", "--episode-len",
+                "10", "--obs-pool", "4", "--out", str(out)])
+    records = sweep_records(out)
+    assert [(r["method"], r["K"], r["seed"]) for r in records] == [("vdn", 2, s) for s in range(3)]
+    env = LidarEnv(EnvConfig(height=8, width=8, n_agents=2, episode_len=10, obs_kind="rich", obs_pool=4))
+    train = jax.jit(vdn.make_train(env, dqn.DQNConfig(total_steps=1600)))
+    maps = stack_maps([env.make_params(grid)])[0]
+    for r in records:
+        one = train(sweep.run_key(0, f"file:{map_file}", 2, r["seed"]), maps)
+        for field in ("train_best_coverage", "final_coverage", "best_coverage", "final_overlap"):
+            assert r[field] == float(getattr(one, field)), (r["seed"], field)
+    stats.main([str(out), "--out", str(tmp_path / "report"), "--reps", "100"])
+    report = (tmp_path / "report" / "stats.md").read_text()
+    assert "VDN" in report
