@@ -1,13 +1,19 @@
 """Benchmark: build the full bit-packed visibility table of each 60x60 paper map (86,400 poses),
 and of larger open rooms.
 
-    python -m experiments.bench_visibility [--sides 96 128]
+    python -m experiments.bench_visibility [--sides 96 128] [--sweep-sides 60 128 256 512]
 
 Prints the one-off host geometry precompute (per grid size and sensor, cached), the compile time,
 and the best-of-3 build time after compilation. Goal: <= 1.0 s per map on a 2-core CPU. For each
 larger side (a square room with a few random boxes, the paper's sensor): the geometry, the first
 call, the build after compilation, the table's size, the builder's memory estimate (what the
 memory check compares with the budget) and the peak RSS of the process so far.
+
+Then the rows of chosen positions (``visibility_rows``, what ``jaxlidar place`` builds for the
+mountable cells) by the exact angular sweep of :mod:`jaxlidar.line_of_sight`: milliseconds per
+position (every heading) in rooms of each ``--sweep-sides``, on 200 random free cells, after the
+first call (Numba's compile, cached on disk), beside the dense table's build time per position
+where the table is built above (the same rows, all of them at once).
 """
 
 from __future__ import annotations
@@ -21,7 +27,7 @@ import numpy as np
 from experiments.common import print_header, time_call
 from jaxlidar import _geometry
 from jaxlidar.maps import PAPER_OBSTACLE_COUNTS, paper_map
-from jaxlidar.visibility import SensorConfig, table_build_bytes, table_rows_per_chunk, visibility_table
+from jaxlidar.visibility import SensorConfig, table_build_bytes, table_rows_per_chunk, visibility_rows, visibility_table
 
 
 def _geometry_seconds(side: int, cfg: SensorConfig) -> float:
@@ -45,6 +51,8 @@ def room(side: int, seed: int = 0) -> np.ndarray:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sides", nargs="*", type=int, default=[96, 128], help="larger square rooms to build (none: the paper maps only)")
+    ap.add_argument("--sweep-sides", nargs="*", type=int, default=[60, 128, 256, 512],
+                    help="rooms whose chosen positions' rows the angular sweep builds")
     args = ap.parse_args()
     print_header("visibility table build (24 headings, fov 70.4, unlimited range)")
     cfg = SensorConfig()
@@ -56,6 +64,7 @@ def main() -> None:
     if args.sides:
         print(f"\n{'side':>5} {'geometry s':>11} {'first call s':>13} {'build s':>8} {'rows/chunk':>11} {'table MB':>9} "
               f"{'estimate MB':>12} {'peak RSS MB':>12}")
+    table_ms = {}
     for side in args.sides:
         geometry = _geometry_seconds(side, cfg)
         grid = room(side)
@@ -64,6 +73,16 @@ def main() -> None:
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         print(f"{side:>5} {geometry:>11.1f} {first:>13.1f} {best:>8.2f} {rows:>11} {table.nbytes / 1e6:>9.0f} {table_build_bytes((side, side), cfg) / 1e6:>12.0f} "
               f"{peak:>12.0f}", flush=True)
+        table_ms[side] = 1e3 * best / (side * side)
+    if args.sweep_sides:
+        print(f"\n{'side':>5} {'sweep first call s':>19} {'sweep ms/position':>18} {'table build ms/cell':>20}")
+    for side in args.sweep_sides:
+        grid = room(side)
+        free = np.argwhere(~grid)
+        positions = free[np.random.default_rng(0).permutation(len(free))[:200]]
+        first, best, _ = time_call(visibility_rows, grid, cfg, positions, repeats=2)
+        table = f"{table_ms[side]:.2f}" if side in table_ms else "-"
+        print(f"{side:>5} {first:>19.2f} {1e3 * best / len(positions):>18.2f} {table:>20}", flush=True)
 
 
 if __name__ == "__main__":

@@ -276,13 +276,14 @@ def visibility_table(grid: jax.Array, cfg: SensorConfig = SensorConfig()) -> jax
 def visibility_rows(grid, cfg: SensorConfig, positions, chunk: int = 64) -> np.ndarray:
     """uint32[n * n_dirs, ceil(H * W / 32)] (NumPy): the table rows of every heading of the cells
     ``positions`` int[n, 2] = (r, c), position-major (row ``i * n_dirs + d`` is pose (r_i, c_i, d)),
-    bit for bit the rows :func:`visibility_table` holds for them. For sites where sensors may stand
-    on few cells: line of sight is cast once per position and shared by its headings, ``chunk``
-    positions at a time, so memory grows with the chunk, not with (H W)^2. Asked for an eighth
-    of the cells or more, it builds the whole table instead where that fits the memory budget
-    (:func:`table_build_bytes`) and takes the rows from it: the table's builder casts line of
-    sight for every source at once (a 128 x 128 room: its 15,080 free cells in 6.1 s from the table,
-    against 5.1 ms a position one by one)."""
+    bit for bit the rows :func:`visibility_table` holds for them, in memory that grows with the
+    rows asked for, not with (H W)^2. Line of sight is cast once per position and shared by its
+    headings. The exact line of sight is the angular sweep of :mod:`jaxlidar.line_of_sight`
+    (O(cells within reach) a position: 0.2 ms a position in a 128 x 128 room, 0.6 ms at 256 x 256,
+    against 19 ms for the table's offset-parallel casting one chunk of positions at a time; see
+    ``python -m experiments.bench_visibility``). The beam model casts its beams in JAX, ``chunk``
+    positions at a time, or, asked for an eighth of the cells or more, builds the whole table
+    where that fits the memory budget (:func:`table_build_bytes`) and takes the rows from it."""
     check_sensor(cfg)
     grid = check_grid(grid)
     check_int(chunk, "chunk", 1)
@@ -295,6 +296,10 @@ def visibility_rows(grid, cfg: SensorConfig, positions, chunk: int = 64) -> np.n
     words = n_words(grid.size)
     if not len(positions):
         return np.zeros((0, words), np.uint32)
+    if cfg.beam_step_deg is None:  # exact line of sight: the angular sweep, O(cells in reach) a position
+        from jaxlidar import line_of_sight
+
+        return line_of_sight.visibility_rows(grid, cfg, positions)
     if 8 * len(positions) >= grid.size and table_build_bytes(grid.shape, cfg) <= memory_budget_bytes():
         table = np.asarray(visibility_table(grid, cfg))
         cells = positions[:, 0].astype(np.int64) * grid.shape[1] + positions[:, 1].astype(np.int64)
@@ -303,27 +308,8 @@ def visibility_rows(grid, cfg: SensorConfig, positions, chunk: int = 64) -> np.n
     pad = -len(positions) % chunk  # whole chunks: one compiled program per (shape, sensor, chunk)
     padded = np.concatenate([positions, np.repeat(positions[:1], pad, axis=0)]).astype(np.int32).reshape(-1, chunk, 2)
     g = jnp.asarray(grid)
-    rows_of = _position_rows if cfg.beam_step_deg is None else _beam_position_rows
-    out = np.concatenate([np.asarray(rows_of(g, jnp.asarray(p), cfg)) for p in padded])
+    out = np.concatenate([np.asarray(_beam_position_rows(g, jnp.asarray(p), cfg)) for p in padded])
     return out[: len(positions)].reshape(len(positions) * cfg.n_dirs, words)
-
-
-@functools.partial(jax.jit, static_argnums=2)
-def _position_rows(grid: jax.Array, positions: jax.Array, cfg: SensorConfig) -> jax.Array:
-    h, w = grid.shape
-    free = ~grid
-    lists = jnp.asarray(_dense_lists(grid.shape))
-    hm = jnp.asarray(_heading_masks(grid.shape, cfg))  # (n_dw, 2H-1, 2W-1)
-    d = np.arange(cfg.n_dirs)
-
-    def one(rc):
-        r, c = rc[0], rc[1]
-        seen = _gather_los(free, jnp.stack([r, c, 0]), lists) & free & free[r, c]  # (H, W), every heading
-        heads = jax.lax.dynamic_slice(hm, (0, h - 1 - r, w - 1 - c), (hm.shape[0], h, w))
-        bits = ((heads[d // 32] >> jnp.asarray(d % 32, jnp.uint32)[:, None, None]) & 1).astype(bool) & seen[None]
-        return pack_bits(bits.reshape(cfg.n_dirs, h * w))  # (n_dirs, words)
-
-    return jax.vmap(one)(positions)
 
 
 def _beam_rows(grid: jax.Array, positions: jax.Array, cfg: SensorConfig) -> jax.Array:
