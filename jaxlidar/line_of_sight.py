@@ -71,9 +71,10 @@ def _insert(lo_n, lo_d, hi_n, hi_d, n, a_n, a_d, b_n, b_d):
 
 
 @nb.njit(cache=True)
-def _sweep(blocked, r0, c0, reach, seen, lo_n, lo_d, hi_n, hi_d):
+def sweep_source(blocked, r0, c0, reach, seen, lo_n, lo_d, hi_n, hi_d):
     """seen bool[H, W] (all False on entry): the cells in sight of (r0, c0) within ``reach``
-    columns of every octant (Chebyshev distance <= reach)."""
+    columns of every octant (Chebyshev distance <= reach). lo_n .. hi_d: int64 scratch of
+    :func:`interval_capacity` entries each (a Numba function: call it from Numba code)."""
     h, w = blocked.shape
     if blocked[r0, c0]:
         return
@@ -108,11 +109,17 @@ def _sweep(blocked, r0, c0, reach, seen, lo_n, lo_d, hi_n, hi_d):
                 break
 
 
+@nb.njit(cache=True)
+def interval_capacity(blocked, reach):
+    """How many intervals an octant's union can hold: one per obstacle at most."""
+    return min(4 * (reach + 2) * (reach + 2), int(blocked.sum())) + 2
+
+
 @nb.njit(cache=True, parallel=True)
 def _rows(blocked, positions, masks, n_dirs, reach, out):
     """out uint32[n, n_dirs, words] (zeros on entry): every heading's visible set at each position."""
     h, w = blocked.shape
-    cap = min(4 * (reach + 2) * (reach + 2), int(blocked.sum())) + 2  # an interval per obstacle at most
+    cap = interval_capacity(blocked, reach)
     n_dw = masks.shape[0]
     for i in nb.prange(positions.shape[0]):
         r0, c0 = positions[i, 0], positions[i, 1]
@@ -121,7 +128,7 @@ def _rows(blocked, positions, masks, n_dirs, reach, out):
         lo_d = np.empty(cap, np.int64)
         hi_n = np.empty(cap, np.int64)
         hi_d = np.empty(cap, np.int64)
-        _sweep(blocked, r0, c0, reach, seen, lo_n, lo_d, hi_n, hi_d)
+        sweep_source(blocked, r0, c0, reach, seen, lo_n, lo_d, hi_n, hi_d)
         for r in range(h):
             for c in range(w):
                 if seen[r, c]:

@@ -1,0 +1,66 @@
+"""Streamed greedy (jaxlidar.optimum.streamed): its counts are the dense table's, its picks the
+dense static greedy's, and its bound a bound, on random maps and chosen positions."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from jaxlidar.bits import np_pack_bits, np_popcount
+from jaxlidar.optimum import streamed
+from jaxlidar.optimum.heuristics import lazy_greedy
+from jaxlidar.visibility import SensorConfig, visibility_table
+from tests.helpers import random_grid
+
+CONFIGS = [SensorConfig(n_dirs=8, fov_deg=90.0), SensorConfig(n_dirs=24, fov_deg=70.4, max_range=4.5, min_range=1.0),
+           SensorConfig(n_dirs=36, fov_deg=360.0, max_range=3.0)]
+
+
+@pytest.mark.parametrize("cfg", CONFIGS, ids=lambda c: f"{c.n_dirs}dirs-{c.fov_deg}-{c.max_range}")
+def test_gains_and_greedy_are_the_dense_table_s(rng, cfg):
+    for shape, k in [((7, 9), 3), ((12, 10), 5)]:
+        grid = random_grid(rng, shape, 0.25)
+        table = np.asarray(visibility_table(grid, cfg))
+        free = np.argwhere(~grid)
+        target = ~grid & (rng.random(shape) < 0.8)
+        chosen = free[np.sort(rng.permutation(len(free))[: max(3, len(free) // 2)])]  # a "mount mask", row-major
+        sets = streamed.build(grid, cfg, chosen, target=target)
+        rows = (chosen[:, 0] * shape[1] + chosen[:, 1])[:, None] * cfg.n_dirs + np.arange(cfg.n_dirs)  # their table rows
+        dense = table[rows.reshape(-1)] & np_pack_bits(target.reshape(-1))
+        covered = np.bitwise_or.reduce(dense[rng.integers(0, len(dense), 2)], axis=0)
+        np.testing.assert_array_equal(streamed.gains(sets, covered).reshape(-1), np_popcount(dense & ~covered))
+        for i, d in [(0, 0), (len(chosen) - 1, cfg.n_dirs - 1)]:
+            np.testing.assert_array_equal(streamed.pose_set(sets, i, d), dense[i * cfg.n_dirs + d])
+        res = streamed.greedy(sets, k)
+        picks, cells, _ = lazy_greedy(dense, k)
+        assert (res.poses[:, 0] * cfg.n_dirs + res.poses[:, 1]).tolist() == picks.tolist() and res.covered == cells
+        # the bound, by hand from the dense rows: min over prefixes of f(A) + the k largest gains
+        want = None
+        for j in range(k + 1):
+            cover = np.bitwise_or.reduce(dense[picks[:j]], axis=0) if j else np.zeros(dense.shape[1], np.uint32)
+            value = int(np_popcount(cover).sum()) + int(np.sort(np_popcount(dense & ~cover))[-k:].sum())
+            want = value if want is None else min(want, value)
+        assert res.bound == want
+
+
+def test_the_bound_holds_against_brute_force(rng):
+    cfg = SensorConfig(n_dirs=4, fov_deg=90.0, max_range=3.0)
+    for _ in range(4):
+        grid = random_grid(rng, (5, 6), 0.2)
+        free = np.argwhere(~grid)
+        sets = streamed.build(grid, cfg, free)
+        poses = [pose for pose in itertools.product(range(len(free)), range(4))]
+        best = max(int(np_popcount(np.bitwise_or.reduce([streamed.pose_set(sets, *p) for p in combo], axis=0)).sum())
+                   for combo in itertools.combinations(poses, 2))
+        res = streamed.greedy(sets, 2)
+        assert res.covered <= best <= res.bound
+
+
+def test_bad_input_is_refused():
+    grid = np.zeros((4, 4), bool)
+    with pytest.raises(ValueError, match="exact line of sight"):
+        streamed.build(grid, SensorConfig(n_dirs=8, fov_deg=90.0, beam_step_deg=5.0), [[0, 0]])
+    with pytest.raises(ValueError, match="positions must lie on the 4 x 4 grid"):
+        streamed.build(grid, SensorConfig(), [[4, 0]])
+    with pytest.raises(ValueError, match=r"k must be in \[1, 24\]"):
+        streamed.greedy(streamed.build(grid, SensorConfig(), [[0, 0]]), 25)
