@@ -35,6 +35,7 @@ import numpy as np
 
 from jaxlidar import _geometry
 from jaxlidar.bits import n_words
+from jaxlidar.validation import check_grid
 
 # octant frames: (dr, dc) = (x * XR + y * YR, x * XC + y * YC)
 _XR = np.array([0, 1, 1, 0, 0, -1, -1, 0], np.int64)
@@ -145,11 +146,25 @@ def _rows(blocked, positions, masks, n_dirs, reach, out):
                             d += 1
 
 
+def check_positions(positions, shape) -> np.ndarray:
+    """int64[n, 2]: ``positions`` checked to be integer (row, column) pairs on a grid of
+    ``shape`` (the kernels read the grid unchecked), else a ValueError naming them."""
+    arr = np.asarray(positions)
+    if arr.size == 0:
+        return np.zeros((0, 2), np.int64)
+    if arr.ndim != 2 or arr.shape[1] != 2 or arr.dtype == np.bool_ or not np.issubdtype(arr.dtype, np.integer):
+        raise ValueError(f"positions must be int[n, 2] = (row, column), got {arr.dtype}{arr.shape}")
+    h, w = shape
+    if arr.min() < 0 or (arr[:, 0] >= h).any() or (arr[:, 1] >= w).any():
+        raise ValueError(f"positions must lie on the {h} x {w} grid (rows in [0, {h - 1}], columns in [0, {w - 1}])")
+    return np.ascontiguousarray(arr, np.int64)
+
+
 def line_of_sight(grid, positions) -> np.ndarray:
     """bool[n, H, W]: the cells in sight of each position int[n, 2] = (r, c) (its own cell
     included; nothing from an obstacle), before any field of view or range."""
-    grid = np.ascontiguousarray(grid, bool)
-    positions = np.ascontiguousarray(positions, np.int64).reshape(-1, 2)
+    grid = check_grid(grid)
+    positions = check_positions(positions, grid.shape)
     h, w = grid.shape
     out = np.zeros((len(positions), 1, n_words(h * w)), np.uint32)
     every = np.full((1, 2 * h - 1, 2 * w - 1), 1, np.uint32)  # one "heading" that admits every offset
@@ -163,8 +178,8 @@ def visibility_rows(grid, cfg, positions) -> np.ndarray:
     """uint32[n * n_dirs, words]: the table rows of every heading at ``positions`` int[n, 2],
     position-major, for the exact line of sight of ``cfg`` (a SensorConfig without a beam
     model); bit for bit :func:`jaxlidar.visibility.visibility_table`'s rows of those poses."""
-    grid = np.ascontiguousarray(grid, bool)
-    positions = np.ascontiguousarray(positions, np.int64).reshape(-1, 2)
+    grid = check_grid(grid)
+    positions = check_positions(positions, grid.shape)
     h, w = grid.shape
     masks = _geometry.heading_masks(h, w, cfg.n_dirs, cfg.fov_deg, cfg.max_range, cfg.min_range)
     reach = max(h, w) if cfg.max_range is None else min(max(h, w), int(np.floor(cfg.max_range)))

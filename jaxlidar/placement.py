@@ -325,11 +325,14 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
         if method in LEARNED:
             learned_placement.check_memory(problem, method, learner_config)
             found, facts = learned_placement.train(problem, method, residual, targets, seed, learner_config, episode_len)
-            rows, replaced = search.keep_rules(found)
+            label = (f"{learned_placement.LABELS[method]}, the best state of its {facts['reading']} (seed {seed}, "
+                     f"{facts['env_steps']:,} env steps)")
+            try:
+                rows, replaced = search.keep_rules(found)
+                placed_by = label + (f", {replaced} sensor(s) placed again by greedy to keep the rules" if replaced else "")
+            except ValueError:  # the sensors it kept leave no room at the spacing: greedy's placement keeps the rules
+                placed_by = f"greedy ({label} could not be repaired under the spacing rule)"
             bound = min(bound, search.bound_at(rows))
-            placed_by = (f"{learned_placement.LABELS[method]}, the best state of its {facts['reading']} (seed {seed}, "
-                         f"{facts['env_steps']:,} env steps)"
-                         + (f", {replaced} sensor(s) placed again by greedy to keep the rules" if replaced else ""))
         if method == "optimum":
             rows, swap_bound = search.swap(rows)
             bound, placed_by = min(bound, swap_bound), "greedy + 1-swap under the rules"

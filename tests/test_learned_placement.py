@@ -61,6 +61,18 @@ def test_learned_plans_keep_the_rules_recount_exactly_and_repeat_by_seed(rng, me
         assert [(s.model, s.r, s.c, s.d) for s in again.sensors] == [(s.model, s.r, s.c, s.d) for s in plan.sensors]
 
 
+def corridor_plan(monkeypatch, length, learned_poses):
+    """(problem, plan) of three NARROWs 2 cells apart in an open 1 x ``length`` corridor, placed
+    by "iql" whose training is patched to return ``learned_poses``; the plan keeps the rules."""
+    site = Site(np.full((1, length), FREE, np.uint8), MapFrame(0.3))
+    problem = make_problem(site, [(NARROW, 3)], n_dirs=N_DIRS, min_spacing=2.0)
+    rows = placement.pose_index(np.array(learned_poses), length, N_DIRS, height=1)
+    monkeypatch.setattr(learned_placement, "train", lambda *a: (rows, {"reading": "training", "env_steps": 1, "seed": 0}))
+    plan = solve(problem, "iql")
+    check_plan(problem, plan)
+    return problem, plan
+
+
 def test_a_learned_placement_that_breaks_the_rules_is_repaired_keeping_the_largest(monkeypatch):
     """By hand: an open 1 x 9 corridor, 0.3 m cells, a NARROW (90 degrees, 3 cells) facing east
     sees its own cell and the 3 east of it, facing north or south its own cell only; spacing 2
@@ -70,14 +82,17 @@ def test_a_learned_placement_that_breaks_the_rules_is_repaired_keeping_the_large
     sensor 1 (same cell) are placed again: greedy at >= 2 cells from column 0 adds 4 cells at
     column 4 facing east (the first of the poses that add 4), then, at >= 2 from columns 0 and
     4, 1 cell (column 8) at column 6 facing east: all 9 cells."""
-    site = Site(np.full((1, 9), FREE, np.uint8), MapFrame(0.3))
-    problem = make_problem(site, [(NARROW, 3)], n_dirs=N_DIRS, min_spacing=2.0)
-    rows = placement.pose_index(np.array([[0, 0, 0], [0, 0, 2], [0, 1, 0]]), 9, N_DIRS, height=1)
-    monkeypatch.setattr(learned_placement, "train", lambda *a: (rows, {"reading": "training", "env_steps": 1, "seed": 0}))
-    plan = solve(problem, "iql")
-    check_plan(problem, plan)
+    problem, plan = corridor_plan(monkeypatch, 9, [[0, 0, 0], [0, 0, 2], [0, 1, 0]])
     assert "2 sensor(s) placed again by greedy to keep the rules" in plan.status
     assert [(s.c, s.d) for s in plan.sensors] == [(0, 0), (4, 0), (6, 0)] and plan.covered == 9
+
+
+def test_a_placement_that_cannot_be_repaired_under_the_spacing_falls_back_to_greedy_s(monkeypatch):
+    """A 1 x 5 corridor, 2 cells apart, 3 sensors: the learner's (patched) cells 1, 3 and 1 keep
+    1 and 3, and no cell is 2 from both; greedy's placement (which keeps the rules) is the plan."""
+    problem, plan = corridor_plan(monkeypatch, 5, [[0, 1, 0], [0, 3, 2], [0, 1, 2]])
+    assert plan.status.startswith("placement: greedy (IQL, the best state of its training (seed 0, 1 env steps) could not be repaired")
+    assert sorted(s.c for s in plan.sensors) == [0, 2, 4]
 
 
 def test_learned_methods_refuse_a_site_over_the_memory_budget_before_training(monkeypatch):

@@ -80,3 +80,12 @@ def test_hand_worked_cases():
     g[1, 2] = g[2, 1] = True  # corners (1.5, 1.5) both, on the diagonal from (0, 0) through (4, 4)
     assert los(g, [[0, 0]])[0, 4, 4] and ref.line_of_sight(g, (0, 0), (4, 4))
     assert not los(g, [[0, 0]])[0, 3, 4] and not los(g, [[0, 0]])[0, 4, 3]  # just off the diagonal: through a block
+
+
+def test_positions_off_the_grid_or_not_integers_are_refused():
+    grid = np.zeros((4, 4), bool)
+    for bad, match in [([[-1, 0]], r"positions must lie on the 4 x 4 grid"), ([[0, 4]], "positions must lie on the 4 x 4 grid"),
+                       ([[0.5, 1]], r"positions must be int\[n, 2\]"), ([[1, 2, 3]], r"positions must be int\[n, 2\]")]:
+        for fn in (lambda p: line_of_sight.line_of_sight(grid, p), lambda p: line_of_sight.visibility_rows(grid, SensorConfig(), p)):
+            with pytest.raises(ValueError, match=match):
+                fn(bad)

@@ -46,7 +46,8 @@ class GreedyResult:
 
 def static_greedy(env: LidarEnv, params: EnvParams) -> GreedyResult:
     """Eq. 7 over every pose a sensor may take (its cell mountable; with several sensor models,
-    its own model's headings): K rounds, ties to the lowest pose index. Needs a table-backed env."""
+    its own model's headings; not a pose taken already): K rounds, ties to the lowest pose index.
+    Needs a table-backed env."""
     cfg = env.config
     if not cfg.use_table:
         raise ValueError("static_greedy needs a table-backed env (EnvConfig(use_table=True))")
@@ -55,13 +56,17 @@ def static_greedy(env: LidarEnv, params: EnvParams) -> GreedyResult:
     rows = jnp.arange(table.shape[0])
     mountable = params.mount.reshape(-1)[rows // per_cell]  # bool[rows]
 
-    def pick(covered, agent):
+    def pick(carry, agent):
+        covered, taken = carry
         allowed = mountable if cfg.n_models == 1 else mountable & ((rows % per_cell) // cfg.sensor.n_dirs == params.agent_model[agent])
-        gains = jnp.where(allowed, popcount(table & ~covered[None]), -1)  # (n_poses,)
+        # a pose already taken adds nothing, so it can win only when nothing adds anything: then
+        # the next sensor takes another allowed pose, not the same one again
+        gains = jnp.where(allowed & ~taken, popcount(table & ~covered[None]), -1)  # (n_poses,)
         best = jnp.argmax(gains)
-        return covered | table[best], best
+        return (covered | table[best], taken.at[best].set(True)), best
 
-    covered, picks = jax.lax.scan(pick, jnp.zeros((cfg.n_words,), jnp.uint32), jnp.arange(cfg.n_agents))
+    start = (jnp.zeros((cfg.n_words,), jnp.uint32), jnp.zeros(table.shape[0], bool))
+    _, picks = jax.lax.scan(pick, start, jnp.arange(cfg.n_agents))
     c, o = rw.coverage_and_overlap(table[picks], params.n_free)
     pose = pose_of(picks, cfg.width, per_cell, height=cfg.height)
     if cfg.n_models > 1:  # model m's heading d is row m * n_dirs + d of its cell

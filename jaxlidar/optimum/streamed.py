@@ -26,7 +26,7 @@ import numpy as np
 
 from jaxlidar import _geometry
 from jaxlidar.bits import n_words, np_pack_bits, np_popcount
-from jaxlidar.line_of_sight import interval_capacity, sweep_source
+from jaxlidar.line_of_sight import check_positions, interval_capacity, sweep_source
 from jaxlidar.validation import check_grid, check_int
 
 
@@ -76,10 +76,11 @@ def build(grid, cfg, positions, target=None) -> LosSets:
     if cfg.beam_step_deg is not None:
         raise ValueError("streamed sets need the exact line of sight (beam_step_deg=None)")
     h, w = grid.shape
-    positions = np.ascontiguousarray(positions, np.int64).reshape(-1, 2)
-    if len(positions) and (positions.min() < 0 or (positions[:, 0] >= h).any() or (positions[:, 1] >= w).any()):
-        raise ValueError(f"positions must lie on the {h} x {w} grid")
-    target = ~grid if target is None else np.asarray(target, bool) & ~grid
+    positions = check_positions(positions, grid.shape)
+    if target is not None and (np.shape(target) != grid.shape or np.asarray(target).dtype != np.bool_):
+        raise ValueError(f"target must be bool[{h}, {w}] (a mask of the map's cells), got "
+                         f"{getattr(target, 'dtype', type(target).__name__)}{np.shape(target)}")
+    target = ~grid if target is None else np.asarray(target) & ~grid
     reach = max(h, w) if cfg.max_range is None else min(max(h, w), int(np.floor(cfg.max_range)))
     los = np.zeros((len(positions), n_words(h * w)), np.uint32)
     _build(np.ascontiguousarray(grid), np_pack_bits(target.reshape(-1)), positions, max(reach, 0), los)
@@ -148,7 +149,9 @@ def greedy(sets: LosSets, k: int) -> StreamedGreedy:
     position gives both the pick (the largest gain, lowest pose index on ties) and the bound at
     the prefix so far."""
     n = len(sets.positions)
-    check_int(k, "k", 1, max(1, n * sets.n_dirs))
+    if n == 0:
+        raise ValueError("sets has no position: nowhere to place a sensor")
+    check_int(k, "k", 1, n * sets.n_dirs)
     covered = np.zeros(sets.los.shape[1], np.uint32)
     picks, best, at = [], None, 0
     for step in range(k + 1):

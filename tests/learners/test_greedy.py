@@ -143,3 +143,18 @@ def test_static_greedy_needs_a_table():
         static_greedy(env, env.make_params(np.zeros((5, 5), bool)))
     with pytest.raises(ValueError, match="max_sweeps"):
         LocalSearchConfig(max_sweeps=0)
+
+
+def test_static_greedy_takes_distinct_legal_poses_when_nothing_is_left_to_add():
+    """3 x 3 cells, (0, 0) an obstacle, a 360-degree sensor: the first pose sees every free cell,
+    so the second adds nothing. It used to take the lowest row, a pose on the obstacle (0, 0);
+    now it takes the lowest allowed pose not taken."""
+    from jaxlidar.learners.greedy import static_greedy
+
+    grid = np.zeros((3, 3), bool)
+    grid[0, 0] = True
+    env = LidarEnv(EnvConfig(height=3, width=3, n_agents=2, sensor=SensorConfig(n_dirs=4, fov_deg=360.0)))
+    res = static_greedy(env, env.make_params(grid))
+    pose = np.asarray(res.pose)
+    assert float(res.coverage) == 1.0 and not grid[pose[:, 0], pose[:, 1]].any()
+    assert pose.tolist() == [[0, 1, 0], [0, 1, 1]]  # the lowest pose that sees all 8, then the next free pose

@@ -62,5 +62,9 @@ def test_bad_input_is_refused():
         streamed.build(grid, SensorConfig(n_dirs=8, fov_deg=90.0, beam_step_deg=5.0), [[0, 0]])
     with pytest.raises(ValueError, match="positions must lie on the 4 x 4 grid"):
         streamed.build(grid, SensorConfig(), [[4, 0]])
+    with pytest.raises(ValueError, match=r"target must be bool\[4, 4\]"):
+        streamed.build(grid, SensorConfig(), [[0, 0]], target=np.ones((4, 5), bool))
+    with pytest.raises(ValueError, match="sets has no position"):
+        streamed.greedy(streamed.build(grid, SensorConfig(), np.zeros((0, 2), int)), 1)
     with pytest.raises(ValueError, match=r"k must be in \[1, 24\]"):
         streamed.greedy(streamed.build(grid, SensorConfig(), [[0, 0]]), 25)
