@@ -36,7 +36,7 @@ from jaxlidar.actions import N_ACTIONS, Movement, apply_actions
 from jaxlidar.bits import n_words, pack_bits
 from jaxlidar.env_checks import check_actions, check_key, check_params, check_pose, check_state, is_concrete
 from jaxlidar.observation import Observation, observation_space, rich_observation, state_index
-from jaxlidar.validation import check_grid, check_int
+from jaxlidar.validation import check_grid, check_int, check_mask
 from jaxlidar.visibility import SensorConfig, check_table_sees_free_cells_only, pose_index, ray_cast_mask, visibility_table
 
 OBS_KINDS = ("pose", "rich")
@@ -234,9 +234,9 @@ class LidarEnv:
             raise ValueError(f"grid shape must be ({cfg.height}, {cfg.width}) for this config, got {grid.shape}")
         mount = self._check_mask(grid, mount, "mount")
         target = self._check_mask(grid, target, "target")
-        n_mount, n_target = int(mount.sum()), int(target.sum())
+        n_free, n_mount, n_target = int((~grid).sum()), int(mount.sum()), int(target.sum())
         if cfg.n_agents > n_mount:
-            what = "free" if n_mount == int((~grid).sum()) else "mountable"
+            what = "free" if n_mount == n_free else "mountable"
             raise ValueError(f"n_agents must be in [1, {n_mount}] (the number of {what} cells), got {cfg.n_agents}")
         if n_target == 0:
             raise ValueError("target must leave at least one free cell to cover")
@@ -252,14 +252,14 @@ class LidarEnv:
             raise ValueError(f"reward must be a RewardParams, got {type(reward).__name__}")
         reward.validate()
         if not cfg.use_table:
-            if n_target != int((~grid).sum()):
+            if n_target != n_free:
                 raise ValueError("target needs a table-backed env (use_table=True): rays cast on the fly count every free cell")
             table = jnp.zeros((0, cfg.n_words), jnp.uint32)
         elif table is None:
             if cfg.n_models > 1:
                 raise ValueError(f"a table is required with n_models = {cfg.n_models} (jaxlidar.placement.build_table builds one)")
             table = visibility_table(grid, cfg.sensor)
-            if n_target < int((~grid).sum()):
+            if n_target < n_free:
                 table = table & jnp.asarray(pack_bits(jnp.asarray(target.reshape(-1))))
         else:
             self._check_table(target, table)
@@ -280,10 +280,7 @@ class LidarEnv:
         """bool[H, W] within the free cells: ``mask`` (checked), or every free cell for None."""
         if mask is None:
             return ~grid
-        arr = np.asarray(mask)
-        if arr.shape != grid.shape or arr.dtype != np.bool_:
-            raise ValueError(f"{name} must be bool[{grid.shape[0]}, {grid.shape[1]}] (a mask of the map's cells), "
-                             f"got {arr.dtype}{arr.shape}")
+        arr = check_mask(mask, name, grid.shape)
         if (arr & grid).any():
             raise ValueError(f"{name} must lie within the free cells; it marks {int((arr & grid).sum())} obstacle cell(s)")
         return arr

@@ -34,7 +34,7 @@ import numba as nb
 import numpy as np
 
 from jaxlidar import _geometry
-from jaxlidar.bits import n_words
+from jaxlidar.bits import n_words, np_unpack_bits
 from jaxlidar.validation import check_grid
 
 # octant frames: (dr, dc) = (x * XR + y * YR, x * XC + y * YC)
@@ -146,6 +146,13 @@ def _rows(blocked, positions, masks, n_dirs, reach, out):
                             d += 1
 
 
+def reach(shape, cfg) -> int:
+    """Columns an octant's sweep goes out to: the map's longer side, or less within a range limit
+    (a cell more than max_range columns away is farther than max_range)."""
+    side = max(shape)
+    return side if cfg.max_range is None else max(0, min(side, int(np.floor(cfg.max_range))))
+
+
 def check_positions(positions, shape) -> np.ndarray:
     """int64[n, 2]: ``positions`` checked to be integer (row, column) pairs on a grid of
     ``shape`` (the kernels read the grid unchecked), else a ValueError naming them."""
@@ -169,8 +176,6 @@ def line_of_sight(grid, positions) -> np.ndarray:
     out = np.zeros((len(positions), 1, n_words(h * w)), np.uint32)
     every = np.full((1, 2 * h - 1, 2 * w - 1), 1, np.uint32)  # one "heading" that admits every offset
     _rows(grid, positions, every, 1, max(h, w), out)
-    from jaxlidar.bits import np_unpack_bits
-
     return np_unpack_bits(out[:, 0], h * w).reshape(len(positions), h, w)
 
 
@@ -182,7 +187,6 @@ def visibility_rows(grid, cfg, positions) -> np.ndarray:
     positions = check_positions(positions, grid.shape)
     h, w = grid.shape
     masks = _geometry.heading_masks(h, w, cfg.n_dirs, cfg.fov_deg, cfg.max_range, cfg.min_range)
-    reach = max(h, w) if cfg.max_range is None else min(max(h, w), int(np.floor(cfg.max_range)))
     out = np.zeros((len(positions), cfg.n_dirs, n_words(h * w)), np.uint32)
-    _rows(grid, positions, np.ascontiguousarray(masks), cfg.n_dirs, max(reach, 0), out)
+    _rows(grid, positions, np.ascontiguousarray(masks), cfg.n_dirs, reach(grid.shape, cfg), out)
     return out.reshape(len(positions) * cfg.n_dirs, -1)

@@ -92,11 +92,8 @@ def rich_observation(config: EnvConfig, pose, coverage, overlap, masks, grid) ->
     hp, wp = pooled_shape((h, w), p)
     team = jax.lax.reduce(masks, jnp.uint32(0), jax.lax.bitwise_or, (0,))
     own = pooled_fraction(unpack_bits(masks, h * w), (h, w), p)  # (K, hp, wp)
-    if hp * p == h and wp * p == w:
-        shared = pooled_fraction(jnp.stack([grid.reshape(-1), unpack_bits(team, h * w)]), (h, w), p)  # (2, hp, wp)
-    else:  # beyond the map's edge is wall, and nothing there is covered
-        shared = jnp.stack([pooled_fraction(grid.reshape(-1), (h, w), p, outside=True),
-                            pooled_fraction(unpack_bits(team, h * w), (h, w), p)])
+    # (2, hp, wp); where the last blocks reach past the map, beyond its edge is wall and uncovered
+    shared = jnp.stack([pooled_fraction(grid.reshape(-1), (h, w), p, outside=True), pooled_fraction(unpack_bits(team, h * w), (h, w), p)])
     # own position, one-hot over pooled blocks (comparisons, not a scatter: cheap under vmap)
     here = (jnp.arange(hp)[None, :, None] == (pose[:, 0] // p)[:, None, None]) & (
         jnp.arange(wp)[None, None, :] == (pose[:, 1] // p)[:, None, None]

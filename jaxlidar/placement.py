@@ -524,15 +524,17 @@ class _Search:
             extra += int(np.sort(g)[-q:].sum()) if len(g) else 0
         return gains, int(np_popcount(covered)) + extra
 
-    def greedy(self, quota=None) -> tuple[np.ndarray, int]:
+    def greedy(self, quota=None, start=()) -> tuple[np.ndarray, int]:
         """(global rows in pick order, the least bound over the greedy's prefixes), for ``quota``
-        sensors per model (default the problem's)."""
+        sensors per model (default the problem's), from the placement ``start`` (indices into
+        the search's rows, which must keep the rules; default none)."""
         quota = self.quota if quota is None else np.asarray(quota)
-        covered = np.zeros(self.t.shape[1], np.uint32)
-        left = quota.copy()
-        ok = self._far(self.fixed_rc)
-        picks, best_bound = [], None
-        for _ in range(int(quota.sum())):
+        picks = [int(i) for i in start]
+        covered = np.bitwise_or.reduce(self.t[picks], axis=0) if picks else np.zeros(self.t.shape[1], np.uint32)
+        left = quota - np.bincount(self.model[picks], minlength=len(quota))
+        ok = self._far(np.concatenate([self.fixed_rc, self.rc[picks]]))
+        best_bound = None
+        for _ in range(int(left.sum())):
             gains, bound = self._bound(covered, quota)
             best_bound = bound if best_bound is None else min(best_bound, bound)
             cand = ok & (left[self.model] > 0)
@@ -572,8 +574,9 @@ class _Search:
     def keep_rules(self, rows) -> tuple[np.ndarray, int]:
         """(``rows`` made to keep the rules, how many sensors were placed again): sensors one per
         cell and at the minimum spacing from each other and the pre-placed ones are kept, in the
-        order of what each sees (most first); each other one is placed again, by its own model,
-        greedily under the rules. For placements found without the rules (the learners')."""
+        order of what each sees (most first); the others are placed again, each by its own model,
+        by :meth:`greedy` from the kept ones (ValueError where no cell keeps the rules). For
+        placements found without the rules (the learners')."""
         idx = [self.index[int(r)] for r in rows]
         order = sorted(range(len(idx)), key=lambda i: (-int(np_popcount(self.t[idx[i]])), i))
         kept, dropped = [], []
@@ -581,17 +584,7 @@ class _Search:
             (kept if self._far(np.concatenate([self.fixed_rc, self.rc[[idx[j] for j in kept]]]))[idx[i]] else dropped).append(i)
         if not dropped:
             return np.asarray(rows, np.int64), 0
-        picks = [idx[i] for i in kept]
-        covered = self.cover(self.rows[picks]) if picks else np.zeros(self.t.shape[1], np.uint32)
-        for i in dropped:
-            ok = (self.model == self.model[idx[i]]) & self._far(np.concatenate([self.fixed_rc, self.rc[picks]]))
-            if not ok.any():
-                raise ValueError(f"the placement breaks the spacing rule and no mountable cell keeps it for sensor {i}; "
-                                 f"lower the spacing or use the method optimum or greedy")
-            j = int(np.argmax(np.where(ok, np_popcount(self.t & ~covered), -1)))
-            picks.append(j)
-            covered |= self.t[j]
-        return self.rows[picks], len(dropped)
+        return self.greedy(start=[idx[i] for i in kept])[0], len(dropped)
 
     def mountable(self, rows) -> np.ndarray:
         """``rows`` with any row off the mount mask (it sees nothing: a solver's filler) replaced by

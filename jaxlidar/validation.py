@@ -7,6 +7,14 @@ import numbers
 import numpy as np
 
 
+def check_mask(mask, name: str, shape: tuple[int, int]) -> np.ndarray:
+    """``mask`` as a NumPy bool[H, W] of a map's cells (``shape``), else a ValueError naming it."""
+    arr = np.asarray(mask)
+    if arr.shape != tuple(shape) or arr.dtype != np.bool_:
+        raise ValueError(f"{name} must be bool[{shape[0]}, {shape[1]}] (a mask of the map's cells), got {arr.dtype}{arr.shape}")
+    return arr
+
+
 def check_grid(grid, name: str = "grid") -> np.ndarray:
     """A concrete 2-D boolean obstacle grid (True = obstacle) with at least one free cell."""
     try:

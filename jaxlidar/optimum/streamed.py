@@ -26,8 +26,8 @@ import numpy as np
 
 from jaxlidar import _geometry
 from jaxlidar.bits import n_words, np_pack_bits, np_popcount
-from jaxlidar.line_of_sight import check_positions, interval_capacity, sweep_source
-from jaxlidar.validation import check_grid, check_int
+from jaxlidar.line_of_sight import check_positions, interval_capacity, reach, sweep_source
+from jaxlidar.validation import check_grid, check_int, check_mask
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -77,13 +77,9 @@ def build(grid, cfg, positions, target=None) -> LosSets:
         raise ValueError("streamed sets need the exact line of sight (beam_step_deg=None)")
     h, w = grid.shape
     positions = check_positions(positions, grid.shape)
-    if target is not None and (np.shape(target) != grid.shape or np.asarray(target).dtype != np.bool_):
-        raise ValueError(f"target must be bool[{h}, {w}] (a mask of the map's cells), got "
-                         f"{getattr(target, 'dtype', type(target).__name__)}{np.shape(target)}")
-    target = ~grid if target is None else np.asarray(target) & ~grid
-    reach = max(h, w) if cfg.max_range is None else min(max(h, w), int(np.floor(cfg.max_range)))
+    target = ~grid if target is None else check_mask(target, "target", grid.shape) & ~grid
     los = np.zeros((len(positions), n_words(h * w)), np.uint32)
-    _build(np.ascontiguousarray(grid), np_pack_bits(target.reshape(-1)), positions, max(reach, 0), los)
+    _build(np.ascontiguousarray(grid), np_pack_bits(target.reshape(-1)), positions, reach(grid.shape, cfg), los)
     masks = np.ascontiguousarray(_geometry.heading_masks(h, w, cfg.n_dirs, cfg.fov_deg, cfg.max_range, cfg.min_range))
     return LosSets(positions=positions, los=los, shape=(h, w), n_dirs=cfg.n_dirs, masks=masks)
 
