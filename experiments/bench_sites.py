@@ -1,15 +1,21 @@
-"""Benchmark: placement with a proven bound on sites too large for the dense table (streamed
-line-of-sight sets, :mod:`jaxlidar.optimum.streamed`).
+"""Benchmark: placement with a proven bound on sites too large for the dense table, through
+``jaxlidar.placement.solve`` on its streamed path (one line-of-sight set per mountable cell,
+:mod:`jaxlidar.optimum.streamed`).
 
-    python -m experiments.bench_sites [--sides 256 512]
+    python -m experiments.bench_sites [--sites office 256 512] [--time-limit S]
 
-Each site is a square room with boxes (``experiments.bench_visibility.room``; side // 10 boxes);
-the paper's sensor (24 headings, 70.4 degrees, unlimited range). 256: every free cell may hold
-a sensor, K = 8; 512: cells within 2 cells of a box (a mount mask near walls), K = 12. Printed
-apart: Numba's first call (compile, or load from its disk cache), the line-of-sight sets' build,
-the greedy with its bound (K + 1 passes over every pose's gain), the coverage, the bound (the
-submodular one, capped at every target cell), the gap, the sets' memory and the peak RSS.
-The dense table of the same poses is printed for comparison (what would not fit).
+Each site is a random floor plan (:func:`jaxlidar.floor_plans.random_rooms`, seed 0) at 10 cm:
+
+* ``office`` - 30 m x 20 m (200 x 300 cells), rooms of 3 m or more, 0.9 m doors, 10 cm walls;
+  4 mixed sensors (2 Livox Mid-70, 1 Velodyne VLP-16, 1 SICK TiM571), mounted within 0.3 m of
+  a wall, 1.5 m apart (the real-sites benchmark: a certificate within 60 s);
+* ``256`` - 256 x 256 cells, every free cell may hold a sensor, 8 Livox Mid-70;
+* ``512`` - 512 x 512 cells, 20 cm walls, mounted within 2 cells of a wall, 12 Livox Mid-70.
+
+24 headings throughout. Printed apart: Numba's first call (compile, or load from its disk cache),
+the sets' build, the solve (greedy, 1-swap under the rules, the streamed Lagrangian bound in what
+is left of the time limit), coverage, the proven bound, the gap, the sets' memory, the dense
+table's (what would not fit) and the peak RSS.
 """
 
 from __future__ import annotations
@@ -19,50 +25,59 @@ import resource
 import time
 
 import numpy as np
-import scipy.ndimage as ndi
 
-from experiments.bench_visibility import room
 from experiments.common import print_header
-from jaxlidar.optimum import streamed
-from jaxlidar.visibility import SensorConfig, table_bytes
+from jaxlidar import placement
+from jaxlidar.floor_plans import random_rooms
+from jaxlidar.sensors import preset
+from jaxlidar.sites import FREE, OCCUPIED, MapFrame, Site
 
-SITES = {256: ("every free cell", 8), 512: ("within 2 cells of a box", 12)}
+RESOLUTION = 0.1
+# name: (shape, random_rooms arguments, sensors, mount within metres of a wall (None: every free cell), spacing m)
+SITES = {
+    "office": ((200, 300), dict(min_room=30, door=9, wall=1), (("livox-mid70", 2), ("vlp16", 1), ("sick-tim571", 1)), 0.3, 1.5),
+    "256": ((256, 256), dict(min_room=30, door=9, wall=1), (("livox-mid70", 8),), None, 0.0),
+    "512": ((512, 512), dict(min_room=40, door=10, wall=2), (("livox-mid70", 12),), 0.2, 0.0),
+}
 
 
-def positions_of(grid: np.ndarray, rule: str) -> np.ndarray:
-    free = ~grid
-    if rule == "every free cell":
-        return np.argwhere(free)
-    return np.argwhere(free & (ndi.distance_transform_edt(free) <= 2.0 + 1e-9))
+def site_problem(name: str) -> placement.SiteProblem:
+    shape, rooms, sensors, near_walls, spacing = SITES[name]
+    grid = random_rooms(shape, 0, **rooms)
+    site = Site(np.where(grid, OCCUPIED, FREE).astype(np.uint8), MapFrame(RESOLUTION))
+    mount = None if near_walls is None else placement.mount_near_walls(grid, near_walls / RESOLUTION)
+    return placement.make_problem(site, [(preset(s), n) for s, n in sensors], mount=mount, min_spacing=spacing / RESOLUTION)
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--sides", nargs="+", type=int, default=sorted(SITES), choices=sorted(SITES))
+    ap.add_argument("--sites", nargs="+", default=list(SITES), choices=list(SITES))
+    ap.add_argument("--time-limit", type=float, default=None,
+                    help="seconds for each solve, the bound's descent included (default: 55 for the office, 100 for 256, 270 for 512)")
     args = ap.parse_args(argv)
-    print_header("streamed placement with a proven bound (24 headings, fov 70.4, unlimited range)")
-    cfg = SensorConfig()
+    print_header("placement on streamed visible sets (24 headings, random rooms at 10 cm)")
     t0 = time.perf_counter()
-    streamed.greedy(streamed.build(np.zeros((4, 4), bool), cfg, [[0, 0]]), 1)
-    print(f"Numba first call (compile or cache load): {time.perf_counter() - t0:.1f} s")
-    print(f"{'side':>5} {'positions':>22} {'K':>3} {'poses':>9} {'sets s':>7} {'greedy+bound s':>15} {'coverage':>9} "
+    warm = site_problem("office")
+    tiny = placement.make_problem(Site(warm.site.cells[:20, :20].copy(), warm.site.frame), [(preset("livox-mid70"), 1)])
+    placement.solve(tiny, "optimum", time_limit=1.0, sets=placement.build_sets(tiny))
+    print(f"Numba first calls (compile or cache load): {time.perf_counter() - t0:.1f} s")
+    print(f"{'site':>7} {'cells':>9} {'positions':>9} {'poses':>10} {'K':>3} {'sets s':>7} {'solve s':>8} {'coverage':>9} "
           f"{'bound':>7} {'gap':>6} {'sets MiB':>9} {'dense GiB':>10} {'peak RSS MiB':>13}")
-    for side in args.sides:
-        rule, k = SITES[side]
-        grid = room(side)
-        positions = positions_of(grid, rule)
-        n_target = int((~grid).sum())
+    limits = {"office": 55.0, "256": 100.0, "512": 270.0}
+    for name in args.sites:
+        problem = site_problem(name)
         t0 = time.perf_counter()
-        sets = streamed.build(grid, cfg, positions)
+        sets = placement.build_sets(problem)
         t1 = time.perf_counter()
-        res = streamed.greedy(sets, k)
+        plan = placement.solve(problem, "optimum", time_limit=args.time_limit or limits[name], sets=sets)
         t2 = time.perf_counter()
-        bound = min(res.bound, n_target)
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-        dense = len(positions) * cfg.n_dirs * table_bytes((side, side), 1) / (side * side) / 2**30
-        print(f"{side:>5} {f'{len(positions)} ({rule})':>22} {k:>3} {len(positions) * cfg.n_dirs:>9} {t1 - t0:>7.1f} {t2 - t1:>15.1f} "
-              f"{100 * res.covered / n_target:>8.2f}% {100 * bound / n_target:>6.2f}% {100 * (bound - res.covered) / bound:>5.2f}% "
-              f"{sets.nbytes / 2**20:>9.0f} {dense:>10.1f} {peak:>13.0f}", flush=True)
+        h, w = problem.grid.shape
+        n_pos = int(problem.mount.sum())
+        print(f"{name:>7} {f'{h}x{w}':>9} {n_pos:>9} {n_pos * sets.poses_per_position:>10} {problem.k:>3} {t1 - t0:>7.1f} "
+              f"{t2 - t1:>8.1f} {100 * plan.coverage:>8.2f}% {100 * plan.upper_bound:>6.2f}% {100 * plan.gap:>5.2f}% "
+              f"{sets.nbytes / 2**20:>9.0f} {placement.table_bytes(problem) / 2**30:>10.1f} {peak:>13.0f}", flush=True)
+        print(f"        {plan.status}", flush=True)
 
 
 if __name__ == "__main__":

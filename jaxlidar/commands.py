@@ -220,31 +220,30 @@ def place(args) -> None:
     else:
         budget = memory_budget_bytes() if "JAXLIDAR_MEMORY_BUDGET_MB" in os.environ else DEFAULT_MEMORY_BUDGET_MB * 2**20
     with memory_budget(budget):
-        placement.check_table_memory(problem)
+        kind, need = placement.visibility_plan(problem, args.method, args.objective)
         if args.method in placement.LEARNED:
             from jaxlidar import learned_placement
 
             learned_placement.check_memory(problem, args.method)
         out = Path(args.out)
         cli.check_output_dir(out)
-        need = placement.table_bytes(problem)
-        print(f"memory plan: the table {need / 2**30:.2f} GiB, about {6 * need / 2**30:.2f} GiB with the solvers' copies, "
-              f"of a {budget / 2**30:.2f} GiB budget (--memory-budget-mb)")
-        _solve_and_write(args, site, res, problem, out)
+        what = ("the table and the solvers' copies" if kind == "table" else
+                "the streamed visible sets (the dense table would not fit: one line-of-sight set per mountable cell)")
+        print(f"memory plan: {what}, about {need / 2**30:.2f} GiB of a {budget / 2**30:.2f} GiB budget (--memory-budget-mb)")
+        _solve_and_write(args, site, res, problem, out, kind)
 
 
-def _solve_and_write(args, site, res, problem, out) -> None:
+def _solve_and_write(args, site, res, problem, out, kind) -> None:
     from tqdm import tqdm
 
     from jaxlidar import placement, plan_files
 
     with tqdm(total=3, desc="jaxlidar place", unit="step", leave=False, file=sys.stderr) as bar:
         bar.set_postfix_str(f"visibility of {int(problem.mount.sum())} mountable cells")
-        table = placement.build_table(problem)
+        built = dict(table=placement.build_table(problem)) if kind == "table" else dict(sets=placement.build_sets(problem))
         bar.update(1)
         bar.set_postfix_str(f"solving ({args.method})")
-        plan = placement.solve(problem, args.method, time_limit=args.time_limit, table=table, objective=args.objective,
-                               seed=args.seed)
+        plan = placement.solve(problem, args.method, time_limit=args.time_limit, objective=args.objective, seed=args.seed, **built)
         bar.update(1)
         bar.set_postfix_str("writing the plan")
         paths = plan_files.write_plan(out, problem, plan)

@@ -31,6 +31,12 @@ by side: row ``(r W + c) M n_dirs + m n_dirs + d`` is model m at pose (r, c, d).
   the reduced instance is small enough, its Lagrangian relaxation
   (:mod:`jaxlidar.optimum.lagrangian`) where it is not. The smallest bound is kept.
 * ``method="greedy"``: the greedy placement alone, with the submodular bound.
+* **Streamed** (:func:`build_sets`, chosen by :func:`visibility_plan` where the table does not fit
+  the memory budget): the same search over one line-of-sight set per mountable cell, every
+  model's headings applied while counting (:mod:`jaxlidar.optimum.streamed`, the table's counts
+  exactly); ``"optimum"`` then bounds by the Lagrangian relaxation over every mountable pose
+  (:func:`_streamed_bound`) in what is left of the time limit. The learners and the
+  worst-failure objective need the table.
 * ``method="iql"`` / ``"dqn"``: the paper's learner trained on the site's own table
   (:mod:`jaxlidar.learned_placement`, one run of the paper's budget from ``seed``), its placement
   made to keep the rules, with the submodular bound.
@@ -49,9 +55,10 @@ import scipy.ndimage as ndi
 import scipy.sparse as sp
 
 from jaxlidar.bits import n_words, np_pack_bits, np_popcount, np_unpack_bits
+from jaxlidar.optimum import streamed
 from jaxlidar.optimum.certified import max_coverage, milp_upper_bound
 from jaxlidar.optimum.instance import first_of_each_row, reduce_instance, strictly_dominated
-from jaxlidar.optimum.lagrangian import lagrangian_bound
+from jaxlidar.optimum.lagrangian import descend, lagrangian_bound
 from jaxlidar.sensors import SensorModel
 from jaxlidar.sites import Site
 from jaxlidar.validation import check_int, check_real, check_type
@@ -193,13 +200,65 @@ def table_bytes(problem: SiteProblem) -> int:
 def check_table_memory(problem: SiteProblem) -> None:
     """ValueError if the problem's table, with the copies the solvers make of it, would not fit
     the memory budget (:func:`~jaxlidar.visibility.memory_budget_bytes`)."""
-    need, budget = 6 * table_bytes(problem), memory_budget_bytes()  # the table, its residual, the search's rows, the
-    # optimiser's 64-bit copy (2x) and its device copy
+    need, budget = _table_need(problem), memory_budget_bytes()
     if need > budget:
         raise ValueError(f"the site's table needs about {need / 2**20:,.0f} MiB with the solvers' copies (a {problem.grid.shape[0]} x "
                          f"{problem.grid.shape[1]} map, {len(problem.sensors)} model(s) x {problem.n_dirs} headings), over the "
                          f"memory budget of {budget / 2**20:,.0f} MiB: use a coarser cell, fewer headings or a larger budget "
                          f"(--memory-budget-mb, JAXLIDAR_MEMORY_BUDGET_MB)")
+
+
+def _table_need(problem: SiteProblem) -> int:
+    # the table, its residual, the search's rows, the optimiser's 64-bit copy (2x) and its device copy
+    return 6 * table_bytes(problem)
+
+
+def sets_bytes(problem: SiteProblem) -> int:
+    """Bytes the streamed path takes (:func:`build_sets` and the search's arrays): one
+    line-of-sight set per mountable cell, the models' heading masks, and a few int64 per pose
+    (the gains of a pass, the bound's sort)."""
+    n_mount = int(problem.mount.sum())
+    m = len(problem.sensors)
+    poses = n_mount * m * problem.n_dirs
+    return streamed.los_bytes(problem.grid.shape, n_mount, m, problem.n_dirs) + 5 * 8 * poses
+
+
+def visibility_plan(problem: SiteProblem, method: str = "optimum", objective: str = "coverage") -> tuple[str, int]:
+    """("table", bytes) where the dense table, with the solvers' copies, fits the memory budget;
+    else ("streamed", bytes): the site's visible sets as one line-of-sight set per mountable cell
+    (:mod:`jaxlidar.optimum.streamed`), where those fit. ValueError, before anything is built,
+    where neither fits, or where ``method`` / ``objective`` needs the table and it does not fit
+    (the learners train on it; the worst-failure search reads it whole). On the streamed path
+    ``method="optimum"`` is greedy + 1-swap and the streamed Lagrangian bound (no certified
+    optimiser, no exact reduction: they read every pose's set side by side)."""
+    budget = memory_budget_bytes()
+    if _table_need(problem) <= budget:
+        return "table", _table_need(problem)
+    beams = any(m.config(problem.site.frame.resolution, problem.n_dirs).beam_step_deg is not None for m in problem.models)
+    needs_table = ([f"--method {method}"] if method in LEARNED else []) + ([f"--objective {objective}"] if objective != "coverage"
+                                                                           else []) + (["the beam model"] if beams else [])
+    if needs_table:
+        raise ValueError(f"{' and '.join(needs_table)} needs the site's dense table, about {_table_need(problem) / 2**20:,.0f} MiB with "
+                         f"the solvers' copies, over the memory budget of {budget / 2**20:,.0f} MiB: use a coarser cell, fewer "
+                         f"headings or a larger budget (--memory-budget-mb, JAXLIDAR_MEMORY_BUDGET_MB); --method greedy and "
+                         f"optimum stream the visible sets instead")
+    need = sets_bytes(problem)
+    if need > budget:
+        raise ValueError(f"the site's visible sets need about {need / 2**20:,.0f} MiB even streamed (one line-of-sight set per "
+                         f"mountable cell: {int(problem.mount.sum()):,} of them on {problem.grid.shape[0]} x {problem.grid.shape[1]} "
+                         f"cells), over the memory budget of {budget / 2**20:,.0f} MiB: use a coarser cell, a tighter mount rule "
+                         f"or a larger budget (--memory-budget-mb, JAXLIDAR_MEMORY_BUDGET_MB)")
+    return "streamed", need
+
+
+def build_sets(problem: SiteProblem) -> streamed.LosSets:
+    """The problem's visible sets, streamed (:func:`visibility_plan`): one line-of-sight set per
+    mountable cell (row-major, the table's order), cut to the target cells the pre-placed sensors
+    leave uncovered (what a placed sensor can still add), every model's heading masks beside."""
+    _, targets = residual_cover(problem, fixed_rows(problem))
+    res = problem.site.frame.resolution
+    return streamed.build(problem.grid, [m.config(res, problem.n_dirs) for m in problem.models], np.argwhere(problem.mount),
+                          target=targets.reshape(problem.grid.shape))
 
 
 def build_table(problem: SiteProblem) -> np.ndarray:
@@ -220,23 +279,34 @@ def build_table(problem: SiteProblem) -> np.ndarray:
     return table.reshape(h * w * m * n_dirs, words)
 
 
+def sensor_rows(problem: SiteProblem, sensors) -> np.ndarray:
+    """uint32[len(sensors), words]: the visible sets of ``sensors`` [(SensorModel, (r, c, d))],
+    cut to the target cells (the table's rows of those poses, built one position at a time)."""
+    out = np.zeros((len(sensors), n_words(problem.grid.size)), np.uint32)
+    target_bits = np_pack_bits(problem.target.reshape(-1))
+    for i, (model, pose) in enumerate(sensors):
+        rows = visibility_rows(problem.grid, model.config(problem.site.frame.resolution, problem.n_dirs), [pose[:2]])
+        out[i] = rows[pose[2]] & target_bits
+    return out
+
+
 def fixed_rows(problem: SiteProblem) -> np.ndarray:
     """uint32[n_fixed, words]: the pre-placed sensors' visible sets, cut to the target cells."""
-    words = n_words(problem.grid.size)
-    out = np.zeros((len(problem.fixed), words), np.uint32)
-    target_bits = np_pack_bits(problem.target.reshape(-1))
-    for i, f in enumerate(problem.fixed):
-        rows = visibility_rows(problem.grid, f.model.config(problem.site.frame.resolution, problem.n_dirs), [f.pose[:2]])
-        out[i] = rows[f.pose[2]] & target_bits
-    return out
+    return sensor_rows(problem, [(f.model, f.pose) for f in problem.fixed])
 
 
 def residual_table(problem: SiteProblem, table: np.ndarray, fixed: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(``table`` cut to what the pre-placed sensors leave uncovered: what a placed sensor can
     still add, bool[H W] the target cells they leave). ``fixed``: :func:`fixed_rows` if built."""
-    fixed = fixed_rows(problem) if fixed is None else fixed
-    cover = np.bitwise_or.reduce(fixed, axis=0) if len(fixed) else np.zeros(table.shape[1], np.uint32)
-    return table & ~cover, problem.target.reshape(-1) & ~np_unpack_bits(cover, problem.grid.size)
+    cover, targets = residual_cover(problem, fixed_rows(problem) if fixed is None else fixed)
+    return table & ~cover, targets
+
+
+def residual_cover(problem: SiteProblem, fixed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(uint32[words] what the pre-placed sensors' rows ``fixed`` cover, bool[H W] the target
+    cells they leave uncovered)."""
+    cover = np.bitwise_or.reduce(fixed, axis=0) if len(fixed) else np.zeros(n_words(problem.grid.size), np.uint32)
+    return cover, problem.target.reshape(-1) & ~np_unpack_bits(cover, problem.grid.size)
 
 
 # ---------------------------------------------------------------- the plan
@@ -284,9 +354,11 @@ class Plan:
 
 
 def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.0, table=None,
-          objective: str = "coverage", seed: int = 0, learner_config=None, episode_len: int = 800) -> Plan:
+          objective: str = "coverage", seed: int = 0, learner_config=None, episode_len: int = 800, sets=None) -> Plan:
     """The best placement found for ``problem`` by ``method`` (see the module docstring), with its
-    bound. ``table``: :func:`build_table` of this problem if already built. ``objective``:
+    bound. ``table``: :func:`build_table` of this problem if already built, or ``sets``: its
+    :func:`build_sets` (the streamed path); neither: whichever :func:`visibility_plan` picks for
+    the memory budget. ``objective``:
     "coverage" (default), or "worst-failure" to maximise the coverage left when the worst single
     sensor fails (see :func:`_robust_swap`; the plan then also carries a bound on that).
     ``seed``: the learners' run (the other methods are deterministic); ``learner_config`` (an
@@ -303,8 +375,16 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
         raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
     time_limit = check_real(time_limit, "time_limit", 0.0, math.inf, low_open=True, high_open=True)
     t0 = time.perf_counter()
-    if table is None:
-        table = build_table(problem)
+    if table is not None and sets is not None:
+        raise ValueError("give table or sets, not both")
+    if table is None and sets is None:
+        kind = visibility_plan(problem, method, objective)[0]
+        table, sets = (build_table(problem), None) if kind == "table" else (None, build_sets(problem))
+    elif sets is not None:
+        h, w = problem.grid.shape
+        if (not isinstance(sets, streamed.LosSets) or sets.shape != (h, w) or sets.n_dirs != problem.n_dirs
+                or not np.array_equal(sets.positions, np.argwhere(problem.mount)) or sets.masks.shape[0] != len(problem.sensors)):
+            raise ValueError("sets must be build_sets(problem): the line-of-sight sets of its mountable cells")
     else:
         h, w = problem.grid.shape
         shape = (h * w * len(problem.sensors) * problem.n_dirs, n_words(h * w))
@@ -312,12 +392,18 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
         if table.shape != shape or table.dtype != np.uint32:
             raise ValueError(f"table must be build_table(problem): uint32{shape}, got {table.dtype}{table.shape}")
     fixed = fixed_rows(problem)
-    residual, targets = residual_table(problem, table, fixed)
+    if sets is not None:
+        if method in LEARNED or objective != "coverage":
+            raise ValueError(f"method {method!r} with objective {objective!r} needs the dense table (build_table), not streamed sets")
+        _, targets = residual_cover(problem, fixed)
+        residual, search = None, _Search(problem, _StreamedRows(sets))
+    else:
+        residual, targets = residual_table(problem, table, fixed)
+        search = _Search(problem, _TableRows(residual, mountable_rows(problem)))
     n_res = int(targets.sum())
-    search = _Search(problem, residual)
-    exact = method == "optimum" and len(problem.sensors) == 1 and problem.k <= n_res * problem.n_dirs
+    exact = residual is not None and method == "optimum" and len(problem.sensors) == 1 and problem.k <= n_res * problem.n_dirs
     rows, bound = search.greedy()
-    if n_res == 0 or not search.t.any():
+    if n_res == 0 or not search.sizes.any():
         status = ("the pre-placed sensors cover every target cell" if n_res == 0 else
                   "no mountable pose sees a target cell the pre-placed sensors leave uncovered")
     else:
@@ -348,7 +434,10 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
             else:
                 bound_by = f"submodular (the certified optimiser{without} proved {opt_bound} cells: {opt_status})"
         if method == "optimum" and bound > search.cells(rows):  # not proven optimal yet
-            cells, how = _partition_bound(problem, search, targets, rows, time_limit)
+            if residual is not None:
+                cells, how = _partition_bound(problem, search, targets, rows, time_limit)
+            else:  # what is left of the time limit
+                cells, how = _streamed_bound(search, targets, rows, max(1.0, time_limit - (time.perf_counter() - t0)))
             if cells < bound:
                 bound, bound_by = cells, how
         if bound >= n_res:
@@ -360,7 +449,7 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
         rows = search.rows[_robust_swap(search, full, fixed, [search.index[int(r)] for r in rows])]
         robust_bound = _robust_bound(problem, search, residual, targets, fixed, time_limit, exact)
         status += "; then 1-swap for the worst single failure"
-    plan = _plan(problem, table, fixed, rows, bound, method, status, time.perf_counter() - t0)
+    plan = _plan(problem, fixed, rows, _placed_sets(problem, table, rows), bound, method, status, time.perf_counter() - t0)
     if robust_bound is None:
         return plan
     ub = min(plan.n_target, robust_bound)
@@ -383,13 +472,13 @@ def _partition_bound(problem, search, targets, placed_rows, time_limit, max_nonz
     # its dense steps are not in the table's memory check: a bool per kept pose and cell (the rows
     # unpacked), then per kept pose and target cell twice (the cut, the group incidence), and each
     # model's table in full; skip it, rather than risk the memory, where they would not fit
-    need = len(search.rows) * (n_cells + 2 * int(targets.sum())) + n_cells * n_dirs * search.t.shape[1] * 4
+    need = len(search.rows) * (n_cells + 2 * int(targets.sum())) + n_cells * n_dirs * search.source.words * 4
     if need > memory_budget_bytes():
         return int(targets.sum()), f"trivial (the bound's refinement would need {need / 2**30:.1f} GiB, over the memory budget)"
     keep = np.zeros(len(search.rows), bool)
     for m in range(len(search.quota)):
         idx = np.flatnonzero(search.model == m)
-        rows = search.t[idx]
+        rows = search.source.t[idx]
         alive = first_of_each_row(rows) & rows.any(axis=1)
         own = np.zeros((n_cells * n_dirs, rows.shape[1]), np.uint32)  # this model's table in the standard layout
         pose = (search.rows[idx] // search.stride) * n_dirs + search.rows[idx] % n_dirs
@@ -399,7 +488,7 @@ def _partition_bound(problem, search, targets, placed_rows, time_limit, max_nonz
         dominated = strictly_dominated(own, (h, w), n_dirs, radius=2, candidates=candidates)
         keep[idx[alive & ~dominated[pose]]] = True
     kept = np.flatnonzero(keep)
-    cols = np_unpack_bits(search.t[kept], n_cells)[:, targets]  # (P, residual targets)
+    cols = np_unpack_bits(search.source.t[kept], n_cells)[:, targets]  # (P, residual targets)
     groups, group_of, weights = np.unique(np.packbits(cols.T, axis=1), axis=0, return_inverse=True, return_counts=True)
     incidence = sp.csr_matrix(np.unpackbits(groups, axis=1, count=len(kept)).astype(bool))
     budgets = [(search.model[kept] == m, int(q)) for m, q in enumerate(search.quota)]
@@ -411,6 +500,28 @@ def _partition_bound(problem, search, targets, placed_rows, time_limit, max_nonz
     cells, iterations = lagrangian_bound(incidence, weights, budgets, lower=search.cells(placed_rows), start=start, time_limit=time_limit)
     return cells, (f"Lagrangian relaxation with a budget per model over the reduced instance ({incidence.shape[1]} poses, "
                    f"{incidence.shape[0]} cell groups, {iterations} subgradient steps)")
+
+
+def _streamed_bound(search, targets, placed_rows, time_limit) -> tuple[int, str]:
+    """(a proven bound in residual cells, how) on the streamed path: the Lagrangian relaxation of
+    max coverage with a budget per model (:func:`~jaxlidar.optimum.lagrangian.descend`) over
+    every mountable pose and every residual target cell, one weighted gain pass over the streamed
+    sets a step (no reduction: that would need the sets of every pose side by side), started from
+    the submodular bound's multipliers at the placement ``placed_rows``."""
+    src, n_cells = search.source, targets.shape[0]
+    uncovered = targets & ~np_unpack_bits(search.cover(placed_rows), n_cells)
+
+    def values(lam):
+        return streamed.weighted_gains(src.los, lam).reshape(-1)
+
+    def seen_by(picked):
+        return np_unpack_bits(src.sets(picked), n_cells).sum(axis=0, dtype=np.float64)
+
+    budgets = [(search.model == m, int(q)) for m, q in enumerate(search.quota)]
+    cells, steps = descend(values, seen_by, (len(search.rows), n_cells), targets.astype(np.float64), budgets,
+                           lower=search.cells(placed_rows), start=uncovered.astype(np.float64), time_limit=time_limit)
+    return cells, (f"Lagrangian relaxation with a budget per model over the streamed sets ({len(search.rows):,} poses, "
+                   f"{int(targets.sum()):,} cells, {steps} subgradient steps)")
 
 
 def _robust_swap(search, full: np.ndarray, fixed: np.ndarray, picks: list, max_rounds: int = 50) -> list:
@@ -461,12 +572,12 @@ def _robust_bound(problem, search, residual, targets, fixed, time_limit, exact) 
         if quota.sum() == 0:
             cells = 0
         else:
-            cells = search._bound(np.zeros(search.t.shape[1], np.uint32), quota)[1]
+            cells = search._bound(search._none(), quota)[1]
             try:
                 cells = min(cells, search.greedy(quota)[1])
             except ValueError:  # greedy could not fit them under the spacing: the bound at no placement stands
                 pass
-            if exact and search.t.any():
+            if exact and search.sizes.any():
                 cells = min(cells, _certified(problem, residual, targets, time_limit, k=int(quota.sum()))[1])
         best = fixed_cells + cells if best is None else min(best, fixed_cells + cells)
     return best
@@ -484,16 +595,58 @@ def _certified(problem, residual, targets, time_limit, k=None):
     return rows, int(round(res.upper_bound * inst.n_free)), res.status
 
 
+def mountable_rows(problem: SiteProblem) -> np.ndarray:
+    """int64[n_mount M n_dirs]: the table's rows of every pose on a mountable cell, in order."""
+    stride = len(problem.sensors) * problem.n_dirs
+    cells = np.flatnonzero(problem.mount.reshape(-1))
+    return (cells[:, None] * stride + np.arange(stride)[None]).reshape(-1)
+
+
+class _TableRows:
+    """The mountable rows of the residual table (global rows ``rows``), as :class:`_Search` reads
+    them: every row's gain given a cover, and the visible sets of some rows."""
+
+    def __init__(self, residual: np.ndarray, rows: np.ndarray):
+        self.t = residual[rows]
+        self.words = residual.shape[1]
+
+    def gains(self, covered) -> np.ndarray:
+        return np_popcount(self.t & ~covered)
+
+    def sets(self, idx) -> np.ndarray:
+        return self.t[np.asarray(idx, np.int64)]
+
+
+class _StreamedRows:
+    """The same rows, in the same order, from streamed line-of-sight sets (:func:`build_sets`):
+    a gain pass is one Numba pass over every mountable cell's uncovered cells in sight."""
+
+    def __init__(self, sets: streamed.LosSets):
+        self.los = sets
+        self.words = sets.los.shape[1]
+
+    def gains(self, covered) -> np.ndarray:
+        return streamed.gains(self.los, covered).reshape(-1)
+
+    def sets(self, idx) -> np.ndarray:
+        per = self.los.poses_per_position
+        out = np.zeros((len(idx), self.words), np.uint32)
+        for j, i in enumerate(np.asarray(idx, np.int64).reshape(-1)):
+            out[j] = streamed.pose_set(self.los, int(i) // per, int(i) % per)
+        return out
+
+
 class _Search:
     """Greedy and 1-swap over the mountable rows that keep the rules (counts per model, spacing),
-    with the submodular bound of every placement visited."""
+    with the submodular bound of every placement visited. ``source`` gives the rows' sets
+    (:class:`_TableRows` or :class:`_StreamedRows`, mountable cells in row-major order, each
+    cell's M n_dirs poses side by side: the table's order)."""
 
-    def __init__(self, problem: SiteProblem, residual: np.ndarray):
+    def __init__(self, problem: SiteProblem, source):
         h, w = problem.grid.shape
         m, n_dirs = len(problem.sensors), problem.n_dirs
-        cells = np.flatnonzero(problem.mount.reshape(-1))
-        self.rows = (cells[:, None] * (m * n_dirs) + np.arange(m * n_dirs)[None]).reshape(-1)  # global rows, mountable
-        self.t = residual[self.rows]
+        self.rows = mountable_rows(problem)
+        self.source = source
         self.model = (self.rows % (m * n_dirs)) // n_dirs
         pos = pose_of(self.rows, w, m * n_dirs, height=h)
         self.rc = pos[:, :2].astype(np.int64)
@@ -503,6 +656,21 @@ class _Search:
         self.k = problem.k
         self.stride, self.n_dirs = m * n_dirs, n_dirs
         self.index = {int(r): i for i, r in enumerate(self.rows)}
+        self._sizes = None
+
+    @property
+    def sizes(self) -> np.ndarray:
+        """int64[rows]: what each row sees (its gain given no cover; one pass, kept)."""
+        if self._sizes is None:
+            self._sizes = self.source.gains(self._none())
+        return self._sizes
+
+    def _none(self) -> np.ndarray:
+        return np.zeros(self.source.words, np.uint32)
+
+    def _cover_of(self, idx) -> np.ndarray:
+        """uint32[words]: the union of the sets of rows ``idx`` (indices into the search's rows)."""
+        return np.bitwise_or.reduce(self.source.sets(idx), axis=0) if len(idx) else self._none()
 
     def _far(self, rc) -> np.ndarray:
         """bool[rows]: rows whose cell is none of the cells rc and keeps the spacing from each."""
@@ -515,13 +683,13 @@ class _Search:
     def _bound(self, covered, quota=None) -> tuple[np.ndarray, int]:
         """(gains of every row given ``covered``, the submodular bound in cells for ``quota``
         sensors per model, default the problem's)."""
-        gains = np_popcount(self.t & ~covered)
+        gains = self.sizes if not covered.any() else self.source.gains(covered)
         extra = 0
         for j, q in enumerate(self.quota if quota is None else quota):
             if q == 0:
                 continue
             g = gains[self.model == j]
-            extra += int(np.sort(g)[-q:].sum()) if len(g) else 0
+            extra += int(np.partition(g, len(g) - q)[-q:].sum()) if len(g) > q else int(g.sum())
         return gains, int(np_popcount(covered)) + extra
 
     def greedy(self, quota=None, start=()) -> tuple[np.ndarray, int]:
@@ -530,7 +698,7 @@ class _Search:
         the search's rows, which must keep the rules; default none)."""
         quota = self.quota if quota is None else np.asarray(quota)
         picks = [int(i) for i in start]
-        covered = np.bitwise_or.reduce(self.t[picks], axis=0) if picks else np.zeros(self.t.shape[1], np.uint32)
+        covered = self._cover_of(picks)
         left = quota - np.bincount(self.model[picks], minlength=len(quota))
         ok = self._far(np.concatenate([self.fixed_rc, self.rc[picks]]))
         best_bound = None
@@ -543,7 +711,7 @@ class _Search:
                                  f"minimum spacing (a placement may still exist); lower the spacing or allow more mountable cells")
             i = int(np.argmax(np.where(cand, gains, -1)))
             picks.append(i)
-            covered |= self.t[i]
+            covered |= self.source.sets([i])[0]
             left[self.model[i]] -= 1
             ok &= self._far(self.rc[i])
             ok[i] = False
@@ -554,19 +722,19 @@ class _Search:
         """1-swap from ``rows`` (global), each sensor replaced only by a pose of its own model that
         keeps the spacing, while coverage strictly rises; (rows, least bound visited)."""
         picks = [self.index[int(r)] for r in rows]
-        bound = self._bound(np.bitwise_or.reduce(self.t[picks], axis=0))[1]
+        bound = self._bound(self._cover_of(picks))[1]
         for _ in range(max_rounds):
             improved = False
             for s in range(len(picks)):
                 others = picks[:s] + picks[s + 1:]
-                cov = np.bitwise_or.reduce(self.t[others], axis=0) if others else np.zeros(self.t.shape[1], np.uint32)
-                gains = np_popcount(self.t & ~cov)
+                cov = self._cover_of(others)
+                gains = self.sizes if not cov.any() else self.source.gains(cov)
                 cand = (self.model == self.model[picks[s]]) & self._far(np.concatenate([self.fixed_rc, self.rc[others]]))
                 cand[others] = False
                 i = int(np.argmax(np.where(cand, gains, -1)))
                 if gains[i] > gains[picks[s]]:
                     picks[s], improved = i, True
-                    bound = min(bound, self._bound(cov | self.t[i])[1])
+                    bound = min(bound, self._bound(cov | self.source.sets([i])[0])[1])
             if not improved:
                 break
         return self.rows[picks], bound
@@ -578,7 +746,7 @@ class _Search:
         by :meth:`greedy` from the kept ones (ValueError where no cell keeps the rules). For
         placements found without the rules (the learners')."""
         idx = [self.index[int(r)] for r in rows]
-        order = sorted(range(len(idx)), key=lambda i: (-int(np_popcount(self.t[idx[i]])), i))
+        order = sorted(range(len(idx)), key=lambda i: (-int(self.sizes[idx[i]]), i))
         kept, dropped = [], []
         for i in order:
             (kept if self._far(np.concatenate([self.fixed_rc, self.rc[[idx[j] for j in kept]]]))[idx[i]] else dropped).append(i)
@@ -614,7 +782,7 @@ class _Search:
 
     def cover(self, rows) -> np.ndarray:
         """uint32[words]: the residual target cells that placement ``rows`` (global, mountable) sees."""
-        return np.bitwise_or.reduce(self.t[[self.index[int(r)] for r in rows]], axis=0)
+        return self._cover_of([self.index[int(r)] for r in rows])
 
     def bound_at(self, rows) -> int:
         """The submodular bound at placement ``rows`` (global, mountable)."""
@@ -624,12 +792,22 @@ class _Search:
         return int(np_popcount(self.cover(rows)))
 
 
-def _plan(problem, table, fixed, rows, bound_cells, method, status, seconds) -> Plan:
+def _placed_sets(problem, table, rows) -> np.ndarray:
+    """uint32[K, words]: the visible sets of placement ``rows`` (global) cut to the target cells:
+    the table's rows, or (streamed) each sensor's built again from its pose."""
+    rows = np.asarray(rows, np.int64)
+    if table is not None:
+        return table[rows]
+    pose = pose_of(rows, problem.grid.shape[1], len(problem.sensors) * problem.n_dirs, height=problem.grid.shape[0])
+    return sensor_rows(problem, [(problem.models[int(d) // problem.n_dirs], (r, c, int(d) % problem.n_dirs)) for r, c, d in pose])
+
+
+def _plan(problem, fixed, rows, placed, bound_cells, method, status, seconds) -> Plan:
     h, w = problem.grid.shape
     m, n_dirs = len(problem.sensors), problem.n_dirs
     n_cells = h * w
     target_bits = np_pack_bits(problem.target.reshape(-1))
-    sets = np.concatenate([fixed, table[np.asarray(rows, np.int64)]]) if len(fixed) else table[np.asarray(rows, np.int64)]
+    sets = np.concatenate([fixed, placed]) if len(fixed) else placed
     seen = np_unpack_bits(sets & target_bits, n_cells).astype(np.int64)  # (n_sensors, cells)
     counts = seen.sum(axis=0)
     n_target = int(problem.target.sum())

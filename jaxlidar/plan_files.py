@@ -13,8 +13,7 @@ import numpy as np
 
 from jaxlidar.bits import np_unpack_bits
 from jaxlidar.io import atomic_write_bytes, atomic_write_text
-from jaxlidar.placement import Plan, SiteProblem
-from jaxlidar.visibility import visibility_rows
+from jaxlidar.placement import Plan, SiteProblem, sensor_rows
 
 
 def sensor_entries(problem: SiteProblem, plan: Plan) -> list[dict]:
@@ -48,12 +47,8 @@ def visible_sets(problem: SiteProblem, plan: Plan) -> np.ndarray:
     """bool[n_sensors, H, W]: what each sensor of the plan sees, cut to the target cells."""
     models = problem.models_by_name
     h, w = problem.grid.shape
-    out = np.zeros((len(plan.sensors), h, w), bool)
-    for i, s in enumerate(plan.sensors):
-        cfg = models[s.model].config(problem.site.frame.resolution, problem.n_dirs)
-        row = visibility_rows(problem.grid, cfg, [[s.r, s.c]])[s.d]
-        out[i] = np_unpack_bits(row, h * w).reshape(h, w) & problem.target
-    return out
+    rows = sensor_rows(problem, [(models[s.model], (s.r, s.c, s.d)) for s in plan.sensors])
+    return np_unpack_bits(rows, h * w).reshape(len(rows), h, w)
 
 
 def write_plan(folder, problem: SiteProblem, plan: Plan, title: str | None = None) -> list[Path]:

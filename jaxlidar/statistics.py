@@ -20,12 +20,11 @@ Two departures from calling rliable 1.2 as it stands, both tested against it:
 from __future__ import annotations
 
 import dataclasses
+import functools
 import zlib
 from typing import Callable, Mapping
 
 import numpy as np
-import scipy.stats
-from rliable import library as rly
 
 CONFIDENCE = 0.95
 DEFAULT_REPS = 2000  # bootstrap resamples (rliable's default for profiles; its 50,000 buys a third digit)
@@ -56,6 +55,8 @@ class Interval:
 def iqm(scores) -> float:
     """Interquartile mean over all runs and tasks: the mean of the middle 50% of the pooled scores,
     scipy's ``trim_mean(.., 0.25)`` (which cuts floor(n / 4) from each end), as rliable defines it."""
+    import scipy.stats  # on first use, like rliable below: importing scipy.stats takes a second
+
     return float(scipy.stats.trim_mean(np.asarray(scores, float), proportiontocut=0.25, axis=None))
 
 
@@ -102,14 +103,32 @@ def probability_of_improvement(x, y) -> float:
 # ---------------------------------------------------------------------------------------------
 # Seeded stratified bootstraps (rliable's, drawing from their own generator)
 
-class _StratifiedBootstrap(rly.StratifiedBootstrap):
-    def update_indices(self):
-        return (self.generator.choice(self._num_items, self._args_shape, replace=True), *self._strata_indices)
+@functools.cache
+def _bootstrap_types() -> tuple[type, type]:
+    """rliable's two stratified bootstraps with our index draws. Imported on first use: rliable
+    and its ``arch`` dependency take about 2 s to import, which every command that imports this
+    module (``experiments.reproduce``, ``experiments.stats``) would pay before checking its arguments."""
+    from rliable import library as rly
+
+    class StratifiedBootstrap(rly.StratifiedBootstrap):
+        def update_indices(self):
+            return (self.generator.choice(self._num_items, self._args_shape, replace=True), *self._strata_indices)
+
+    class StratifiedIndependentBootstrap(rly.StratifiedIndependentBootstrap):
+        def _get_indices(self, num_runs, array_shape, strata_indices):
+            return (self.generator.choice(num_runs, array_shape, replace=True), *strata_indices)
+
+    return StratifiedBootstrap, StratifiedIndependentBootstrap
 
 
-class _StratifiedIndependentBootstrap(rly.StratifiedIndependentBootstrap):
-    def _get_indices(self, num_runs, array_shape, strata_indices):
-        return (self.generator.choice(num_runs, array_shape, replace=True), *strata_indices)
+def _stratified_bootstrap(scores, seed):
+    """rliable's StratifiedBootstrap over the runs of ``scores`` [runs, tasks], drawing from ``seed``."""
+    return _bootstrap_types()[0](scores, seed=seed)
+
+
+def _stratified_independent_bootstrap(x, y, seed):
+    """rliable's StratifiedIndependentBootstrap of ``x`` and ``y``, drawing from ``seed``."""
+    return _bootstrap_types()[1](x, y, seed=seed)
 
 
 def _generator(seed: int, name: str) -> np.random.Generator:
@@ -142,7 +161,7 @@ def interval(scores, statistic: Callable[[np.ndarray], float], reps: int = DEFAU
     """``statistic(scores)`` and its stratified-bootstrap percentile interval, of
     ``on_resamples`` (default: ``statistic``) over the resamples."""
     scores = _check_scores(scores, "scores")
-    bs = _StratifiedBootstrap(scores, seed=_generator(seed, name))
+    bs = _stratified_bootstrap(scores, seed=_generator(seed, name))
     low, high = _percentile_interval(bs, on_resamples or statistic, reps, confidence)[:, 0]
     return Interval(float(statistic(scores)), float(low), float(high))
 
@@ -157,7 +176,7 @@ def improvement_interval(x, y, reps: int = DEFAULT_REPS, seed: int = 0, name: st
     """P(X > Y) and its interval, the runs of X and of Y resampled independently within each task."""
     x, y = _check_scores(x, "x"), _check_scores(y, "y")
     probability_of_improvement(x, y)  # shape check
-    bs = _StratifiedIndependentBootstrap(x, y, seed=_generator(seed, f"poi/{name}"))
+    bs = _stratified_independent_bootstrap(x, y, seed=_generator(seed, f"poi/{name}"))
     low, high = _percentile_interval(bs, probability_of_improvement, reps)[:, 0]
     return Interval(probability_of_improvement(x, y), float(low), float(high))
 
@@ -167,7 +186,7 @@ def difference_interval(x, y, statistic: Callable[[np.ndarray], float] = mean, r
     """statistic(Y) - statistic(X) and its interval (X and Y resampled independently within
     tasks; ``confidence`` and ``on_resamples`` as in :func:`interval`)."""
     x, y = _check_scores(x, "x"), _check_scores(y, "y")
-    bs = _StratifiedIndependentBootstrap(x, y, seed=_generator(seed, f"diff/{name}"))
+    bs = _stratified_independent_bootstrap(x, y, seed=_generator(seed, f"diff/{name}"))
     resampled = on_resamples or statistic
     low, high = _percentile_interval(bs, lambda a, b: resampled(b) - resampled(a), reps, confidence)[:, 0]
     return Interval(statistic(y) - statistic(x), float(low), float(high))
@@ -186,7 +205,7 @@ def performance_profiles(scores: Mapping[str, np.ndarray], taus=PROFILE_TAUS, re
     out = {}
     for m, s in scores.items():
         s = _check_scores(s, m)
-        bs = _StratifiedBootstrap(s, seed=_generator(seed, f"profile/{m}"))
+        bs = _stratified_bootstrap(s, seed=_generator(seed, f"profile/{m}"))
         ci = _percentile_interval(bs, lambda a: score_distribution(a, taus), reps)
         out[m] = (score_distribution(s, taus), ci[0], ci[1])
     return out

@@ -20,8 +20,8 @@ DATASHEET = {"sick-tim571": (270.0, 25.0, 0.05), "livox-mid70": (70.4, 90.0, 0.0
              "ouster-os1": (360.0, 40.0, 0.8), "livox-avia": (70.4, 190.0, 0.0)}
 
 
-def room(tmp_path, name="room"):
-    cells = np.full((8, 10), FREE, np.uint8)
+def room(tmp_path, name="room", shape=(8, 10)):
+    cells = np.full(shape, FREE, np.uint8)
     cells[0, :] = cells[-1, :] = cells[:, 0] = cells[:, -1] = OCCUPIED
     cells[4, 2:7] = OCCUPIED
     path = tmp_path / f"{name}.yaml"
@@ -59,7 +59,7 @@ def test_place_writes_a_plan_whose_coverage_an_independent_path_recomputes(tmp_p
     printed = place(["--map", room(tmp_path), "--sensor", "sick-tim571:2", "--fixed", "vlp16@0.75,2.75,0",
                      "--n-dirs", "4", "--out", out], capsys)
     assert "placed 2 sensor(s) on 8 x 10 cells of 0.5 m" in printed
-    assert "memory plan: the table 0.00 GiB, about 0.00 GiB with the solvers' copies, of a 4.00 GiB budget" in printed
+    assert "memory plan: the table and the solvers' copies, about 0.00 GiB of a 4.00 GiB budget" in printed
     saved = json.loads((out / "plan.json").read_text())
     coverage, plan = recompute(out, tmp_path / "room.yaml", 4)
     assert saved["coverage"] == pytest.approx(coverage, abs=1e-12)
@@ -141,17 +141,40 @@ def bad_inputs(tmp_path):
     yield ["--map", good, "--method", "qmix"] + base, "argument --method: invalid choice: 'qmix'"
     # DQN's replay: 20,000 steps x 2 x (a 2 x 2 x 4 image + 6 floats) = 1.6 MB, over 1 MiB
     yield ["--map", good, "--method", "dqn", "--memory-budget-mb", "1"] + base, "--method dqn on this site needs about 2 MiB besides the table"
-    # 80 cells x 360 headings x 3 words x 4 B = 345,600 B, six copies 2 MiB: over 1 MiB
-    yield ["--map", good, "--n-dirs", "360", "--memory-budget-mb", "1"] + base, "needs about 2 MiB .* over the memory budget of 1 MiB"
+    # 80 cells x 360 headings x 3 words x 4 B = 345,600 B, six copies 2 MiB: over 1 MiB; IQL trains on that table
+    yield (["--map", good, "--n-dirs", "360", "--method", "iql", "--memory-budget-mb", "1"] + base,
+           "--method iql needs the site's dense table, about 2 MiB .* over the memory budget of 1 MiB")
+    # streamed: 3,359 free cells x 360 headings x 40 B of the search's arrays, their sets and masks: 48 MiB, over 10 MiB
+    big = room(tmp_path, "big", (60, 60))
+    yield (["--map", big, "--n-dirs", "360", "--memory-budget-mb", "10"] + base,
+           "the site's visible sets need about 48 MiB even streamed .* over the memory budget of 10 MiB")
 
 
 def test_the_environment_s_memory_budget_holds_unless_the_flag_says_otherwise(tmp_path, capsys, monkeypatch):
-    monkeypatch.setenv("JAXLIDAR_MEMORY_BUDGET_MB", "1")  # the 360-heading room's plan is 2 MiB
-    argv = ["--map", room(tmp_path), "--sensor", "vlp16", "--n-dirs", "360", "--out", tmp_path / "out"]
+    monkeypatch.setenv("JAXLIDAR_MEMORY_BUDGET_MB", "1")  # the 360-heading room's table is 2 MiB with its copies
+    argv = ["--map", room(tmp_path), "--sensor", "vlp16", "--n-dirs", "360", "--objective", "worst-failure", "--out", tmp_path / "out"]
     with pytest.raises(SystemExit):
         place(argv, capsys)
     assert "over the memory budget of 1 MiB" in capsys.readouterr().err
     assert "of a 0.01 GiB budget" in place(argv + ["--memory-budget-mb", "10"], capsys)
+
+
+def test_a_site_whose_table_would_not_fit_is_placed_from_streamed_sets(tmp_path, capsys):
+    """Under 1 MiB the 360-heading table (2 MiB with its copies) does not fit; the streamed sets
+    do: the same greedy placement, a bound from the streamed Lagrangian, recounted independently."""
+    out, dense_out = tmp_path / "plan", tmp_path / "dense"
+    argv = ["--map", room(tmp_path), "--sensor", "sick-tim571:2", "--n-dirs", "360", "--method", "greedy", "--min-spacing", "1.0"]
+    printed = place(argv + ["--memory-budget-mb", "1", "--out", out], capsys)
+    assert "memory plan: the streamed visible sets (the dense table would not fit" in printed
+    place(argv + ["--out", dense_out], capsys)
+    saved, dense = (json.loads((o / "plan.json").read_text()) for o in (out, dense_out))
+    assert saved["coverage"] == pytest.approx(recompute(out, tmp_path / "room.yaml", 360)[0], abs=1e-12)
+    assert saved["sensors"] == dense["sensors"] and saved["upper_bound"] == dense["upper_bound"]
+    place(["--map", room(tmp_path), "--sensor", "sick-tim571:2", "--sensor", "vlp16:1", "--n-dirs", "360",
+                     "--time-limit", "2", "--memory-budget-mb", "2", "--out", tmp_path / "opt"], capsys)  # the table: 4 MiB
+    saved = json.loads((tmp_path / "opt" / "plan.json").read_text())
+    assert saved["coverage"] == pytest.approx(recompute(tmp_path / "opt", tmp_path / "room.yaml", 360)[0], abs=1e-12)
+    assert "greedy + 1-swap under the rules" in saved["status"] and saved["coverage"] <= saved["upper_bound"]
 
 
 def test_bad_input_is_one_line_and_exit_status_2(tmp_path, capsys):
@@ -163,7 +186,7 @@ def test_bad_input_is_one_line_and_exit_status_2(tmp_path, capsys):
         assert exc.value.code == 2, (argv, err)
         assert len(err.splitlines()) == 1 and err.startswith("jaxlidar place: error: "), err
         assert re.search(message, err), (message, err)
-    assert len(cases) == 27
+    assert len(cases) == 28
     assert not (tmp_path / "out").exists()  # nothing is created before the input is checked
 
 

@@ -310,7 +310,7 @@ def test_the_bound_s_refinement_is_skipped_not_run_out_of_memory(monkeypatch):
     grid = np.where(rng.random((40, 40)) < 0.15, OCCUPIED, FREE).astype(np.uint8)
     problem = make_problem(Site(grid, MapFrame(0.3)), [(NARROW, 2), (WIDE, 2)], n_dirs=N_DIRS)
     table = placement.build_table(problem)
-    search = placement._Search(problem, table)
+    search = placement._Search(problem, placement._TableRows(table, placement.mountable_rows(problem)))
     targets = problem.target.reshape(-1)
     rows, _ = search.greedy()
     monkeypatch.setenv("JAXLIDAR_MEMORY_BUDGET_MB", "16")
@@ -319,3 +319,68 @@ def test_the_bound_s_refinement_is_skipped_not_run_out_of_memory(monkeypatch):
     monkeypatch.delenv("JAXLIDAR_MEMORY_BUDGET_MB")
     cells, how = placement._partition_bound(problem, search, targets, rows, 5.0)
     assert search.cells(rows) <= cells < targets.sum() and "over the memory budget" not in how
+
+
+@pytest.mark.parametrize("case", ["mixed", "fixed-spacing"])
+def test_streamed_sets_are_the_table_s_rows_and_their_search_keeps_the_rules_and_a_bound(rng, case):
+    """The streamed path (build_sets: one line-of-sight set per mountable cell) against the
+    table: the same rows bit for bit and the same gains, so the same greedy (and, mixed, 1-swap)
+    placements; its Lagrangian bound is checked against brute force."""
+    from jaxlidar.bits import np_popcount
+
+    for trial in range(2):
+        site = tiny_site(rng, (6, 7))
+        free = ~site.obstacles()
+        mount = free & (rng.random(free.shape) < 0.4)
+        mount[tuple(np.argwhere(free)[0])] = True
+        kw = dict(mount=mount, target=free & (rng.random(free.shape) < 0.8), n_dirs=N_DIRS)
+        sensors = [(NARROW, 1), (WIDE, 1)]
+        if case == "fixed-spacing":
+            kw.update(fixed=[FixedSensor(WIDE, tuple(int(v) for v in np.argwhere(free)[-1]) + (2,))], min_spacing=1.5)
+            sensors = [(NARROW, 2)]
+        problem = make_problem(site, sensors, **kw)
+        table, sets = placement.build_table(problem), placement.build_sets(problem)
+        residual, _ = placement.residual_table(problem, table)
+        rows = placement.mountable_rows(problem)
+        source = placement._StreamedRows(sets)
+        np.testing.assert_array_equal(source.sets(np.arange(len(rows))), residual[rows])
+        covered = residual[rows[rng.integers(0, len(rows), 2)]].copy()
+        covered = covered[0] | covered[1]
+        np.testing.assert_array_equal(source.gains(covered), np_popcount(residual[rows] & ~covered))
+        best = brute_force(problem)
+        for method in ("greedy", "optimum"):
+            try:
+                dense, streamed = solve(problem, method, table=table, time_limit=5), solve(problem, method, sets=sets, time_limit=5)
+            except ValueError as exc:  # the spacing left no room on this mount mask
+                assert "could not fit" in str(exc) and best is None
+                break
+            check_plan(problem, streamed)
+            if method == "greedy" or case == "mixed":  # one model: the table's path runs the certified optimiser
+                assert streamed.sensors == dense.sensors
+            assert streamed.coverage <= best + 1e-12 <= streamed.upper_bound + 2e-12, (case, trial, streamed.status)
+        else:
+            assert "Lagrangian relaxation with a budget per model over the streamed sets" in streamed.status or streamed.proven_optimal
+
+
+def test_visibility_plan_streams_where_the_table_would_not_fit_and_refuses_what_needs_the_table(monkeypatch):
+    from jaxlidar.visibility import memory_budget
+
+    site = Site(np.full((12, 12), FREE, np.uint8), MapFrame(0.3))
+    problem = make_problem(site, [(NARROW, 2)], n_dirs=N_DIRS)
+    table = 6 * placement.table_bytes(problem)
+    assert placement.visibility_plan(problem) == ("table", table)
+    with memory_budget(table - 1):
+        kind, need = placement.visibility_plan(problem)
+        assert kind == "streamed" and need == placement.sets_bytes(problem) < table
+        with pytest.raises(ValueError, match="--method iql needs the site's dense table"):
+            placement.visibility_plan(problem, "iql")
+        with pytest.raises(ValueError, match="--objective worst-failure needs the site's dense table"):
+            placement.visibility_plan(problem, objective="worst-failure")
+        plan = solve(problem, "greedy")  # neither given: streamed, as the plan says
+        assert plan.status.startswith("placement: greedy") and plan.coverage > 0
+    with memory_budget(placement.sets_bytes(problem) - 1), pytest.raises(ValueError, match="even streamed"):
+        placement.visibility_plan(problem)
+    with pytest.raises(ValueError, match="give table or sets, not both"):
+        solve(problem, table=placement.build_table(problem), sets=placement.build_sets(problem))
+    with pytest.raises(ValueError, match=r"sets must be build_sets\(problem\)"):
+        solve(problem, sets=placement.build_sets(make_problem(site, [(NARROW, 2)], n_dirs=8)))

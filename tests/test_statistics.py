@@ -53,13 +53,13 @@ def test_our_bootstrap_is_rliable_s_with_its_own_generator():
     """Same procedure: with a RandomState of seed s it draws what rliable draws after np.random.seed(s)."""
     x = np.random.default_rng(2).random((9, 4))
     stat = lambda s: np.array([st.iqm(s), st.mean(s)])  # noqa: E731
-    ours = st._StratifiedBootstrap(x, seed=np.random.RandomState(5)).conf_int(stat, reps=300, method="percentile")
+    ours = st._stratified_bootstrap(x, seed=np.random.RandomState(5)).conf_int(stat, reps=300, method="percentile")
     np.random.seed(5)
     theirs = rly.StratifiedBootstrap(x).conf_int(stat, reps=300, method="percentile")
     np.testing.assert_array_equal(ours, theirs)
     y = np.random.default_rng(3).random((6, 4))
     poi = lambda a, b: np.array([metrics.probability_of_improvement(a, b)])  # noqa: E731
-    ours = st._StratifiedIndependentBootstrap(x, y, seed=np.random.RandomState(7)).conf_int(poi, reps=100)
+    ours = st._stratified_independent_bootstrap(x, y, seed=np.random.RandomState(7)).conf_int(poi, reps=100)
     np.random.seed(7)
     theirs = rly.StratifiedIndependentBootstrap(x, y).conf_int(poi, reps=100)
     np.testing.assert_array_equal(ours, theirs)
@@ -67,7 +67,7 @@ def test_our_bootstrap_is_rliable_s_with_its_own_generator():
 
 def test_resamples_stay_within_their_task():
     x = np.stack([np.linspace(0, 1, 8), np.linspace(10, 11, 8)], axis=1)
-    bs = st._StratifiedBootstrap(x, seed=np.random.default_rng(0))
+    bs = st._stratified_bootstrap(x, seed=np.random.default_rng(0))
     for data, _ in bs.bootstrap(50):
         resample = data[0]
         assert resample.shape == x.shape

@@ -37,8 +37,18 @@ def lagrangian_bound(incidence, weights, budgets, lower: int, start=None, iterat
     stop: the bound cannot go below it); ``start``: float[G] first multipliers, clipped to
     [0, w_g] (default ``weights``: the K-largest-sets bound)."""
     at = sp.csr_matrix(incidence, dtype=np.float64).T.tocsr()  # (P, G): a pose's row is the groups it sees
+    return descend(lambda lam: at @ lam, lambda picked: np.asarray(at[picked].sum(axis=0)).ravel(), at.shape, weights,
+                   budgets, lower, start, iterations, time_limit)
+
+
+def descend(values, seen_by, shape: tuple[int, int], weights, budgets, lower: int, start=None, iterations: int = 400,
+            time_limit: float = 10.0) -> tuple[int, int]:
+    """:func:`lagrangian_bound` over any representation of the sets: ``values(lam)`` float[P]
+    the sum of ``lam`` over each pose's groups (exact for dyadic ``lam``), ``seen_by(picked)``
+    float[G] how many of the poses ``picked`` int[n] see each group (the streamed sets of
+    :mod:`jaxlidar.optimum.streamed` compute both without an incidence matrix); ``shape`` (P, G)."""
     w = np.asarray(weights, np.float64)
-    p, g = at.shape
+    p, g = shape
     if w.shape != (g,) or not np.all(np.isfinite(w)) or np.any(w < 0) or np.any(w != np.floor(w)):
         raise ValueError(f"weights must be {g} non-negative whole numbers (the bound is floored), got shape {w.shape}")
     if any(np.shape(part) != (p,) for part, _ in budgets):
@@ -57,7 +67,7 @@ def lagrangian_bound(incidence, weights, budgets, lower: int, start=None, iterat
     best, theta, stale, t0 = math.inf, 2.0, 0, time.perf_counter()
     for it in range(1, iterations + 1):
         lam = np.round(lam * SCALE) / SCALE
-        value = at @ lam  # float[P]: sum_g lambda_g a_gp, exact (dyadic)
+        value = values(lam)  # float[P]: sum_g lambda_g a_gp, exact (dyadic)
         picked = np.concatenate([_top(value, idx, k) for idx, k in parts] + [free])
         bound = float(np.maximum(w - lam, 0.0).sum() + value[picked].sum())
         if math.floor(bound) < best:
@@ -68,7 +78,7 @@ def lagrangian_bound(incidence, weights, budgets, lower: int, start=None, iterat
                 theta, stale = theta / 2, 0
         if best <= lower or time.perf_counter() - t0 > time_limit:
             break
-        grad = np.asarray(at[picked].sum(axis=0)).ravel() - (lam < w)  # rows of the CSR transpose: no column slicing
+        grad = seen_by(picked) - (lam < w)
         norm = float(grad @ grad)
         if norm == 0.0:
             break  # lambda is optimal: no step lowers L

@@ -6,12 +6,15 @@ allowed position keeps one bit set, its line of sight cut to the target cells (:
 H W / 8 bytes a position: 0.5 GB for every cell of 256 x 256), built by the exact angular sweep
 (:mod:`jaxlidar.line_of_sight`); a pose's visible set is that set within the heading's field of
 view and range, read from the same per-offset heading masks as the table's, so every count here
-is the table's count of the same pose.
+is the table's count of the same pose. Several sensor models share one set per position (line of
+sight does not depend on the model); their poses are (position i, model m, heading d), in the
+order i M n_dirs + m n_dirs + d of a site's table (:mod:`jaxlidar.placement`).
 
-* :func:`gains` - the marginal gain of every heading of chosen positions given a cover (Numba,
-  one pass over each position's uncovered cells in sight).
-* :func:`greedy` - static greedy (Eq. 7) over the poses (position i, heading d) in the order
-  i * n_dirs + d (the dense table's order when the positions are in row-major order: the same
+* :func:`gains` - the marginal gain of every pose of chosen positions given a cover (Numba,
+  one pass over each position's uncovered cells in sight); :func:`weighted_gains` the same pass
+  summing a weight per cell (a Lagrangian relaxation's pose values).
+* :func:`greedy` - static greedy (Eq. 7) over the poses in the order
+  i * M n_dirs + j (the dense table's order when the positions are in row-major order: the same
   picks, lowest index on ties), and the data-dependent submodular bound f(OPT) <= f(A) + the sum
   of the K largest marginal gains given A, minimised over the greedy's prefixes A (the empty one
   included): every gain is fresh each round, so the bound comes with the pick.
@@ -33,23 +36,36 @@ from jaxlidar.validation import check_grid, check_int, check_mask
 @dataclasses.dataclass(frozen=True, eq=False)
 class LosSets:
     """positions int64[n, 2] (r, c); los uint32[n, words]: the target cells in sight of each
-    (bit k of word k // 32 is cell k = r W + c); shape (H, W); n_dirs; masks uint32[n_dir_words,
-    2H-1, 2W-1]: the per-offset heading masks of the sensor (field of view and range)."""
+    (bit k of word k // 32 is cell k = r W + c); shape (H, W); n_dirs headings per model; masks
+    uint32[M, n_dir_words, 2H-1, 2W-1]: the per-offset heading masks (field of view and range)
+    of each of the M sensor models, and the same as runs: first, count int32[M, 2H-1, 2W-1], the
+    headings that admit an offset are first, first + 1, ... (count of them, mod n_dirs; a field
+    of view is an arc, so they always are). A pose is (position i, j = m n_dirs + d): model m,
+    heading d."""
 
     positions: np.ndarray
     los: np.ndarray
     shape: tuple[int, int]
     n_dirs: int
     masks: np.ndarray
+    first: np.ndarray
+    count: np.ndarray
 
     @property
     def nbytes(self) -> int:
-        return self.los.nbytes
+        return self.los.nbytes + self.masks.nbytes + self.first.nbytes + self.count.nbytes
+
+    @property
+    def poses_per_position(self) -> int:
+        """M n_dirs: every model's headings, side by side (the site table's layout)."""
+        return self.masks.shape[0] * self.n_dirs
 
 
-def los_bytes(shape, n_positions: int) -> int:
-    """Bytes of the line-of-sight sets of ``n_positions`` positions on a map of ``shape``."""
-    return n_positions * n_words(shape[0] * shape[1]) * 4
+def los_bytes(shape, n_positions: int, n_models: int = 1, n_dirs: int = 24) -> int:
+    """Bytes of the :class:`LosSets` of ``n_positions`` positions on a map of ``shape``, for
+    ``n_models`` models of ``n_dirs`` headings (the sets and the models' heading masks)."""
+    h, w = shape
+    return n_positions * n_words(h * w) * 4 + n_models * (-(-n_dirs // 32) + 2) * (2 * h - 1) * (2 * w - 1) * 4
 
 
 @nb.njit(cache=True, parallel=True)
@@ -70,60 +86,121 @@ def _build(blocked, target_bits, positions, reach, out):
 
 
 def build(grid, cfg, positions, target=None) -> LosSets:
-    """The :class:`LosSets` of ``positions`` int[n, 2] on ``grid`` for sensor ``cfg`` (exact line
-    of sight, no beam model), cut to ``target`` bool[H, W] (default every free cell)."""
+    """The :class:`LosSets` of ``positions`` int[n, 2] on ``grid`` for sensor ``cfg`` (a
+    SensorConfig, or a list of them with one n_dirs: several models; exact line of sight, no beam
+    model), cut to ``target`` bool[H, W] (default every free cell). Line of sight does not depend
+    on the model: it is swept once per position, out to the longest range of the models."""
     grid = check_grid(grid)
-    if cfg.beam_step_deg is not None:
+    cfgs = list(cfg) if isinstance(cfg, (list, tuple)) else [cfg]
+    if not cfgs:
+        raise ValueError("cfg must be a SensorConfig or a non-empty list of them")
+    if any(c.beam_step_deg is not None for c in cfgs):
         raise ValueError("streamed sets need the exact line of sight (beam_step_deg=None)")
+    if len({c.n_dirs for c in cfgs}) != 1:
+        raise ValueError(f"the models must share n_dirs, got {sorted({c.n_dirs for c in cfgs})}")
     h, w = grid.shape
     positions = check_positions(positions, grid.shape)
     target = ~grid if target is None else check_mask(target, "target", grid.shape) & ~grid
     los = np.zeros((len(positions), n_words(h * w)), np.uint32)
-    _build(np.ascontiguousarray(grid), np_pack_bits(target.reshape(-1)), positions, reach(grid.shape, cfg), los)
-    masks = np.ascontiguousarray(_geometry.heading_masks(h, w, cfg.n_dirs, cfg.fov_deg, cfg.max_range, cfg.min_range))
-    return LosSets(positions=positions, los=los, shape=(h, w), n_dirs=cfg.n_dirs, masks=masks)
+    _build(np.ascontiguousarray(grid), np_pack_bits(target.reshape(-1)), positions, max(reach(grid.shape, c) for c in cfgs), los)
+    masks = np.ascontiguousarray(np.stack([_geometry.heading_masks(h, w, c.n_dirs, c.fov_deg, c.max_range, c.min_range)
+                                           for c in cfgs]))
+    first, count = heading_runs(masks, cfgs[0].n_dirs)
+    return LosSets(positions=positions, los=los, shape=(h, w), n_dirs=cfgs[0].n_dirs, masks=masks, first=first, count=count)
+
+
+def heading_runs(masks: np.ndarray, n_dirs: int) -> tuple[np.ndarray, np.ndarray]:
+    """(first, count) int32[M, 2H-1, 2W-1] of heading masks uint32[M, n_dir_words, 2H-1, 2W-1]:
+    the headings that admit each offset as one circular run; RuntimeError if some offset's are not
+    one run (a field of view that is not an arc: a bug, not an input)."""
+    d = np.arange(n_dirs)
+    bits = ((masks[:, d // 32] >> (d % 32).astype(np.uint32)[None, :, None, None]) & 1).astype(bool)  # [M, n_dirs, A, B]
+    count = bits.sum(axis=1).astype(np.int32)
+    starts = bits & ~np.roll(bits, 1, axis=1)  # heading d admits, d - 1 does not
+    partial = (count > 0) & (count < n_dirs)
+    if np.any(starts.sum(axis=1)[partial] != 1):
+        raise RuntimeError("a sensor's headings do not admit an offset in one circular run")
+    first = np.where(partial, np.argmax(starts, axis=1), 0).astype(np.int32)
+    return np.ascontiguousarray(first), np.ascontiguousarray(count)
+
+
+@nb.njit(cache=True, inline="always")
+def _popcount(x):
+    x = x - ((x >> 1) & 0x55555555)
+    x = (x & 0x33333333) + ((x >> 2) & 0x33333333)
+    x = (x + (x >> 4)) & 0x0F0F0F0F
+    return ((x * 0x01010101) & 0xFFFFFFFF) >> 24
 
 
 @nb.njit(cache=True, parallel=True)
-def _gains(los, positions, idx, covered, masks, n_dirs, h, w, out):
-    n_dw = masks.shape[0]
+def _gains(los, positions, idx, alive, weight, first, count, n_dirs, h, w, out):
+    # Per position, each alive cell in sight adds its weight to the run of headings that admit
+    # its offset, as +w / -w in a difference array over the headings: O(1) a cell and model,
+    # whatever n_dirs; one prefix sum per position gives every heading's sum.
+    n_models = first.shape[0]
     for j in nb.prange(idx.shape[0]):
         i = idx[j]
         r0, c0 = positions[i, 0], positions[i, 1]
+        diff = np.zeros((n_models, n_dirs + 1))
         for word in range(los.shape[1]):
-            v = los[i, word] & ~covered[word]
-            b = 0
+            v = np.int64(los[i, word] & alive[word])
             while v:
-                if v & np.uint32(1):
-                    k = word * 32 + b
-                    r, c = k // w, k % w
-                    for dw in range(n_dw):
-                        m = masks[dw, h - 1 + r - r0, w - 1 + c - c0]
-                        d = 32 * dw
-                        while m:
-                            if m & np.uint32(1) and d < n_dirs:
-                                out[j, d] += 1
-                            m >>= np.uint32(1)
-                            d += 1
-                v >>= np.uint32(1)
-                b += 1
+                low = v & -v
+                v ^= low
+                k = word * 32 + _popcount(low - 1)
+                a, b, wk = h - 1 + k // w - r0, w - 1 + k % w - c0, weight[k]
+                for m in range(n_models):
+                    n = count[m, a, b]
+                    if n == 0:
+                        continue
+                    lo = first[m, a, b]
+                    diff[m, lo] += wk
+                    if lo + n <= n_dirs:
+                        diff[m, lo + n] -= wk
+                    else:  # the run wraps past the last heading
+                        diff[m, 0] += wk
+                        diff[m, lo + n - n_dirs] -= wk
+        for m in range(n_models):
+            acc = 0.0
+            for d in range(n_dirs):
+                acc += diff[m, d]
+                out[j, m * n_dirs + d] = acc
+
+
+def _positions(sets: LosSets, idx) -> np.ndarray:
+    return np.arange(len(sets.positions)) if idx is None else np.ascontiguousarray(idx, np.int64)
 
 
 def gains(sets: LosSets, covered: np.ndarray, idx=None) -> np.ndarray:
-    """int64[len(idx), n_dirs]: the gain of every heading of positions ``idx`` (default all)
+    """int64[len(idx), M n_dirs]: the gain of every pose of positions ``idx`` (default all)
     given ``covered`` uint32[words]: the target cells in its field of view, in sight, not covered."""
-    idx = np.arange(len(sets.positions)) if idx is None else np.ascontiguousarray(idx, np.int64)
-    out = np.zeros((len(idx), sets.n_dirs), np.int64)
+    idx = _positions(sets, idx)
+    alive = ~np.ascontiguousarray(covered, np.uint32)
+    out = np.zeros((len(idx), sets.poses_per_position), np.float64)  # sums of ones: exact
     h, w = sets.shape
-    _gains(sets.los, sets.positions, idx, np.ascontiguousarray(covered, np.uint32), sets.masks, sets.n_dirs, h, w, out)
+    _gains(sets.los, sets.positions, idx, alive, np.ones(h * w), sets.first, sets.count, sets.n_dirs, h, w, out)
+    return out.astype(np.int64)
+
+
+def weighted_gains(sets: LosSets, weight: np.ndarray, idx=None) -> np.ndarray:
+    """float64[len(idx), M n_dirs]: the sum of ``weight`` float64[H W] over the target cells in
+    every pose's field of view and sight (the Lagrangian's pose values; cells of weight 0 skipped)."""
+    idx = _positions(sets, idx)
+    weight = np.ascontiguousarray(weight, np.float64)
+    h, w = sets.shape
+    if weight.shape != (h * w,):
+        raise ValueError(f"weight must be float64[{h * w}] (one per cell), got shape {weight.shape}")
+    out = np.zeros((len(idx), sets.poses_per_position), np.float64)
+    _gains(sets.los, sets.positions, idx, np_pack_bits(weight != 0), weight, sets.first, sets.count, sets.n_dirs, h, w, out)
     return out
 
 
-def pose_set(sets: LosSets, i: int, d: int) -> np.ndarray:
-    """uint32[words]: the visible set of pose (position i, heading d)."""
+def pose_set(sets: LosSets, i: int, j: int) -> np.ndarray:
+    """uint32[words]: the visible set of pose (position i, j = m n_dirs + d): model m, heading d."""
     h, w = sets.shape
     r0, c0 = sets.positions[i]
-    bit = (sets.masks[d // 32, h - 1 - r0: 2 * h - 1 - r0, w - 1 - c0: 2 * w - 1 - c0] >> np.uint32(d % 32)) & 1
+    m, d = divmod(int(j), sets.n_dirs)
+    bit = (sets.masks[m, d // 32, h - 1 - r0: 2 * h - 1 - r0, w - 1 - c0: 2 * w - 1 - c0] >> np.uint32(d % 32)) & 1
     return sets.los[i] & np_pack_bits(bit.astype(bool).reshape(-1))
 
 
@@ -147,7 +224,8 @@ def greedy(sets: LosSets, k: int) -> StreamedGreedy:
     n = len(sets.positions)
     if n == 0:
         raise ValueError("sets has no position: nowhere to place a sensor")
-    check_int(k, "k", 1, n * sets.n_dirs)
+    per = sets.poses_per_position
+    check_int(k, "k", 1, n * per)
     covered = np.zeros(sets.los.shape[1], np.uint32)
     picks, best, at = [], None, 0
     for step in range(k + 1):
@@ -158,6 +236,6 @@ def greedy(sets: LosSets, k: int) -> StreamedGreedy:
         if step == k:
             break
         p = int(np.argmax(g))
-        picks.append((p // sets.n_dirs, p % sets.n_dirs))
+        picks.append((p // per, p % per))
         covered |= pose_set(sets, *picks[-1])
     return StreamedGreedy(poses=np.array(picks, np.int64), covered=int(np_popcount(covered).sum()), bound=best, bound_at=at)
