@@ -4,13 +4,16 @@
 
     python -m experiments.bench_sites [--sites office 256 512] [--time-limit S]
 
-Each site is a random floor plan (:func:`jaxlidar.floor_plans.random_rooms`, seed 0) at 10 cm:
+Each site is a random floor plan (:mod:`jaxlidar.floor_plans`, seed 0) at 10 cm:
 
 * ``office`` - 30 m x 20 m (200 x 300 cells), rooms of 3 m or more, 0.9 m doors, 10 cm walls;
   4 mixed sensors (2 Livox Mid-70, 1 Velodyne VLP-16, 1 SICK TiM571), mounted within 0.3 m of
   a wall, 1.5 m apart (the real-sites benchmark: a certificate within 60 s);
 * ``256`` - 256 x 256 cells, every free cell may hold a sensor, 8 Livox Mid-70;
-* ``512`` - 512 x 512 cells, 20 cm walls, mounted within 2 cells of a wall, 12 Livox Mid-70.
+* ``512`` - 512 x 512 cells, 20 cm walls, mounted within 2 cells of a wall, 12 Livox Mid-70;
+* ``warehouse`` - 100 m x 50 m (500 x 1000 cells, :func:`jaxlidar.floor_plans.warehouse_racks`):
+  rack rows 1 m deep, 3 m aisles, cross aisles; 16 Hokuyo UTM-30LX (270 degrees, 30 m),
+  mounted within 0.2 m of a rack or wall.
 
 24 headings throughout. Printed apart: Numba's first call (compile, or load from its disk cache),
 the sets' build, the solve (greedy, 1-swap under the rules, the streamed Lagrangian bound in what
@@ -28,22 +31,24 @@ import numpy as np
 
 from experiments.common import print_header
 from jaxlidar import placement
-from jaxlidar.floor_plans import random_rooms
+from jaxlidar.floor_plans import random_rooms, warehouse_racks
 from jaxlidar.sensors import preset
 from jaxlidar.sites import FREE, OCCUPIED, MapFrame, Site
 
 RESOLUTION = 0.1
-# name: (shape, random_rooms arguments, sensors, mount within metres of a wall (None: every free cell), spacing m)
+# name: (floor plan, its arguments, sensors, mount within metres of a wall (None: every free cell), spacing m, time limit s)
 SITES = {
-    "office": ((200, 300), dict(min_room=30, door=9, wall=1), (("livox-mid70", 2), ("vlp16", 1), ("sick-tim571", 1)), 0.3, 1.5),
-    "256": ((256, 256), dict(min_room=30, door=9, wall=1), (("livox-mid70", 8),), None, 0.0),
-    "512": ((512, 512), dict(min_room=40, door=10, wall=2), (("livox-mid70", 12),), 0.2, 0.0),
+    "office": (random_rooms, dict(shape=(200, 300), min_room=30, door=9, wall=1),
+               (("livox-mid70", 2), ("vlp16", 1), ("sick-tim571", 1)), 0.3, 1.5, 55.0),
+    "256": (random_rooms, dict(shape=(256, 256), min_room=30, door=9, wall=1), (("livox-mid70", 8),), None, 0.0, 100.0),
+    "512": (random_rooms, dict(shape=(512, 512), min_room=40, door=10, wall=2), (("livox-mid70", 12),), 0.2, 0.0, 270.0),
+    "warehouse": (warehouse_racks, dict(shape=(500, 1000)), (("hokuyo-utm30lx", 16),), 0.2, 0.0, 540.0),
 }
 
 
 def site_problem(name: str) -> placement.SiteProblem:
-    shape, rooms, sensors, near_walls, spacing = SITES[name]
-    grid = random_rooms(shape, 0, **rooms)
+    draw, args, sensors, near_walls, spacing, _ = SITES[name]
+    grid = draw(seed=0, **args)
     site = Site(np.where(grid, OCCUPIED, FREE).astype(np.uint8), MapFrame(RESOLUTION))
     mount = None if near_walls is None else placement.mount_near_walls(grid, near_walls / RESOLUTION)
     return placement.make_problem(site, [(preset(s), n) for s, n in sensors], mount=mount, min_spacing=spacing / RESOLUTION)
@@ -53,7 +58,8 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sites", nargs="+", default=list(SITES), choices=list(SITES))
     ap.add_argument("--time-limit", type=float, default=None,
-                    help="seconds for each solve, the bound's descent included (default: 55 for the office, 100 for 256, 270 for 512)")
+                    help="seconds for each solve, the bound's descent included (default: 55 for the office, 100 for 256, "
+                         "270 for 512, 540 for the warehouse)")
     args = ap.parse_args(argv)
     print_header("placement on streamed visible sets (24 headings, random rooms at 10 cm)")
     t0 = time.perf_counter()
@@ -63,13 +69,12 @@ def main(argv=None) -> None:
     print(f"Numba first calls (compile or cache load): {time.perf_counter() - t0:.1f} s")
     print(f"{'site':>7} {'cells':>9} {'positions':>9} {'poses':>10} {'K':>3} {'sets s':>7} {'solve s':>8} {'coverage':>9} "
           f"{'bound':>7} {'gap':>6} {'sets MiB':>9} {'dense GiB':>10} {'peak RSS MiB':>13}")
-    limits = {"office": 55.0, "256": 100.0, "512": 270.0}
     for name in args.sites:
         problem = site_problem(name)
         t0 = time.perf_counter()
         sets = placement.build_sets(problem)
         t1 = time.perf_counter()
-        plan = placement.solve(problem, "optimum", time_limit=args.time_limit or limits[name], sets=sets)
+        plan = placement.solve(problem, "optimum", time_limit=args.time_limit or SITES[name][-1], sets=sets)
         t2 = time.perf_counter()
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         h, w = problem.grid.shape

@@ -1,4 +1,5 @@
-"""Random floor plans: rooms off rooms by recursive division, with doors and furniture (NumPy).
+"""Random floor plans (NumPy): rooms off rooms by recursive division, with doors and furniture;
+warehouse floors of rack rows.
 
 :func:`random_rooms` draws a bool[H, W] occupancy grid (True = wall or furniture), deterministic
 by seed, for benchmarks and tests at real sizes (``experiments.bench_sites``: 256 x 256 and
@@ -83,3 +84,38 @@ def _meets_a_door(grid, region, axis, s, wall) -> bool:
     else:
         ends = grid[r0 - 1, s:s + wall], grid[r1, s:s + wall]
     return not all(e.all() for e in ends)
+
+
+def warehouse_racks(shape, seed: int, rack_depth: int = 10, aisle: int = 30, dock: int = 80, cross_aisle: int = 30,
+                    min_run: int = 100, wall: int = 2) -> np.ndarray:
+    """bool[H, W]: a random warehouse floor (every argument in cells): outer walls; a dock
+    ``dock`` cells deep along the left wall, free of racks; rows of racks ``rack_depth`` deep
+    along the width, ``aisle`` apart (the first and last an aisle from the walls), each row cut
+    into runs of at least ``min_run`` cells by cross aisles ``cross_aisle`` wide at random
+    places, the same places for every row, so the aisles cross. Every free cell is reachable
+    (the aisles and the dock connect everything)."""
+    if not (isinstance(shape, (tuple, list)) and len(shape) == 2):
+        raise ValueError(f"shape must be (height, width), got {shape!r}")
+    wall, rack_depth, aisle = check_int(wall, "wall", 1), check_int(rack_depth, "rack_depth", 1), check_int(aisle, "aisle", 1)
+    cross_aisle, min_run, dock = check_int(cross_aisle, "cross_aisle", 1), check_int(min_run, "min_run", 1), check_int(dock, "dock", 1)
+    h = check_int(shape[0], "height", 2 * wall + 2 * aisle + rack_depth)
+    w = check_int(shape[1], "width", 2 * wall + dock + min_run + aisle)
+    seed = check_int(seed, "seed", 0, 2**63 - 1)
+    rng = np.random.default_rng(seed)
+    grid = np.zeros((h, w), bool)
+    grid[:wall], grid[-wall:], grid[:, :wall], grid[:, -wall:] = True, True, True, True
+    c0, c1 = wall + dock, w - wall - aisle  # the racked area's columns
+    cuts, c = [], c0 + min_run
+    while c + cross_aisle + min_run <= c1:  # cross aisles: after a run of min_run .. 2 min_run cells
+        c += int(rng.integers(0, min_run + 1))
+        if c + cross_aisle + min_run > c1:
+            break
+        cuts.append(c)
+        c += cross_aisle + min_run
+    r = wall + aisle
+    while r + rack_depth + aisle <= h - wall:
+        grid[r:r + rack_depth, c0:c1] = True
+        for c in cuts:
+            grid[r:r + rack_depth, c:c + cross_aisle] = False
+        r += rack_depth + aisle
+    return grid

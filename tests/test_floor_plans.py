@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import scipy.ndimage as ndi
 
-from jaxlidar.floor_plans import random_rooms
+from jaxlidar.floor_plans import random_rooms, warehouse_racks
 
 
 @pytest.mark.parametrize("shape, kw", [((40, 60), dict(min_room=10, door=3)), ((96, 64), dict(min_room=12, door=4, wall=2)),
@@ -60,3 +60,29 @@ def test_a_region_with_room_for_exactly_two_rooms_gets_one_wall_with_one_door_of
 def test_bad_arguments_are_refused_by_name(kw, message):
     with pytest.raises(ValueError, match=message):
         random_rooms(**kw)
+
+
+def test_warehouse_racks_by_hand_and_reachable():
+    # 30 x 60: walls 1; racks 2 deep from row 1 + 5 = 6, every 2 + 5 rows while an aisle is left
+    # before the far wall: rows 6-7, 13-14, 20-21; columns 1 + 8 = 9 to 60 - 1 - 5 = 54, cut by
+    # 4-wide cross aisles after runs of at least 10
+    for seed in range(5):
+        grid = warehouse_racks((30, 60), seed, rack_depth=2, aisle=5, dock=8, cross_aisle=4, min_run=10, wall=1)
+        assert grid[0].all() and grid[-1].all() and grid[:, 0].all() and grid[:, -1].all()
+        racks = grid[1:-1, 1:-1]
+        rows = np.flatnonzero(racks.any(axis=1)) + 1
+        np.testing.assert_array_equal(rows, [6, 7, 13, 14, 20, 21])
+        cols = np.flatnonzero(grid[6])
+        assert cols[1] == 9 and cols[-2] == 53  # the wall at 0 and 59 aside
+        for r in (13, 20):
+            np.testing.assert_array_equal(grid[r], grid[6])  # the cross aisles line up
+        runs = np.diff(np.flatnonzero(np.diff(np.concatenate([[0], grid[6, 9:54].astype(int), [0]]))))[::2]
+        assert runs.min() >= 10 and len(runs) >= 2
+        assert not grid[1:-1, 1:9].any()  # the dock
+        assert ndi.label(~grid)[1] == 1
+        np.testing.assert_array_equal(grid, warehouse_racks((30, 60), seed, rack_depth=2, aisle=5, dock=8, cross_aisle=4,
+                                                            min_run=10, wall=1))
+    with pytest.raises(ValueError, match="height must be >= 14"):  # two walls, two aisles, one rack
+        warehouse_racks((10, 60), 0, rack_depth=2, aisle=5, wall=1)
+    with pytest.raises(ValueError, match="cross_aisle must be >= 1"):
+        warehouse_racks((30, 60), 0, cross_aisle=0)
