@@ -94,11 +94,9 @@ def offset_geometry(height: int, width: int, n_buckets: int = 12):
     return n_dr * n_dc, tuple(buckets)
 
 
-def heading_in_fov(dr: np.ndarray, dc: np.ndarray, n_dirs: int, fov_deg: float) -> np.ndarray:
-    """bool[n_dirs, ...]: |wrap(atan2(dr, dc) - theta_d)| <= fov/2 (+1e-9 rad), in float64."""
-    bearing = np.arctan2(dr.astype(np.float64), dc.astype(np.float64))
-    theta = np.arange(n_dirs, dtype=np.float64) * (2.0 * math.pi / n_dirs)
-    diff = bearing[None] - theta.reshape((n_dirs,) + (1,) * bearing.ndim)
+def _within_fov(bearing, theta, fov_deg: float):
+    """bool: |wrap(bearing - theta)| <= fov/2 (+ FOV_TOLERANCE_RAD), in float64 (radians)."""
+    diff = bearing - theta
     wrapped = np.remainder(diff + math.pi, 2.0 * math.pi) - math.pi  # wrap to [-pi, pi)
     return np.abs(wrapped) <= math.radians(fov_deg) / 2.0 + FOV_TOLERANCE_RAD
 
@@ -123,13 +121,15 @@ def heading_masks(height: int, width: int, n_dirs: int, fov_deg: float, max_rang
     """
     dr = np.arange(-(height - 1), height)[:, None] * np.ones((1, 2 * width - 1), dtype=np.int64)
     dc = np.arange(-(width - 1), width)[None, :] * np.ones((2 * height - 1, 1), dtype=np.int64)
-    ok = heading_in_fov(dr, dc, n_dirs, fov_deg)
-    ok[:, height - 1, width - 1] = True  # the own cell, whatever the heading (the blind zone may still hide it)
-    ok &= range_admits(dr * dr + dc * dc, max_range, min_range)[None]
+    bearing = np.arctan2(dr.astype(np.float64), dc.astype(np.float64))
+    admits = range_admits(dr * dr + dc * dc, max_range, min_range)
+    theta = np.arange(n_dirs, dtype=np.float64) * (2.0 * math.pi / n_dirs)
     n_words = (n_dirs + 31) // 32
     masks = np.zeros((n_words,) + dr.shape, dtype=np.uint32)
-    for d in range(n_dirs):
-        masks[d // 32] |= ok[d].astype(np.uint32) << np.uint32(d % 32)
+    for d in range(n_dirs):  # heading by heading: the memory of one heading's admission, not n_dirs of them
+        ok = _within_fov(bearing, theta[d], fov_deg)
+        ok[height - 1, width - 1] = True  # the own cell, whatever the heading (the blind zone may still hide it)
+        masks[d // 32] |= (ok & admits).astype(np.uint32) << np.uint32(d % 32)
     masks.setflags(write=False)
     return masks
 

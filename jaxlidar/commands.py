@@ -143,7 +143,9 @@ def _parser() -> cli.Parser:
     p.add_argument("--memory-budget-mb", type=int, default=None,
                    help="memory the tables and the solvers may take, in MiB (default: JAXLIDAR_MEMORY_BUDGET_MB if set, "
                         "else 4096); a site that would need more is refused before any compute")
-    p.add_argument("--time-limit", type=cli.finite_float, default=60.0, help="seconds for the exact search, and again for refining the bound (default 60)")
+    p.add_argument("--time-limit", type=cli.finite_float, default=60.0, help="seconds for the exact search, and again for refining the bound (default 60); on streamed sets "
+                        "(a site whose table does not fit the memory budget) the whole solve's, the bound's descent taking "
+                        "what greedy and 1-swap leave")
     p.add_argument("--out", required=True, help="output folder for plan.yaml, plan.json, plan.png")
     sub.add_parser("sensors", help="list the LiDAR presets", description="List the LiDAR presets (FOV, range, source).")
     return ap

@@ -8,8 +8,9 @@ split recursively: a region whose longer side leaves two rooms of at least ``min
 and a wall between them is divided across that side by a wall ``wall`` cells thick, with one door
 ``door`` cells wide at a random place; a new wall never ends against a door of the walls it meets,
 so every room stays reachable from every other (the free cells are one 4-connected component).
-Each room then gets 0 to ``max_boxes`` boxes (desks, racks, cabinets) at least one cell from its
-walls, which leaves a free ring around each box inside its room.
+Each room then gets up to ``max_boxes`` boxes (desks, racks, cabinets), each at least one cell from
+its walls and from every other box (a box that would come closer is not placed): no chain of
+obstacle cells closes a pocket, so the free cells stay one component.
 """
 
 from __future__ import annotations
@@ -41,7 +42,8 @@ def random_rooms(shape, seed: int, min_room: int = 20, wall: int = 1, door: int 
             if r1 - r0 - 2 < bh or c1 - c0 - 2 < bw:
                 continue
             r, c = int(rng.integers(r0 + 1, r1 - 1 - bh + 1)), int(rng.integers(c0 + 1, c1 - 1 - bw + 1))
-            grid[r:r + bh, c:c + bw] = True
+            if not grid[r - 1:r + bh + 1, c - 1:c + bw + 1].any():  # a cell clear of every other box too
+                grid[r:r + bh, c:c + bw] = True
     return grid
 
 

@@ -213,14 +213,17 @@ def _table_need(problem: SiteProblem) -> int:
     return 6 * table_bytes(problem)
 
 
+SEARCH_BYTES_PER_POSE = 128  # the search's per-pose arrays (rows, models, cells, sizes) and a pass's temporaries
+
+
 def sets_bytes(problem: SiteProblem) -> int:
-    """Bytes the streamed path takes (:func:`build_sets` and the search's arrays): one
-    line-of-sight set per mountable cell, the models' heading masks, and a few int64 per pose
-    (the gains of a pass, the bound's sort)."""
+    """Bytes the streamed path takes at its peak: the sets and the models' heading masks while
+    they are built (:func:`~jaxlidar.optimum.streamed.build_bytes`), then the search's arrays
+    and a gain pass's temporaries (:data:`SEARCH_BYTES_PER_POSE` a pose)."""
     n_mount = int(problem.mount.sum())
     m = len(problem.sensors)
-    poses = n_mount * m * problem.n_dirs
-    return streamed.los_bytes(problem.grid.shape, n_mount, m, problem.n_dirs) + 5 * 8 * poses
+    return (streamed.build_bytes(problem.grid.shape, n_mount, m, problem.n_dirs)
+            + SEARCH_BYTES_PER_POSE * n_mount * m * problem.n_dirs)
 
 
 def visibility_plan(problem: SiteProblem, method: str = "optimum", objective: str = "coverage") -> tuple[str, int]:
@@ -234,14 +237,13 @@ def visibility_plan(problem: SiteProblem, method: str = "optimum", objective: st
     budget = memory_budget_bytes()
     if _table_need(problem) <= budget:
         return "table", _table_need(problem)
-    beams = any(m.config(problem.site.frame.resolution, problem.n_dirs).beam_step_deg is not None for m in problem.models)
     needs_table = ([f"--method {method}"] if method in LEARNED else []) + ([f"--objective {objective}"] if objective != "coverage"
-                                                                           else []) + (["the beam model"] if beams else [])
+                                                                           else [])
     if needs_table:
-        raise ValueError(f"{' and '.join(needs_table)} needs the site's dense table, about {_table_need(problem) / 2**20:,.0f} MiB with "
+        raise ValueError(f"{' with '.join(needs_table)} needs the site's dense table, about {_table_need(problem) / 2**20:,.0f} MiB with "
                          f"the solvers' copies, over the memory budget of {budget / 2**20:,.0f} MiB: use a coarser cell, fewer "
-                         f"headings or a larger budget (--memory-budget-mb, JAXLIDAR_MEMORY_BUDGET_MB); --method greedy and "
-                         f"optimum stream the visible sets instead")
+                         f"headings or a larger budget (--memory-budget-mb, JAXLIDAR_MEMORY_BUDGET_MB); the coverage objective "
+                         f"with --method greedy or optimum streams the visible sets instead")
     need = sets_bytes(problem)
     if need > budget:
         raise ValueError(f"the site's visible sets need about {need / 2**20:,.0f} MiB even streamed (one line-of-sight set per "
@@ -256,9 +258,12 @@ def build_sets(problem: SiteProblem) -> streamed.LosSets:
     mountable cell (row-major, the table's order), cut to the target cells the pre-placed sensors
     leave uncovered (what a placed sensor can still add), every model's heading masks beside."""
     _, targets = residual_cover(problem, fixed_rows(problem))
-    res = problem.site.frame.resolution
-    return streamed.build(problem.grid, [m.config(res, problem.n_dirs) for m in problem.models], np.argwhere(problem.mount),
-                          target=targets.reshape(problem.grid.shape))
+    return streamed.build(problem.grid, _configs(problem), np.argwhere(problem.mount), target=targets.reshape(problem.grid.shape))
+
+
+def _configs(problem: SiteProblem) -> list:
+    """Each model's SensorConfig on the problem's cells and headings."""
+    return [m.config(problem.site.frame.resolution, problem.n_dirs) for m in problem.models]
 
 
 def build_table(problem: SiteProblem) -> np.ndarray:
@@ -382,9 +387,12 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
         table, sets = (build_table(problem), None) if kind == "table" else (None, build_sets(problem))
     elif sets is not None:
         h, w = problem.grid.shape
-        if (not isinstance(sets, streamed.LosSets) or sets.shape != (h, w) or sets.n_dirs != problem.n_dirs
-                or not np.array_equal(sets.positions, np.argwhere(problem.mount)) or sets.masks.shape[0] != len(problem.sensors)):
-            raise ValueError("sets must be build_sets(problem): the line-of-sight sets of its mountable cells")
+        if not (isinstance(sets, streamed.LosSets) and sets.shape == (h, w) and sets.n_dirs == problem.n_dirs
+                and np.array_equal(sets.positions, np.argwhere(problem.mount))
+                and np.array_equal(sets.target, np_pack_bits(residual_cover(problem, fixed_rows(problem))[1]))
+                and np.array_equal(sets.masks, streamed.model_masks(problem.grid.shape, _configs(problem)))):
+            raise ValueError("sets must be build_sets(problem): the line-of-sight sets of its mountable cells, cut to its "
+                             "target cells, with its models' fields of view")
     else:
         h, w = problem.grid.shape
         shape = (h * w * len(problem.sensors) * problem.n_dirs, n_words(h * w))
@@ -394,7 +402,8 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
     fixed = fixed_rows(problem)
     if sets is not None:
         if method in LEARNED or objective != "coverage":
-            raise ValueError(f"method {method!r} with objective {objective!r} needs the dense table (build_table), not streamed sets")
+            what = f"method {method!r}" if method in LEARNED else f"objective {objective!r}"
+            raise ValueError(f"{what} needs the dense table (build_table), not streamed sets")
         _, targets = residual_cover(problem, fixed)
         residual, search = None, _Search(problem, _StreamedRows(sets))
     else:
@@ -436,8 +445,10 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
         if method == "optimum" and bound > search.cells(rows):  # not proven optimal yet
             if residual is not None:
                 cells, how = _partition_bound(problem, search, targets, rows, time_limit)
-            else:  # what is left of the time limit
-                cells, how = _streamed_bound(search, targets, rows, max(1.0, time_limit - (time.perf_counter() - t0)))
+            elif time.perf_counter() - t0 < time_limit:  # in what is left of the time limit
+                cells, how = _streamed_bound(search, targets, rows, time_limit - (time.perf_counter() - t0))
+            else:
+                cells, how = bound, f"submodular (no time left for the Lagrangian bound within --time-limit {time_limit:g} s)"
             if cells < bound:
                 bound, bound_by = cells, how
         if bound >= n_res:
@@ -595,6 +606,27 @@ def _certified(problem, residual, targets, time_limit, k=None):
     return rows, int(round(res.upper_bound * inst.n_free)), res.status
 
 
+class _RowIndex:
+    """Global row -> its index in the search's sorted rows (a dict of a million poses would take
+    about 100 MB; a binary search takes nothing)."""
+
+    def __init__(self, rows: np.ndarray):
+        self.rows = rows
+
+    def get(self, r: int):
+        i = int(np.searchsorted(self.rows, r))
+        return i if i < len(self.rows) and self.rows[i] == r else None
+
+    def __contains__(self, r: int) -> bool:
+        return self.get(r) is not None
+
+    def __getitem__(self, r: int) -> int:
+        i = self.get(r)
+        if i is None:
+            raise KeyError(r)
+        return i
+
+
 def mountable_rows(problem: SiteProblem) -> np.ndarray:
     """int64[n_mount M n_dirs]: the table's rows of every pose on a mountable cell, in order."""
     stride = len(problem.sensors) * problem.n_dirs
@@ -655,7 +687,7 @@ class _Search:
         self.fixed_rc = np.array([f.pose[:2] for f in problem.fixed], np.int64).reshape(-1, 2)
         self.k = problem.k
         self.stride, self.n_dirs = m * n_dirs, n_dirs
-        self.index = {int(r): i for i, r in enumerate(self.rows)}
+        self.index = _RowIndex(self.rows)
         self._sizes = None
 
     @property

@@ -144,10 +144,10 @@ def bad_inputs(tmp_path):
     # 80 cells x 360 headings x 3 words x 4 B = 345,600 B, six copies 2 MiB: over 1 MiB; IQL trains on that table
     yield (["--map", good, "--n-dirs", "360", "--method", "iql", "--memory-budget-mb", "1"] + base,
            "--method iql needs the site's dense table, about 2 MiB .* over the memory budget of 1 MiB")
-    # streamed: 3,359 free cells x 360 headings x 40 B of the search's arrays, their sets and masks: 48 MiB, over 10 MiB
+    # streamed: 3,359 free cells x 360 headings x 128 B of the search's arrays, their sets and masks: 151 MiB, over 10 MiB
     big = room(tmp_path, "big", (60, 60))
     yield (["--map", big, "--n-dirs", "360", "--memory-budget-mb", "10"] + base,
-           "the site's visible sets need about 48 MiB even streamed .* over the memory budget of 10 MiB")
+           "the site's visible sets need about 151 MiB even streamed .* over the memory budget of 10 MiB")
 
 
 def test_the_environment_s_memory_budget_holds_unless_the_flag_says_otherwise(tmp_path, capsys, monkeypatch):
@@ -160,20 +160,22 @@ def test_the_environment_s_memory_budget_holds_unless_the_flag_says_otherwise(tm
 
 
 def test_a_site_whose_table_would_not_fit_is_placed_from_streamed_sets(tmp_path, capsys):
-    """Under 1 MiB the 360-heading table (2 MiB with its copies) does not fit; the streamed sets
-    do: the same greedy placement, a bound from the streamed Lagrangian, recounted independently."""
+    """A 24 x 30 room at 360 headings: its table with the solvers' copies is 143 MiB, its
+    streamed sets and search about 30 MiB. Under 64 MiB the sets are taken: the same greedy
+    placement as the table's, a bound from the streamed Lagrangian, recounted independently."""
+    room_yaml = room(tmp_path, shape=(24, 30))
     out, dense_out = tmp_path / "plan", tmp_path / "dense"
-    argv = ["--map", room(tmp_path), "--sensor", "sick-tim571:2", "--n-dirs", "360", "--method", "greedy", "--min-spacing", "1.0"]
-    printed = place(argv + ["--memory-budget-mb", "1", "--out", out], capsys)
+    argv = ["--map", room_yaml, "--sensor", "sick-tim571:2", "--n-dirs", "360", "--method", "greedy", "--min-spacing", "1.0"]
+    printed = place(argv + ["--memory-budget-mb", "64", "--out", out], capsys)
     assert "memory plan: the streamed visible sets (the dense table would not fit" in printed
     place(argv + ["--out", dense_out], capsys)
     saved, dense = (json.loads((o / "plan.json").read_text()) for o in (out, dense_out))
-    assert saved["coverage"] == pytest.approx(recompute(out, tmp_path / "room.yaml", 360)[0], abs=1e-12)
+    assert saved["coverage"] == pytest.approx(recompute(out, room_yaml, 360)[0], abs=1e-12)
     assert saved["sensors"] == dense["sensors"] and saved["upper_bound"] == dense["upper_bound"]
-    place(["--map", room(tmp_path), "--sensor", "sick-tim571:2", "--sensor", "vlp16:1", "--n-dirs", "360",
-                     "--time-limit", "2", "--memory-budget-mb", "2", "--out", tmp_path / "opt"], capsys)  # the table: 4 MiB
+    place(["--map", room_yaml, "--sensor", "sick-tim571:2", "--sensor", "vlp16:1", "--n-dirs", "360",
+           "--time-limit", "2", "--memory-budget-mb", "128", "--out", tmp_path / "opt"], capsys)  # the table: 287 MiB
     saved = json.loads((tmp_path / "opt" / "plan.json").read_text())
-    assert saved["coverage"] == pytest.approx(recompute(tmp_path / "opt", tmp_path / "room.yaml", 360)[0], abs=1e-12)
+    assert saved["coverage"] == pytest.approx(recompute(tmp_path / "opt", room_yaml, 360)[0], abs=1e-12)
     assert "greedy + 1-swap under the rules" in saved["status"] and saved["coverage"] <= saved["upper_bound"]
 
 

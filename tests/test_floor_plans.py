@@ -86,3 +86,10 @@ def test_warehouse_racks_by_hand_and_reachable():
         warehouse_racks((10, 60), 0, rack_depth=2, aisle=5, wall=1)
     with pytest.raises(ValueError, match="cross_aisle must be >= 1"):
         warehouse_racks((30, 60), 0, cross_aisle=0)
+
+
+def test_many_boxes_never_close_a_pocket():
+    # three or more boxes could once touch and enclose free cells (seed 74 of this floor did)
+    for seed in range(120):
+        grid = random_rooms((32, 11), seed, min_room=9, wall=1, door=1, max_boxes=4)
+        assert ndi.label(~grid)[1] == 1, seed

@@ -365,7 +365,7 @@ def test_streamed_sets_are_the_table_s_rows_and_their_search_keeps_the_rules_and
 def test_visibility_plan_streams_where_the_table_would_not_fit_and_refuses_what_needs_the_table(monkeypatch):
     from jaxlidar.visibility import memory_budget
 
-    site = Site(np.full((12, 12), FREE, np.uint8), MapFrame(0.3))
+    site = Site(np.full((40, 40), FREE, np.uint8), MapFrame(0.3))  # the table 7.7 MB with its copies, the sets 1.5 MB
     problem = make_problem(site, [(NARROW, 2)], n_dirs=N_DIRS)
     table = 6 * placement.table_bytes(problem)
     assert placement.visibility_plan(problem) == ("table", table)
@@ -382,5 +382,32 @@ def test_visibility_plan_streams_where_the_table_would_not_fit_and_refuses_what_
         placement.visibility_plan(problem)
     with pytest.raises(ValueError, match="give table or sets, not both"):
         solve(problem, table=placement.build_table(problem), sets=placement.build_sets(problem))
-    with pytest.raises(ValueError, match=r"sets must be build_sets\(problem\)"):
-        solve(problem, sets=placement.build_sets(make_problem(site, [(NARROW, 2)], n_dirs=8)))
+    foreign = [make_problem(site, [(NARROW, 2)], n_dirs=8), make_problem(site, [(WIDE, 2)], n_dirs=N_DIRS),  # other headings, model
+               make_problem(site, [(NARROW, 2)], n_dirs=N_DIRS, target=np.eye(40, dtype=bool)),  # another target
+               make_problem(site, [(NARROW, 2)], n_dirs=N_DIRS, fixed=[FixedSensor(WIDE, (5, 5, 0))])]  # a pre-placed sensor's cut
+    for other in foreign:  # sets of another problem would count (and bound) the wrong sets
+        with pytest.raises(ValueError, match=r"sets must be build_sets\(problem\)"):
+            solve(problem, sets=placement.build_sets(other))
+    with pytest.raises(ValueError, match="--objective worst-failure needs the site's dense table"), memory_budget(table - 1):
+        placement.visibility_plan(problem, "greedy", "worst-failure")
+
+
+def test_the_streamed_memory_plan_covers_what_the_build_and_the_search_take():
+    """sets_bytes is what visibility_plan checks against the budget: it must cover the peak of
+    build_sets and of a search over the sets (NumPy's allocations, traced)."""
+    import tracemalloc
+
+    from jaxlidar import _geometry
+
+    grid = np.zeros((40, 48), bool)
+    grid[10:30, 20] = grid[25, 5:40] = True
+    site = Site(np.where(grid, OCCUPIED, FREE).astype(np.uint8), MapFrame(0.3))
+    for sensors, n_dirs, mount in [([(NARROW, 2), (WIDE, 1)], 24, None), ([(NARROW, 1)], 360, mount_near_walls(grid, 1.0))]:
+        problem = make_problem(site, sensors, n_dirs=n_dirs, mount=mount)
+        solve(problem, "greedy", sets=placement.build_sets(problem))  # Numba's kernels loaded: their compile is not the data's
+        _geometry.heading_masks.cache_clear()
+        tracemalloc.start()
+        solve(problem, "greedy", sets=placement.build_sets(problem))
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        assert peak <= placement.sets_bytes(problem) <= 4 * peak, (n_dirs, peak, placement.sets_bytes(problem))

@@ -41,7 +41,7 @@ class LosSets:
     of each of the M sensor models, and the same as runs: first, count int32[M, 2H-1, 2W-1], the
     headings that admit an offset are first, first + 1, ... (count of them, mod n_dirs; a field
     of view is an arc, so they always are). A pose is (position i, j = m n_dirs + d): model m,
-    heading d."""
+    heading d. target uint32[words]: the target cells the sets were cut to."""
 
     positions: np.ndarray
     los: np.ndarray
@@ -50,6 +50,7 @@ class LosSets:
     masks: np.ndarray
     first: np.ndarray
     count: np.ndarray
+    target: np.ndarray
 
     @property
     def nbytes(self) -> int:
@@ -66,6 +67,14 @@ def los_bytes(shape, n_positions: int, n_models: int = 1, n_dirs: int = 24) -> i
     ``n_models`` models of ``n_dirs`` headings (the sets and the models' heading masks)."""
     h, w = shape
     return n_positions * n_words(h * w) * 4 + n_models * (-(-n_dirs // 32) + 2) * (2 * h - 1) * (2 * w - 1) * 4
+
+
+def build_bytes(shape, n_positions: int, n_models: int = 1, n_dirs: int = 24) -> int:
+    """Peak bytes of :func:`build`: the sets and masks, and the masks' construction, one heading
+    at a time (``_geometry.heading_masks``: offsets, bearings and one heading's admission; then
+    :func:`heading_runs`): measured 51 bytes an offset whatever n_dirs, bounded here by 64."""
+    h, w = shape
+    return los_bytes(shape, n_positions, n_models, n_dirs) + 64 * (2 * h - 1) * (2 * w - 1)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -103,24 +112,39 @@ def build(grid, cfg, positions, target=None) -> LosSets:
     target = ~grid if target is None else check_mask(target, "target", grid.shape) & ~grid
     los = np.zeros((len(positions), n_words(h * w)), np.uint32)
     _build(np.ascontiguousarray(grid), np_pack_bits(target.reshape(-1)), positions, max(reach(grid.shape, c) for c in cfgs), los)
-    masks = np.ascontiguousarray(np.stack([_geometry.heading_masks(h, w, c.n_dirs, c.fov_deg, c.max_range, c.min_range)
-                                           for c in cfgs]))
+    masks = model_masks((h, w), cfgs)
     first, count = heading_runs(masks, cfgs[0].n_dirs)
-    return LosSets(positions=positions, los=los, shape=(h, w), n_dirs=cfgs[0].n_dirs, masks=masks, first=first, count=count)
+    return LosSets(positions=positions, los=los, shape=(h, w), n_dirs=cfgs[0].n_dirs, masks=masks, first=first, count=count,
+                   target=np_pack_bits(target.reshape(-1)))
+
+
+def model_masks(shape, cfgs) -> np.ndarray:
+    """uint32[M, n_dir_words, 2H-1, 2W-1]: each model's per-offset heading masks."""
+    h, w = shape
+    return np.ascontiguousarray(np.stack([_geometry.heading_masks(h, w, c.n_dirs, c.fov_deg, c.max_range, c.min_range)
+                                          for c in cfgs]))
 
 
 def heading_runs(masks: np.ndarray, n_dirs: int) -> tuple[np.ndarray, np.ndarray]:
     """(first, count) int32[M, 2H-1, 2W-1] of heading masks uint32[M, n_dir_words, 2H-1, 2W-1]:
     the headings that admit each offset as one circular run; RuntimeError if some offset's are not
     one run (a field of view that is not an arc: a bug, not an input)."""
-    d = np.arange(n_dirs)
-    bits = ((masks[:, d // 32] >> (d % 32).astype(np.uint32)[None, :, None, None]) & 1).astype(bool)  # [M, n_dirs, A, B]
-    count = bits.sum(axis=1).astype(np.int32)
-    starts = bits & ~np.roll(bits, 1, axis=1)  # heading d admits, d - 1 does not
-    partial = (count > 0) & (count < n_dirs)
-    if np.any(starts.sum(axis=1)[partial] != 1):
-        raise RuntimeError("a sensor's headings do not admit an offset in one circular run")
-    first = np.where(partial, np.argmax(starts, axis=1), 0).astype(np.int32)
+    m, _, a, b = masks.shape
+    first, count = np.zeros((m, a, b), np.int32), np.zeros((m, a, b), np.int32)
+    for j in range(m):  # heading by heading: a bool and two counters an offset, not a bool per heading
+        starts = np.zeros((a, b), np.int32)
+        last = ((masks[j, (n_dirs - 1) // 32] >> np.uint32((n_dirs - 1) % 32)) & 1).astype(bool)
+        for d in range(n_dirs):
+            bit = ((masks[j, d // 32] >> np.uint32(d % 32)) & 1).astype(bool)
+            start = bit & ~last  # heading d admits, d - 1 does not
+            first[j][start] = d
+            starts += start
+            count[j] += bit
+            last = bit
+        partial = (count[j] > 0) & (count[j] < n_dirs)
+        if np.any(starts[partial] != 1):
+            raise RuntimeError("a sensor's headings do not admit an offset in one circular run")
+        first[j][~partial] = 0
     return np.ascontiguousarray(first), np.ascontiguousarray(count)
 
 
@@ -168,14 +192,27 @@ def _gains(los, positions, idx, alive, weight, first, count, n_dirs, h, w, out):
 
 
 def _positions(sets: LosSets, idx) -> np.ndarray:
-    return np.arange(len(sets.positions)) if idx is None else np.ascontiguousarray(idx, np.int64)
+    """int64[n]: ``idx`` checked to be whole indices of positions (the kernel reads them unchecked)."""
+    if idx is None:
+        return np.arange(len(sets.positions))
+    arr = np.asarray(idx)
+    if arr.ndim != 1 or (arr.size and (arr.dtype.kind not in "iu" or arr.min() < 0 or arr.max() >= len(sets.positions))):
+        raise ValueError(f"idx must be whole position indices in [0, {len(sets.positions) - 1}], got {arr.dtype}{arr.shape}")
+    return np.ascontiguousarray(arr, np.int64)
+
+
+def _cover(sets: LosSets, covered) -> np.ndarray:
+    arr = np.asarray(covered)
+    if arr.shape != (sets.los.shape[1],) or arr.dtype != np.uint32:
+        raise ValueError(f"covered must be uint32[{sets.los.shape[1]}] (the cells' bits), got {arr.dtype}{arr.shape}")
+    return np.ascontiguousarray(arr)
 
 
 def gains(sets: LosSets, covered: np.ndarray, idx=None) -> np.ndarray:
     """int64[len(idx), M n_dirs]: the gain of every pose of positions ``idx`` (default all)
     given ``covered`` uint32[words]: the target cells in its field of view, in sight, not covered."""
     idx = _positions(sets, idx)
-    alive = ~np.ascontiguousarray(covered, np.uint32)
+    alive = ~_cover(sets, covered)
     out = np.zeros((len(idx), sets.poses_per_position), np.float64)  # sums of ones: exact
     h, w = sets.shape
     _gains(sets.los, sets.positions, idx, alive, np.ones(h * w), sets.first, sets.count, sets.n_dirs, h, w, out)

@@ -68,3 +68,35 @@ def test_bad_input_is_refused():
         streamed.greedy(streamed.build(grid, SensorConfig(), np.zeros((0, 2), int)), 1)
     with pytest.raises(ValueError, match=r"k must be in \[1, 24\]"):
         streamed.greedy(streamed.build(grid, SensorConfig(), [[0, 0]]), 25)
+    sets = streamed.build(grid, SensorConfig(), [[0, 0], [1, 2]])
+    zero = np.zeros(1, np.uint32)
+    for covered in (np.zeros(2, np.uint32), np.zeros(1, np.int64), np.zeros((1, 1), np.uint32)):  # read unchecked by Numba
+        with pytest.raises(ValueError, match=r"covered must be uint32\[1\]"):
+            streamed.gains(sets, covered)
+    for idx in ([2], [-1], [0.5], [[0]]):
+        with pytest.raises(ValueError, match=r"idx must be whole position indices in \[0, 1\]"):
+            streamed.gains(sets, zero, idx=idx)
+    with pytest.raises(ValueError, match=r"weight must be float64\[16\]"):
+        streamed.weighted_gains(sets, np.ones(15))
+    with pytest.raises(ValueError, match="the models must share n_dirs"):
+        streamed.build(grid, [SensorConfig(), SensorConfig(n_dirs=8)], [[0, 0]])
+
+
+def test_several_models_share_a_position_s_set_and_count_as_their_own_tables():
+    rng = np.random.default_rng(3)
+    grid = rng.random((9, 11)) < 0.15
+    cfgs = [SensorConfig(n_dirs=40, fov_deg=70.4, max_range=3.5), SensorConfig(n_dirs=40, fov_deg=360.0, min_range=1.5),
+            SensorConfig(n_dirs=40, fov_deg=10.0)]
+    free = np.argwhere(~grid)
+    sets = streamed.build(grid, cfgs, free)
+    covered = np_pack_bits(rng.random(grid.size) < 0.3)
+    gains = streamed.gains(sets, covered)  # [positions, 3 x 40]
+    lam = np.floor(rng.random(grid.size) * 1024) / 1024
+    weighted = streamed.weighted_gains(sets, lam)
+    cells = np.arange(grid.size)
+    for m, cfg in enumerate(cfgs):
+        dense = np.asarray(visibility_table(grid, cfg)).reshape(grid.size, cfg.n_dirs, -1)[free[:, 0] * grid.shape[1] + free[:, 1]]
+        dense &= np_pack_bits(~grid.reshape(-1))
+        np.testing.assert_array_equal(gains[:, m * 40:(m + 1) * 40], np_popcount(dense & ~covered))
+        seen = np.unpackbits(dense.view(np.uint8), axis=-1, bitorder="little")[..., :grid.size].astype(bool)
+        np.testing.assert_array_equal(weighted[:, m * 40:(m + 1) * 40], (seen * lam[cells]).sum(axis=-1))
