@@ -416,7 +416,7 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
         status = ("the pre-placed sensors cover every target cell" if n_res == 0 else
                   "no mountable pose sees a target cell the pre-placed sensors leave uncovered")
     else:
-        placed_by, bound_by = "greedy", "submodular"
+        placed_by, bound_by, late = "greedy", "submodular", ""
         if method in LEARNED:
             learned_placement.check_memory(problem, method, learner_config)
             found, facts = learned_placement.train(problem, method, residual, targets, seed, learner_config, episode_len)
@@ -448,12 +448,13 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
             elif time.perf_counter() - t0 < time_limit:  # in what is left of the time limit
                 cells, how = _streamed_bound(search, targets, rows, time_limit - (time.perf_counter() - t0))
             else:
-                cells, how = bound, f"submodular (no time left for the Lagrangian bound within --time-limit {time_limit:g} s)"
+                cells, how = bound, bound_by
+                late = f"; greedy and 1-swap took the whole time limit ({time_limit:g} s): no Lagrangian bound"
             if cells < bound:
                 bound, bound_by = cells, how
         if bound >= n_res:
             bound, bound_by = n_res, "trivial (every target cell)"
-        status = f"placement: {placed_by}; bound: {bound_by}"
+        status = f"placement: {placed_by}; bound: {bound_by}{late}"
     robust_bound = None
     if objective == "worst-failure":
         full = table[search.rows]
@@ -529,10 +530,11 @@ def _streamed_bound(search, targets, placed_rows, time_limit) -> tuple[int, str]
         return np_unpack_bits(src.sets(picked), n_cells).sum(axis=0, dtype=np.float64)
 
     budgets = [(search.model == m, int(q)) for m, q in enumerate(search.quota)]
+    t0 = time.perf_counter()
     cells, steps = descend(values, seen_by, (len(search.rows), n_cells), targets.astype(np.float64), budgets,
                            lower=search.cells(placed_rows), start=uncovered.astype(np.float64), time_limit=time_limit)
     return cells, (f"Lagrangian relaxation with a budget per model over the streamed sets ({len(search.rows):,} poses, "
-                   f"{int(targets.sum()):,} cells, {steps} subgradient steps)")
+                   f"{int(targets.sum()):,} cells, {steps} subgradient steps in {time.perf_counter() - t0:.0f} s)")
 
 
 def _robust_swap(search, full: np.ndarray, fixed: np.ndarray, picks: list, max_rounds: int = 50) -> list:

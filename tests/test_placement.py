@@ -360,6 +360,9 @@ def test_streamed_sets_are_the_table_s_rows_and_their_search_keeps_the_rules_and
             assert streamed.coverage <= best + 1e-12 <= streamed.upper_bound + 2e-12, (case, trial, streamed.status)
         else:
             assert "Lagrangian relaxation with a budget per model over the streamed sets" in streamed.status or streamed.proven_optimal
+            hurried = solve(problem, "optimum", sets=sets, time_limit=1e-6)  # no time left after greedy and 1-swap
+            assert hurried.proven_optimal or "no Lagrangian bound" in hurried.status
+            assert hurried.coverage == streamed.coverage <= best + 1e-12 <= hurried.upper_bound + 2e-12
 
 
 def test_visibility_plan_streams_where_the_table_would_not_fit_and_refuses_what_needs_the_table(monkeypatch):
