@@ -278,8 +278,8 @@ def build_table(problem: SiteProblem) -> np.ndarray:
     target_bits = np_pack_bits(problem.target.reshape(-1))
     table = np.zeros((h * w, m, n_dirs, words), np.uint32)
     cells = positions[:, 0] * w + positions[:, 1]
-    for j, model in enumerate(problem.models):
-        rows = visibility_rows(problem.grid, model.config(problem.site.frame.resolution, n_dirs), positions)
+    for j, cfg in enumerate(_configs(problem)):
+        rows = visibility_rows(problem.grid, cfg, positions)
         table[cells, j] = rows.reshape(len(positions), n_dirs, words) & target_bits
     return table.reshape(h * w * m * n_dirs, words)
 
@@ -380,6 +380,7 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
         raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
     time_limit = check_real(time_limit, "time_limit", 0.0, math.inf, low_open=True, high_open=True)
     t0 = time.perf_counter()
+    fixed = fixed_rows(problem)  # what the pre-placed sensors see: the sets' check and the residual both cut by it
     if table is not None and sets is not None:
         raise ValueError("give table or sets, not both")
     if table is None and sets is None:
@@ -389,7 +390,7 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
         h, w = problem.grid.shape
         if not (isinstance(sets, streamed.LosSets) and sets.shape == (h, w) and sets.n_dirs == problem.n_dirs
                 and np.array_equal(sets.positions, np.argwhere(problem.mount))
-                and np.array_equal(sets.target, np_pack_bits(residual_cover(problem, fixed_rows(problem))[1]))
+                and np.array_equal(sets.target, np_pack_bits(residual_cover(problem, fixed)[1]))
                 and np.array_equal(sets.masks, streamed.model_masks(problem.grid.shape, _configs(problem)))):
             raise ValueError("sets must be build_sets(problem): the line-of-sight sets of its mountable cells, cut to its "
                              "target cells, with its models' fields of view")
@@ -399,7 +400,6 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
         table = np.asarray(table)
         if table.shape != shape or table.dtype != np.uint32:
             raise ValueError(f"table must be build_table(problem): uint32{shape}, got {table.dtype}{table.shape}")
-    fixed = fixed_rows(problem)
     if sets is not None:
         if method in LEARNED or objective != "coverage":
             what = f"method {method!r}" if method in LEARNED else f"objective {objective!r}"

@@ -62,19 +62,15 @@ class LosSets:
         return self.masks.shape[0] * self.n_dirs
 
 
-def los_bytes(shape, n_positions: int, n_models: int = 1, n_dirs: int = 24) -> int:
-    """Bytes of the :class:`LosSets` of ``n_positions`` positions on a map of ``shape``, for
-    ``n_models`` models of ``n_dirs`` headings (the sets and the models' heading masks)."""
-    h, w = shape
-    return n_positions * n_words(h * w) * 4 + n_models * (-(-n_dirs // 32) + 2) * (2 * h - 1) * (2 * w - 1) * 4
-
-
 def build_bytes(shape, n_positions: int, n_models: int = 1, n_dirs: int = 24) -> int:
-    """Peak bytes of :func:`build`: the sets and masks, and the masks' construction, one heading
-    at a time (``_geometry.heading_masks``: offsets, bearings and one heading's admission; then
-    :func:`heading_runs`): measured 51 bytes an offset whatever n_dirs, bounded here by 64."""
+    """Peak bytes of :func:`build` for ``n_positions`` positions on a map of ``shape``, for
+    ``n_models`` models of ``n_dirs`` headings: the sets, the models' heading masks and runs, and
+    the masks' construction, one heading at a time (``_geometry.heading_masks``: offsets, bearings
+    and one heading's admission; then :func:`heading_runs`): measured 51 bytes an offset whatever
+    n_dirs, bounded here by 64."""
     h, w = shape
-    return los_bytes(shape, n_positions, n_models, n_dirs) + 64 * (2 * h - 1) * (2 * w - 1)
+    offsets = (2 * h - 1) * (2 * w - 1)
+    return n_positions * n_words(h * w) * 4 + n_models * (-(-n_dirs // 32) + 2) * offsets * 4 + 64 * offsets
 
 
 @nb.njit(cache=True, parallel=True)
