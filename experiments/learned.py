@@ -1,0 +1,308 @@
+"""Learned placement that transfers: the gain network trained on random maps only, frozen, then
+placing sensors on maps it never saw, scored against the certified optimum of each (map, K).
+
+    python -m experiments.learned [--quick] [--out results/learned] [--train-maps 300] [--steps 4000]
+                                  [--seeds 1] [--test-maps 30] [--ks 1 2 3 4 5] [--time-limit 30]
+
+1. **Train** (skipped when ``<out>/gain_net.npz`` holds networks trained with the same settings):
+   states of greedy placements on ``--train-maps`` maps of the paper's zero-shot *training*
+   distribution and random floor plans (:mod:`jaxlidar.learners.gain_data`), then ``--seeds``
+   networks in one ``jax.jit(jax.vmap(train))`` program (:mod:`jaxlidar.learners.gain_net`).
+2. **Evaluate**, per test map (records in ``<out>/records.json``, rewritten atomically after each
+   map; a rerun skips the maps already there): (a) ``--test-maps`` maps of each obstacle count
+   1, 2, 4 of the paper's zero-shot *test* distribution, disjoint by seed from every training
+   map; (b) the three paper maps. For each K: the certified optimum and its proven bound
+   (:func:`jaxlidar.optimum.records.run_optimum`, ``--time-limit`` seconds for K = 3's branch and
+   bound), static greedy and greedy + 1-swap on the table, and each network's placement
+   (:mod:`jaxlidar.learners.gain_place`), alone and with its 32 best positions checked exactly a
+   step, and the ablation that checks 32 random positions a step instead (what the network adds).
+   Placement times include everything a method needs on a new map: greedy's table build, the
+   network's forward passes and line of sight (compilation excluded for both: done once per shape).
+3. **Report**: ``<out>/learned_placement.md`` and ``.csv``, per test set and method: the mean and
+   IQM of coverage as a fraction of the optimum (of the proven bound where the optimum is not
+   proven) with 95% stratified-bootstrap intervals (maps resampled within each K), and the median
+   placement time, by K, and the placement time of K = 8 on random floor plans of 60, 120 and
+   256 cells a side; and the figure ``<out>/learned_placement.png``.
+
+``--quick`` runs the same pipeline on tiny budgets (the test suite's run: one test map per obstacle
+count, paper map 1, K = 1, 2). Bad arguments are refused
+before any compute: one line on stderr, exit status 2.
+"""
+
+from __future__ import annotations
+
+import experiments.xla_flags  # noqa: F401  (must precede jax)
+
+import argparse
+import dataclasses
+import json
+import time
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from experiments.common import print_header
+from jaxlidar import checkpoint, cli, maps, statistics
+from jaxlidar.floor_plans import random_rooms
+from jaxlidar.io import atomic_write_text
+from jaxlidar.learners import gain_data, gain_net, gain_place
+from jaxlidar.optimum.heuristics import lazy_greedy
+from jaxlidar.optimum.records import run_optimum
+from jaxlidar.validation import check_int, check_real
+from jaxlidar.visibility import SensorConfig, visibility_rows, visibility_table
+
+TEST_OBSTACLES = (1, 2, 4)
+TIMING_SIDES = (60, 120, 256)  # square random floor plans the placement time is measured on, K = 8
+TIMING_SEED = 30_000  # their seeds: TIMING_SEED + side (the training plans draw from gain_data.ROOMS_SEED)
+VERIFY = 32  # positions checked exactly a step by the verified variant
+METHODS = ("greedy", "greedy_swap", "net", "net_verified", "random_verified")
+LABELS = {"greedy": "Static greedy (table)", "greedy_swap": "Greedy + 1-swap (table)", "net": "Gain network",
+          "net_verified": f"Gain network + its {VERIFY} best positions checked",
+          "random_verified": f"{VERIFY} random positions checked (ablation: no network)"}
+
+
+def parse_args(argv=None):
+    ap = cli.Parser(prog="experiments.learned", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="tiny budgets: the whole pipeline in about a minute")
+    ap.add_argument("--train-maps", type=int, default=300)
+    ap.add_argument("--steps", type=int, default=4000, help="Adam steps")
+    ap.add_argument("--seeds", type=int, default=1, help="networks trained (one vmapped program), each evaluated")
+    ap.add_argument("--test-maps", type=int, default=30, help="test maps per obstacle count")
+    ap.add_argument("--ks", nargs="+", type=int, default=[1, 2, 3, 4, 5])
+    ap.add_argument("--time-limit", type=cli.finite_float, default=30.0, help="seconds for the optimum's K = 3 branch and bound")
+    ap.add_argument("--out", type=Path, default=None, help="default results/learned (results-quick/learned with --quick)")
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.train_maps, args.steps, args.test_maps, args.ks, args.time_limit = 4, 4, 1, [1, 2], 5.0
+    args.reps = 200 if args.quick else statistics.DEFAULT_REPS  # bootstrap resamples of each interval
+    check_int(args.train_maps, "--train-maps", 1)
+    check_int(args.steps, "--steps", 1)
+    check_int(args.seeds, "--seeds", 1)
+    check_int(args.test_maps, "--test-maps", 1)
+    for k in args.ks:
+        check_int(k, "--ks", 1, 8)
+    cli.check_unique(args.ks, "--ks")
+    check_real(args.time_limit, "--time-limit", 0.0, float("inf"), low_open=True, high_open=True)
+    args.out = args.out or Path("results-quick/learned" if args.quick else "results/learned")
+    cli.check_output_dir(args.out)
+    return args
+
+
+def net_config(args) -> gain_net.GainNetConfig:
+    if args.quick:
+        return gain_net.GainNetConfig(widths=(8, 8), batch=2, steps=args.steps, log_every=args.steps)
+    return gain_net.GainNetConfig(steps=args.steps, log_every=100 if args.steps % 100 == 0 else args.steps)
+
+
+def train_settings(args) -> dict:
+    return dict(config=dataclasses.asdict(net_config(args)), train_maps=args.train_maps, seeds=args.seeds, data_seed=0)
+
+
+def trained_networks(args, config):
+    """The ``--seeds`` networks (stacked on a leading axis) and their loss curves: loaded from
+    ``<out>/gain_net.npz`` when it was trained with these settings, else trained and saved."""
+    path = args.out / "gain_net.npz"
+    meta = json.loads(json.dumps(train_settings(args)))
+    if path.exists():
+        like = jax.jit(jax.vmap(lambda k: gain_net.init_net(k, config)))(jax.random.split(jax.random.key(0), args.seeds))
+        try:
+            params, stored = checkpoint.load(path, like)
+        except ValueError:
+            stored = None
+        if stored is not None and stored.get("settings") == meta:
+            print(f"networks: {path} (trained earlier with these settings)")
+            return params, np.asarray(stored["loss"])
+    t0 = time.perf_counter()
+    grids = gain_data.training_maps(args.train_maps)
+    data = gain_data.build(grids, seed=0)
+    data_s = time.perf_counter() - t0
+    print(f"training data: {len(data)} states of {args.train_maps} maps in {data_s:.1f} s", flush=True)
+    batches = gain_net.GainBatches(jnp.asarray(data.grids), jnp.asarray(data.covered), jnp.asarray(data.gains))
+    train = jax.jit(jax.vmap(gain_net.make_train(config), in_axes=(0, None)))
+    keys = jax.random.split(jax.random.key(0), args.seeds)  # seed s: key(0) split s ways, run s
+    t0 = time.perf_counter()
+    result = jax.block_until_ready(train(keys, batches))
+    train_s = time.perf_counter() - t0
+    loss = np.asarray(result.loss)
+    print(f"trained {args.seeds} network(s), {config.steps} steps, in {train_s:.1f} s (compile included); "
+          f"loss {loss[:, 0].mean():.4f} -> {loss[:, -1].mean():.4f}", flush=True)
+    checkpoint.save(path, result.net_params, dict(settings=meta, loss=loss.tolist(), data_s=data_s, train_s=train_s,
+                                                  n_states=len(data)))
+    return result.net_params, loss
+
+
+def test_maps(args) -> list[tuple[str, int, np.ndarray]]:
+    """(test set, index, grid) of every test map."""
+    out = [(f"random-{n}", i, g) for n in TEST_OBSTACLES for i, g in enumerate(maps.zero_shot_maps("test", n, args.test_maps))]
+    paper = maps.PAPER_OBSTACLE_COUNTS[:1] if args.quick else maps.PAPER_OBSTACLE_COUNTS
+    return out + [("paper", n, maps.paper_map(n)) for n in paper]
+
+
+def evaluate_map(args, config, nets, grid) -> list[dict]:
+    """One record per K on one map (see the module docstring)."""
+    cfg = SensorConfig()
+    n_free = int((~grid).sum())
+    t0 = time.perf_counter()
+    table = np.asarray(jax.block_until_ready(visibility_table(grid, cfg)))
+    table_s = time.perf_counter() - t0
+    optimum = {r["K"]: r for r in run_optimum({0: (grid, table)}, ks=args.ks, time_limit=args.time_limit)}
+    n_seeds = jax.tree.leaves(nets)[0].shape[0]
+    seeds = [jax.tree.map(lambda x, s=s: x[s], nets) for s in range(n_seeds)]
+    records = []
+    for k in args.ks:
+        o = optimum[k]
+        t0 = time.perf_counter()
+        _, greedy_cells, _ = lazy_greedy(table, k)
+        greedy_s = table_s + time.perf_counter() - t0
+        rec = dict(K=k, n_free=n_free, optimum=round(o["coverage"] * n_free), bound=round(o["upper_bound"] * n_free),
+                   proven_optimal=o["proven_optimal"], greedy=[greedy_cells], greedy_swap=[round(o["greedy_swap"] * n_free)],
+                   greedy_s=[greedy_s], net=[], net_s=[], net_verified=[], net_verified_s=[], net_poses=[], net_verified_poses=[])
+        for params in seeds:
+            for name, verify in (("net", 0), ("net_verified", VERIFY)):
+                placed = gain_place.place(params, config, grid, k, cfg, verify=verify)
+                rec[name].append(placed.covered)
+                rec[f"{name}_s"].append(placed.seconds)
+                rec[f"{name}_poses"].append(placed.poses.tolist())
+        placed = gain_place.place_random(grid, k, cfg, verify=VERIFY, seed=k)
+        rec.update(random_verified=[placed.covered], random_verified_s=[placed.seconds])
+        records.append(rec)
+    return records
+
+
+def size_timings(args, config, nets) -> list[str]:
+    """Markdown rows: the placement time of K = 8 sensors on a random floor plan per side of
+    ``TIMING_SIDES`` (60 only with --quick), the network compiled for the shape first, best of 3."""
+    params = jax.tree.map(lambda x: x[0], nets)
+    rows = ["| Map | Gain network (s) | Gain network + 32 checked (s) |", "|---|---|---|"]
+    for side in TIMING_SIDES[:1] if args.quick else TIMING_SIDES:
+        grid = random_rooms((side, side), TIMING_SEED + side)
+        gain_place.score_map(params, config, grid, grid)
+        best = [min(gain_place.place(params, config, grid, 8, verify=v).seconds for _ in range(3)) for v in (0, VERIFY)]
+        rows.append(f"| {side} x {side} random rooms, K = 8 | {best[0]:.3f} | {best[1]:.3f} |")
+    return rows
+
+
+def warm_up(config, nets, shape) -> None:
+    """Compile the table builder and the network for ``shape`` once, outside every timing."""
+    grid = np.zeros(shape, bool)
+    jax.block_until_ready(visibility_table(grid, SensorConfig()))
+    visibility_rows(grid, SensorConfig(), np.zeros((1, 2), int))  # the line-of-sight kernel (Numba)
+    gain_place.score_map(jax.tree.map(lambda x: x[0], nets), config, grid, grid)
+
+
+def load_records(path: Path, settings: dict) -> list[dict]:
+    if not path.exists():
+        return []
+    try:
+        saved = json.loads(path.read_text())
+        ok = saved["settings"] == settings and isinstance(saved["records"], list)
+    except (ValueError, KeyError, TypeError):
+        ok = False
+    if not ok:
+        raise ValueError(f"{path} holds records of other settings or is not a record file; use another --out, or move it aside")
+    return saved["records"]
+
+
+def scores_of(records, method: str, ks) -> np.ndarray:
+    """float[seeds x maps, K]: coverage over the optimum (the bound where not proven), one column a K."""
+    cols = []
+    for k in ks:
+        rows = [r for r in records if r["K"] == k]
+        cols.append(np.concatenate([np.asarray(r[method], float) / (r["optimum"] if r["proven_optimal"] else r["bound"])
+                                    for r in rows]))
+    return np.stack(cols, axis=1)
+
+
+def report(args, config, nets, records) -> str:
+    sets = [f"random-{n}" for n in TEST_OBSTACLES] + ["paper"]
+    groups = {"(a) zero-shot test maps": [s for s in sets if s != "paper"], "(b) paper maps": ["paper"]}
+    lines = ["| Test set | Method | Mean % of optimum [95% CI] | IQM % [95% CI] | Median placement time (ms) |", "|---|---|---|---|---|"]
+    csv = ["test_set,method,mean,mean_low,mean_high,iqm,iqm_low,iqm_high,median_ms"]
+    for group, members in groups.items():
+        rows = [r for r in records if r["set"] in members]
+        for m in METHODS:
+            s = scores_of(rows, m, args.ks)
+            mean = statistics.interval(s, statistics.mean, reps=args.reps, name=f"{group}/{m}/mean")
+            iqm = statistics.interval(s, statistics.iqm, reps=args.reps, name=f"{group}/{m}/iqm")
+            ms = 1000 * float(np.median([t for r in rows for t in r[f"{m}_s" if m != "greedy_swap" else "greedy_s"]]))
+            time_text = f"{ms:.1f}" if m != "greedy_swap" else "-"
+            lines.append(f"| {group} | {LABELS[m]} | {100 * mean.estimate:.1f} [{100 * mean.low:.1f}, {100 * mean.high:.1f}] | "
+                         f"{100 * iqm.estimate:.1f} [{100 * iqm.low:.1f}, {100 * iqm.high:.1f}] | {time_text} |")
+            csv.append(",".join([group, m] + [f"{v:.4f}" for v in (mean.estimate, mean.low, mean.high, iqm.estimate, iqm.low, iqm.high)]
+                                + [f"{ms:.2f}" if m != "greedy_swap" else ""]))
+    atomic_write_text(args.out / "learned_placement.csv", "\n".join(csv) + "\n")
+    lines += ["", "Mean % of optimum by K, every test map:", "",
+              "| Method | " + " | ".join(f"K={k}" for k in args.ks) + " |", "|---|" + "---|" * len(args.ks)]
+    for m in METHODS:
+        by_k = scores_of(records, m, args.ks).mean(axis=0)
+        lines.append(f"| {LABELS[m]} | " + " | ".join(f"{100 * v:.1f}" for v in by_k) + " |")
+    lines += ["", "Median placement time (ms) by K, every test map:", "",
+              "| Method | " + " | ".join(f"K={k}" for k in args.ks) + " |", "|---|" + "---|" * len(args.ks)]
+    for m in ("greedy", "net", "net_verified", "random_verified"):
+        ms = [1000 * np.median([t for r in records if r["K"] == k for t in r[f"{m}_s"]]) for k in args.ks]
+        lines.append(f"| {LABELS[m]} | " + " | ".join(f"{v:.1f}" for v in ms) + " |")
+    lines += ["", "Placement time on larger maps (the same frozen network):", ""] + size_timings(args, config, nets)
+    table = "\n".join(lines)
+    n_maps = len({(r["set"], r["map"]) for r in records})
+    unproven = sum(not r["proven_optimal"] for r in records)
+    atomic_write_text(args.out / "learned_placement.md", f"# Learned placement\n\n{n_maps} test maps, K in {args.ks}; "
+                      f"{unproven} of {len(records)} (map, K) cells scored against the proven bound (optimum not proven).\n\n"
+                      f"{table}\n")
+    figure(args, records, sets)
+    return table
+
+
+def figure(args, records, sets) -> None:
+    """Left: mean % of the optimum by K over every test map; right: by test set, mean over K."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (by_k, by_set) = plt.subplots(1, 2, figsize=(10, 3.8), gridspec_kw=dict(width_ratios=[1, 1.2]))
+    width = 0.8 / len(METHODS)
+    for j, m in enumerate(METHODS):
+        by_k.plot(args.ks, 100 * scores_of(records, m, args.ks).mean(axis=0), marker="o", label=LABELS[m])
+        means = [scores_of([r for r in records if r["set"] == s], m, args.ks).mean() for s in sets]
+        by_set.bar(np.arange(len(sets)) + (j - (len(METHODS) - 1) / 2) * width, 100 * np.asarray(means), width)
+    by_k.set_xlabel("K (LiDARs)")
+    by_k.set_xticks(args.ks)
+    by_k.set_ylabel("% of the optimum")
+    by_k.legend(fontsize=7, loc="lower right")
+    by_set.set_xticks(np.arange(len(sets)), sets)
+    by_set.set_ylim(80, 100.5)
+    by_set.set_title("by test set, mean over K", fontsize=9)
+    by_k.set_title("by K, every test map", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(args.out / "learned_placement.png", dpi=120)
+    plt.close(fig)
+
+
+def main(argv=None) -> None:
+    args = parse_args(argv)
+    print_header("learned placement: the gain network against the certified optimum")
+    config = net_config(args)
+    nets, _ = trained_networks(args, config)
+    settings = json.loads(json.dumps(dict(train=train_settings(args), ks=args.ks, time_limit=args.time_limit, verify=VERIFY)))
+    path = args.out / "records.json"
+    records = load_records(path, settings)
+    done = {(r["set"], r["map"]) for r in records}
+    warm_up(config, nets, (60, 60))
+    for name, index, grid in test_maps(args):
+        if (name, index) in done:
+            continue
+        t0 = time.perf_counter()
+        new = [dict(set=name, map=index, **r) for r in evaluate_map(args, config, nets, grid)]
+        records += new
+        atomic_write_text(path, json.dumps(dict(settings=settings, records=records)))
+        print(f"{name} map {index}: " + "  ".join(f"K={r['K']} opt {r['optimum']} greedy {r['greedy'][0]} net {np.mean(r['net']):.0f} "
+                                                  f"checked {np.mean(r['net_verified']):.0f}" for r in new)
+              + f"  ({time.perf_counter() - t0:.1f} s)", flush=True)
+    print(report(args, config, nets, records))
+    print(f"wrote {args.out}/ (learned_placement.md, .csv, .png, records.json, gain_net.npz)")
+
+
+if __name__ == "__main__":
+    cli.run(main, "experiments.learned")
