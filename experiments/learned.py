@@ -66,20 +66,24 @@ LABELS = {"greedy": "Static greedy (table)", "greedy_swap": "Greedy + 1-swap (ta
 def parse_args(argv=None):
     ap = cli.Parser(prog="experiments.learned", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="tiny budgets: the whole pipeline in about a minute")
-    ap.add_argument("--train-maps", type=int, default=300)
-    ap.add_argument("--steps", type=int, default=4000, help="Adam steps")
+    ap.add_argument("--train-maps", type=int, default=None, help="default 300 (4 with --quick)")
+    ap.add_argument("--steps", type=int, default=None, help="Adam steps (default 4000; 4 with --quick)")
     ap.add_argument("--seeds", type=int, default=1, help="networks trained (one vmapped program), each evaluated")
-    ap.add_argument("--test-maps", type=int, default=30, help="test maps per obstacle count")
-    ap.add_argument("--ks", nargs="+", type=int, default=[1, 2, 3, 4, 5])
-    ap.add_argument("--time-limit", type=cli.finite_float, default=30.0, help="seconds for the optimum's K = 3 branch and bound")
+    ap.add_argument("--test-maps", type=int, default=None, help="test maps per obstacle count (default 30; 1 with --quick)")
+    ap.add_argument("--ks", nargs="+", type=int, default=None, help="default 1 2 3 4 5 (1 2 with --quick)")
+    ap.add_argument("--time-limit", type=cli.finite_float, default=None,
+                    help="seconds for the optimum's K = 3 branch and bound (default 30; 5 with --quick)")
     ap.add_argument("--out", type=Path, default=None, help="default results/learned (results-quick/learned with --quick)")
     args = ap.parse_args(argv)
-    if args.quick:
-        args.train_maps, args.steps, args.test_maps, args.ks, args.time_limit = 4, 4, 1, [1, 2], 5.0
+    defaults = dict(train_maps=4, steps=4, test_maps=1, ks=[1, 2], time_limit=5.0) if args.quick else \
+        dict(train_maps=300, steps=4000, test_maps=30, ks=[1, 2, 3, 4, 5], time_limit=30.0)
+    for name, value in defaults.items():  # --quick sets the budgets a flag does not
+        if getattr(args, name) is None:
+            setattr(args, name, value)
     args.reps = 200 if args.quick else statistics.DEFAULT_REPS  # bootstrap resamples of each interval
     check_int(args.train_maps, "--train-maps", 1)
     check_int(args.steps, "--steps", 1)
-    check_int(args.seeds, "--seeds", 1)
+    check_int(args.seeds, "--seeds", 1, 16)  # each seed trains its own network in the one program
     check_int(args.test_maps, "--test-maps", 1)
     for k in args.ks:
         check_int(k, "--ks", 1, 8)
@@ -284,10 +288,11 @@ def main(argv=None) -> None:
     args = parse_args(argv)
     print_header("learned placement: the gain network against the certified optimum")
     config = net_config(args)
-    nets, _ = trained_networks(args, config)
-    settings = json.loads(json.dumps(dict(train=train_settings(args), ks=args.ks, time_limit=args.time_limit, verify=VERIFY)))
+    settings = json.loads(json.dumps(dict(train=train_settings(args), test_maps=args.test_maps, quick=args.quick, ks=args.ks,
+                                          time_limit=args.time_limit, verify=VERIFY)))
     path = args.out / "records.json"
-    records = load_records(path, settings)
+    records = load_records(path, settings)  # before any compute: records of other settings are refused
+    nets, _ = trained_networks(args, config)
     done = {(r["set"], r["map"]) for r in records}
     warm_up(config, nets, (60, 60))
     for name, index, grid in test_maps(args):

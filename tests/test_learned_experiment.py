@@ -40,7 +40,21 @@ def test_scores_use_the_bound_where_the_optimum_is_not_proven():
 
 @pytest.mark.parametrize("argv, name", [(["--ks", "0"], "--ks"), (["--ks", "9"], "--ks"), (["--seeds", "0"], "--seeds"),
                                         (["--test-maps", "0"], "--test-maps"), (["--time-limit", "0"], "--time-limit"),
-                                        (["--ks", "2", "2"], "--ks")])
+                                        (["--ks", "2", "2"], "--ks"), (["--seeds", "17"], "--seeds"),
+                                        (["--quick", "--steps", "0"], "--steps")])
 def test_bad_arguments_are_refused_before_any_compute(tmp_path, argv, name):
     with pytest.raises(ValueError, match=name):
         learned.parse_args(argv + ["--out", str(tmp_path)])
+
+
+def test_quick_keeps_the_flags_given_and_other_records_are_refused_before_training(tmp_path, monkeypatch):
+    args = learned.parse_args(["--quick", "--ks", "3", "--out", str(tmp_path)])
+    assert args.ks == [3] and args.train_maps == 4
+    (tmp_path / "records.json").write_text(json.dumps(dict(settings={"other": 1}, records=[])))
+
+    def no_training(*a, **k):
+        raise AssertionError("training started")
+
+    monkeypatch.setattr(learned.gain_data, "training_maps", no_training)
+    with pytest.raises(ValueError, match="other settings"):
+        learned.main(["--quick", "--out", str(tmp_path)])

@@ -78,6 +78,11 @@ def map_states(grid, n_states: int, n_random: int, rng: np.random.Generator, cfg
     """(covered bool[J, H, W], gains int64[J, H, W, n_dirs]) of the J <= ``n_states`` states of
     one placement on ``grid``: ``n_random`` random poses, then static greedy (module docstring)."""
     grid = check_grid(grid)
+    n_states = check_int(n_states, "n_states", 1)
+    n_random = check_int(n_random, "n_random", 0)
+    check_type(rng, np.random.Generator, "rng")
+    check_type(cfg, SensorConfig, "cfg")
+    check_sensor(cfg)
     h, w = grid.shape
     n = cfg.n_dirs
     positions = np.argwhere(~grid)
@@ -104,8 +109,8 @@ def build(grids, n_states: int = 8, seed: int = 0, cfg: SensorConfig = SensorCon
     each (module docstring), the random picks drawn from ``seed``. ``on_map(i)`` is called after
     map i (a progress bar)."""
     grids = np.asarray(grids)
-    if grids.ndim != 3 or grids.dtype != bool:
-        raise ValueError(f"grids must be bool[N, H, W], got {grids.dtype}{grids.shape}")
+    if grids.ndim != 3 or grids.dtype != bool or not len(grids):
+        raise ValueError(f"grids must be bool[N, H, W] with N >= 1, got {grids.dtype}{grids.shape}")
     check_int(n_states, "n_states", 1)
     check_int(seed, "seed", 0)
     check_type(cfg, SensorConfig, "cfg")

@@ -19,7 +19,7 @@ map's outside reads as obstacle (zero padding of the free channel).
 Training (:func:`make_train`): Adam on minibatches of states drawn with replacement, each
 turned by a random element of the square's symmetry group (flips and transposition, with the
 headings permuted to match: line of sight, fields of view and so the gains are exactly
-symmetric when n_dirs is a multiple of 4; ``tests/learners/test_gain_data.py`` checks it).
+symmetric when n_dirs is a multiple of 4; ``tests/learners/test_gain_net.py`` checks it).
 ``train(key, data)`` is pure, so seeds run as ``jax.jit(jax.vmap(train, in_axes=(0, None)))``.
 """
 
@@ -30,6 +30,7 @@ import dataclasses
 import flax.linen as nn
 import jax
 import jax.numpy as jnp
+import numpy as np
 import optax
 from flax import struct
 
@@ -51,15 +52,17 @@ class GainNetConfig:
     log_every: int = 50
 
     def __post_init__(self):
-        if not (isinstance(self.widths, tuple) and self.widths and all(isinstance(c, int) and c >= 1 for c in self.widths)):
+        if not (isinstance(self.widths, tuple) and self.widths
+                and all(isinstance(c, (int, np.integer)) and not isinstance(c, bool) and c >= 1 for c in self.widths)):
             raise ValueError(f"widths must be a non-empty tuple of positive ints, got {self.widths!r}")
-        check_int(self.n_dirs, "n_dirs", 4)
+        fields = dict(widths=tuple(int(c) for c in self.widths), n_dirs=check_int(self.n_dirs, "n_dirs", 4),
+                      lr=check_real(self.lr, "lr", 0.0, 1.0, low_open=True), batch=check_int(self.batch, "batch", 1),
+                      steps=check_int(self.steps, "steps", 1))
+        fields["log_every"] = check_int(self.log_every, "log_every", 1, fields["steps"])
+        for name, value in fields.items():  # plain Python numbers (the config goes into JSON metadata)
+            object.__setattr__(self, name, value)
         if self.n_dirs % 4:
             raise ValueError(f"n_dirs must be a multiple of 4 (quarter-turn symmetry), got {self.n_dirs}")
-        check_real(self.lr, "lr", 0.0, 1.0, low_open=True)
-        check_int(self.batch, "batch", 1)
-        check_int(self.steps, "steps", 1)
-        check_int(self.log_every, "log_every", 1, self.steps)
         if self.steps % self.log_every:
             raise ValueError(f"steps ({self.steps}) must be a multiple of log_every ({self.log_every})")
 
@@ -200,6 +203,17 @@ def loss_fn(net_params, config: GainNetConfig, grids, covered, target) -> jax.Ar
     return jnp.sum(jnp.where(free, (pred - target) ** 2, 0.0)) / (jnp.sum(free) * config.n_dirs)
 
 
+def check_batches(data: GainBatches, config: GainNetConfig) -> None:
+    """ValueError unless ``data`` holds N >= 1 square maps with their covers and n_dirs gains."""
+    g = tuple(data.grids.shape)
+    if len(g) != 3 or g[0] < 1 or g[1] != g[2]:
+        raise ValueError(f"data.grids must be bool[N, H, H] with N >= 1 (square maps: the transposition symmetry), got shape {g}")
+    if tuple(data.covered.shape) != g:
+        raise ValueError(f"data.covered must have the grids' shape {g}, got {tuple(data.covered.shape)}")
+    if tuple(data.gains.shape) != g + (config.n_dirs,):
+        raise ValueError(f"data.gains must be [N, H, W, n_dirs] = {g + (config.n_dirs,)}, got {tuple(data.gains.shape)}")
+
+
 def make_train(config: GainNetConfig):
     """``train(key, data: GainBatches) -> GainTrainResult``: pure; one key a run."""
     optimizer = optax.adam(config.lr)
@@ -219,8 +233,7 @@ def make_train(config: GainNetConfig):
         return GainTrainState(optax.apply_updates(state.net_params, updates), opt_state), loss
 
     def train(key: jax.Array, data: GainBatches) -> GainTrainResult:
-        if data.grids.shape[-1] != data.grids.shape[-2]:
-            raise ValueError(f"training maps must be square (the transposition symmetry), got {data.grids.shape[-2:]}")
+        check_batches(data, config)
         # phase 1: initial network and optimiser
         k_init, k_steps = jax.random.split(key)
         net_params = init_net(k_init, config, data.grids.shape[-2:])

@@ -24,7 +24,7 @@ import jax
 import numpy as np
 
 from jaxlidar.bits import np_unpack_bits
-from jaxlidar.learners.gain_net import GainNetConfig, scores
+from jaxlidar.learners.gain_net import GainNetConfig, init_net, scores
 from jaxlidar.validation import check_grid, check_int, check_type
 from jaxlidar.visibility import SensorConfig, check_sensor, visibility_rows
 
@@ -32,11 +32,30 @@ from jaxlidar.visibility import SensorConfig, check_sensor, visibility_rows
 @dataclasses.dataclass(frozen=True)
 class LearnedPlacement:
     """poses int64[K, 3] (r, c, d) in pick order; covered: the free cells they cover (exact);
-    seconds: the placement's wall time (the network compiled for the map's shape beforehand)."""
+    seconds: the placement's wall time, which includes compiling the network for the map's shape
+    on the first call of a shape (call :func:`score_map` once first to time the placement alone)."""
 
     poses: np.ndarray
     covered: int
     seconds: float
+
+
+@functools.lru_cache(maxsize=8)
+def _net_shapes(config: GainNetConfig):
+    shapes = jax.eval_shape(lambda: init_net(jax.random.key(0), config, (8, 8)))
+    return jax.tree.structure(shapes), [(x.shape, x.dtype) for x in jax.tree.leaves(shapes)]
+
+
+def check_net_params(net_params, config: GainNetConfig) -> None:
+    """ValueError unless ``net_params`` are parameters of the network ``config`` describes."""
+    structure, leaves = _net_shapes(config)
+    try:
+        ok = jax.tree.structure(net_params) == structure and [(np.shape(x), np.asarray(x).dtype) for x in jax.tree.leaves(net_params)] == leaves
+    except Exception:  # noqa: BLE001 (anything that is not a tree of arrays)
+        ok = False
+    if not ok:
+        raise ValueError(f"net_params must be the parameters of a GainNet with widths {config.widths} and n_dirs {config.n_dirs} "
+                         f"(gain_net.init_net or a trained network of that config)")
 
 
 @functools.lru_cache(maxsize=8)
@@ -57,6 +76,7 @@ def place(net_params, config: GainNetConfig, grid, k: int, cfg: SensorConfig = S
     check_type(cfg, SensorConfig, "cfg")
     if cfg.n_dirs != config.n_dirs:
         raise ValueError(f"cfg.n_dirs ({cfg.n_dirs}) must be the network's n_dirs ({config.n_dirs})")
+    check_net_params(net_params, config)
     return _construct(grid, k, cfg, verify, lambda covered: score_map(net_params, config, grid, covered))
 
 
@@ -74,12 +94,13 @@ def _construct(grid, k: int, cfg: SensorConfig, verify: int, score) -> LearnedPl
     grid = check_grid(grid)
     check_type(cfg, SensorConfig, "cfg")
     check_sensor(cfg)
-    k = check_int(k, "k", 1)
     h, w = grid.shape
     n_free = int((~grid).sum())
     if not n_free:
         raise ValueError("grid has no free cell: nowhere to place a sensor")
+    k = check_int(k, "k", 1, n_free * cfg.n_dirs)  # K distinct poses on free cells must exist
     verify = check_int(verify, "verify", 0, n_free)
+    free_cells = np.flatnonzero(~grid.reshape(-1))
     start = time.perf_counter()
     n = cfg.n_dirs
     covered = np.zeros((h * w + 31) // 32, np.uint32)
@@ -94,12 +115,14 @@ def _construct(grid, k: int, cfg: SensorConfig, verify: int, score) -> LearnedPl
 
     poses = []
     for _ in range(k):
-        s = np.where(grid[..., None], -np.inf, score(np_unpack_bits(covered, h * w).reshape(h, w)))
+        s = np.asarray(score(np_unpack_bits(covered, h * w).reshape(h, w))).reshape(h * w, n)[free_cells]
+        if not np.isfinite(s).all():
+            raise ValueError("the scores of free cells are not all finite: net_params hold NaN or Inf (a diverged training run?)")
         if verify == 0:
-            r, c, d = np.unravel_index(int(np.argmax(s)), s.shape)
+            i, d = np.unravel_index(int(np.argmax(s)), s.shape)  # free cells in row-major order: the lowest pose index on ties
+            r, c = divmod(int(free_cells[i]), w)
         else:
-            best = s.max(axis=-1).reshape(-1)
-            cells = np.sort(np.argsort(-best, kind="stable")[:verify])  # row-major: ties to the lowest pose index
+            cells = free_cells[np.sort(np.argsort(-s.max(axis=-1), kind="stable")[:verify])]  # ties to the lowest pose index
             positions = np.stack(np.unravel_index(cells, (h, w)), axis=1)
             gain = np.bitwise_count(rows(positions) & ~covered).sum(axis=-1)  # [M, n_dirs]
             i, d = np.unravel_index(int(np.argmax(gain)), gain.shape)

@@ -2,12 +2,15 @@
 caster, the symmetry augmentation against recomputed gains, the network on two map sizes, the
 training loop vmapped vs looped and by seed, and placement against static greedy."""
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
 from jaxlidar import checkpoint
+from jaxlidar.bits import np_unpack_bits
 from jaxlidar.learners import gain_data, gain_net, gain_place
 from jaxlidar.optimum.heuristics import lazy_greedy
 from jaxlidar.reference import greedy as ref_greedy
@@ -177,13 +180,76 @@ def test_placement_by_the_network_alone_takes_its_best_score(rng):
     assert not grid[placed.poses[:, 0], placed.poses[:, 1]].any()
 
 
+def test_each_checked_step_takes_the_best_exact_pose_of_the_best_scored_positions(rng):
+    """The verified path against the table: with a score that ranks free cells by a fixed random
+    order, every pick is the largest exact gain (lowest pose index on ties) among the ``verify``
+    best-ranked free cells' poses, given the cover so far."""
+    grid = random_grid(rng, (9, 11), 0.25)
+    h, w = grid.shape
+    table = np_unpack_bits(np.asarray(visibility_table(grid, SENSOR)), h * w)
+    rank = rng.random((h, w))
+    placed = gain_place._construct(grid, 4, SENSOR, 5, lambda covered: np.repeat(rank[..., None], SENSOR.n_dirs, axis=-1))
+    covered = np.zeros(h * w, bool)
+    free = [(r, c) for r in range(h) for c in range(w) if not grid[r, c]]
+    top = sorted(sorted(free, key=lambda p: -rank[p])[:5])
+    for pose in placed.poses:
+        gains = {(r, c, d): int((table[(r * w + c) * SENSOR.n_dirs + d] & ~covered).sum()) for r, c in top for d in range(SENSOR.n_dirs)}
+        best = max(gains.values())
+        assert tuple(pose) == min(p for p, g in gains.items() if g == best)
+        covered |= table[(pose[0] * w + pose[1]) * SENSOR.n_dirs + pose[2]]
+    assert placed.covered == covered.sum()
+
+
+def test_random_candidates_checking_every_free_cell_is_static_greedy(rng):
+    grid = random_grid(rng, (8, 9), 0.2)
+    table = np.asarray(visibility_table(grid, SENSOR))
+    rows, cells, _ = lazy_greedy(table, 3)
+    placed = gain_place.place_random(grid, 3, SENSOR, verify=int((~grid).sum()), seed=1)
+    assert [int((r * 9 + c) * SENSOR.n_dirs + d) for r, c, d in placed.poses] == list(rows) and placed.covered == cells
+    small = [gain_place.place_random(grid, 3, SENSOR, verify=2, seed=s).covered for s in range(6)]
+    assert all(c <= cells for c in small) and len(set(small)) > 1  # other draws, other placements
+
+
+def test_placement_refuses_scores_that_are_not_finite():
+    params = jax.tree.map(lambda x: x * np.nan, gain_net.init_net(jax.random.key(0), TINY))
+    grid = np.zeros((6, 6), bool)
+    grid[5] = True
+    for verify in (0, 4):
+        with pytest.raises(ValueError, match="not all finite"):
+            gain_place.place(params, TINY, grid, 2, SENSOR, verify=verify)
+
+
+def test_bad_data_and_params_are_refused(rng):
+    grid = np.zeros((6, 6), bool)
+    for kwargs, name in [(dict(n_states=0), "n_states"), (dict(n_random=-1), "n_random"), (dict(rng=0), "rng"), (dict(cfg=None), "cfg")]:
+        args = dict(grid=grid, n_states=2, n_random=0, rng=np.random.default_rng(0), cfg=SENSOR) | kwargs
+        with pytest.raises(ValueError, match=name):
+            gain_data.map_states(**args)
+    with pytest.raises(ValueError, match="N >= 1"):
+        gain_data.build(np.zeros((0, 6, 6), bool), cfg=SENSOR)
+    data = _tiny_data(rng)
+    train = gain_net.make_train(TINY)
+    for bad, name in [(data.replace(gains=data.gains[..., :1]), "data.gains"), (data.replace(covered=data.covered[:, :4]), "data.covered"),
+                      (data.replace(grids=data.grids[:, :, :5], covered=data.covered[:, :, :5], gains=data.gains[:, :, :5]), "square")]:
+        with pytest.raises(ValueError, match=name):
+            train(jax.random.key(0), bad)
+    other = gain_net.init_net(jax.random.key(0), dataclasses.replace(TINY, widths=(4, 4)))
+    for params in (None, other):
+        with pytest.raises(ValueError, match="net_params"):
+            gain_place.place(params, TINY, grid, 1, SENSOR)
+    with pytest.raises(ValueError, match="widths"):
+        gain_net.GainNetConfig(widths=(True,))
+    assert type(gain_net.GainNetConfig(n_dirs=np.int64(8)).n_dirs) is int
+
+
 def test_placement_refuses_bad_input():
     params = gain_net.init_net(jax.random.key(0), TINY)
     grid = np.zeros((6, 6), bool)
     with pytest.raises(ValueError, match="n_dirs"):
         gain_place.place(params, TINY, grid, 1, SensorConfig(n_dirs=12))
-    with pytest.raises(ValueError, match="k"):
-        gain_place.place(params, TINY, grid, 0, SENSOR)
+    for k in (0, 36 * 8 + 1):  # at most every free cell's poses
+        with pytest.raises(ValueError, match="k must"):
+            gain_place.place(params, TINY, grid, k, SENSOR)
     with pytest.raises(ValueError, match="verify"):
         gain_place.place(params, TINY, grid, 1, SENSOR, verify=37)
     with pytest.raises(ValueError, match="free cell"):
