@@ -123,11 +123,10 @@ def trained_networks(args, config):
     data = gain_data.build(grids, seed=0)
     data_s = time.perf_counter() - t0
     print(f"training data: {len(data)} states of {args.train_maps} maps in {data_s:.1f} s", flush=True)
-    batches = gain_net.GainBatches(jnp.asarray(data.grids), jnp.asarray(data.covered), jnp.asarray(data.gains))
     train = jax.jit(jax.vmap(gain_net.make_train(config), in_axes=(0, None)))
     keys = jax.random.split(jax.random.key(0), args.seeds)  # seed s: key(0) split s ways, run s
     t0 = time.perf_counter()
-    result = jax.block_until_ready(train(keys, batches))
+    result = jax.block_until_ready(train(keys, jax.tree.map(jnp.asarray, data)))
     train_s = time.perf_counter() - t0
     loss = np.asarray(result.loss)
     print(f"trained {args.seeds} network(s), {config.steps} steps, in {train_s:.1f} s (compile included); "
@@ -135,6 +134,11 @@ def trained_networks(args, config):
     checkpoint.save(path, result.net_params, dict(settings=meta, loss=loss.tolist(), data_s=data_s, train_s=train_s,
                                                   n_states=len(data)))
     return result.net_params, loss
+
+
+def network(nets, seed: int):
+    """Seed ``seed``'s network of the stack ``nets`` (a leading seed axis on every leaf)."""
+    return jax.tree.map(lambda x: x[seed], nets)
 
 
 def test_maps(args) -> list[tuple[str, int, np.ndarray]]:
@@ -152,8 +156,7 @@ def evaluate_map(args, config, nets, grid) -> list[dict]:
     table = np.asarray(jax.block_until_ready(visibility_table(grid, cfg)))
     table_s = time.perf_counter() - t0
     optimum = {r["K"]: r for r in run_optimum({0: (grid, table)}, ks=args.ks, time_limit=args.time_limit)}
-    n_seeds = jax.tree.leaves(nets)[0].shape[0]
-    seeds = [jax.tree.map(lambda x, s=s: x[s], nets) for s in range(n_seeds)]
+    seeds = [network(nets, s) for s in range(args.seeds)]
     records = []
     for k in args.ks:
         o = optimum[k]
@@ -178,7 +181,7 @@ def evaluate_map(args, config, nets, grid) -> list[dict]:
 def size_timings(args, config, nets) -> list[str]:
     """Markdown rows: the placement time of K = 8 sensors on a random floor plan per side of
     ``TIMING_SIDES`` (60 only with --quick), the network compiled for the shape first, best of 3."""
-    params = jax.tree.map(lambda x: x[0], nets)
+    params = network(nets, 0)
     rows = ["| Map | Gain network (s) | Gain network + 32 checked (s) |", "|---|---|---|"]
     for side in TIMING_SIDES[:1] if args.quick else TIMING_SIDES:
         grid = random_rooms((side, side), TIMING_SEED + side)
@@ -193,7 +196,7 @@ def warm_up(config, nets, shape) -> None:
     grid = np.zeros(shape, bool)
     jax.block_until_ready(visibility_table(grid, SensorConfig()))
     visibility_rows(grid, SensorConfig(), np.zeros((1, 2), int))  # the line-of-sight kernel (Numba)
-    gain_place.score_map(jax.tree.map(lambda x: x[0], nets), config, grid, grid)
+    gain_place.score_map(network(nets, 0), config, grid, grid)
 
 
 def load_records(path: Path, settings: dict) -> list[dict]:
@@ -230,12 +233,13 @@ def report(args, config, nets, records) -> str:
             s = scores_of(rows, m, args.ks)
             mean = statistics.interval(s, statistics.mean, reps=args.reps, name=f"{group}/{m}/mean")
             iqm = statistics.interval(s, statistics.iqm, reps=args.reps, name=f"{group}/{m}/iqm")
-            ms = 1000 * float(np.median([t for r in rows for t in r[f"{m}_s" if m != "greedy_swap" else "greedy_s"]]))
-            time_text = f"{ms:.1f}" if m != "greedy_swap" else "-"
+            timed = m != "greedy_swap"  # its time is not measured apart (run_optimum runs it)
+            ms = 1000 * float(np.median([t for r in rows for t in r[f"{m}_s"]])) if timed else None
+            time_text = f"{ms:.1f}" if timed else "-"
             lines.append(f"| {group} | {LABELS[m]} | {100 * mean.estimate:.1f} [{100 * mean.low:.1f}, {100 * mean.high:.1f}] | "
                          f"{100 * iqm.estimate:.1f} [{100 * iqm.low:.1f}, {100 * iqm.high:.1f}] | {time_text} |")
             csv.append(",".join([group, m] + [f"{v:.4f}" for v in (mean.estimate, mean.low, mean.high, iqm.estimate, iqm.low, iqm.high)]
-                                + [f"{ms:.2f}" if m != "greedy_swap" else ""]))
+                                + [f"{ms:.2f}" if timed else ""]))
     atomic_write_text(args.out / "learned_placement.csv", "\n".join(csv) + "\n")
     lines += ["", "Mean % of optimum by K, every test map:", "",
               "| Method | " + " | ".join(f"K={k}" for k in args.ks) + " |", "|---|" + "---|" * len(args.ks)]

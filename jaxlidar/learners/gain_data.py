@@ -20,9 +20,8 @@ training (:func:`jaxlidar.learners.gain_net.make_train`) reads the arrays as the
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
+from flax import struct
 
 from jaxlidar import maps
 from jaxlidar.bits import np_unpack_bits
@@ -34,11 +33,13 @@ TRAIN_OBSTACLES = (1, 2, 4)  # the paper's zero-shot training distribution (obst
 ROOMS_SEED = 10_000  # random floor plans of the training set: seeds ROOMS_SEED + i (test sets draw elsewhere)
 
 
-@dataclasses.dataclass(frozen=True, eq=False)
+@struct.dataclass
 class GainData:
     """grids bool[N, H, W] (True = obstacle) and covered bool[N, H, W] (target cells already
     covered) of N states; gains float16[N, H, W, n_dirs]: each pose's marginal gain over the
-    state's largest (0 on obstacles); map_id int32[N]: the map each state is on."""
+    state's largest (0 on obstacles); map_id int32[N]: the map each state is on. A pytree:
+    ``jax.tree.map(jnp.asarray, data)`` is what :func:`jaxlidar.learners.gain_net.make_train`'s
+    ``train`` reads."""
 
     grids: np.ndarray
     covered: np.ndarray
@@ -46,7 +47,7 @@ class GainData:
     map_id: np.ndarray
 
     def __len__(self) -> int:
-        return len(self.grids)
+        return self.grids.shape[0]
 
 
 def training_maps(n_maps: int, *, rooms_fraction: float = 0.25, shape: tuple[int, int] = (60, 60)) -> np.ndarray:

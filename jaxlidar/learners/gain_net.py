@@ -34,6 +34,7 @@ import numpy as np
 import optax
 from flax import struct
 
+from jaxlidar.learners.gain_data import GainData
 from jaxlidar.validation import check_int, check_real
 
 
@@ -71,11 +72,8 @@ def patches(x: jax.Array, stride: int = 1) -> jax.Array:
     """[..., H', W', 9 C]: the 3 x 3 neighbourhood of every ``stride``-th cell of ``x`` [..., H, W,
     C] (zero outside the map), H' = ceil(H / stride): a 3 x 3 convolution is then one matmul."""
     h, w = x.shape[-3:-1]
-    pad = [(0, 0)] * (x.ndim - 3) + [(1, 1), (1, 1), (0, 0)]
-    x = jnp.pad(x, pad)
-    rows, cols = range(0, h, stride), range(0, w, stride)
-    return jnp.concatenate([x[..., i:i + h:stride, j:j + w:stride, :][..., :len(rows), :len(cols), :]
-                            for i in range(3) for j in range(3)], axis=-1)
+    x = jnp.pad(x, [(0, 0)] * (x.ndim - 3) + [(1, 1), (1, 1), (0, 0)])
+    return jnp.concatenate([x[..., i:i + h:stride, j:j + w:stride, :] for i in range(3) for j in range(3)], axis=-1)
 
 
 class Conv3x3(nn.Module):
@@ -155,16 +153,6 @@ def scores(net_params, config: GainNetConfig, grid, covered, native: bool = Fals
 
 
 @struct.dataclass
-class GainBatches:
-    """The states training draws from (:class:`jaxlidar.learners.gain_data.GainData` as arrays):
-    grids bool[N, H, W]; covered bool[N, H, W]; gains float16[N, H, W, n_dirs]."""
-
-    grids: jax.Array
-    covered: jax.Array
-    gains: jax.Array
-
-
-@struct.dataclass
 class GainTrainState:
     net_params: dict
     opt_state: optax.OptState
@@ -203,7 +191,7 @@ def loss_fn(net_params, config: GainNetConfig, grids, covered, target) -> jax.Ar
     return jnp.sum(jnp.where(free, (pred - target) ** 2, 0.0)) / (jnp.sum(free) * config.n_dirs)
 
 
-def check_batches(data: GainBatches, config: GainNetConfig) -> None:
+def check_batches(data: GainData, config: GainNetConfig) -> None:
     """ValueError unless ``data`` holds N >= 1 square maps with their covers and n_dirs gains."""
     g = tuple(data.grids.shape)
     if len(g) != 3 or g[0] < 1 or g[1] != g[2]:
@@ -215,10 +203,10 @@ def check_batches(data: GainBatches, config: GainNetConfig) -> None:
 
 
 def make_train(config: GainNetConfig):
-    """``train(key, data: GainBatches) -> GainTrainResult``: pure; one key a run."""
+    """``train(key, data: GainData) -> GainTrainResult``: pure; one key a run."""
     optimizer = optax.adam(config.lr)
 
-    def draw(key, data: GainBatches):
+    def draw(key, data: GainData):
         k_idx, k_sym = jax.random.split(key)
         idx = jax.random.randint(k_idx, (config.batch,), 0, data.grids.shape[0])
         flips = jax.random.bernoulli(k_sym, 0.5, (config.batch, 3))
@@ -232,7 +220,7 @@ def make_train(config: GainNetConfig):
         updates, opt_state = optimizer.update(grad, state.opt_state, state.net_params)
         return GainTrainState(optax.apply_updates(state.net_params, updates), opt_state), loss
 
-    def train(key: jax.Array, data: GainBatches) -> GainTrainResult:
+    def train(key: jax.Array, data: GainData) -> GainTrainResult:
         check_batches(data, config)
         # phase 1: initial network and optimiser
         k_init, k_steps = jax.random.split(key)

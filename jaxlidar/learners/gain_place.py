@@ -23,7 +23,7 @@ import time
 import jax
 import numpy as np
 
-from jaxlidar.bits import np_unpack_bits
+from jaxlidar.bits import n_words, np_unpack_bits
 from jaxlidar.learners.gain_net import GainNetConfig, init_net, scores
 from jaxlidar.validation import check_grid, check_int, check_type
 from jaxlidar.visibility import SensorConfig, check_sensor, visibility_rows
@@ -50,7 +50,7 @@ def check_net_params(net_params, config: GainNetConfig) -> None:
     """ValueError unless ``net_params`` are parameters of the network ``config`` describes."""
     structure, leaves = _net_shapes(config)
     try:
-        ok = jax.tree.structure(net_params) == structure and [(np.shape(x), np.asarray(x).dtype) for x in jax.tree.leaves(net_params)] == leaves
+        ok = jax.tree.structure(net_params) == structure and [(np.shape(x), x.dtype) for x in jax.tree.leaves(net_params)] == leaves
     except Exception:  # noqa: BLE001 (anything that is not a tree of arrays)
         ok = False
     if not ok:
@@ -103,7 +103,7 @@ def _construct(grid, k: int, cfg: SensorConfig, verify: int, score) -> LearnedPl
     free_cells = np.flatnonzero(~grid.reshape(-1))
     start = time.perf_counter()
     n = cfg.n_dirs
-    covered = np.zeros((h * w + 31) // 32, np.uint32)
+    covered = np.zeros(n_words(h * w), np.uint32)
     rows_of: dict[tuple[int, int], np.ndarray] = {}  # a position's rows (one per heading), cast once
 
     def rows(positions):

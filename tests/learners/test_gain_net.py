@@ -124,7 +124,7 @@ def test_patches_is_a_3x3_neighbourhood():
 def _tiny_data(rng):
     grids = np.stack([random_grid(rng, (8, 8), 0.2) for _ in range(3)])
     d = gain_data.build(grids, n_states=2, seed=0, cfg=SENSOR)
-    return gain_net.GainBatches(jnp.asarray(d.grids), jnp.asarray(d.covered), jnp.asarray(d.gains))
+    return jax.tree.map(jnp.asarray, d)
 
 
 def test_training_vmapped_equals_looped_learns_and_is_deterministic_by_seed(rng):
@@ -168,15 +168,22 @@ def test_placement_verifying_every_position_is_static_greedy(rng):
 
 
 def test_placement_by_the_network_alone_takes_its_best_score(rng):
+    """Every pick is the free pose the network scores highest given the cover so far, the scores
+    recomputed apart (the training path's patch convolutions, not placement's XLA convolutions)
+    and the cover from the table."""
     params = gain_net.init_net(jax.random.key(4), TINY)
     grid = random_grid(rng, (10, 10), 0.2)
-    placed = gain_place.place(params, TINY, grid, 2, SENSOR, verify=0)
-    s = np.where(grid[..., None], -np.inf, gain_place.score_map(params, TINY, grid, np.zeros_like(grid)))
-    assert tuple(placed.poses[0]) == np.unravel_index(int(np.argmax(s)), s.shape)
+    placed = gain_place.place(params, TINY, grid, 3, SENSOR, verify=0)
     table = np.asarray(visibility_table(grid, SENSOR))
     h, w = grid.shape
+    covered = np.zeros(h * w, bool)
+    for pose in placed.poses:
+        s = np.asarray(gain_net.scores(params, TINY, grid, covered.reshape(h, w)))
+        s = np.where(grid[..., None], -np.inf, s)
+        assert tuple(pose) == np.unravel_index(int(np.argmax(s)), s.shape)
+        covered |= np_unpack_bits(table[(pose[0] * w + pose[1]) * SENSOR.n_dirs + pose[2]], h * w)
     rows = [(r * w + c) * SENSOR.n_dirs + d for r, c, d in placed.poses]
-    assert placed.covered == int(np.bitwise_count(np.bitwise_or.reduce(table[rows], axis=0)).sum())
+    assert placed.covered == int(np.bitwise_count(np.bitwise_or.reduce(table[rows], axis=0)).sum()) == covered.sum()
     assert not grid[placed.poses[:, 0], placed.poses[:, 1]].any()
 
 
