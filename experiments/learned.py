@@ -3,6 +3,13 @@ placing sensors on maps it never saw, scored against the certified optimum of ea
 
     python -m experiments.learned [--quick] [--out results/learned] [--train-maps 300] [--steps 4000]
                                   [--seeds 1] [--test-maps 30] [--ks 1 2 3 4 5] [--time-limit 30]
+                                  [--package FILE.npz] [--train-only]
+
+``--package FILE`` also writes seed 0's network in the format ``jaxlidar place --method learned``
+loads (:func:`jaxlidar.learners.gain_place.load_network`; the network in the repository,
+``jaxlidar/data/gain_net.npz``, is this command's with its default settings:
+``python -m experiments.learned --train-only --package jaxlidar/data/gain_net.npz``);
+``--train-only`` stops after training.
 
 1. **Train** (skipped when ``<out>/gain_net.npz`` holds networks trained with the same settings):
    states of greedy placements on ``--train-maps`` maps of the paper's zero-shot *training*
@@ -74,6 +81,9 @@ def parse_args(argv=None):
     ap.add_argument("--time-limit", type=cli.finite_float, default=None,
                     help="seconds for the optimum's K = 3 branch and bound (default 30; 5 with --quick)")
     ap.add_argument("--out", type=Path, default=None, help="default results/learned (results-quick/learned with --quick)")
+    ap.add_argument("--package", type=Path, default=None, help="also write seed 0's network here (.npz), as jaxlidar place "
+                    "--method learned loads it")
+    ap.add_argument("--train-only", action="store_true", help="stop after training (and --package)")
     args = ap.parse_args(argv)
     defaults = dict(train_maps=4, steps=4, test_maps=1, ks=[1, 2], time_limit=5.0) if args.quick else \
         dict(train_maps=300, steps=4000, test_maps=30, ks=[1, 2, 3, 4, 5], time_limit=30.0)
@@ -91,6 +101,10 @@ def parse_args(argv=None):
     check_real(args.time_limit, "--time-limit", 0.0, float("inf"), low_open=True, high_open=True)
     args.out = args.out or Path("results-quick/learned" if args.quick else "results/learned")
     cli.check_output_dir(args.out)
+    if args.package is not None:
+        if args.package.suffix.lower() != ".npz":
+            raise ValueError(f"--package must name a .npz file, got {args.package}")
+        cli.check_output_dir(args.package.parent, "--package")
     return args
 
 
@@ -296,7 +310,14 @@ def main(argv=None) -> None:
                                           time_limit=args.time_limit, verify=VERIFY)))
     path = args.out / "records.json"
     records = load_records(path, settings)  # before any compute: records of other settings are refused
-    nets, _ = trained_networks(args, config)
+    nets, loss = trained_networks(args, config)
+    if args.package is not None:
+        gain_place.save_network(args.package, network(nets, 0), config, SensorConfig(),
+                                dict(trained_by="python -m experiments.learned", settings=train_settings(args),
+                                     final_loss=float(np.asarray(loss)[0, -1])))
+        print(f"wrote {args.package} (seed 0's network, for jaxlidar place --method learned)")
+    if args.train_only:
+        return
     done = {(r["set"], r["map"]) for r in records}
     warm_up(config, nets, (60, 60))
     for name, index, grid in test_maps(args):

@@ -51,6 +51,12 @@ def _check_suffix(path: Path) -> None:
         raise ValueError(f"checkpoint {path} must end in .npz (the format written), got {path.suffix!r}")
 
 
+def read_meta(path) -> dict:
+    """The metadata record of the checkpoint at ``path`` (to learn what to load it into);
+    ValueError as :func:`load` for a file that is not a checkpoint."""
+    return _read(Path(path))[1]
+
+
 def load(path, like, meta: dict | None = None):
     """Read a checkpoint into the structure of ``like``; ValueError on any mismatch.
 
@@ -58,6 +64,23 @@ def load(path, like, meta: dict | None = None):
     Returns ``(tree, stored_meta)``.
     """
     path = Path(path)
+    stored, stored_meta = _read(path)
+    if meta is not None and json.loads(json.dumps(meta, sort_keys=True)) != stored_meta:
+        raise ValueError(f"checkpoint {path} was written with meta {stored_meta}, expected {meta}")
+    want = _flatten(like)
+    if set(want) != set(stored):
+        raise ValueError(f"checkpoint {path} has leaves {sorted(stored)}, expected {sorted(want)}")
+    for name, ref in want.items():
+        got = stored[name]
+        if got.shape != ref.shape or got.dtype != ref.dtype:
+            raise ValueError(f"checkpoint {path} leaf {name} is {got.dtype}{got.shape}, expected {ref.dtype}{ref.shape}")
+    leaves_with_path, treedef = jax.tree_util.tree_flatten_with_path(like)
+    leaves = [stored[jax.tree_util.keystr(p)] for p, _ in leaves_with_path]
+    return jax.tree_util.tree_unflatten(treedef, leaves), stored_meta
+
+
+def _read(path: Path) -> tuple[dict, dict]:
+    """(the stored arrays but the metadata, the metadata) of the checkpoint at ``path``."""
     _check_suffix(path)
     if not path.is_file():
         raise ValueError(f"checkpoint {path} {'is a folder' if path.is_dir() else 'does not exist'}")
@@ -79,15 +102,4 @@ def load(path, like, meta: dict | None = None):
         stored_meta = json.loads(str(stored.pop(_META_KEY)))
     except json.JSONDecodeError as exc:
         raise ValueError(f"checkpoint {path} has a corrupt metadata record (not JSON: {exc})") from None
-    if meta is not None and json.loads(json.dumps(meta, sort_keys=True)) != stored_meta:
-        raise ValueError(f"checkpoint {path} was written with meta {stored_meta}, expected {meta}")
-    want = _flatten(like)
-    if set(want) != set(stored):
-        raise ValueError(f"checkpoint {path} has leaves {sorted(stored)}, expected {sorted(want)}")
-    for name, ref in want.items():
-        got = stored[name]
-        if got.shape != ref.shape or got.dtype != ref.dtype:
-            raise ValueError(f"checkpoint {path} leaf {name} is {got.dtype}{got.shape}, expected {ref.dtype}{ref.shape}")
-    leaves_with_path, treedef = jax.tree_util.tree_flatten_with_path(like)
-    leaves = [stored[jax.tree_util.keystr(p)] for p, _ in leaves_with_path]
-    return jax.tree_util.tree_unflatten(treedef, leaves), stored_meta
+    return stored, stored_meta

@@ -34,7 +34,9 @@ its dark pixels mark cells (a cell is marked if any of its pixels is).
 The default method "optimum" is the certified optimiser (one sensor model, no spacing: the best
 placement with a proven bound, often proven optimal); with mixed models or --min-spacing it is
 greedy + 1-swap under the rules with a submodular bound. "greedy" is the greedy placement alone.
-"iql" and "dqn" train the paper's learner (its budget and hyperparameters, one run from --seed)
+"learned" is the gain network trained on random maps, placing one sensor after another under the
+rules (one sensor model with the network's 24 headings and 70.4 degree field of view: livox-mid70
+or livox-avia), with the submodular bound. "iql" and "dqn" train the paper's learner (its budget and hyperparameters, one run from --seed)
 on the site itself and place where it found the most coverage; sensors that share a cell or
 break --min-spacing are placed again by greedy (the plan's status says how many). Greedy and
 the learners report the submodular bound.
@@ -135,8 +137,13 @@ def _parser() -> cli.Parser:
                    help="a pre-placed sensor (metres, degrees); counts toward coverage, never moved")
     p.add_argument("--unknown", choices=("opaque", "free"), default="opaque", help="unknown cells: walls (default) or floor")
     p.add_argument("--n-dirs", type=int, default=24, help="headings per sensor (default 24, 15 degrees apart)")
-    p.add_argument("--method", choices=("optimum", "greedy", "iql", "dqn"), default="optimum",
-                   help="default: optimum (certified); iql / dqn: the paper's learners trained on this site")
+    p.add_argument("--method", choices=("optimum", "greedy", "iql", "dqn", "learned"), default="optimum",
+                   help="default: optimum (certified); iql / dqn: the paper's learners trained on this site; learned: the "
+                        "gain network trained on random maps (no training here, milliseconds to place)")
+    p.add_argument("--network", default=None, help="--method learned: a network written by python -m experiments.learned "
+                   "--package (default: the one in the package, jaxlidar/data/gain_net.npz)")
+    p.add_argument("--verify", type=int, default=None, help="--method learned: positions a step whose exact line of sight "
+                   "decides among the network's best (default 32; 0: the network alone)")
     p.add_argument("--seed", type=int, default=0, help="the learners' run (--method iql / dqn; default 0)")
     p.add_argument("--objective", choices=("coverage", "worst-failure"), default="coverage",
                    help="maximise coverage (default), or the coverage left when the worst single sensor fails")
@@ -172,6 +179,26 @@ def _load_site(args):
                              f"cells can only be as fine as the map")
         site = sites.resample(site, args.cell)
     return site, read
+
+
+def _network(args, problem):
+    """The gain network of --method learned, loaded and checked against the problem (None for the
+    other methods, which take neither --network nor --verify)."""
+    if args.method != "learned":
+        for flag, value in (("--network", args.network), ("--verify", args.verify)):
+            if value is not None:
+                raise ValueError(f"{flag} is for --method learned, not --method {args.method}")
+        return None
+    from jaxlidar import placement
+    from jaxlidar.learners import gain_place
+
+    if args.objective != "coverage":
+        raise ValueError(f"--method learned places for coverage; --objective {args.objective} needs --method optimum or greedy")
+    if args.verify is not None and not 0 <= args.verify <= int(problem.mount.sum()):
+        raise ValueError(f"--verify must be in [0, {int(problem.mount.sum())}] (the mountable cells), got {args.verify}")
+    network = gain_place.load_network(args.network)
+    placement.check_network(problem, network)
+    return network
 
 
 def place(args) -> None:
@@ -217,6 +244,7 @@ def place(args) -> None:
         raise ValueError(f"--min-spacing {args.min_spacing:g} m is longer than the map's diagonal ({diagonal:.2f} m)")
     problem = placement.make_problem(site, sensors, mount=mount, target=target, fixed=fixed, min_spacing=args.min_spacing / res,
                                      n_dirs=args.n_dirs, unknown=args.unknown)
+    args.network_loaded = _network(args, problem)
     if args.memory_budget_mb is not None:
         budget = args.memory_budget_mb * 2**20
     else:
@@ -245,7 +273,10 @@ def _solve_and_write(args, site, res, problem, out, kind) -> None:
         built = dict(table=placement.build_table(problem)) if kind == "table" else dict(sets=placement.build_sets(problem))
         bar.update(1)
         bar.set_postfix_str(f"solving ({args.method})")
-        plan = placement.solve(problem, args.method, time_limit=args.time_limit, objective=args.objective, seed=args.seed, **built)
+        learned = {} if args.method != "learned" else dict(network=args.network_loaded,
+                                                             verify=placement.VERIFY if args.verify is None else args.verify)
+        plan = placement.solve(problem, args.method, time_limit=args.time_limit, objective=args.objective, seed=args.seed,
+                               **built, **learned)
         bar.update(1)
         bar.set_postfix_str("writing the plan")
         paths = plan_files.write_plan(out, problem, plan)

@@ -40,6 +40,12 @@ by side: row ``(r W + c) M n_dirs + m n_dirs + d`` is model m at pose (r, c, d).
 * ``method="iql"`` / ``"dqn"``: the paper's learner trained on the site's own table
   (:mod:`jaxlidar.learned_placement`, one run of the paper's budget from ``seed``), its placement
   made to keep the rules, with the submodular bound.
+* ``method="learned"``: the gain network trained on random maps
+  (:mod:`jaxlidar.learners.gain_place`, the packaged one unless ``network`` says), placing
+  sensors one after another under the rules with ``verify`` positions a step checked by exact
+  line of sight: no training and no table for the placement (milliseconds); the table or the
+  streamed sets are still built for the submodular bound. One sensor model, of the network's
+  headings and field of view (ranges may differ: the check is exact).
 
 Coverage, overlap and single-failure robustness of the result are recounted from the tables.
 """
@@ -65,8 +71,9 @@ from jaxlidar.validation import check_int, check_real, check_type
 from jaxlidar.visibility import check_pose, memory_budget_bytes, pose_index, pose_of, visibility_rows
 from jaxlidar.visibility import table_bytes as visibility_table_bytes
 
-METHODS = ("optimum", "greedy", "iql", "dqn")
+METHODS = ("optimum", "greedy", "iql", "dqn", "learned")
 LEARNED = ("iql", "dqn")  # jaxlidar.learned_placement's (imported when used: Flax and optax are for them only)
+VERIFY = 32  # method "learned": positions a step whose exact line of sight decides (gain_place.place)
 MAX_N_DIRS = 360
 OBJECTIVES = ("coverage", "worst-failure")
 
@@ -358,8 +365,26 @@ class Plan:
     robust_upper_bound: float | None = None
 
 
+def check_network(problem: SiteProblem, network) -> None:
+    """ValueError unless the trained gain network ``network`` (a
+    :class:`~jaxlidar.learners.gain_place.TrainedNetwork`) can place ``problem``'s sensors: one
+    sensor model, with the network's headings and field of view."""
+    sensor = network.sensor
+    if len(problem.sensors) != 1:
+        raise ValueError(f"--method learned places one sensor model (the network scores one kind of sensor), got "
+                         f"{len(problem.sensors)}: {', '.join(m.name for m in problem.models)}")
+    if problem.n_dirs != sensor.n_dirs:
+        raise ValueError(f"--method learned: the network scores {sensor.n_dirs} headings; give --n-dirs {sensor.n_dirs} "
+                         f"(got {problem.n_dirs})")
+    fov = problem.models[0].config(problem.site.frame.resolution, problem.n_dirs).fov_deg
+    if not math.isclose(fov, sensor.fov_deg, rel_tol=0, abs_tol=1e-9):
+        raise ValueError(f"--method learned: the network was trained for a {sensor.fov_deg:g} degree field of view "
+                         f"(livox-mid70, livox-avia); {problem.models[0].name} has {fov:g} degrees")
+
+
 def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.0, table=None,
-          objective: str = "coverage", seed: int = 0, learner_config=None, episode_len: int = 800, sets=None) -> Plan:
+          objective: str = "coverage", seed: int = 0, learner_config=None, episode_len: int = 800, sets=None,
+          network=None, verify: int = VERIFY) -> Plan:
     """The best placement found for ``problem`` by ``method`` (see the module docstring), with its
     bound. ``table``: :func:`build_table` of this problem if already built, or ``sets``: its
     :func:`build_sets` (the streamed path); neither: whichever :func:`visibility_plan` picks for
@@ -367,9 +392,19 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
     "coverage" (default), or "worst-failure" to maximise the coverage left when the worst single
     sensor fails (see :func:`_robust_swap`; the plan then also carries a bound on that).
     ``seed``: the learners' run (the other methods are deterministic); ``learner_config`` (an
-    IQLConfig / DQNConfig, default the paper's) and ``episode_len`` (T) theirs too."""
+    IQLConfig / DQNConfig, default the paper's) and ``episode_len`` (T) theirs too. ``network``
+    (method "learned"): a TrainedNetwork (default the packaged one), ``verify`` its positions
+    checked exactly a step (0: the network alone)."""
     check_type(problem, SiteProblem, "problem")
     seed = check_int(seed, "seed", 0, 2**31 - 1)
+    if method == "learned":
+        from jaxlidar.learners import gain_place
+
+        if objective != "coverage":
+            raise ValueError(f"method 'learned' places for coverage; objective {objective!r} needs --method optimum or greedy")
+        network = gain_place.load_network() if network is None else check_type(network, gain_place.TrainedNetwork, "network")
+        check_network(problem, network)
+        verify = check_int(verify, "verify", 0, int(problem.mount.sum()))
     if method in LEARNED:
         from jaxlidar import learned_placement
 
@@ -428,6 +463,9 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
             except ValueError:  # the sensors it kept leave no room at the spacing: greedy's placement keeps the rules
                 placed_by = f"greedy ({label} could not be repaired under the spacing rule)"
             bound = min(bound, search.bound_at(rows))
+        if method == "learned":
+            rows, placed_by = _learned(problem, network, verify, targets, search)
+            bound = min(bound, search.bound_at(rows))
         if method == "optimum":
             rows, swap_bound = search.swap(rows)
             bound, placed_by = min(bound, swap_bound), "greedy + 1-swap under the rules"
@@ -468,6 +506,29 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
     if ub < round(plan.robustness_min * plan.n_target):
         raise RuntimeError(f"worst-failure bound {ub} cells is below the placement's")
     return dataclasses.replace(plan, objective=objective, robust_upper_bound=ub / plan.n_target)
+
+
+def _learned(problem, network, verify, targets, search) -> tuple[np.ndarray, str]:
+    """(rows, how they were placed) of the gain network's placement under the problem's rules, on
+    the target cells the pre-placed sensors leave (``targets``)."""
+    from jaxlidar.learners import gain_place
+
+    h, w = problem.grid.shape
+    rules = gain_place.SiteRules(mount=problem.mount, target=targets.reshape(h, w), fixed_cover=np.zeros(n_words(h * w), np.uint32),
+                                 fixed_rc=np.array([f.pose[:2] for f in problem.fixed], np.int64).reshape(-1, 2),
+                                 min_spacing=float(problem.min_spacing))
+    cfg = problem.models[0].config(problem.site.frame.resolution, problem.n_dirs)
+    t0 = time.perf_counter()  # compiled for the map's shape first, so the placement's time is its own
+    gain_place.score_map(network.net_params, network.config, problem.grid, problem.grid)
+    visibility_rows(problem.grid, cfg, np.argwhere(problem.mount)[:1])
+    compile_s = time.perf_counter() - t0
+    placed = gain_place.place(network.net_params, network.config, problem.grid, problem.k, cfg, verify=verify, site=rules)
+    rows = pose_index(placed.poses, w, problem.n_dirs, height=h)
+    if not search.feasible(rows):  # the constructor keeps the rules: a placement that does not is a bug
+        raise RuntimeError(f"the gain network's placement {placed.poses.tolist()} breaks the site's rules")
+    how = (f"gain network ({'alone' if verify == 0 else f'its {verify} best positions checked a step'}), "
+           f"placed in {1000 * placed.seconds:.0f} ms after {compile_s:.1f} s compiling for the map's shape")
+    return rows, how
 
 
 def _partition_bound(problem, search, targets, placed_rows, time_limit, max_nonzeros: int = 150_000) -> tuple[int, str]:

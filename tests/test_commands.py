@@ -83,6 +83,27 @@ def test_place_with_a_learner_writes_a_plan_that_keeps_the_spacing_and_recounts(
     assert saved["coverage"] <= saved["upper_bound"]
 
 
+def test_place_with_the_gain_network_keeps_the_rules_and_recounts(tmp_path, capsys):
+    """--method learned on the office example: the packaged network, no training, sensors on the
+    mount rule's cells at the spacing, the coverage recounted apart and under the bound."""
+    map_yaml = tmp_path / "office.yaml"
+    sites.save_ros_map(map_yaml, make_examples.EXAMPLES["office"]())
+    out = tmp_path / "plan"
+    printed = place(["--map", map_yaml, "--cell", "0.25", "--sensor", "livox-mid70:3", "--mount", "near-walls:0.5",
+                     "--min-spacing", "1.5", "--method", "learned", "--verify", "8", "--out", out], capsys)
+    saved = json.loads((out / "plan.json").read_text())
+    coverage, plan = recompute(out, map_yaml, 24, cell=0.25)
+    assert saved["method"] == "learned" and "gain network (its 8 best positions checked a step), placed in" in saved["status"]
+    assert saved["coverage"] == pytest.approx(coverage, abs=1e-12) and 0.3 < coverage <= saved["upper_bound"]
+    cells = [s["cell"][:2] for s in plan["sensors"]]
+    grid = sites.resample(sites.load_ros_map(map_yaml), 0.25).obstacles()
+    from scipy import ndimage
+    near = ndimage.distance_transform_edt(~grid) <= 0.5 / 0.25 + 1e-9  # within 0.5 m of a wall cell's centre
+    assert all(near[r, c] and not grid[r, c] for r, c in cells)
+    assert all((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 >= 6**2 for i, a in enumerate(cells) for b in cells[i + 1:])  # 1.5 m
+    assert "placed 3 sensor(s)" in printed
+
+
 @pytest.mark.parametrize("name,sensors", [("office", ["livox-mid70:2", "vlp16:1"]), ("warehouse", ["sick-tim571:3"]),
                                           ("intersection", ["ouster-os1:1", "livox-avia:2"])])
 def test_place_works_on_the_three_examples(tmp_path, capsys, name, sensors):
@@ -148,6 +169,19 @@ def bad_inputs(tmp_path):
     big = room(tmp_path, "big", (60, 60))
     yield (["--map", big, "--n-dirs", "360", "--memory-budget-mb", "10"] + base,
            "the site's visible sets need about 151 MiB even streamed .* over the memory budget of 10 MiB")
+    # the gain network scores one model of its 24 headings and 70.4 degree field of view
+    yield ["--map", good, "--method", "learned", "--n-dirs", "8", "--sensor", "livox-mid70", "--out", tmp_path / "o"], "give --n-dirs 24"
+    yield ["--map", good, "--method", "learned"] + base, "trained for a 70.4 degree field of view .* vlp16 has 360 degrees"
+    yield (["--map", good, "--method", "learned", "--sensor", "livox-mid70", "--sensor", "livox-avia", "--out", tmp_path / "o"],
+           "places one sensor model")
+    yield (["--map", good, "--method", "learned", "--objective", "worst-failure", "--sensor", "livox-mid70", "--out", tmp_path / "o"],
+           "--method learned places for coverage")
+    yield ["--map", good, "--verify", "3"] + base, "--verify is for --method learned, not --method optimum"
+    yield ["--map", good, "--method", "iql", "--network", "n.npz"] + base, "--network is for --method learned"
+    yield (["--map", good, "--method", "learned", "--sensor", "livox-mid70", "--verify", "-1", "--out", tmp_path / "o"],
+           r"--verify must be in \[0, \d+\]")
+    yield (["--map", good, "--method", "learned", "--sensor", "livox-mid70", "--network", tmp_path / "none.npz", "--out", tmp_path / "o"],
+           "none.npz does not exist")
 
 
 def test_the_environment_s_memory_budget_holds_unless_the_flag_says_otherwise(tmp_path, capsys, monkeypatch):
@@ -188,7 +222,7 @@ def test_bad_input_is_one_line_and_exit_status_2(tmp_path, capsys):
         assert exc.value.code == 2, (argv, err)
         assert len(err.splitlines()) == 1 and err.startswith("jaxlidar place: error: "), err
         assert re.search(message, err), (message, err)
-    assert len(cases) == 28
+    assert len(cases) == 36
     assert not (tmp_path / "out").exists()  # nothing is created before the input is checked
 
 

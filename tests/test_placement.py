@@ -232,7 +232,9 @@ def test_bad_problems_fail_with_one_clear_error():
         solve(make_problem(site, [(NARROW, 1)], n_dirs=N_DIRS), method="iql", learner_config=dqn.DQNConfig())
     with pytest.raises(ValueError, match="episode_len must be >= 1, got 0"):
         solve(make_problem(site, [(NARROW, 1)], n_dirs=N_DIRS), method="dqn", episode_len=0)
-    assert placement.METHODS == ("optimum", "greedy", "iql", "dqn")
+    assert placement.METHODS == ("optimum", "greedy", "iql", "dqn", "learned")
+    with pytest.raises(ValueError, match="method 'learned' places for coverage"):
+        solve(make_problem(site, [(NARROW, 1)], n_dirs=24), method="learned", objective="worst-failure")
 
 
 def test_mixed_models_keep_their_counts_where_another_model_would_see_more():

@@ -19,14 +19,21 @@ from __future__ import annotations
 import dataclasses
 import functools
 import time
+from pathlib import Path
 
 import jax
 import numpy as np
 
-from jaxlidar.bits import n_words, np_unpack_bits
+from jaxlidar import checkpoint
+from jaxlidar.bits import n_words, np_pack_bits, np_unpack_bits
 from jaxlidar.learners.gain_net import GainNetConfig, init_net, scores
-from jaxlidar.validation import check_grid, check_int, check_type
+from jaxlidar.validation import check_grid, check_int, check_real, check_type
 from jaxlidar.visibility import SensorConfig, check_sensor, visibility_rows
+
+# The network `jaxlidar place --method learned` uses: seed 0 of `python -m experiments.learned`
+# (its default settings), written by its --package flag; 1.6 MB of float32 weights.
+PACKAGED = Path(__file__).resolve().parent.parent / "data" / "gain_net.npz"
+KIND = "jaxlidar gain network"  # the packaged format's mark (its meta "kind")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -38,6 +45,82 @@ class LearnedPlacement:
     poses: np.ndarray
     covered: int
     seconds: float
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainedNetwork:
+    """A trained gain network as packaged: its weights, the config it was built with, the sensor
+    its training gains were cast for, and the rest of its record (how it was trained)."""
+
+    net_params: dict
+    config: GainNetConfig
+    sensor: SensorConfig
+    meta: dict
+
+
+@dataclasses.dataclass(frozen=True)
+class SiteRules:
+    """A real site's rules for :func:`place` (as :mod:`jaxlidar.placement` states them): sensors
+    stand on ``mount`` bool[H, W] cells (free ones), one per cell, at least ``min_spacing`` cells
+    from each other and from the pre-placed sensors at ``fixed_rc`` int[n, 2]; only ``target``
+    bool[H, W] cells count, and ``fixed_cover`` uint32[words] (bit-packed cells) are seen already."""
+
+    mount: np.ndarray
+    target: np.ndarray
+    fixed_cover: np.ndarray
+    fixed_rc: np.ndarray
+    min_spacing: float = 0.0
+
+    def check(self, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(the cells that may hold a sensor, the target's bits, the cells seen already and counted);
+        ValueError naming the field that does not fit ``grid``."""
+        shape = grid.shape
+        for name in ("mount", "target"):
+            v = np.asarray(getattr(self, name))
+            if v.shape != shape or v.dtype != bool:
+                raise ValueError(f"site.{name} must be bool{shape} (the grid's shape), got {v.dtype}{v.shape}")
+        cover = np.asarray(self.fixed_cover)
+        if cover.shape != (n_words(grid.size),) or cover.dtype != np.uint32:
+            raise ValueError(f"site.fixed_cover must be uint32[{n_words(grid.size)}] (the grid's bit-packed cells), got {cover.dtype}{cover.shape}")
+        rc = np.asarray(self.fixed_rc)
+        if rc.ndim != 2 or rc.shape[1] != 2 or (len(rc) and ((rc < 0).any() or (rc >= np.array(shape)).any())):
+            raise ValueError(f"site.fixed_rc must be int[n, 2] cells of the {shape[0]} x {shape[1]} grid, got {rc.tolist()}")
+        check_real(self.min_spacing, "site.min_spacing", 0.0, float("inf"), high_open=True)
+        target_bits = np_pack_bits((np.asarray(self.target) & ~grid).reshape(-1))
+        return np.asarray(self.mount) & ~grid, target_bits, cover & target_bits
+
+
+def save_network(path, net_params, config: GainNetConfig, sensor: SensorConfig, meta: dict | None = None) -> None:
+    """Write one network (no seed axis) in the packaged format, atomically: its weights
+    (:mod:`jaxlidar.checkpoint`) and, in the meta, ``config``, ``sensor`` and ``meta``."""
+    check_type(config, GainNetConfig, "config")
+    check_type(sensor, SensorConfig, "sensor")
+    check_net_params(net_params, config)
+    record = dict(meta or {}, kind=KIND, config=dataclasses.asdict(config), sensor=dataclasses.asdict(sensor))
+    checkpoint.save(path, net_params, record)
+
+
+def load_network(path=None) -> TrainedNetwork:
+    """The network packaged at ``path`` (default :data:`PACKAGED`), checked: the format's mark,
+    a valid config and sensor, the weights of that config (every leaf's shape and dtype), all
+    finite. ValueError naming the file otherwise."""
+    path = Path(PACKAGED if path is None else path)
+    if not path.is_file():
+        raise ValueError(f"gain network checkpoint {path} does not exist (python -m experiments.learned --package PATH writes one)")
+    try:
+        meta = checkpoint.read_meta(path)
+        if meta.get("kind") != KIND:
+            raise ValueError(f"its meta has no kind {KIND!r}")
+        config = GainNetConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in meta["config"].items()})
+        sensor = SensorConfig(**meta["sensor"])
+        check_sensor(sensor)
+        like = jax.eval_shape(lambda: init_net(jax.random.key(0), config, (8, 8)))
+        net_params, _ = checkpoint.load(path, jax.tree.map(lambda x: np.zeros(x.shape, x.dtype), like))
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ValueError(f"{path} is not a packaged gain network: {exc}") from None
+    if not all(np.isfinite(np.asarray(x)).all() for x in jax.tree.leaves(net_params)):
+        raise ValueError(f"{path} holds weights that are not finite (NaN or Inf)")
+    return TrainedNetwork(net_params=net_params, config=config, sensor=sensor, meta=meta)
 
 
 @functools.lru_cache(maxsize=8)
@@ -68,16 +151,17 @@ def score_map(net_params, config: GainNetConfig, grid, covered) -> np.ndarray:
     return np.asarray(_scorer(config)(net_params, grid, covered))
 
 
-def place(net_params, config: GainNetConfig, grid, k: int, cfg: SensorConfig = SensorConfig(), *, verify: int = 32) -> LearnedPlacement:
+def place(net_params, config: GainNetConfig, grid, k: int, cfg: SensorConfig = SensorConfig(), *, verify: int = 32,
+          site: SiteRules | None = None) -> LearnedPlacement:
     """K poses on ``grid`` bool[H, W] (True = obstacle) by the network ``net_params`` (trained
     with ``config``) for sensor ``cfg``, checking ``verify`` positions a step exactly (module
-    docstring; 0: the network alone)."""
+    docstring; 0: the network alone), under a real ``site``'s rules where given."""
     check_type(config, GainNetConfig, "config")
     check_type(cfg, SensorConfig, "cfg")
     if cfg.n_dirs != config.n_dirs:
         raise ValueError(f"cfg.n_dirs ({cfg.n_dirs}) must be the network's n_dirs ({config.n_dirs})")
     check_net_params(net_params, config)
-    return _construct(grid, k, cfg, verify, lambda covered: score_map(net_params, config, grid, covered))
+    return _construct(grid, k, cfg, verify, lambda covered: score_map(net_params, config, grid, covered), site=site)
 
 
 def place_random(grid, k: int, cfg: SensorConfig = SensorConfig(), *, verify: int = 32, seed: int = 0) -> LearnedPlacement:
@@ -89,45 +173,74 @@ def place_random(grid, k: int, cfg: SensorConfig = SensorConfig(), *, verify: in
     return _construct(grid, k, cfg, verify, lambda covered: np.broadcast_to(rng.random(np.shape(grid))[..., None], np.shape(grid) + (cfg.n_dirs,)))
 
 
-def _construct(grid, k: int, cfg: SensorConfig, verify: int, score) -> LearnedPlacement:
-    """The constructive loop of the module docstring, ``score(covered bool[H, W])`` ranking the poses."""
+def _construct(grid, k: int, cfg: SensorConfig, verify: int, score, *, site: SiteRules | None = None) -> LearnedPlacement:
+    """The constructive loop of the module docstring, ``score(covered bool[H, W])`` ranking the
+    poses (``covered``: the cells that add nothing: covered so far, and any outside the target).
+    ``site``: a real site's rules (:class:`SiteRules`); None: the paper's (any free cell, a cell
+    may hold several sensors, every free cell counts)."""
     grid = check_grid(grid)
     check_type(cfg, SensorConfig, "cfg")
     check_sensor(cfg)
     h, w = grid.shape
-    n_free = int((~grid).sum())
-    if not n_free:
-        raise ValueError("grid has no free cell: nowhere to place a sensor")
-    k = check_int(k, "k", 1, n_free * cfg.n_dirs)  # K distinct poses on free cells must exist
-    verify = check_int(verify, "verify", 0, n_free)
-    free_cells = np.flatnonzero(~grid.reshape(-1))
-    start = time.perf_counter()
     n = cfg.n_dirs
-    covered = np.zeros(n_words(h * w), np.uint32)
+    if site is None:
+        allowed, target_bits, covered, taken, spacing2 = ~grid, None, np.zeros(n_words(h * w), np.uint32), None, None
+    else:
+        check_type(site, SiteRules, "site")
+        allowed, target_bits, covered = site.check(grid)
+        taken, spacing2 = [tuple(rc) for rc in site.fixed_rc], site.min_spacing ** 2
+    cells_allowed = np.flatnonzero(allowed.reshape(-1))
+    if not len(cells_allowed):
+        raise ValueError("no cell may hold a sensor (the grid has no free cell, or no free cell is mountable)")
+    k = check_int(k, "k", 1, len(cells_allowed) * (n if site is None else 1))  # K distinct poses must exist
+    verify = check_int(verify, "verify", 0, len(cells_allowed))
+    not_target = None if target_bits is None else ~np_unpack_bits(target_bits, h * w).reshape(h, w)
+    start = time.perf_counter()
     rows_of: dict[tuple[int, int], np.ndarray] = {}  # a position's rows (one per heading), cast once
 
     def rows(positions):
         new = [p for p in map(tuple, positions) if p not in rows_of]
         if new:
-            for p, r in zip(new, visibility_rows(grid, cfg, np.array(new)).reshape(len(new), n, -1)):
+            cast = visibility_rows(grid, cfg, np.array(new)).reshape(len(new), n, -1)
+            for p, r in zip(new, cast if target_bits is None else cast & target_bits):
                 rows_of[p] = r
         return np.stack([rows_of[p] for p in map(tuple, positions)])
 
     poses = []
     for _ in range(k):
-        s = np.asarray(score(np_unpack_bits(covered, h * w).reshape(h, w))).reshape(h * w, n)[free_cells]
+        cand = cells_allowed if taken is None else cells_allowed[_apart(cells_allowed, w, taken, spacing2)]
+        if not len(cand):
+            raise ValueError(f"the network could not fit {k} sensors: after {len(poses)}, no mountable cell keeps the minimum "
+                             f"spacing; lower the spacing or allow more mountable cells")
+        dead = np_unpack_bits(covered, h * w).reshape(h, w)
+        s = np.asarray(score(dead if not_target is None else dead | not_target)).reshape(h * w, n)[cand]
         if not np.isfinite(s).all():
             raise ValueError("the scores of free cells are not all finite: net_params hold NaN or Inf (a diverged training run?)")
         if verify == 0:
-            i, d = np.unravel_index(int(np.argmax(s)), s.shape)  # free cells in row-major order: the lowest pose index on ties
-            r, c = divmod(int(free_cells[i]), w)
+            i, d = np.unravel_index(int(np.argmax(s)), s.shape)  # cells in row-major order: the lowest pose index on ties
+            r, c = divmod(int(cand[i]), w)
         else:
-            cells = free_cells[np.sort(np.argsort(-s.max(axis=-1), kind="stable")[:verify])]  # ties to the lowest pose index
+            cells = cand[np.sort(np.argsort(-s.max(axis=-1), kind="stable")[:verify])]  # ties to the lowest pose index
             positions = np.stack(np.unravel_index(cells, (h, w)), axis=1)
             gain = np.bitwise_count(rows(positions) & ~covered).sum(axis=-1)  # [M, n_dirs]
             i, d = np.unravel_index(int(np.argmax(gain)), gain.shape)
             r, c = positions[i]
         poses.append((int(r), int(c), int(d)))
         covered = covered | rows([(r, c)])[0, d]
+        if taken is not None:
+            taken.append((int(r), int(c)))
     seconds = time.perf_counter() - start
+    if site is not None:
+        covered = covered & ~site.fixed_cover  # what the placed sensors add to the pre-placed ones
     return LearnedPlacement(poses=np.array(poses, np.int64), covered=int(np.bitwise_count(covered).sum()), seconds=seconds)
+
+
+def _apart(cells, w: int, taken, spacing2: float) -> np.ndarray:
+    """bool[len(cells)]: the cells (flat indices) that are none of ``taken`` [(r, c)] and at
+    least sqrt(spacing2) cells from each (the site's rule, as :mod:`jaxlidar.placement` keeps it)."""
+    r, c = np.divmod(cells, w)
+    ok = np.ones(len(cells), bool)
+    for tr, tc in taken:
+        d2 = (r - tr) ** 2 + (c - tc) ** 2
+        ok &= (d2 > 0) & (d2 >= spacing2 - 1e-9)
+    return ok
