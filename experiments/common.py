@@ -3,9 +3,11 @@ of ``experiments.reproduce``'s settings determine each method's records."""
 
 from __future__ import annotations
 
+import json
 import os
 import platform
 import time
+from pathlib import Path
 
 import jax
 
@@ -51,3 +53,34 @@ def method_settings(method: str, settings: dict, runs: bool = True) -> dict:
     also the seed count and K values (which runs there are), else only how each run is made."""
     keys = set(METHOD_SETTINGS.get(method, ())) | {"episode_len"} | ({"n_seeds", "ks"} if runs else set())
     return {k: v for k, v in settings.items() if k in keys}
+
+
+def load_records(path: Path, settings: dict) -> list[dict]:
+    """The records of ``path`` ({"settings", "records"} JSON, as the learned-placement experiments
+    write it after each map) if it was written with ``settings``; [] if there is no file;
+    ValueError (before any compute) for another run's file or one that is not a record file."""
+    path = Path(path)
+    if not path.exists():
+        return []
+    try:
+        saved = json.loads(path.read_text())
+        ok = saved["settings"] == settings and isinstance(saved["records"], list)
+    except (ValueError, KeyError, TypeError):
+        ok = False
+    if not ok:
+        raise ValueError(f"{path} holds records of other settings or is not a record file; use another --out, or move it aside")
+    return saved["records"]
+
+
+def check_placement_args(args, max_k: int, quick_out: str, out: str) -> None:
+    """The learned-placement experiments' shared flags: --ks (unique, 1..``max_k``), --time-limit
+    (> 0 s) and --out (``quick_out`` with --quick, else ``out``, when not given; made now)."""
+    from jaxlidar import cli
+    from jaxlidar.validation import check_int, check_real
+
+    for k in args.ks:
+        check_int(k, "--ks", 1, max_k)
+    cli.check_unique(args.ks, "--ks")
+    check_real(args.time_limit, "--time-limit", 0.0, float("inf"), low_open=True, high_open=True)
+    args.out = args.out or Path(quick_out if args.quick else out)
+    cli.check_output_dir(args.out)

@@ -50,14 +50,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from experiments.common import print_header
+from experiments.common import check_placement_args, load_records, print_header
 from jaxlidar import checkpoint, cli, maps, statistics
 from jaxlidar.floor_plans import random_rooms
 from jaxlidar.io import atomic_write_text
 from jaxlidar.learners import gain_data, gain_net, gain_place
 from jaxlidar.optimum.heuristics import lazy_greedy
 from jaxlidar.optimum.records import run_optimum
-from jaxlidar.validation import check_int, check_real
+from jaxlidar.validation import check_int
 from jaxlidar.visibility import SensorConfig, visibility_rows, visibility_table
 
 TEST_OBSTACLES = (1, 2, 4)
@@ -95,15 +95,12 @@ def parse_args(argv=None):
     check_int(args.steps, "--steps", 1)
     check_int(args.seeds, "--seeds", 1, 16)  # each seed trains its own network in the one program
     check_int(args.test_maps, "--test-maps", 1)
-    for k in args.ks:
-        check_int(k, "--ks", 1, 8)
-    cli.check_unique(args.ks, "--ks")
-    check_real(args.time_limit, "--time-limit", 0.0, float("inf"), low_open=True, high_open=True)
-    args.out = args.out or Path("results-quick/learned" if args.quick else "results/learned")
-    cli.check_output_dir(args.out)
+    check_placement_args(args, 8, "results-quick/learned", "results/learned")
     if args.package is not None:
-        if args.package.suffix.lower() != ".npz":
+        if args.package.suffix.lower() != ".npz" or args.package.is_dir():
             raise ValueError(f"--package must name a .npz file, got {args.package}")
+        if args.package.resolve() == (args.out / "gain_net.npz").resolve():
+            raise ValueError(f"--package {args.package} is the training's own checkpoint (every seed's networks): name another file")
         cli.check_output_dir(args.package.parent, "--package")
     return args
 
@@ -211,19 +208,6 @@ def warm_up(config, nets, shape) -> None:
     jax.block_until_ready(visibility_table(grid, SensorConfig()))
     visibility_rows(grid, SensorConfig(), np.zeros((1, 2), int))  # the line-of-sight kernel (Numba)
     gain_place.score_map(network(nets, 0), config, grid, grid)
-
-
-def load_records(path: Path, settings: dict) -> list[dict]:
-    if not path.exists():
-        return []
-    try:
-        saved = json.loads(path.read_text())
-        ok = saved["settings"] == settings and isinstance(saved["records"], list)
-    except (ValueError, KeyError, TypeError):
-        ok = False
-    if not ok:
-        raise ValueError(f"{path} holds records of other settings or is not a record file; use another --out, or move it aside")
-    return saved["records"]
 
 
 def scores_of(records, method: str, ks) -> np.ndarray:

@@ -69,7 +69,9 @@ def load(path, like, meta: dict | None = None):
         raise ValueError(f"checkpoint {path} was written with meta {stored_meta}, expected {meta}")
     want = _flatten(like)
     if set(want) != set(stored):
-        raise ValueError(f"checkpoint {path} has leaves {sorted(stored)}, expected {sorted(want)}")
+        missing, extra = sorted(set(want) - set(stored)), sorted(set(stored) - set(want))
+        raise ValueError(f"checkpoint {path} lacks the leaves {missing[:4]}{' ...' if len(missing) > 4 else ''} and has "
+                         f"{extra[:4]}{' ...' if len(extra) > 4 else ''} besides ({len(stored)} leaves, {len(want)} expected)")
     for name, ref in want.items():
         got = stored[name]
         if got.shape != ref.shape or got.dtype != ref.dtype:
@@ -102,4 +104,6 @@ def _read(path: Path) -> tuple[dict, dict]:
         stored_meta = json.loads(str(stored.pop(_META_KEY)))
     except json.JSONDecodeError as exc:
         raise ValueError(f"checkpoint {path} has a corrupt metadata record (not JSON: {exc})") from None
+    if not isinstance(stored_meta, dict):
+        raise ValueError(f"checkpoint {path} has a metadata record that is not a JSON object (got {type(stored_meta).__name__})")
     return stored, stored_meta

@@ -65,7 +65,7 @@ from jaxlidar.optimum import streamed
 from jaxlidar.optimum.certified import max_coverage, milp_upper_bound
 from jaxlidar.optimum.instance import first_of_each_row, reduce_instance, strictly_dominated
 from jaxlidar.optimum.lagrangian import descend, lagrangian_bound
-from jaxlidar.sensors import SensorModel
+from jaxlidar.sensors import PRESETS, SensorModel
 from jaxlidar.sites import Site
 from jaxlidar.validation import check_int, check_real, check_type
 from jaxlidar.visibility import check_pose, memory_budget_bytes, pose_index, pose_of, visibility_rows
@@ -370,16 +370,23 @@ def check_network(problem: SiteProblem, network) -> None:
     :class:`~jaxlidar.learners.gain_place.TrainedNetwork`) can place ``problem``'s sensors: one
     sensor model, with the network's headings and field of view."""
     sensor = network.sensor
+    if network.config.n_dirs != sensor.n_dirs:
+        raise ValueError(f"the network scores {network.config.n_dirs} headings but was trained for a sensor of {sensor.n_dirs}")
     if len(problem.sensors) != 1:
         raise ValueError(f"--method learned places one sensor model (the network scores one kind of sensor), got "
                          f"{len(problem.sensors)}: {', '.join(m.name for m in problem.models)}")
     if problem.n_dirs != sensor.n_dirs:
         raise ValueError(f"--method learned: the network scores {sensor.n_dirs} headings; give --n-dirs {sensor.n_dirs} "
                          f"(got {problem.n_dirs})")
-    fov = problem.models[0].config(problem.site.frame.resolution, problem.n_dirs).fov_deg
-    if not math.isclose(fov, sensor.fov_deg, rel_tol=0, abs_tol=1e-9):
-        raise ValueError(f"--method learned: the network was trained for a {sensor.fov_deg:g} degree field of view "
-                         f"(livox-mid70, livox-avia); {problem.models[0].name} has {fov:g} degrees")
+    cfg = problem.models[0].config(problem.site.frame.resolution, problem.n_dirs)
+    if not math.isclose(cfg.fov_deg, sensor.fov_deg, rel_tol=0, abs_tol=1e-9):
+        fits = [m.name for m in PRESETS.values() if math.isclose(m.fov_deg, sensor.fov_deg, rel_tol=0, abs_tol=1e-9)]
+        raise ValueError(f"--method learned: the network was trained for a {sensor.fov_deg:g} degree field of view"
+                         f"{' (' + ', '.join(fits) + ')' if fits else ''}; {problem.models[0].name} has {cfg.fov_deg:g} degrees")
+    if cfg.beam_step_deg != sensor.beam_step_deg:
+        raise ValueError(f"--method learned: the network was trained for {sensor.beam_step_deg or 'exact line of sight'}"
+                         f"{' degree beams' if sensor.beam_step_deg else ''}; {problem.models[0].name} is cast with "
+                         f"{cfg.beam_step_deg or 'exact line of sight'}{' degree beams' if cfg.beam_step_deg else ''}")
 
 
 def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.0, table=None,
@@ -446,7 +453,12 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
         search = _Search(problem, _TableRows(residual, mountable_rows(problem)))
     n_res = int(targets.sum())
     exact = residual is not None and method == "optimum" and len(problem.sensors) == 1 and problem.k <= n_res * problem.n_dirs
-    rows, bound = search.greedy()
+    try:
+        rows, bound = search.greedy()
+    except ValueError:  # greedy could not keep the spacing: the network may still (its bound is then its own)
+        if method != "learned":
+            raise
+        rows, bound = None, None
     if n_res == 0 or not search.sizes.any():
         status = ("the pre-placed sensors cover every target cell" if n_res == 0 else
                   "no mountable pose sees a target cell the pre-placed sensors leave uncovered")
@@ -464,8 +476,8 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
                 placed_by = f"greedy ({label} could not be repaired under the spacing rule)"
             bound = min(bound, search.bound_at(rows))
         if method == "learned":
-            rows, placed_by = _learned(problem, network, verify, targets, search)
-            bound = min(bound, search.bound_at(rows))
+            rows, placed_by = _learned(problem, network, verify, search)
+            bound = search.bound_at(rows) if bound is None else min(bound, search.bound_at(rows))
         if method == "optimum":
             rows, swap_bound = search.swap(rows)
             bound, placed_by = min(bound, swap_bound), "greedy + 1-swap under the rules"
@@ -508,21 +520,34 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
     return dataclasses.replace(plan, objective=objective, robust_upper_bound=ub / plan.n_target)
 
 
-def _learned(problem, network, verify, targets, search) -> tuple[np.ndarray, str]:
-    """(rows, how they were placed) of the gain network's placement under the problem's rules, on
-    the target cells the pre-placed sensors leave (``targets``)."""
+def place_by_network(problem: SiteProblem, network=None, verify: int = VERIFY):
+    """The gain network's placement of ``problem`` under its rules (method "learned" of
+    :func:`solve`, which adds the bound): a :class:`~jaxlidar.learners.gain_place.LearnedPlacement`
+    whose ``covered`` counts the target cells the pre-placed sensors leave that it covers, and
+    whose ``seconds`` exclude compiling the network for the map's shape (done first)."""
     from jaxlidar.learners import gain_place
 
+    check_type(problem, SiteProblem, "problem")
+    network = gain_place.load_network() if network is None else check_type(network, gain_place.TrainedNetwork, "network")
+    check_network(problem, network)
+    verify = check_int(verify, "verify", 0, int(problem.mount.sum()))
     h, w = problem.grid.shape
+    _, targets = residual_cover(problem, fixed_rows(problem))
     rules = gain_place.SiteRules(mount=problem.mount, target=targets.reshape(h, w), fixed_cover=np.zeros(n_words(h * w), np.uint32),
                                  fixed_rc=np.array([f.pose[:2] for f in problem.fixed], np.int64).reshape(-1, 2),
                                  min_spacing=float(problem.min_spacing))
     cfg = problem.models[0].config(problem.site.frame.resolution, problem.n_dirs)
-    t0 = time.perf_counter()  # compiled for the map's shape first, so the placement's time is its own
-    gain_place.score_map(network.net_params, network.config, problem.grid, problem.grid)
-    visibility_rows(problem.grid, cfg, np.argwhere(problem.mount)[:1])
-    compile_s = time.perf_counter() - t0
-    placed = gain_place.place(network.net_params, network.config, problem.grid, problem.k, cfg, verify=verify, site=rules)
+    gain_place.score_map(network.net_params, network.config, problem.grid, problem.grid)  # compiled for the shape
+    visibility_rows(problem.grid, cfg, np.argwhere(problem.mount)[:1])  # and the line-of-sight kernel
+    return gain_place.place(network.net_params, network.config, problem.grid, problem.k, cfg, verify=verify, site=rules)
+
+
+def _learned(problem, network, verify, search) -> tuple[np.ndarray, str]:
+    """(rows, how they were placed) of :func:`place_by_network`."""
+    t0 = time.perf_counter()
+    placed = place_by_network(problem, network, verify)
+    compile_s = time.perf_counter() - t0 - placed.seconds
+    h, w = problem.grid.shape
     rows = pose_index(placed.poses, w, problem.n_dirs, height=h)
     if not search.feasible(rows):  # the constructor keeps the rules: a placement that does not is a bug
         raise RuntimeError(f"the gain network's placement {placed.poses.tolist()} breaks the site's rules")

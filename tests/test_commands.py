@@ -104,6 +104,21 @@ def test_place_with_the_gain_network_keeps_the_rules_and_recounts(tmp_path, caps
     assert "placed 3 sensor(s)" in printed
 
 
+def test_the_gain_network_places_where_greedy_cannot_keep_the_spacing(tmp_path, capsys):
+    """Three sensors 5 m apart on the office at 0.5 m cells: greedy's first picks leave no cell at
+    the spacing (a one-line error); the packaged network's placement keeps it, its plan bounded
+    without greedy's (at its own placement, here no better than every target cell)."""
+    argv = ["--map", "examples/office.yaml", "--cell", "0.5", "--sensor", "livox-mid70:3", "--min-spacing", "5"]
+    with pytest.raises(SystemExit) as exc:
+        place(argv + ["--method", "greedy", "--out", tmp_path / "greedy"], capsys)
+    assert exc.value.code == 2 and "greedy could not fit 3 sensors" in capsys.readouterr().err
+    place(argv + ["--method", "learned", "--out", tmp_path / "learned"], capsys)
+    saved = json.loads((tmp_path / "learned" / "plan.json").read_text())
+    cells = [s["cell"][:2] for s in saved["sensors"]]
+    assert len(cells) == 3 and all((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 >= 10**2 for i, a in enumerate(cells) for b in cells[i + 1:])
+    assert 0 < saved["coverage"] <= saved["upper_bound"] and "placement: gain network" in saved["status"]
+
+
 @pytest.mark.parametrize("name,sensors", [("office", ["livox-mid70:2", "vlp16:1"]), ("warehouse", ["sick-tim571:3"]),
                                           ("intersection", ["ouster-os1:1", "livox-avia:2"])])
 def test_place_works_on_the_three_examples(tmp_path, capsys, name, sensors):
@@ -181,7 +196,7 @@ def bad_inputs(tmp_path):
     yield (["--map", good, "--method", "learned", "--sensor", "livox-mid70", "--verify", "-1", "--out", tmp_path / "o"],
            r"--verify must be in \[0, \d+\]")
     yield (["--map", good, "--method", "learned", "--sensor", "livox-mid70", "--network", tmp_path / "none.npz", "--out", tmp_path / "o"],
-           "none.npz does not exist")
+           "none.npz' does not exist")
 
 
 def test_the_environment_s_memory_budget_holds_unless_the_flag_says_otherwise(tmp_path, capsys, monkeypatch):

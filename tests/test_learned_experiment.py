@@ -58,3 +58,39 @@ def test_quick_keeps_the_flags_given_and_other_records_are_refused_before_traini
     monkeypatch.setattr(learned.gain_data, "training_maps", no_training)
     with pytest.raises(ValueError, match="other settings"):
         learned.main(["--quick", "--out", str(tmp_path)])
+
+
+def test_larger_maps_and_sites_quick_run_scores_against_the_bound_and_resumes(tmp_path, capsys, monkeypatch):
+    """experiments.learned_large --quick: one random floor plan and the office, K = 2, the
+    packaged network; every method's coverage under the least proven bound, the report, resume."""
+    from experiments import learned_large
+
+    out = tmp_path / "large"
+    learned_large.main(["--quick", "--out", str(out)])
+    records = json.loads((out / "records_large.json").read_text())["records"]
+    assert {(r["set"], r["map"], r["K"]) for r in records} == {("(c) random rooms", "rooms-0", 2), ("(d) example sites", "office", 2)}
+    for r in records:
+        assert 0 < r["greedy"] <= r["bound"] <= r["n_target"] and r["optimum"] <= r["bound"]
+        assert r["optimum"] >= r["greedy"]  # the solver starts from greedy and only improves
+        assert all(0 < r[m] <= r["bound"] for m in ("net", "net_verified")), r
+        assert r["proven_optimal"] == (r["optimum"] == r["bound"])
+    md = (out / "learned_large.md").read_text()
+    assert all(label in md for label in learned_large.LABELS.values())
+    assert len((out / "learned_large.csv").read_text().splitlines()) == 1 + 2 * len(learned_large.METHODS)
+    monkeypatch.setattr(learned_large, "evaluate", lambda *a: pytest.fail("a finished map was evaluated again"))
+    learned_large.main(["--quick", "--out", str(out)])
+    assert json.loads((out / "records_large.json").read_text())["records"] == records
+    with pytest.raises(ValueError, match="other settings"):
+        learned_large.main(["--quick", "--ks", "3", "--out", str(out)])
+    for argv, name in [(["--ks", "0"], "--ks"), (["--maps", "-1"], "--maps"), (["--time-limit", "0"], "--time-limit")]:
+        with pytest.raises(ValueError, match=name):
+            learned_large.parse_args(argv + ["--out", str(tmp_path)])
+
+
+def test_package_must_be_a_new_npz_file(tmp_path):
+    for target, message in [(tmp_path / "net.txt", "must name a .npz file"), (tmp_path / "gain_net.npz", "the training's own checkpoint")]:
+        with pytest.raises(ValueError, match=message):
+            learned.parse_args(["--package", str(target), "--out", str(tmp_path)])
+    (tmp_path / "dir.npz").mkdir()
+    with pytest.raises(ValueError, match="must name a .npz file"):
+        learned.parse_args(["--package", str(tmp_path / "dir.npz"), "--out", str(tmp_path)])

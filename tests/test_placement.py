@@ -416,3 +416,31 @@ def test_the_streamed_memory_plan_covers_what_the_build_and_the_search_take():
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
         assert peak <= placement.sets_bytes(problem) <= 4 * peak, (n_dirs, peak, placement.sets_bytes(problem))
+
+
+@pytest.mark.parametrize("spacing", [0.0, 5**0.5])  # sqrt(5): cells (0, 0) and (1, 2) keep it, to the last ulp
+def test_the_gain_network_checking_every_mountable_cell_is_greedy_under_every_rule(rng, spacing):
+    """method "learned" with verify = every mountable cell: the network only orders the candidates,
+    so the plan is greedy's, with a target mask, a pre-placed sensor and the spacing; whatever the
+    weights (an untrained network of the problem's headings and field of view)."""
+    import jax
+
+    from jaxlidar.learners import gain_net, gain_place
+    from jaxlidar.visibility import SensorConfig
+
+    config = gain_net.GainNetConfig(widths=(4, 8), n_dirs=N_DIRS)
+    network = gain_place.TrainedNetwork(net_params=gain_net.init_net(jax.random.key(1), config), config=config,
+                                        sensor=SensorConfig(n_dirs=N_DIRS, fov_deg=NARROW.fov_deg), meta={})
+    for _ in range(3):
+        site = tiny_site(rng, (6, 7))
+        free = ~site.obstacles()
+        target = free & (rng.random(free.shape) < 0.7)
+        r, c = np.argwhere(free)[0]
+        problem = make_problem(site, [(NARROW, 2)], target=target, fixed=[FixedSensor(WIDE, (int(r), int(c), 0))],
+                               min_spacing=spacing, n_dirs=N_DIRS)
+        learned = solve(problem, "learned", network=network, verify=int(problem.mount.sum()))
+        greedy = solve(problem, "greedy")
+        assert [(s.r, s.c, s.d) for s in learned.sensors] == [(s.r, s.c, s.d) for s in greedy.sensors]
+        assert learned.covered == greedy.covered and learned.method == "learned"
+        assert learned.coverage == pytest.approx(coverage_of(problem, [(NARROW, (s.r, s.c, s.d)) for s in learned.sensors
+                                                                       if not s.fixed]), abs=1e-12)

@@ -34,11 +34,13 @@ from jaxlidar.visibility import SensorConfig, check_sensor, visibility_rows
 # (its default settings), written by its --package flag; 1.6 MB of float32 weights.
 PACKAGED = Path(__file__).resolve().parent.parent / "data" / "gain_net.npz"
 KIND = "jaxlidar gain network"  # the packaged format's mark (its meta "kind")
+MAX_LEVELS, MAX_WIDTH = 8, 1024  # the largest network a file may claim (its template is allocated before the weights are read)
 
 
 @dataclasses.dataclass(frozen=True)
 class LearnedPlacement:
-    """poses int64[K, 3] (r, c, d) in pick order; covered: the free cells they cover (exact);
+    """poses int64[K, 3] (r, c, d) in pick order; covered: the free cells they cover (exact; on a
+    site, the target cells they add to what the pre-placed sensors see);
     seconds: the placement's wall time, which includes compiling the network for the map's shape
     on the first call of a shape (call :func:`score_map` once first to time the placement alone)."""
 
@@ -105,18 +107,27 @@ def load_network(path=None) -> TrainedNetwork:
     a valid config and sensor, the weights of that config (every leaf's shape and dtype), all
     finite. ValueError naming the file otherwise."""
     path = Path(PACKAGED if path is None else path)
-    if not path.is_file():
-        raise ValueError(f"gain network checkpoint {path} does not exist (python -m experiments.learned --package PATH writes one)")
+    if not str(path).strip() or not path.is_file():
+        what = "is a folder" if path.is_dir() and str(path).strip() else "does not exist"
+        raise ValueError(f"gain network checkpoint {str(path)!r} {what} (python -m experiments.learned --package FILE writes one)")
     try:
         meta = checkpoint.read_meta(path)
         if meta.get("kind") != KIND:
             raise ValueError(f"its meta has no kind {KIND!r}")
+        for field in ("config", "sensor"):
+            if not isinstance(meta.get(field), dict):
+                raise ValueError(f"its meta has no {field} record")
         config = GainNetConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in meta["config"].items()})
         sensor = SensorConfig(**meta["sensor"])
         check_sensor(sensor)
+        if sensor.n_dirs != config.n_dirs:
+            raise ValueError(f"its network scores {config.n_dirs} headings, its sensor has {sensor.n_dirs}")
+        if len(config.widths) > MAX_LEVELS or max(config.widths) > MAX_WIDTH:
+            raise ValueError(f"its config claims a network of widths {config.widths} (at most {MAX_LEVELS} levels of "
+                             f"{MAX_WIDTH} channels are read)")
         like = jax.eval_shape(lambda: init_net(jax.random.key(0), config, (8, 8)))
         net_params, _ = checkpoint.load(path, jax.tree.map(lambda x: np.zeros(x.shape, x.dtype), like))
-    except (ValueError, KeyError, TypeError) as exc:
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
         raise ValueError(f"{path} is not a packaged gain network: {exc}") from None
     if not all(np.isfinite(np.asarray(x)).all() for x in jax.tree.leaves(net_params)):
         raise ValueError(f"{path} holds weights that are not finite (NaN or Inf)")

@@ -141,6 +141,15 @@ def test_a_packaged_network_round_trips_and_bad_files_are_refused(tmp_path):
         gain_place.load_network(tmp_path / "cut.npz")
     with pytest.raises(ValueError, match="config"):
         gain_place.save_network(path, params, None, SENSOR)
+    with pytest.raises(ValueError, match="is a folder"):
+        gain_place.load_network(tmp_path)
+    foreign = [([1, 2], "not a JSON object"), (dict(meta, config="tiny"), "no config record"),
+               (dict(meta, sensor=dataclasses.asdict(dataclasses.replace(SENSOR, n_dirs=4))), "scores 8 headings, its sensor has 4"),
+               (dict(meta, config=dict(meta["config"], widths=[100_000, 100_000])), "claims a network of widths")]
+    for i, (bad_meta, message) in enumerate(foreign):
+        checkpoint.save(tmp_path / f"foreign{i}.npz", params, bad_meta)
+        with pytest.raises(ValueError, match=message):
+            gain_place.load_network(tmp_path / f"foreign{i}.npz")
 
 
 def test_the_network_in_the_repository_loads_and_places_near_greedy():
