@@ -202,6 +202,21 @@ def size_timings(args, config, nets) -> list[str]:
     return rows
 
 
+def timings_by_k(args, config, nets) -> tuple[list[str], int]:
+    """Markdown rows: the network's placement time by K timed apart from the evaluation (whose
+    times are single calls between the optimum's runs, which leave the caches cold): on the paper
+    maps and the first 3 test maps of each obstacle count (paper map 1 only with --quick), the
+    first call on each map (new to the placer; the network compiled for the shape before), the
+    median over the maps, in ms."""
+    params = network(nets, 0)
+    grids = [g for name, i, g in test_maps(args) if name == "paper" or i < 3]
+    rows = ["| Method | " + " | ".join(f"K={k}" for k in args.ks) + " |", "|---|" + "---|" * len(args.ks)]
+    for label, verify in (("Gain network", 0), (f"Gain network + {VERIFY} checked", VERIFY)):
+        ms = [1000 * np.median([gain_place.place(params, config, g, k, verify=verify).seconds for g in grids]) for k in args.ks]
+        rows.append(f"| {label} | " + " | ".join(f"{v:.1f}" for v in ms) + " |")
+    return rows, len(grids)
+
+
 def warm_up(config, nets, shape) -> None:
     """Compile the table builder and the network for ``shape`` once, outside every timing."""
     grid = np.zeros(shape, bool)
@@ -249,6 +264,9 @@ def report(args, config, nets, records) -> str:
     for m in ("greedy", "net", "net_verified", "random_verified"):
         ms = [1000 * np.median([t for r in records if r["K"] == k for t in r[f"{m}_s"]]) for k in args.ks]
         lines.append(f"| {LABELS[m]} | " + " | ".join(f"{v:.1f}" for v in ms) + " |")
+    rows, n_timed = timings_by_k(args, config, nets)
+    lines += ["", f"Placement time by K timed apart from the evaluation: the first call on each of {n_timed} maps (the "
+                  "paper maps, 3 test maps per obstacle count), median (ms):", ""] + rows
     lines += ["", "Placement time on larger maps (the same frozen network):", ""] + size_timings(args, config, nets)
     table = "\n".join(lines)
     n_maps = len({(r["set"], r["map"]) for r in records})
