@@ -12,6 +12,12 @@ among ``verify`` positions drawn at random.
 
 Either way the chosen pose's exact visible set is added to the cover, so the next step's input
 and the reported coverage are exact. Ties go to the lowest pose index (the table's order).
+
+On a real site (:class:`SiteRules`, as ``jaxlidar place --method learned`` passes them through
+:func:`jaxlidar.placement.place_by_network`) only mountable cells that keep the spacing are
+ranked, one sensor a cell, and the cells that add nothing (outside the target, or seen already)
+are shown to the network as covered. :func:`save_network` / :func:`load_network` are the
+packaged format of one trained network (:data:`PACKAGED` is the repository's).
 """
 
 from __future__ import annotations
