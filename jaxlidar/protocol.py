@@ -229,6 +229,7 @@ def run_dqn_zero_shot(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQ
                     final_coverage=float(fixed_res.final_coverage[m, s]), best_coverage=float(fixed_res.best_coverage[m, s]),
                     final_overlap=float(fixed_res.final_overlap[m, s]),
                     test_best_coverage_mean=float(np.mean(test_cov[m, s])), test_best_coverage_std=float(np.std(test_cov[m, s])),
+                    test_best_coverage=[float(c) for c in test_cov[m, s]],  # test map i's, i = 0..n_test_maps-1
                     pretrain_best_coverage=float(res.train_best_coverage[m, s]), **t,
                 ))
         _notify(on_k, k)

@@ -94,3 +94,20 @@ def test_package_must_be_a_new_npz_file(tmp_path):
     (tmp_path / "dir.npz").mkdir()
     with pytest.raises(ValueError, match="must name a .npz file"):
         learned.parse_args(["--package", str(tmp_path / "dir.npz"), "--out", str(tmp_path)])
+
+
+def test_the_zero_shot_dqn_baseline_is_scored_against_the_gain_network_s_optima(tmp_path):
+    """experiments.learned_dqn: test map i's coverage over the optimum of (random-n, i, K) (the
+    bound where not proven), the paper maps over theirs; hand-worked records."""
+    from experiments import learned_dqn
+
+    learned_records = dict(settings=dict(ks=[1]), records=[
+        dict(set="random-1", map=0, K=1, n_free=100, optimum=80, bound=80, proven_optimal=True),
+        dict(set="random-1", map=1, K=1, n_free=200, optimum=100, bound=125, proven_optimal=False),
+        dict(set="paper", map=1, K=1, n_free=50, optimum=40, bound=40, proven_optimal=True)])
+    dqn_records = [dict(K=1, n_obstacles=1, test_best_coverage=[0.4, 0.5], best_coverage=0.6)]
+    s = learned_dqn.scores(learned_records, dqn_records)
+    np.testing.assert_allclose(s["(a)"], [[0.5], [0.8]])  # 0.4 / 0.8, 0.5 / (125 / 200)
+    np.testing.assert_allclose(s["(b)"], [[0.75]])  # 0.6 / (40 / 50)
+    with pytest.raises(ValueError, match="run python -m experiments.learned first"):
+        learned_dqn.parse_args(["--out", str(tmp_path)])

@@ -3,6 +3,9 @@
 import json
 import shutil
 
+import numpy as np
+import pytest
+
 from experiments import reproduce
 
 
@@ -30,6 +33,8 @@ def test_quick_reproduction_writes_everything_and_resumes(quick_results, capsys)
     assert all(r["greedy"] <= r["greedy_swap"] <= r["coverage"] <= r["upper_bound"] for r in opt)
     saved = json.loads((out / "records" / "iql.json").read_text())
     assert len(saved["records"]) == 3 * 2 * 2  # maps x K x seeds
+    for r in json.loads((out / "records" / "dqn_zero_shot.json").read_text())["records"]:  # each test map's, and their mean
+        assert len(r["test_best_coverage"]) == 2 and np.mean(r["test_best_coverage"]) == pytest.approx(r["test_best_coverage_mean"])
     capsys.readouterr()
     reproduce.main(["--quick", "--out", str(out)])  # a rerun resumes: nothing recomputed
     printed = capsys.readouterr().out
