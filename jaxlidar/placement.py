@@ -384,9 +384,11 @@ def check_network(problem: SiteProblem, network) -> None:
         raise ValueError(f"--method learned: the network was trained for a {sensor.fov_deg:g} degree field of view"
                          f"{' (' + ', '.join(fits) + ')' if fits else ''}; {problem.models[0].name} has {cfg.fov_deg:g} degrees")
     if cfg.beam_step_deg != sensor.beam_step_deg:
-        raise ValueError(f"--method learned: the network was trained for {sensor.beam_step_deg or 'exact line of sight'}"
-                         f"{' degree beams' if sensor.beam_step_deg else ''}; {problem.models[0].name} is cast with "
-                         f"{cfg.beam_step_deg or 'exact line of sight'}{' degree beams' if cfg.beam_step_deg else ''}")
+        def cast(step):
+            return f"{step:g} degree beams" if step else "exact line of sight"
+
+        raise ValueError(f"--method learned: the network was trained for {cast(sensor.beam_step_deg)}; "
+                         f"{problem.models[0].name} is cast with {cast(cfg.beam_step_deg)}")
 
 
 def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.0, table=None,
@@ -405,13 +407,9 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
     check_type(problem, SiteProblem, "problem")
     seed = check_int(seed, "seed", 0, 2**31 - 1)
     if method == "learned":
-        from jaxlidar.learners import gain_place
-
         if objective != "coverage":
             raise ValueError(f"method 'learned' places for coverage; objective {objective!r} needs --method optimum or greedy")
-        network = gain_place.load_network() if network is None else check_type(network, gain_place.TrainedNetwork, "network")
-        check_network(problem, network)
-        verify = check_int(verify, "verify", 0, int(problem.mount.sum()))
+        network, verify = _network_inputs(problem, network, verify)
     if method in LEARNED:
         from jaxlidar import learned_placement
 
@@ -476,7 +474,7 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
                 placed_by = f"greedy ({label} could not be repaired under the spacing rule)"
             bound = min(bound, search.bound_at(rows))
         if method == "learned":
-            rows, placed_by = _learned(problem, network, verify, search)
+            rows, placed_by = _learned(problem, network, verify, targets, search)
             bound = search.bound_at(rows) if bound is None else min(bound, search.bound_at(rows))
         if method == "optimum":
             rows, swap_bound = search.swap(rows)
@@ -525,14 +523,26 @@ def place_by_network(problem: SiteProblem, network=None, verify: int = VERIFY):
     :func:`solve`, which adds the bound): a :class:`~jaxlidar.learners.gain_place.LearnedPlacement`
     whose ``covered`` counts the target cells the pre-placed sensors leave that it covers, and
     whose ``seconds`` exclude compiling the network for the map's shape (done first)."""
+    check_type(problem, SiteProblem, "problem")
+    network, verify = _network_inputs(problem, network, verify)
+    return _place_by_network(problem, network, verify, residual_cover(problem, fixed_rows(problem))[1])
+
+
+def _network_inputs(problem, network, verify):
+    """(the network, packaged unless given, checked against ``problem``; ``verify`` checked)."""
     from jaxlidar.learners import gain_place
 
-    check_type(problem, SiteProblem, "problem")
     network = gain_place.load_network() if network is None else check_type(network, gain_place.TrainedNetwork, "network")
     check_network(problem, network)
-    verify = check_int(verify, "verify", 0, int(problem.mount.sum()))
+    return network, check_int(verify, "verify", 0, int(problem.mount.sum()))
+
+
+def _place_by_network(problem, network, verify, targets):
+    """:func:`place_by_network` on checked inputs, ``targets`` bool[H W] the target cells the
+    pre-placed sensors leave."""
+    from jaxlidar.learners import gain_place
+
     h, w = problem.grid.shape
-    _, targets = residual_cover(problem, fixed_rows(problem))
     rules = gain_place.SiteRules(mount=problem.mount, target=targets.reshape(h, w), fixed_cover=np.zeros(n_words(h * w), np.uint32),
                                  fixed_rc=np.array([f.pose[:2] for f in problem.fixed], np.int64).reshape(-1, 2),
                                  min_spacing=float(problem.min_spacing))
@@ -542,10 +552,10 @@ def place_by_network(problem: SiteProblem, network=None, verify: int = VERIFY):
     return gain_place.place(network.net_params, network.config, problem.grid, problem.k, cfg, verify=verify, site=rules)
 
 
-def _learned(problem, network, verify, search) -> tuple[np.ndarray, str]:
-    """(rows, how they were placed) of :func:`place_by_network`."""
+def _learned(problem, network, verify, targets, search) -> tuple[np.ndarray, str]:
+    """(rows, how they were placed) of :func:`place_by_network`, inside :func:`solve`."""
     t0 = time.perf_counter()
-    placed = place_by_network(problem, network, verify)
+    placed = _place_by_network(problem, network, verify, targets)
     compile_s = time.perf_counter() - t0 - placed.seconds
     h, w = problem.grid.shape
     rows = pose_index(placed.poses, w, problem.n_dirs, height=h)

@@ -201,12 +201,14 @@ def _construct(grid, k: int, cfg: SensorConfig, verify: int, score, *, site: Sit
     h, w = grid.shape
     n = cfg.n_dirs
     if site is None:
-        allowed, target_bits, covered, taken, spacing2 = ~grid, None, np.zeros(n_words(h * w), np.uint32), None, None
+        allowed, target_bits, covered = ~grid, None, np.zeros(n_words(h * w), np.uint32)
     else:
         check_type(site, SiteRules, "site")
         allowed, target_bits, covered = site.check(grid)
-        taken, spacing2 = [tuple(rc) for rc in site.fixed_rc], site.min_spacing ** 2
     cells_allowed = np.flatnonzero(allowed.reshape(-1))
+    # the cells still open to a sensor: on a site, one a cell, apart from the pre-placed and placed ones
+    spacing2 = None if site is None else site.min_spacing ** 2
+    open_ = np.ones(len(cells_allowed), bool) if site is None else _apart(cells_allowed, w, site.fixed_rc, spacing2)
     if not len(cells_allowed):
         raise ValueError("no cell may hold a sensor (the grid has no free cell, or no free cell is mountable)")
     k = check_int(k, "k", 1, len(cells_allowed) * (n if site is None else 1))  # K distinct poses must exist
@@ -225,7 +227,7 @@ def _construct(grid, k: int, cfg: SensorConfig, verify: int, score, *, site: Sit
 
     poses = []
     for _ in range(k):
-        cand = cells_allowed if taken is None else cells_allowed[_apart(cells_allowed, w, taken, spacing2)]
+        cand = cells_allowed[open_]
         if not len(cand):
             raise ValueError(f"the network could not fit {k} sensors: after {len(poses)}, no mountable cell keeps the minimum "
                              f"spacing; lower the spacing or allow more mountable cells")
@@ -244,8 +246,8 @@ def _construct(grid, k: int, cfg: SensorConfig, verify: int, score, *, site: Sit
             r, c = positions[i]
         poses.append((int(r), int(c), int(d)))
         covered = covered | rows([(r, c)])[0, d]
-        if taken is not None:
-            taken.append((int(r), int(c)))
+        if site is not None:
+            open_ &= _apart(cells_allowed, w, [(r, c)], spacing2)
     seconds = time.perf_counter() - start
     if site is not None:
         covered = covered & ~site.fixed_cover  # what the placed sensors add to the pre-placed ones
