@@ -72,7 +72,8 @@ class SensorConfig:
         if self.beam_step_deg is not None:
             step = check_real(self.beam_step_deg, "beam_step_deg", 0.0, 360.0 / self.n_dirs, low_open=True)
             per_heading = 360.0 / self.n_dirs / step
-            if abs(per_heading - round(per_heading)) > 1e-9 * per_heading or round(per_heading) * self.n_dirs > 36_000:
+            # the count first: a step of 1e-300 degrees makes per_heading infinite, which round() refuses
+            if per_heading * self.n_dirs > 36_000.5 or abs(per_heading - round(per_heading)) > 1e-9 * per_heading:
                 raise ValueError(f"beam_step_deg must divide the heading step 360 / n_dirs = {360.0 / self.n_dirs:g} degrees "
                                  f"into at most {36_000 // self.n_dirs} beams (e.g. 1, 0.5 or 0.25), got {self.beam_step_deg}")
             object.__setattr__(self, "beam_step_deg", step)

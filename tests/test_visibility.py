@@ -378,3 +378,7 @@ def test_bad_beam_steps_are_refused():
         SensorConfig(beam_step_deg=30.0)
     with pytest.raises(ValueError, match="into at most 1500 beams"):
         SensorConfig(beam_step_deg=0.001)
+    # a step so small that the beam count overflows a float (hypothesis found it)
+    with pytest.raises(ValueError, match="into at most 1500 beams"):
+        SensorConfig(beam_step_deg=2.225073858507e-311)
+    assert SensorConfig(beam_step_deg=0.01).beam_step_deg == 0.01  # 1,500 beams a heading: the most allowed
