@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: test bench bench-algorithms reproduce examples clean
+.PHONY: test bench bench-algorithms reproduce learned examples clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -32,6 +32,11 @@ bench-algorithms: $(STAMP)
 REPRODUCE_OUT = results$(if $(QUICK),-quick,)$(if $(SEEDS),-seeds$(SEEDS),)
 reproduce: $(STAMP)
 	$(BIN)/python -m experiments.reproduce $(if $(QUICK),--quick,) $(if $(SEEDS),--seeds $(SEEDS),) $(if $(BEYOND),--beyond,) --out $(REPRODUCE_OUT)
+
+# learned placement, every test set x method (experiments.learned, learned_baselines, learned_large
+# in turn, each resuming what is done), then one table and figure: results/learned/learned_all.*
+learned: $(STAMP)
+	$(BIN)/python -m experiments.learned_all $(if $(QUICK),--quick,)
 
 # the three example sites (maps drawn by examples/make_examples.py) and their plans in examples/plans/
 examples: $(STAMP)

@@ -84,3 +84,22 @@ def check_placement_args(args, max_k: int, quick_out: str, out: str) -> None:
     check_real(args.time_limit, "--time-limit", 0.0, float("inf"), low_open=True, high_open=True)
     args.out = args.out or Path(quick_out if args.quick else out)
     cli.check_output_dir(args.out)
+
+
+def score_intervals(scores, reps: int, name: str):
+    """(mean, IQM) of float[runs, K] scores, each a :class:`jaxlidar.statistics.Interval` with its
+    95% stratified-bootstrap interval (runs resampled within each K column)."""
+    from jaxlidar import statistics
+
+    return (statistics.interval(scores, statistics.mean, reps=reps, name=f"{name}/mean"),
+            statistics.interval(scores, statistics.iqm, reps=reps, name=f"{name}/iqm"))
+
+
+def percent(interval) -> str:
+    """'95.9 [95.5, 96.2]': an interval of a fraction, in percent."""
+    return f"{100 * interval.estimate:.1f} [{100 * interval.low:.1f}, {100 * interval.high:.1f}]"
+
+
+def csv_fields(mean, iqm) -> list[str]:
+    """The CSV columns mean, mean_low, mean_high, iqm, iqm_low, iqm_high of two intervals."""
+    return [f"{v:.4f}" for v in (mean.estimate, mean.low, mean.high, iqm.estimate, iqm.low, iqm.high)]

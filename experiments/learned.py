@@ -50,7 +50,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from experiments.common import check_placement_args, load_records, print_header
+from experiments.common import check_placement_args, csv_fields, load_records, percent, print_header, score_intervals
 from jaxlidar import checkpoint, cli, maps, statistics
 from jaxlidar.floor_plans import random_rooms
 from jaxlidar.io import atomic_write_text
@@ -235,6 +235,14 @@ def scores_of(records, method: str, ks) -> np.ndarray:
     return np.stack(cols, axis=1)
 
 
+def median_ms(rows, method: str) -> float | None:
+    """The median placement time (ms) of ``method`` over ``rows``; None for greedy + 1-swap, whose
+    time is not measured apart (run_optimum runs it)."""
+    if method == "greedy_swap":
+        return None
+    return 1000 * float(np.median([t for r in rows for t in r[f"{method}_s"]]))
+
+
 def report(args, config, nets, records) -> str:
     sets = [f"random-{n}" for n in TEST_OBSTACLES] + ["paper"]
     groups = {"(a) zero-shot test maps": [s for s in sets if s != "paper"], "(b) paper maps": ["paper"]}
@@ -243,16 +251,11 @@ def report(args, config, nets, records) -> str:
     for group, members in groups.items():
         rows = [r for r in records if r["set"] in members]
         for m in METHODS:
-            s = scores_of(rows, m, args.ks)
-            mean = statistics.interval(s, statistics.mean, reps=args.reps, name=f"{group}/{m}/mean")
-            iqm = statistics.interval(s, statistics.iqm, reps=args.reps, name=f"{group}/{m}/iqm")
-            timed = m != "greedy_swap"  # its time is not measured apart (run_optimum runs it)
-            ms = 1000 * float(np.median([t for r in rows for t in r[f"{m}_s"]])) if timed else None
-            time_text = f"{ms:.1f}" if timed else "-"
-            lines.append(f"| {group} | {LABELS[m]} | {100 * mean.estimate:.1f} [{100 * mean.low:.1f}, {100 * mean.high:.1f}] | "
-                         f"{100 * iqm.estimate:.1f} [{100 * iqm.low:.1f}, {100 * iqm.high:.1f}] | {time_text} |")
-            csv.append(",".join([group, m] + [f"{v:.4f}" for v in (mean.estimate, mean.low, mean.high, iqm.estimate, iqm.low, iqm.high)]
-                                + [f"{ms:.2f}" if timed else ""]))
+            mean, iqm = score_intervals(scores_of(rows, m, args.ks), args.reps, f"{group}/{m}")
+            ms = median_ms(rows, m)
+            time_text = f"{ms:.1f}" if ms is not None else "-"
+            lines.append(f"| {group} | {LABELS[m]} | {percent(mean)} | {percent(iqm)} | {time_text} |")
+            csv.append(",".join([group, m] + csv_fields(mean, iqm) + [f"{ms:.2f}" if ms is not None else ""]))
     atomic_write_text(args.out / "learned_placement.csv", "\n".join(csv) + "\n")
     lines += ["", "Mean % of optimum by K, every test map:", "",
               "| Method | " + " | ".join(f"K={k}" for k in args.ks) + " |", "|---|" + "---|" * len(args.ks)]

@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments.common import check_placement_args, load_records, print_header
+from experiments.common import check_placement_args, csv_fields, load_records, percent, print_header, score_intervals
 from jaxlidar import cli, example_sites, placement, sites, statistics
 from jaxlidar.floor_plans import random_rooms
 from jaxlidar.io import atomic_write_text
@@ -116,6 +116,11 @@ def evaluate(args, network, make) -> list[dict]:
     return records
 
 
+def scores_of(rows, method: str, ks) -> np.ndarray:
+    """float[maps, K]: ``method``'s coverage over the least proven bound of each (map, K)."""
+    return np.stack([np.array([r[method] / r["bound"] for r in rows if r["K"] == k]) for k in ks], axis=1)
+
+
 def report(args, records) -> str:
     """Markdown (also written with a CSV): per test set and method, the mean and IQM of coverage
     over the bound with 95% stratified-bootstrap intervals (maps resampled within each K), the
@@ -125,14 +130,10 @@ def report(args, records) -> str:
     for group in dict.fromkeys(r["set"] for r in records):
         rows = [r for r in records if r["set"] == group]
         for m in METHODS:
-            s = np.stack([np.array([r[m] / r["bound"] for r in rows if r["K"] == k]) for k in args.ks], axis=1)
-            mean = statistics.interval(s, statistics.mean, reps=args.reps, name=f"{group}/{m}/mean")
-            iqm = statistics.interval(s, statistics.iqm, reps=args.reps, name=f"{group}/{m}/iqm")
+            mean, iqm = score_intervals(scores_of(rows, m, args.ks), args.reps, f"{group}/{m}")
             sec = float(np.median([r[f"{m}_s"] for r in rows]))
-            lines.append(f"| {group} | {LABELS[m]} | {100 * mean.estimate:.1f} [{100 * mean.low:.1f}, {100 * mean.high:.1f}] | "
-                         f"{100 * iqm.estimate:.1f} [{100 * iqm.low:.1f}, {100 * iqm.high:.1f}] | {sec:.3f} |")
-            csv.append(",".join([group, m] + [f"{v:.4f}" for v in (mean.estimate, mean.low, mean.high, iqm.estimate, iqm.low, iqm.high)]
-                                + [f"{sec:.4f}"]))
+            lines.append(f"| {group} | {LABELS[m]} | {percent(mean)} | {percent(iqm)} | {sec:.3f} |")
+            csv.append(",".join([group, m] + csv_fields(mean, iqm) + [f"{sec:.4f}"]))
     lines += ["", "Mean % of the bound by K (every map of a set):", "",
               "| Test set | Method | " + " | ".join(f"K={k}" for k in args.ks) + " |", "|---|---|" + "---|" * len(args.ks)]
     for group in dict.fromkeys(r["set"] for r in records):
@@ -153,8 +154,9 @@ def main(argv=None) -> None:
     args = parse_args(argv)
     print_header("learned placement on larger maps and sites: the gain network against the proven bound")
     network = gain_place.load_network(args.network)
-    # not --maps: a map's records do not depend on how many there are (a rerun with more adds maps)
-    settings = dict(network=str(args.network or "packaged"), ks=args.ks, time_limit=args.time_limit, quick=args.quick, verify=VERIFY)
+    # not --maps: a map's records do not depend on how many there are (a rerun with more adds maps);
+    # the network by its weights, not its file: the same network from another file resumes
+    settings = dict(network=gain_place.digest(network), ks=args.ks, time_limit=args.time_limit, quick=args.quick, verify=VERIFY)
     path = args.out / "records_large.json"
     records = load_records(path, settings)  # before any compute
     done = {(r["set"], r["map"]) for r in records}

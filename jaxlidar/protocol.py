@@ -150,6 +150,53 @@ def run_iql(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=iql.IQLConfig(),
                               tables, ks, n_seeds, base_seed, episode_len, on_k, devices)
 
 
+def run_iql_per_map(maps, ks=PAPER_KS, n_seeds=1, base_seed=0, config=iql.IQLConfig(), episode_len=800, chunk=8, on_k=None,
+                    devices=None):
+    """IQL trained and evaluated on each of many maps, as :func:`run_iql` on the fixed maps, for
+    maps that outnumber what one batch holds (each brings its own table, 39 MB at 60 x 60).
+
+    ``maps`` is a list of (grid, table) of one shape. Per K one program is compiled for ``chunk``
+    maps (rounded up to a multiple of the device count; the maps are the sharded axis) and runs on
+    every chunk in turn, the last one padded with copies of its last map, dropped after. Run s on
+    map m uses ``run_keys(base_seed, len(maps), n_seeds)[m, s]``, so a map's numbers do not depend
+    on the chunk or the device count. Records carry ``map`` (the index in ``maps``) where
+    :func:`run_iql`'s carry ``n_obstacles``; ``compile_s`` is the K's compile, ``run_s`` each
+    chunk's run time shared out over its maps (the training time of one map)."""
+    devices = _devices(devices)
+    check_int(n_seeds, "n_seeds", 1)
+    check_int(chunk, "chunk", 1)
+    if not maps:
+        raise ValueError("maps must hold at least one (grid, table)")
+    h, w = map_shape(dict(enumerate(maps)))
+    mesh = sharding.runs_mesh(devices)
+    chunk = sharding.padded_size(min(chunk, len(maps)), len(devices))
+    split = sharding.NamedSharding(mesh, sharding.PartitionSpec(sharding.AXIS))
+    fields = ["train_best_coverage", "train_best_overlap", "final_coverage", "final_overlap", "best_coverage"]
+    all_keys = run_keys(base_seed, len(maps), n_seeds)
+    records = []
+    for k in ks:
+        env = LidarEnv(EnvConfig(height=h, width=w, n_agents=k, episode_len=episode_len))
+        train, compiled, compile_s = jax.jit(iql.make_train_on_maps(env, config)), None, 0.0
+        for start in range(0, len(maps), chunk):
+            index = [min(i, len(maps) - 1) for i in range(start, start + chunk)]  # padded with the last map
+            params = jax.device_put(_stack([env.make_params(maps[i][0], table=maps[i][1]) for i in index]), split)
+            keys = jax.device_put(all_keys[np.asarray(index)], split)
+            if compiled is None:
+                t0 = time.perf_counter()
+                compiled = train.lower(keys, params).compile()
+                compile_s = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            res = jax.block_until_ready(compiled(keys, params))
+            n_real = min(chunk, len(maps) - start)
+            timing = dict(compile_s=compile_s, run_s=(time.perf_counter() - t0) / n_real)
+            res = jax.tree.map(lambda x: x[:n_real], res)
+            for row in _records("iql", list(range(start, start + n_real)), k, res, fields, timing, lists=["train_best_pose", "train_curve"]):
+                row["map"] = row.pop("n_obstacles")
+                records.append(row)
+        _notify(on_k, k)
+    return records
+
+
 def dqn_env(k: int, episode_len: int = 800, obs_pool: int = 6, shape: tuple[int, int] = (60, 60)) -> LidarEnv:
     """The env DQN trains in: rich observations pooled ``obs_pool`` x ``obs_pool``."""
     return LidarEnv(EnvConfig(height=shape[0], width=shape[1], n_agents=k, episode_len=episode_len, obs_kind="rich",

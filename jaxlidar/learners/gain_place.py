@@ -23,7 +23,9 @@ packaged format of one trained network (:data:`PACKAGED` is the repository's).
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import functools
+import json
 import time
 from pathlib import Path
 
@@ -106,6 +108,18 @@ def save_network(path, net_params, config: GainNetConfig, sensor: SensorConfig, 
     check_net_params(net_params, config)
     record = dict(meta or {}, kind=KIND, config=dataclasses.asdict(config), sensor=dataclasses.asdict(sensor))
     checkpoint.save(path, net_params, record)
+
+
+def digest(network: TrainedNetwork) -> str:
+    """A 16-hex-digit fingerprint of a network's weights, config and sensor (not of its file or
+    its training record): two files of the same network have the same digest, so records keyed by
+    it resume whichever file they are read from."""
+    h = hashlib.sha256(json.dumps([dataclasses.asdict(network.config), dataclasses.asdict(network.sensor)], sort_keys=True).encode())
+    for path, leaf in jax.tree_util.tree_flatten_with_path(network.net_params)[0]:
+        x = np.ascontiguousarray(leaf)
+        h.update(f"{jax.tree_util.keystr(path)} {x.dtype} {x.shape}".encode())
+        h.update(x.tobytes())
+    return h.hexdigest()[:16]
 
 
 def load_network(path=None) -> TrainedNetwork:

@@ -1,0 +1,228 @@
+"""The paper's learners as the learned-placement baselines on test sets (a) and (b), on the gain
+network's test maps and scored against the same optima (``<out>/records.json``, written by
+``python -m experiments.learned``, with the same ``--quick``):
+
+* **zero-shot DQN** (``protocol.run_dqn_zero_shot``: the paper's budget and our hyperparameters,
+  40,000 env steps on random training maps per (#obstacles, K), then frozen), scored by the best
+  state of the frozen networks' greedy rollout on (a) each test map (the protocol's zero-shot test
+  map i is the gain network's map i) and (b) each paper map from the seed's start (as Table III
+  reads it); records in ``records_dqn.json``;
+* **IQL** (``protocol.run_iql_per_map``): tabular, so it cannot carry anything to a new map; it is
+  trained on each test map itself with the paper's budget (50 episodes of 800 steps), one compiled
+  program per K for every map, and scored twice: its trained greedy policy (the rollout's best
+  state, as DQN) and the best placement it visited while training; records in ``records_iql.json``.
+
+Placement time on a new map, compilation excluded: the map's visibility table (both methods' env
+reads it; timed here, map by map) plus, for DQN, one frozen rollout of ``episode_len`` steps
+(timed apart per K, best of 3: it runs a fixed number of steps whatever the map), for IQL its
+training on the map (a chunk's run time shared out over the chunk's maps, trained together).
+
+    python -m experiments.learned_baselines [--quick] [--seeds 1] [--methods dqn_zero_shot iql]
+                                            [--out results/learned]
+
+Each method's records are written atomically when it finishes; a rerun with the same settings
+reuses them. Writes ``<out>/learned_baselines.md``. ``--quick``: the protocol's tiny budgets on
+``experiments.learned --quick``'s maps, K = 1 only. Bad arguments: one line on stderr, exit status 2.
+"""
+
+from __future__ import annotations
+
+import experiments.cpu_devices  # noqa: F401  (must precede jax: one XLA device per core)
+import experiments.xla_flags  # noqa: F401
+
+import argparse
+import dataclasses
+import json
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from experiments.common import load_records, percent, print_header, score_intervals
+from experiments.reproduce import settings as reproduce_settings
+from jaxlidar import cli, maps, protocol, statistics
+from jaxlidar.io import atomic_write_text
+from jaxlidar.learners import dqn
+from jaxlidar.validation import check_int
+from jaxlidar.visibility import SensorConfig, visibility_table
+
+METHODS = ("dqn_zero_shot", "iql")
+LABELS = {"dqn_zero_shot": "The paper's zero-shot DQN (frozen)", "iql": "IQL, trained on the test map (its policy)",
+          "iql_visited": "IQL, trained on the test map (best placement visited)"}
+FILES = {"dqn_zero_shot": "records_dqn.json", "iql": "records_iql.json"}
+GROUPS = ("(a) zero-shot test maps", "(b) paper maps")  # the test sets, named as experiments.learned's report names them
+IQL_CHUNK = 8  # maps trained together (each brings its 39 MB table and K x 2 MB Q-tables)
+
+
+def parse_args(argv=None):
+    ap = cli.Parser(prog="experiments.learned_baselines", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="the protocol's tiny budgets, on experiments.learned --quick's maps, K = 1")
+    ap.add_argument("--seeds", type=int, default=1, help="runs per (#obstacles, K) for DQN, per (map, K) for IQL (default 1)")
+    ap.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS), help="default: both")
+    ap.add_argument("--out", type=Path, default=None, help="default results/learned (results-quick/learned with --quick)")
+    args = ap.parse_args(argv)
+    check_int(args.seeds, "--seeds", 1, 16)
+    cli.check_unique(args.methods, "--methods")
+    args.out = args.out or Path("results-quick/learned" if args.quick else "results/learned")
+    if not (args.out / "records.json").is_file():
+        raise ValueError(f"{args.out / 'records.json'} does not exist: run python -m experiments.learned"
+                         f"{' --quick' if args.quick else ''} first (it holds the optima)")
+    return args
+
+
+def references(learned: dict) -> dict:
+    """{(set, map, K): the optimum's coverage (the proven bound's where it is not proven)}, a fraction."""
+    return {(r["set"], r["map"], r["K"]): (r["optimum"] if r["proven_optimal"] else r["bound"]) / r["n_free"] for r in learned["records"]}
+
+
+def scores(learned: dict, dqn_records: list[dict], ks) -> dict:
+    """{"(a) zero-shot test maps": float[seeds x maps, K], "(b) paper maps": ...}: zero-shot DQN's coverage over each (map, K)'s
+    optimum (the proven bound where the optimum is not proven)."""
+    ref = references(learned)
+    out = {}
+    for group in GROUPS:
+        cols = []
+        for k in ks:
+            col = []
+            for r in (x for x in dqn_records if x["K"] == k):
+                if group == GROUPS[0]:
+                    col += [c / ref[(f"random-{r['n_obstacles']}", i, k)] for i, c in enumerate(r["test_best_coverage"])]
+                elif ("paper", r["n_obstacles"], k) in ref:
+                    col.append(r["best_coverage"] / ref[("paper", r["n_obstacles"], k)])
+            cols.append(col)
+        out[group] = np.array(cols, float).T
+    return out
+
+
+def iql_scores(learned: dict, iql_records: list[dict], ks, field: str) -> dict:
+    """As :func:`scores`, for IQL's records (one per test map, K and seed) and its ``field``
+    (``best_coverage``: the policy's; ``train_best_coverage``: the best visited)."""
+    ref = references(learned)
+    out = {}
+    for group, members in zip(GROUPS, (lambda s: s != "paper", lambda s: s == "paper")):
+        out[group] = np.array([[r[field] / ref[(r["set"], r["map"], k)] for r in iql_records if r["K"] == k and members(r["set"])]
+                               for k in ks], float).T
+    return out
+
+
+def test_maps(learned: dict) -> list[tuple[str, int, np.ndarray]]:
+    """(set, map, grid) of every test map of ``records.json``, in its order."""
+    names = list(dict.fromkeys((r["set"], r["map"]) for r in learned["records"]))
+    return [(s, m, maps.paper_map(m) if s == "paper" else maps.zero_shot_map("test", int(s.split("-")[1]), m)) for s, m in names]
+
+
+def built_tables(grids) -> tuple[list, list[float]]:
+    """The visibility table of each grid and the seconds it took (the builder compiled first)."""
+    jax.block_until_ready(visibility_table(grids[0], SensorConfig()))
+    tables, seconds = [], []
+    for g in grids:
+        t0 = time.perf_counter()
+        tables.append(jax.block_until_ready(visibility_table(g, SensorConfig())))
+        seconds.append(time.perf_counter() - t0)
+    return tables, seconds
+
+
+def rollout_seconds(st: dict, ks, grid, table) -> dict:
+    """{K: seconds of one frozen DQN rollout of episode_len steps}, compiled apart, best of 3
+    (untrained networks: the rollout runs the same steps whatever the weights)."""
+    out = {}
+    config = dataclasses.replace(st["dqn"], train_start="random")
+    for k in ks:
+        env = protocol.dqn_env(k, st["episode_len"])
+        params = env.make_params(grid, table=table)
+        net_params = dqn.init_net_params(env, config, jax.random.key(0))
+
+        @jax.jit
+        def rollout(key, net_params=net_params, params=params, env=env):
+            k1, k2 = jax.random.split(key)
+            return dqn.evaluate(env, config, net_params, params, env.sample_start(k1, params), k2).best_coverage
+
+        jax.block_until_ready(rollout(jax.random.key(1)))
+        times = []
+        for i in range(3):
+            t0 = time.perf_counter()
+            jax.block_until_ready(rollout(jax.random.key(2 + i)))
+            times.append(time.perf_counter() - t0)
+        out[str(k)] = min(times)
+    return out
+
+
+def run_dqn(args, st, ks, n_test) -> dict:
+    return dict(records=protocol.run_dqn_zero_shot(protocol.paper_tables(), ks=ks, n_seeds=args.seeds, config=st["dqn"],
+                                                   episode_len=st["episode_len"], n_train_maps=st["n_train_maps"], n_test_maps=n_test))
+
+
+def run_iql(args, st, ks, names, tables, table_s) -> dict:
+    grids = [g for _, _, g in names]
+    records = protocol.run_iql_per_map(list(zip(grids, tables)), ks=ks, n_seeds=args.seeds, config=st["iql"],
+                                       episode_len=st["episode_len"], chunk=IQL_CHUNK)
+    for r in records:
+        s, m, _ = names[r["map"]]
+        r.update(set=s, map=m, table_s=table_s[r["map"]])
+    return dict(records=records)
+
+
+def method_scores(learned, results, ks) -> list[tuple[str, dict, float]]:
+    """(method, {test set: scores} (see :func:`scores`), median placement time in ms) of each baseline in
+    ``results`` (IQL twice: its policy, the best placement it visited)."""
+    rows = []
+    if "dqn_zero_shot" in results:
+        res = results["dqn_zero_shot"]
+        ms = 1000 * (float(np.median(res["table_s"])) + float(np.median([res["rollout_s"][str(k)] for k in ks])))
+        rows += [("dqn_zero_shot", scores(learned, res["records"], ks), ms)]
+    if "iql" in results:
+        recs = results["iql"]["records"]
+        ms = 1000 * float(np.median([r["table_s"] + r["run_s"] for r in recs]))
+        rows += [("iql", iql_scores(learned, recs, ks, "best_coverage"), ms),
+                 ("iql_visited", iql_scores(learned, recs, ks, "train_best_coverage"), ms)]
+    return rows
+
+
+def report(args, learned, results, ks) -> str:
+    reps = 200 if args.quick else statistics.DEFAULT_REPS
+    rows = method_scores(learned, results, ks)
+    lines = ["| Test set | Method | Mean % of optimum [95% CI] | IQM % [95% CI] | Median placement time (ms) |", "|---|---|---|---|---|"]
+    for group in GROUPS:
+        for name, s, ms in rows:
+            mean, iqm = score_intervals(s[group], reps, f"{group}/{name}")
+            lines.append(f"| {group} | {LABELS[name]} ({args.seeds} seed(s)) | {percent(mean)} | {percent(iqm)} | {ms:.0f} |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> None:
+    args = parse_args(argv)
+    print_header("learned placement: the paper's zero-shot DQN and IQL on the gain network's test maps")
+    learned = json.loads((args.out / "records.json").read_text())
+    ks = learned["settings"]["ks"][:1] if args.quick else learned["settings"]["ks"]
+    n_test = learned["settings"]["test_maps"]
+    settings = dict(quick=args.quick, seeds=args.seeds, ks=ks, test_maps=n_test)
+    saved = {m: load_records(args.out / FILES[m], settings) for m in args.methods}  # before any compute
+    st = reproduce_settings(args.quick)
+    names = test_maps(learned)
+    tables, table_s = built_tables([g for _, _, g in names])
+    results = {}
+    for m in args.methods:
+        path = args.out / FILES[m]
+        if saved[m]:
+            results[m] = json.loads(path.read_text())
+            print(f"{m}: done earlier ({path})")
+        else:
+            t0 = time.perf_counter()
+            results[m] = (run_dqn(args, st, ks, n_test) if m == "dqn_zero_shot" else run_iql(args, st, ks, names, tables, table_s))
+            results[m].update(settings=settings, seconds=time.perf_counter() - t0)
+            print(f"{m}: trained and evaluated in {results[m]['seconds']:.0f} s (compilation included)")
+        timed = m != "dqn_zero_shot" or "rollout_s" in results[m]
+        if not timed:  # its placement time: the map's table, then one frozen rollout
+            results[m].update(rollout_s=rollout_seconds(st, ks, names[0][2], tables[0]), table_s=table_s)
+        if not saved[m] or not timed:
+            atomic_write_text(path, json.dumps(results[m]))
+    table = report(args, learned, results, ks)
+    atomic_write_text(args.out / "learned_baselines.md", f"# The paper's learners on the learned-placement test maps\n\n"
+                      f"K in {ks}; {len(names)} test maps, median table build {1000 * np.median(table_s):.0f} ms.\n\n{table}\n")
+    print(table)
+    print(f"wrote {args.out}/ (learned_baselines.md, " + ", ".join(FILES[m] for m in args.methods) + ")")
+
+
+if __name__ == "__main__":
+    cli.run(main, "experiments.learned_baselines")
