@@ -123,6 +123,16 @@ def test_a_packaged_network_round_trips_and_bad_files_are_refused(tmp_path):
     assert net.config == TINY and net.sensor == SENSOR and net.meta["trained_by"] == "a test"
     for a, b in zip(jax.tree.leaves(params), jax.tree.leaves(net.net_params)):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    # the digest is the network's, not the file's: another file (another record) of it, the same;
+    # one weight changed, or another sensor, another
+    gain_place.save_network(tmp_path / "copy.npz", params, TINY, SENSOR, dict(trained_by="someone else"))
+    assert gain_place.digest(gain_place.load_network(tmp_path / "copy.npz")) == gain_place.digest(net)
+    leaves, tree = jax.tree_util.tree_flatten(params)
+    leaves[0] = np.asarray(leaves[0]).copy()
+    leaves[0].flat[0] += 1e-3
+    nudged = jax.tree_util.tree_unflatten(tree, leaves)
+    assert gain_place.digest(dataclasses.replace(net, net_params=nudged)) != gain_place.digest(net)
+    assert gain_place.digest(dataclasses.replace(net, sensor=SensorConfig(max_range=10.0))) != gain_place.digest(net)
     with pytest.raises(ValueError, match="does not exist"):
         gain_place.load_network(tmp_path / "none.npz")
     checkpoint.save(tmp_path / "plain.npz", params, dict(config="tiny"))  # a checkpoint, not a packaged network
