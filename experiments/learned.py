@@ -47,14 +47,13 @@ import time
 from pathlib import Path
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from experiments.common import check_placement_args, csv_fields, load_records, percent, print_header, score_intervals
-from jaxlidar import checkpoint, cli, maps, statistics
+from jaxlidar import checkpoint, cli, maps, protocol, statistics
 from jaxlidar.floor_plans import random_rooms
 from jaxlidar.io import atomic_write_text
-from jaxlidar.learners import gain_data, gain_net, gain_place
+from jaxlidar.learners import gain_net, gain_place
 from jaxlidar.optimum.heuristics import lazy_greedy
 from jaxlidar.optimum.records import run_optimum
 from jaxlidar.validation import check_int
@@ -129,22 +128,13 @@ def trained_networks(args, config):
         if stored is not None and stored.get("settings") == meta:
             print(f"networks: {path} (trained earlier with these settings)")
             return params, np.asarray(stored["loss"])
-    t0 = time.perf_counter()
-    grids = gain_data.training_maps(args.train_maps)
-    data = gain_data.build(grids, seed=0)
-    data_s = time.perf_counter() - t0
-    print(f"training data: {len(data)} states of {args.train_maps} maps in {data_s:.1f} s", flush=True)
-    train = jax.jit(jax.vmap(gain_net.make_train(config), in_axes=(0, None)))
-    keys = jax.random.split(jax.random.key(0), args.seeds)  # seed s: key(0) split s ways, run s
-    t0 = time.perf_counter()
-    result = jax.block_until_ready(train(keys, jax.tree.map(jnp.asarray, data)))
-    train_s = time.perf_counter() - t0
-    loss = np.asarray(result.loss)
-    print(f"trained {args.seeds} network(s), {config.steps} steps, in {train_s:.1f} s (compile included); "
-          f"loss {loss[:, 0].mean():.4f} -> {loss[:, -1].mean():.4f}", flush=True)
-    checkpoint.save(path, result.net_params, dict(settings=meta, loss=loss.tolist(), data_s=data_s, train_s=train_s,
-                                                  n_states=len(data)))
-    return result.net_params, loss
+    # the protocol's recipe (protocol.train_gain_nets): seed s trains from split(key(0), seeds)[s]
+    nets, loss, info = protocol.train_gain_nets(args.seeds, config, args.train_maps, data_seed=0, base_seed=0)
+    print(f"trained {args.seeds} network(s) on {info['n_states']} states of {args.train_maps} maps ({info['data_s']:.1f} s of "
+          f"data), {config.steps} steps, in {info['train_s']:.1f} s (compile included); loss {loss[:, 0].mean():.4f} -> "
+          f"{loss[:, -1].mean():.4f}", flush=True)
+    checkpoint.save(path, nets, dict(settings=meta, loss=loss.tolist(), **info))
+    return nets, loss
 
 
 def network(nets, seed: int):

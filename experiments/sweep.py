@@ -3,6 +3,10 @@
     python -m experiments.sweep --method iql --maps paper:1 paper:4 file:my_map.txt \\
         --ks 1 2 3 --seeds 100 --out sweeps/iql.jsonl
 
+``--method gain_net`` sweeps the gain network (beyond the paper, trained on random maps only):
+run (map, K, seed) is network ``seed`` placing K sensors on the map (``experiments/sweep_gain_net.py``;
+the networks are kept beside the records and reused; ``--train-maps``, ``--train-steps``, ``--verify``).
+
 Maps: ``paper:N`` (N in 1, 2, 4), ``random-train:N_OBS:I`` / ``random-test:N_OBS:I`` (map I of the
 paper's zero-shot distributions, the same map the protocol trains or tests on:
 ``jaxlidar.maps.zero_shot_map``), ``file:PATH`` (.txt, .map or .npy). Runs are batched under vmap in
@@ -54,9 +58,10 @@ from jaxlidar.maps import PAPER_OBSTACLE_COUNTS, load_map, paper_map, zero_shot_
 from jaxlidar.optimum.table import digest
 from jaxlidar.reward import RewardParams
 from jaxlidar.validation import check_int
-from jaxlidar.visibility import table_bytes
+from jaxlidar.visibility import SensorConfig, table_bytes
+from experiments import sweep_gain_net
 
-METHODS = ("greedy", "iql", "dqn_map", "vdn")
+METHODS = ("greedy", "iql", "dqn_map", "vdn", "gain_net")
 Q_NETWORKS = {"dqn_map": dqn, "vdn": vdn}  # the learners on DQN's loop and env
 MAX_MAP_INDEX = 2**31 - 1  # random-*:N:I — keys are folded from int32
 
@@ -103,6 +108,8 @@ def run_key(base_seed: int, map_spec: str, k: int, seed: int) -> jax.Array:
 
 def learner_config(args):
     """The method's config, built (and so validated) from the arguments."""
+    if args.method == "gain_net":
+        return sweep_gain_net.net_config(args)
     if args.method in Q_NETWORKS:
         return dqn.DQNConfig(total_steps=args.steps)
     if args.method == "iql":
@@ -126,6 +133,10 @@ def recorded_sensor(sensor: dict) -> dict:
 def run_settings(args, grid: np.ndarray) -> dict:
     """Everything that determines a run's numbers besides (map spec, K, seed), as JSON values.
     (The chunk size and device count do not: tested bit for bit for greedy and IQL.)"""
+    if args.method == "gain_net":  # no env: the network places on the map itself
+        return json.loads(json.dumps(dict(method=args.method, base_seed=args.base_seed, learner=sweep_gain_net.learner_settings(args),
+                                          sensor=recorded_sensor(dataclasses.asdict(SensorConfig())), map_shape=list(grid.shape),
+                                          map_digest=digest(grid))))
     env = dataclasses.asdict(env_config(args, grid.shape, 1))
     for field in ("n_agents", "height", "width"):  # K is part of the record's key; the size is map_shape
         env.pop(field)
@@ -292,6 +303,9 @@ def parse_args(argv):
     ap.add_argument("--episode-len", type=int, default=800)
     ap.add_argument("--steps", type=int, default=40_000, help="DQN / VDN env steps per run")
     ap.add_argument("--obs-pool", type=int, default=6, help="DQN observation pooling")
+    ap.add_argument("--train-maps", type=int, default=300, help="gain_net: random maps its training states come from")
+    ap.add_argument("--train-steps", type=int, default=4000, help="gain_net: Adam steps per network")
+    ap.add_argument("--verify", type=int, default=32, help="gain_net: positions a step checked exactly (checked_coverage)")
     ap.add_argument("--out", required=True, help="JSONL file (appended; rerun to resume)")
     ap.add_argument("--beside", action="store_true",
                     help="if the file holds runs with other settings, write this run to <out>.<settings id>.jsonl instead of refusing")
@@ -303,10 +317,12 @@ def parse_args(argv):
     check_int(args.base_seed, "--base-seed", 0, 2**31 - 1)
     check_int(args.episode_len, "--episode-len", 1)
     for k in args.ks:
-        check_int(k, "--ks", 1, 5)
+        check_int(k, "--ks", 1, 8 if args.method == "gain_net" else 5)
     cli.check_unique(args.ks, "--ks")
     cli.check_unique(args.maps, "--maps")
     learner_config(args)  # every hyperparameter checked before any compute
+    if args.method == "gain_net":
+        sweep_gain_net.learner_settings(args)
     args.out = Path(args.out)
     cli.check_output_file(args.out)
     return args
@@ -317,6 +333,10 @@ def main(argv=None) -> None:
     grids = {spec: resolve_map(spec) for spec in args.maps}
     budget = args.memory_budget_mb * 2**20
     for spec, grid in grids.items():
+        if max(args.ks) > int((~grid).sum()):
+            raise ValueError(f"{spec} has {int((~grid).sum())} free cells, fewer than K = {max(args.ks)}")
+        if args.method == "gain_net":  # no env and no table: the network scores the map itself
+            continue
         env_config(args, grid.shape, max(args.ks))  # map size against the env's rules (obs_pool, K)
         n_dirs = env_config(args, grid.shape, 1).sensor.n_dirs
         need = table_bytes(grid.shape, n_dirs)
@@ -324,8 +344,6 @@ def main(argv=None) -> None:
             side = int((8 * budget / n_dirs) ** 0.25)  # (H W)^2 n_dirs / 8 bytes
             raise ValueError(f"{spec}: its visibility table would take {need / 2**20:,.0f} MiB, over --memory-budget-mb "
                              f"{args.memory_budget_mb}; maps up to about {side} x {side} cells fit")
-        if max(args.ks) > int((~grid).sum()):
-            raise ValueError(f"{spec} has {int((~grid).sum())} free cells, fewer than K = {max(args.ks)}")
     settings = {spec: run_settings(args, grid) for spec, grid in grids.items()}
     writer = jax.process_index() == 0
     held = []
@@ -373,6 +391,8 @@ def open_run(args, settings, held: list, write: bool):
 
 
 def sweep(args, grids, settings, done, out, writer) -> None:
+    if args.method == "gain_net":
+        return sweep_gain_net.sweep(args, grids, settings, done, out, writer)
     mesh = sharding.runs_mesh()
     total = len(grids) * len(args.ks) * args.seeds
     print(f"{len(done)} runs already in {out}; {mesh.size} device(s) over {jax.process_count()} process(es)")
@@ -408,7 +428,7 @@ def sweep(args, grids, settings, done, out, writer) -> None:
 
 
 def summary(done: dict, args) -> None:
-    field = {"greedy": "coverage"}.get(args.method, "train_best_coverage")
+    field = {"greedy": "coverage", "gain_net": "checked_coverage"}.get(args.method, "train_best_coverage")
     print(f"\n{field} (%), mean +- std over seeds")
     for spec in args.maps:
         for k in args.ks:

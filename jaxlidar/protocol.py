@@ -19,11 +19,11 @@ import numpy as np
 
 from jaxlidar import sharding
 from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
-from jaxlidar.learners import dqn, greedy, iql, vdn
+from jaxlidar.learners import dqn, gain_data, gain_net, gain_place, greedy, iql, vdn
 from jaxlidar.learners.keys import extra_map_keys, split_run_key
 from jaxlidar.maps import PAPER_OBSTACLE_COUNTS, paper_map
 from jaxlidar.maps import zero_shot_maps as zero_shot_grids
-from jaxlidar.validation import check_int
+from jaxlidar.validation import check_int, check_type
 from jaxlidar.visibility import SensorConfig, visibility_table
 
 PAPER_KS = (1, 2, 3, 4, 5)
@@ -193,6 +193,65 @@ def run_iql_per_map(maps, ks=PAPER_KS, n_seeds=1, base_seed=0, config=iql.IQLCon
             for row in _records("iql", list(range(start, start + n_real)), k, res, fields, timing, lists=["train_best_pose", "train_curve"]):
                 row["map"] = row.pop("n_obstacles")
                 records.append(row)
+        _notify(on_k, k)
+    return records
+
+
+def train_gain_nets(seeds, config=None, n_train_maps: int = 300, data_seed: int = 0, base_seed: int = 0, on_map=None):
+    """The gain network's training (beyond the paper, :mod:`jaxlidar.learners.gain_net`): states of
+    greedy placements on ``n_train_maps`` random training maps (:mod:`jaxlidar.learners.gain_data`,
+    drawn from ``data_seed``), then the networks of ``seeds`` (a count n: seeds 0..n-1; or a list
+    of seed indices) in one ``jax.jit(jax.vmap(train))``. Network s trains from
+    ``split(key(base_seed), n)[s]`` for any n > s (``jax.random.split`` is prefix-stable), so a
+    network does not depend on which others are trained with it. Returns (net_params with a leading
+    seed axis in the order of ``seeds``, loss float32[seeds, points], info dict with n_states,
+    data_s, train_s: seconds of the data and of the training, compile included)."""
+    config = gain_net.GainNetConfig() if config is None else config
+    check_type(config, gain_net.GainNetConfig, "config")
+    seeds = list(range(check_int(seeds, "seeds", 1))) if np.ndim(seeds) == 0 else [check_int(s, "seeds", 0) for s in seeds]
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ValueError(f"seeds must be a count >= 1 or distinct seed indices, got {seeds}")
+    check_int(n_train_maps, "n_train_maps", 1)
+    check_int(base_seed, "base_seed", 0, 2**31 - 1)
+    t0 = time.perf_counter()
+    data = gain_data.build(gain_data.training_maps(n_train_maps), seed=check_int(data_seed, "data_seed", 0), on_map=on_map)
+    data_s = time.perf_counter() - t0
+    train = jax.jit(jax.vmap(gain_net.make_train(config), in_axes=(0, None)))
+    t0 = time.perf_counter()
+    keys = jax.random.split(jax.random.key(base_seed), max(seeds) + 1)[np.asarray(seeds)]
+    result = jax.block_until_ready(train(keys, jax.tree.map(jnp.asarray, data)))
+    return result.net_params, np.asarray(result.loss), dict(n_states=len(data), data_s=data_s, train_s=time.perf_counter() - t0)
+
+
+def run_gain_net(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=None, n_train_maps=300, data_seed=0, verify=32, nets=None,
+                 on_k=None):
+    """The gain network (beyond the paper) on the fixed maps: ``n_seeds`` networks trained on random
+    maps only (:func:`train_gain_nets`; or ``nets``, already trained with ``config``, a leading
+    seed axis), frozen, each placing K sensors on every map: alone (``coverage``) and with its
+    ``verify`` best positions a step checked exactly (``checked_coverage``), both over the map's
+    free cells, with the placements' poses and seconds (``place_s``, ``checked_place_s``; the first
+    call on a map shape compiles the network for it). One record per (map, K, seed), network s
+    serving every map and K."""
+    config = gain_net.GainNetConfig() if config is None else config
+    if nets is None:
+        nets, _, info = train_gain_nets(n_seeds, config, n_train_maps, data_seed, base_seed)
+    else:
+        info = {}
+        if jax.tree.leaves(nets)[0].shape[0] != n_seeds:
+            raise ValueError(f"nets must hold n_seeds = {n_seeds} networks (a leading seed axis), got {jax.tree.leaves(nets)[0].shape[0]}")
+    check_int(verify, "verify", 1)
+    records = []
+    for k in ks:
+        for n in sorted(tables):
+            grid = np.asarray(tables[n][0])
+            for seed in range(n_seeds):
+                net = jax.tree.map(lambda x, seed=seed: x[seed], nets)
+                alone = gain_place.place(net, config, grid, k, verify=0)
+                checked = gain_place.place(net, config, grid, k, verify=verify)
+                n_free = int((~grid).sum())
+                records.append(dict(method="gain_net", n_obstacles=int(n), K=k, seed=seed, coverage=alone.covered / n_free,
+                                    checked_coverage=checked.covered / n_free, place_s=alone.seconds, checked_place_s=checked.seconds,
+                                    pose=alone.poses.tolist(), checked_pose=checked.poses.tolist(), **info))
         _notify(on_k, k)
     return records
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from experiments import learned
+from jaxlidar import protocol
 from jaxlidar.learners import gain_place
 
 
@@ -65,7 +66,7 @@ def test_the_one_command_writes_every_step_and_the_table_and_resumes(tmp_path, c
     assert [line.split(",")[0] for line in csv[1:]] == sorted([line.split(",")[0] for line in csv[1:]])  # grouped by test set
 
     capsys.readouterr()
-    for module, name in [(learned, "evaluate_map"), (learned.gain_data, "training_maps"), (learned_large, "evaluate"),
+    for module, name in [(learned, "evaluate_map"), (protocol.gain_data, "training_maps"), (learned_large, "evaluate"),
                          (learned_baselines.protocol, "run_iql_per_map"), (learned_baselines.protocol, "run_dqn_zero_shot")]:
         monkeypatch.setattr(module, name, lambda *a, name=name, **k: pytest.fail(f"{name} ran again"))
     learned_all.main(["--quick", "--out", str(out)])  # everything done: loads the networks and every record
@@ -102,7 +103,7 @@ def test_quick_keeps_the_flags_given_and_other_records_are_refused_before_traini
     def no_training(*a, **k):
         raise AssertionError("training started")
 
-    monkeypatch.setattr(learned.gain_data, "training_maps", no_training)
+    monkeypatch.setattr(protocol.gain_data, "training_maps", no_training)
     with pytest.raises(ValueError, match="other settings"):
         learned.main(["--quick", "--out", str(tmp_path)])
 

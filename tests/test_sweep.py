@@ -177,6 +177,10 @@ def test_a_file_with_maps_of_other_sizes_resumes(greedy_file, tmp_path):
     (["--ks", "1", "1"], r"--ks lists \[1\] more than once"),
     (["--ks", "6"], r"--ks must be in \[1, 5\]"),
     (["--seeds", "0"], "--seeds must be >= 1"),
+    (["--method", "gain_net", "--ks", "9"], r"--ks must be in \[1, 8\]"),
+    (["--method", "gain_net", "--train-steps", "0"], "--train-steps must be >= 1"),
+    (["--method", "gain_net", "--train-maps", "0"], "--train-maps must be >= 1"),
+    (["--method", "gain_net", "--verify", "0"], "--verify must be >= 1"),
 ])
 def test_bad_arguments_are_refused_before_any_compute(tmp_path, argv, match):
     base = {"--method": "greedy", "--maps": "paper:1", "--out": str(tmp_path / "x.jsonl")}
@@ -235,3 +239,44 @@ def test_a_vdn_sweep_is_its_runs_one_by_one_and_feeds_the_report(tmp_path, capsy
     stats.main([str(out), "--out", str(tmp_path / "report"), "--reps", "100"])
     report = (tmp_path / "report" / "stats.md").read_text()
     assert "VDN" in report
+
+
+def test_a_gain_net_sweep_keeps_its_networks_and_places_as_the_protocol(tmp_path, monkeypatch):
+    """--method gain_net: the networks beside the records are protocol.train_gain_nets', each run is
+    protocol.run_gain_net's placement by that seed's network; a rerun trains and adds nothing, and
+    records lost with their networks kept come back the same without training."""
+    import jax
+    import jax.numpy as jnp
+
+    from jaxlidar import protocol
+    from jaxlidar.learners import gain_place
+
+    grid = np.zeros((10, 10), bool)
+    grid[3:6, 4:7] = True
+    map_file = tmp_path / "room.txt"
+    save_map(map_file, grid)
+    out = tmp_path / "gain.jsonl"
+    argv = ["--method", "gain_net", "--maps", f"file:{map_file}", "--ks", "1", "2", "--seeds", "2", "--train-maps", "2",
+            "--train-steps", "2", "--out", str(out)]
+    sweep.main(argv)
+    records = sweep_records(out)
+    assert [(r["K"], r["seed"]) for r in records] == [(1, 0), (1, 1), (2, 0), (2, 1)]
+    nets = [gain_place.load_network(tmp_path / "gain.nets" / f"seed-{s}.npz") for s in (0, 1)]
+    trained, _, _ = protocol.train_gain_nets([0, 1], nets[0].config, 2)
+    for s, net in enumerate(nets):
+        for a, b in zip(jax.tree.leaves(net.net_params), jax.tree.leaves(trained)):
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b)[s])
+    stacked = jax.tree.map(lambda *x: jnp.stack(x), *[n.net_params for n in nets])
+    expected = protocol.run_gain_net({0: (grid, None)}, ks=(1, 2), n_seeds=2, config=nets[0].config, nets=stacked)
+    for r, e in zip(records, expected):
+        assert (r["K"], r["seed"]) == (e["K"], e["seed"])
+        assert (r["coverage"], r["checked_coverage"], r["pose"], r["checked_pose"]) == (
+            e["coverage"], e["checked_coverage"], e["pose"], e["checked_pose"])
+        assert 0 < r["coverage"] <= 1 and 0 < r["checked_coverage"] <= 1
+
+    monkeypatch.setattr(protocol, "train_gain_nets", lambda *a, **k: pytest.fail("a saved network was trained again"))
+    sweep.main(argv)
+    assert sweep_records(out) == records
+    out.unlink()
+    sweep.main(argv)
+    assert sweep_records(out) == records
