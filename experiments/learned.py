@@ -54,7 +54,7 @@ from jaxlidar import checkpoint, cli, maps, protocol, statistics
 from jaxlidar.floor_plans import random_rooms
 from jaxlidar.io import atomic_write_text
 from jaxlidar.learners import gain_net, gain_place
-from jaxlidar.optimum.heuristics import lazy_greedy
+from jaxlidar.optimum.heuristics import greedy_then_swap, lazy_greedy
 from jaxlidar.optimum.records import run_optimum
 from jaxlidar.validation import check_int
 from jaxlidar.visibility import SensorConfig, visibility_rows, visibility_table
@@ -192,19 +192,47 @@ def size_timings(args, config, nets) -> list[str]:
     return rows
 
 
-def timings_by_k(args, config, nets) -> tuple[list[str], int]:
-    """Markdown rows: the network's placement time by K timed apart from the evaluation (whose
-    times are single calls between the optimum's runs, which leave the caches cold): on the paper
-    maps and the first 3 test maps of each obstacle count (paper map 1 only with --quick), the
-    first call on each map (new to the placer; the network compiled for the shape before), the
-    median over the maps, in ms."""
+def timing_grids(args) -> list[np.ndarray]:
+    """The maps placement is timed on apart from the evaluation: the paper maps and the first 3
+    test maps of each obstacle count (paper map 1 only with --quick)."""
+    return [g for name, i, g in test_maps(args) if name == "paper" or i < 3]
+
+
+def greedy_swap_seconds(args, grids) -> list[list[float]]:
+    """Seconds of greedy + 1-swap on a new map, per K and map: the map's table build (timed once a
+    map) plus lazy greedy and 1-swap from its picks, each K compiled on the first map first."""
+    cfg = SensorConfig()
+    tables, table_s = [], []
+    for g in grids:
+        t0 = time.perf_counter()
+        tables.append(np.asarray(jax.block_until_ready(visibility_table(g, cfg))))
+        table_s.append(time.perf_counter() - t0)
+    out = []
+    for k in args.ks:
+        greedy_then_swap(tables[0], k)  # compiles for this K (and the table's shape)
+        out.append([t + greedy_then_swap(table, k).seconds for table, t in zip(tables, table_s)])
+    return out
+
+
+def timings_by_k(args, config, nets) -> tuple[list[str], int, dict]:
+    """Markdown rows: the placement time by K timed apart from the evaluation (whose times are
+    single calls between the optimum's runs, which leave the caches cold), on
+    :func:`timing_grids`: the network's first call on each map (new to the placer; the network
+    compiled for the shape before), and greedy + 1-swap with the table build (which the evaluation
+    does not time: run_optimum runs it); the median over the maps, in ms. Also returns the number
+    of maps and {method: [ms by K]}."""
     params = network(nets, 0)
-    grids = [g for name, i, g in test_maps(args) if name == "paper" or i < 3]
+    grids = timing_grids(args)
     rows = ["| Method | " + " | ".join(f"K={k}" for k in args.ks) + " |", "|---|" + "---|" * len(args.ks)]
-    for label, verify in (("Gain network", 0), (f"Gain network + {VERIFY} checked", VERIFY)):
-        ms = [1000 * np.median([gain_place.place(params, config, g, k, verify=verify).seconds for g in grids]) for k in args.ks]
-        rows.append(f"| {label} | " + " | ".join(f"{v:.1f}" for v in ms) + " |")
-    return rows, len(grids)
+    timed = {}
+    for name, verify in (("net", 0), ("net_verified", VERIFY)):
+        timed[name] = [1000 * float(np.median([gain_place.place(params, config, g, k, verify=verify).seconds for g in grids]))
+                       for k in args.ks]
+    timed["greedy_swap"] = [1000 * float(np.median(s)) for s in greedy_swap_seconds(args, grids)]
+    for name, label in (("net", "Gain network"), ("net_verified", f"Gain network + {VERIFY} checked"),
+                        ("greedy_swap", "Greedy + 1-swap, table included")):
+        rows.append(f"| {label} | " + " | ".join(f"{v:.1f}" for v in timed[name]) + " |")
+    return rows, len(grids), timed
 
 
 def warm_up(config, nets, shape) -> None:
@@ -225,12 +253,18 @@ def scores_of(records, method: str, ks) -> np.ndarray:
     return np.stack(cols, axis=1)
 
 
-def median_ms(rows, method: str) -> float | None:
-    """The median placement time (ms) of ``method`` over ``rows``; None for greedy + 1-swap, whose
-    time is not measured apart (run_optimum runs it)."""
+def median_ms(rows, method: str, timed: dict | None = None) -> float | None:
+    """The median placement time (ms) of ``method`` over ``rows``. Greedy + 1-swap is not timed in
+    the evaluation (run_optimum runs it): its time is the median over K of ``timed`` (the
+    timed-apart medians of :func:`timings_by_k`), None without them."""
     if method == "greedy_swap":
-        return None
+        return None if timed is None else float(np.median(timed["greedy_swap"]))
     return 1000 * float(np.median([t for r in rows for t in r[f"{method}_s"]]))
+
+
+def time_text(ms: float | None, method: str) -> str:
+    """A table's time cell: '-' where there is none; greedy + 1-swap's marked as timed apart."""
+    return "-" if ms is None else f"{ms:.1f}" + (" (apart)" if method == "greedy_swap" else "")
 
 
 def report(args, config, nets, records) -> str:
@@ -238,13 +272,14 @@ def report(args, config, nets, records) -> str:
     groups = {"(a) zero-shot test maps": [s for s in sets if s != "paper"], "(b) paper maps": ["paper"]}
     lines = ["| Test set | Method | Mean % of optimum [95% CI] | IQM % [95% CI] | Median placement time (ms) |", "|---|---|---|---|---|"]
     csv = ["test_set,method,mean,mean_low,mean_high,iqm,iqm_low,iqm_high,median_ms"]
+    timing_rows, n_timed, timed = timings_by_k(args, config, nets)
+    atomic_write_text(args.out / "timings.json", json.dumps(dict(ks=args.ks, maps=n_timed, median_ms=timed)))
     for group, members in groups.items():
         rows = [r for r in records if r["set"] in members]
         for m in METHODS:
             mean, iqm = score_intervals(scores_of(rows, m, args.ks), args.reps, f"{group}/{m}")
-            ms = median_ms(rows, m)
-            time_text = f"{ms:.1f}" if ms is not None else "-"
-            lines.append(f"| {group} | {LABELS[m]} | {percent(mean)} | {percent(iqm)} | {time_text} |")
+            ms = median_ms(rows, m, timed)
+            lines.append(f"| {group} | {LABELS[m]} | {percent(mean)} | {percent(iqm)} | {time_text(ms, m)} |")
             csv.append(",".join([group, m] + csv_fields(mean, iqm) + [f"{ms:.2f}" if ms is not None else ""]))
     atomic_write_text(args.out / "learned_placement.csv", "\n".join(csv) + "\n")
     lines += ["", "Mean % of optimum by K, every test map:", "",
@@ -257,9 +292,8 @@ def report(args, config, nets, records) -> str:
     for m in ("greedy", "net", "net_verified", "random_verified"):
         ms = [1000 * np.median([t for r in records if r["K"] == k for t in r[f"{m}_s"]]) for k in args.ks]
         lines.append(f"| {LABELS[m]} | " + " | ".join(f"{v:.1f}" for v in ms) + " |")
-    rows, n_timed = timings_by_k(args, config, nets)
     lines += ["", f"Placement time by K timed apart from the evaluation: the first call on each of {n_timed} maps (the "
-                  "paper maps, 3 test maps per obstacle count), median (ms):", ""] + rows
+                  "paper maps, 3 test maps per obstacle count), median (ms):", ""] + timing_rows
     lines += ["", "Placement time on larger maps (the same frozen network):", ""] + size_timings(args, config, nets)
     table = "\n".join(lines)
     n_maps = len({(r["set"], r["map"]) for r in records})

@@ -61,11 +61,12 @@ def rows(out: Path) -> list[dict]:
     table = []
     found = json.loads((out / "records.json").read_text())
     ks = found["settings"]["ks"]
+    timed = json.loads((out / "timings.json").read_text())["median_ms"]  # greedy + 1-swap's time, timed apart
     for group, member in SETS.items():
         recs = [r for r in found["records"] if member(r["set"])]
         for m in learned.METHODS:
             table.append(dict(set=group, method=m, label=learned.LABELS[m], ks=ks, scores=learned.scores_of(recs, m, ks),
-                              ms=learned.median_ms(recs, m)))
+                              ms=learned.median_ms(recs, m, timed)))
     results = {m: json.loads((out / f).read_text()) for m, f in learned_baselines.FILES.items() if (out / f).is_file()}
     if results:
         base_ks = next(iter(results.values()))["settings"]["ks"]
@@ -92,7 +93,7 @@ def report(args, table) -> str:
     for row in table:
         mean, iqm = score_intervals(row["scores"], args.reps, f"{row['set']}/{row['method']}")
         row.update(mean=mean, iqm=iqm)
-        ms = "-" if row["ms"] is None else f"{row['ms']:.1f}"
+        ms = learned.time_text(row["ms"], row["method"])
         lines.append(f"| {row['set']} | {row['label']} | {k_text(row['ks'])} | {percent(mean)} | {percent(iqm)} | {ms} |")
         csv.append(",".join([row["set"], row["method"], " ".join(map(str, row["ks"]))] + csv_fields(mean, iqm)
                             + ["" if row["ms"] is None else f"{row['ms']:.2f}"]))
@@ -144,7 +145,8 @@ def main(argv=None) -> None:
                       "the optimum is not proven), of the least proven bound on (c) and (d); mean and IQM over the (map, K) "
                       "cells with 95% stratified-bootstrap intervals (maps resampled within each K). Placement time on a new map, "
                       "compilation excluded, everything else the method needs included (the table or the visible sets for the "
-                      "exact methods and the baselines; IQL's training on the map). From "
+                      "exact methods and the baselines; IQL's training on the map); greedy + 1-swap's on (a) and (b) timed apart "
+                      "from the evaluation on the paper maps and 3 test maps per obstacle count (the median over K). From "
                       f"`python -m experiments.learned_all{' --quick' if args.quick else ''}`.\n\n{text}\n\n![learned_all](learned_all.png)\n")
     print(text)
     print(f"wrote {args.out}/ (learned_all.md, .csv, .png)")

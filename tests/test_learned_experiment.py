@@ -20,7 +20,7 @@ def test_the_one_command_writes_every_step_and_the_table_and_resumes(tmp_path, c
     learned_all.main(["--quick", "--out", str(out)])
     for name in ("learned_placement.md", "learned_placement.csv", "learned_placement.png", "records.json", "gain_net.npz",
                  "network.npz", "records_dqn.json", "records_iql.json", "learned_baselines.md", "records_large.json",
-                 "learned_large.md", "learned_large.csv", "learned_all.md", "learned_all.csv", "learned_all.png"):
+                 "learned_large.md", "learned_large.csv", "learned_all.md", "learned_all.csv", "learned_all.png", "timings.json"):
         assert (out / name).is_file(), name
     records = json.loads((out / "records.json").read_text())["records"]
     assert {(r["set"], r["K"]) for r in records} == {(s, k) for s in ("random-1", "random-2", "random-4", "paper") for k in (1, 2)}
@@ -64,6 +64,11 @@ def test_the_one_command_writes_every_step_and_the_table_and_resumes(tmp_path, c
     csv = (out / "learned_all.csv").read_text().splitlines()
     assert len(csv) == 1 + 2 * (len(learned.METHODS) + len(learned_baselines.LABELS)) + 2 * len(learned_large.METHODS)
     assert [line.split(",")[0] for line in csv[1:]] == sorted([line.split(",")[0] for line in csv[1:]])  # grouped by test set
+    timed = json.loads((out / "timings.json").read_text())
+    assert timed["ks"] == [1, 2] and all(len(v) == 2 and min(v) > 0 for v in timed["median_ms"].values())
+    swap_rows = [line.split(",") for line in csv[1:] if line.split(",")[1] == "greedy_swap"]
+    assert len(swap_rows) == 2 and all(abs(float(r[-1]) - np.median(timed["median_ms"]["greedy_swap"])) <= 0.005 for r in swap_rows)
+    assert all(line.split(",")[-1] for line in csv[1:])  # every method's time, measured
 
     capsys.readouterr()
     for module, name in [(learned, "evaluate_map"), (protocol.gain_data, "training_maps"), (learned_large, "evaluate"),
