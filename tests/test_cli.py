@@ -84,17 +84,32 @@ def test_reproduce_refuses_to_overwrite_records_of_other_settings(tmp_path):
         reproduce.main(["--quick", "--out", str(tmp_path / "results"), "--methods", "iql", "iql"])
 
 
+def test_a_cli_run_as_a_module_prints_one_line_and_exits_2(tmp_path):
+    """The real entry point once (``python -m``, a fresh process); the other CLIs in process below."""
+    module = "experiments.reproduce"
+    proc = subprocess.run([sys.executable, "-m", module, "--out", str(tmp_path / "o"), "--seeds", "0"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1 and lines[0].startswith(f"{module}: error:"), proc.stderr
+    assert "--seeds must be in [1, 200]" in lines[0]
+
+
 @pytest.mark.parametrize("module, argv, match", [
     ("experiments.optimum", ["--time-limit", "nan"], "must be a finite number"),
     ("experiments.reproduce", ["--methods", "nope"], "invalid choice"),
-    ("experiments.reproduce", ["--seeds", "0"], "--seeds must be in [1, 200]"),
     ("experiments.stats", ["no-such-results"], "no such file or folder"),
 ])
-def test_clis_print_one_line_and_exit_2(tmp_path, module, argv, match):
-    proc = subprocess.run([sys.executable, "-m", module, "--out", str(tmp_path / "o"), *argv], cwd=ROOT,
-                          capture_output=True, text=True, timeout=120)
-    lines = proc.stderr.strip().splitlines()
-    assert proc.returncode == 2 and len(lines) == 1 and lines[0].startswith(f"{module}: error:") and match in lines[0], proc.stderr
+def test_clis_print_one_line_and_exit_2(tmp_path, module, argv, match, monkeypatch, capsys):
+    import importlib
+
+    main = importlib.import_module(module).main
+    source = Path(importlib.import_module(module).__file__).read_text()
+    assert f'cli.run(main, "{module}")' in source  # what `python -m` runs, as the test above runs it
+    monkeypatch.setattr(sys, "argv", [module, "--out", str(tmp_path / "o"), *argv])
+    with pytest.raises(SystemExit) as exit_:
+        cli.run(main, module, compile_cache=False)
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert exit_.value.code == 2 and len(lines) == 1 and lines[0].startswith(f"{module}: error:") and match in lines[0], lines
 
 
 def test_bench_compile_refuses_a_count_below_one():
