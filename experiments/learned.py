@@ -29,7 +29,10 @@ loads (:func:`jaxlidar.learners.gain_place.load_network`; the network in the rep
    IQM of coverage as a fraction of the optimum (of the proven bound where the optimum is not
    proven) with 95% stratified-bootstrap intervals (maps resampled within each K), and the median
    placement time, by K, and the placement time of K = 8 on random floor plans of 60, 120 and
-   256 cells a side; and the figure ``<out>/learned_placement.png``.
+   256 cells a side; and the figure ``<out>/learned_placement.png``. Placement times by K timed
+   apart from the evaluation (the network, static greedy and greedy + 1-swap, tables included,
+   on the paper maps and 3 test maps per obstacle count) also go to ``<out>/timings.json``; the
+   summary table's times of the two greedy methods are those.
 
 ``--quick`` runs the same pipeline on tiny budgets (the test suite's run: one test map per obstacle
 count, paper map 1, K = 1, 2). Bad arguments are refused
@@ -63,6 +66,7 @@ TEST_OBSTACLES = (1, 2, 4)
 TIMING_SIDES = (60, 120, 256)  # square random floor plans the placement time is measured on, K = 8
 TIMING_SEED = 30_000  # their seeds: TIMING_SEED + side (the training plans draw from gain_data.ROOMS_SEED)
 VERIFY = 32  # positions checked exactly a step by the verified variant
+SETS = {"(a) zero-shot test maps": lambda name: name.startswith("random-"), "(b) paper maps": lambda name: name == "paper"}
 METHODS = ("greedy", "greedy_swap", "net", "net_verified", "random_verified")
 LABELS = {"greedy": "Static greedy (table)", "greedy_swap": "Greedy + 1-swap (table)", "net": "Gain network",
           "net_verified": f"Gain network + its {VERIFY} best positions checked",
@@ -107,7 +111,7 @@ def parse_args(argv=None):
 def net_config(args) -> gain_net.GainNetConfig:
     if args.quick:
         return gain_net.GainNetConfig(widths=(8, 8), batch=2, steps=args.steps, log_every=args.steps)
-    return gain_net.GainNetConfig(steps=args.steps, log_every=100 if args.steps % 100 == 0 else args.steps)
+    return gain_net.trained_for(args.steps)
 
 
 def train_settings(args) -> dict:
@@ -198,19 +202,27 @@ def timing_grids(args) -> list[np.ndarray]:
     return [g for name, i, g in test_maps(args) if name == "paper" or i < 3]
 
 
-def greedy_swap_seconds(args, grids) -> list[list[float]]:
-    """Seconds of greedy + 1-swap on a new map, per K and map: the map's table build (timed once a
-    map) plus lazy greedy and 1-swap from its picks, each K compiled on the first map first."""
+def exact_seconds(args, grids) -> dict:
+    """{"greedy": [[s by map] by K], "greedy_swap": ...}: seconds of static greedy and of greedy +
+    1-swap on a new map, the map's table build (timed once a map) included, each K compiled on the
+    first map first."""
     cfg = SensorConfig()
     tables, table_s = [], []
     for g in grids:
         t0 = time.perf_counter()
         tables.append(np.asarray(jax.block_until_ready(visibility_table(g, cfg))))
         table_s.append(time.perf_counter() - t0)
-    out = []
+    out = {"greedy": [], "greedy_swap": []}
     for k in args.ks:
         greedy_then_swap(tables[0], k)  # compiles for this K (and the table's shape)
-        out.append([t + greedy_then_swap(table, k).seconds for table, t in zip(tables, table_s)])
+        greedy, swap = [], []
+        for table, t in zip(tables, table_s):
+            t0 = time.perf_counter()
+            lazy_greedy(table, k)
+            greedy.append(t + time.perf_counter() - t0)
+            swap.append(t + greedy_then_swap(table, k).seconds)
+        out["greedy"].append(greedy)
+        out["greedy_swap"].append(swap)
     return out
 
 
@@ -228,9 +240,10 @@ def timings_by_k(args, config, nets) -> tuple[list[str], int, dict]:
     for name, verify in (("net", 0), ("net_verified", VERIFY)):
         timed[name] = [1000 * float(np.median([gain_place.place(params, config, g, k, verify=verify).seconds for g in grids]))
                        for k in args.ks]
-    timed["greedy_swap"] = [1000 * float(np.median(s)) for s in greedy_swap_seconds(args, grids)]
+    for name, seconds in exact_seconds(args, grids).items():
+        timed[name] = [1000 * float(np.median(s)) for s in seconds]
     for name, label in (("net", "Gain network"), ("net_verified", f"Gain network + {VERIFY} checked"),
-                        ("greedy_swap", "Greedy + 1-swap, table included")):
+                        ("greedy", "Static greedy, table included"), ("greedy_swap", "Greedy + 1-swap, table included")):
         rows.append(f"| {label} | " + " | ".join(f"{v:.1f}" for v in timed[name]) + " |")
     return rows, len(grids), timed
 
@@ -253,23 +266,27 @@ def scores_of(records, method: str, ks) -> np.ndarray:
     return np.stack(cols, axis=1)
 
 
+TIMED_APART = ("greedy", "greedy_swap")  # summary times from timings_by_k, not from the evaluation
+
+
 def median_ms(rows, method: str, timed: dict | None = None) -> float | None:
-    """The median placement time (ms) of ``method`` over ``rows``. Greedy + 1-swap is not timed in
-    the evaluation (run_optimum runs it): its time is the median over K of ``timed`` (the
-    timed-apart medians of :func:`timings_by_k`), None without them."""
-    if method == "greedy_swap":
-        return None if timed is None else float(np.median(timed["greedy_swap"]))
+    """The median placement time (ms) of ``method`` over ``rows``. Static greedy and greedy + 1-swap
+    take theirs from ``timed`` (the timed-apart medians by K of :func:`timings_by_k`, their median
+    over K): the evaluation does not time 1-swap (run_optimum runs it), and the two are compared on
+    the same maps, the same way; None for them without ``timed``."""
+    if method in TIMED_APART:
+        return None if timed is None else float(np.median(timed[method]))
     return 1000 * float(np.median([t for r in rows for t in r[f"{method}_s"]]))
 
 
 def time_text(ms: float | None, method: str) -> str:
-    """A table's time cell: '-' where there is none; greedy + 1-swap's marked as timed apart."""
-    return "-" if ms is None else f"{ms:.1f}" + (" (apart)" if method == "greedy_swap" else "")
+    """A table's time cell: '-' where there is none; the timed-apart ones marked."""
+    return "-" if ms is None else f"{ms:.1f}" + (" (apart)" if method in TIMED_APART else "")
 
 
 def report(args, config, nets, records) -> str:
     sets = [f"random-{n}" for n in TEST_OBSTACLES] + ["paper"]
-    groups = {"(a) zero-shot test maps": [s for s in sets if s != "paper"], "(b) paper maps": ["paper"]}
+    groups = {group: [s for s in sets if member(s)] for group, member in SETS.items()}
     lines = ["| Test set | Method | Mean % of optimum [95% CI] | IQM % [95% CI] | Median placement time (ms) |", "|---|---|---|---|---|"]
     csv = ["test_set,method,mean,mean_low,mean_high,iqm,iqm_low,iqm_high,median_ms"]
     timing_rows, n_timed, timed = timings_by_k(args, config, nets)
@@ -360,7 +377,7 @@ def main(argv=None) -> None:
                                                   f"checked {np.mean(r['net_verified']):.0f}" for r in new)
               + f"  ({time.perf_counter() - t0:.1f} s)", flush=True)
     print(report(args, config, nets, records))
-    print(f"wrote {args.out}/ (learned_placement.md, .csv, .png, records.json, gain_net.npz)")
+    print(f"wrote {args.out}/ (learned_placement.md, .csv, .png, timings.json, records.json, gain_net.npz)")
 
 
 if __name__ == "__main__":

@@ -15,9 +15,9 @@ Runs, each resuming what an earlier run (of it or of the step alone) finished:
    solver's proven bound;
 
 then writes ``<out>/learned_all.md``, ``.csv`` and ``.png`` from their records. ``--quick`` runs
-every step on its tiny budgets (the test suite's run). For other settings run the steps alone
-(their ``--help``), then this command with the same ``--out``. Bad arguments: one line on
-stderr, exit status 2.
+every step on its tiny budgets (the test suite's run). The steps run with their default settings
+(their own ``--help`` lists the others); records of other settings in ``--out`` are refused, as
+each step refuses them. Bad arguments: one line on stderr, exit status 2.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ from experiments.common import csv_fields, percent, print_header, score_interval
 from jaxlidar import cli, statistics
 from jaxlidar.io import atomic_write_text
 
-SETS = {"(a) zero-shot test maps": lambda s: s.startswith("random-"), "(b) paper maps": lambda s: s == "paper"}
+SETS = learned.SETS  # (a) and (b)
 
 
 def parse_args(argv=None):
@@ -93,7 +93,7 @@ def report(args, table) -> str:
     for row in table:
         mean, iqm = score_intervals(row["scores"], args.reps, f"{row['set']}/{row['method']}")
         row.update(mean=mean, iqm=iqm)
-        ms = learned.time_text(row["ms"], row["method"])
+        ms = learned.time_text(row["ms"], row["method"] if row["set"] in SETS else "")  # (a), (b): greedy's timed apart
         lines.append(f"| {row['set']} | {row['label']} | {k_text(row['ks'])} | {percent(mean)} | {percent(iqm)} | {ms} |")
         csv.append(",".join([row["set"], row["method"], " ".join(map(str, row["ks"]))] + csv_fields(mean, iqm)
                             + ["" if row["ms"] is None else f"{row['ms']:.2f}"]))
@@ -145,7 +145,7 @@ def main(argv=None) -> None:
                       "the optimum is not proven), of the least proven bound on (c) and (d); mean and IQM over the (map, K) "
                       "cells with 95% stratified-bootstrap intervals (maps resampled within each K). Placement time on a new map, "
                       "compilation excluded, everything else the method needs included (the table or the visible sets for the "
-                      "exact methods and the baselines; IQL's training on the map); greedy + 1-swap's on (a) and (b) timed apart "
+                      "exact methods and the baselines; IQL's training on the map, 8 maps at once); static greedy's and greedy + 1-swap's on (a) and (b) timed apart "
                       "from the evaluation on the paper maps and 3 test maps per obstacle count (the median over K). From "
                       f"`python -m experiments.learned_all{' --quick' if args.quick else ''}`.\n\n{text}\n\n![learned_all](learned_all.png)\n")
     print(text)

@@ -39,9 +39,10 @@ from pathlib import Path
 import jax
 import numpy as np
 
+from experiments import learned
 from experiments.common import load_records, percent, print_header, score_intervals
 from experiments.reproduce import settings as reproduce_settings
-from jaxlidar import cli, maps, protocol, statistics
+from jaxlidar import cli, protocol, statistics
 from jaxlidar.io import atomic_write_text
 from jaxlidar.learners import dqn
 from jaxlidar.validation import check_int
@@ -51,7 +52,7 @@ METHODS = ("dqn_zero_shot", "iql")
 LABELS = {"dqn_zero_shot": "The paper's zero-shot DQN (frozen)", "iql": "IQL, trained on the test map (its policy)",
           "iql_visited": "IQL, trained on the test map (best placement visited)"}
 FILES = {"dqn_zero_shot": "records_dqn.json", "iql": "records_iql.json"}
-GROUPS = ("(a) zero-shot test maps", "(b) paper maps")  # the test sets, named as experiments.learned's report names them
+GROUPS = tuple(learned.SETS)  # the test sets (a) and (b), as experiments.learned names them
 IQL_CHUNK = 8  # maps trained together (each brings its 39 MB table and K x 2 MB Q-tables)
 
 
@@ -65,21 +66,41 @@ def parse_args(argv=None):
     check_int(args.seeds, "--seeds", 1, 16)
     cli.check_unique(args.methods, "--methods")
     args.out = args.out or Path("results-quick/learned" if args.quick else "results/learned")
-    if not (args.out / "records.json").is_file():
-        raise ValueError(f"{args.out / 'records.json'} does not exist: run python -m experiments.learned"
-                         f"{' --quick' if args.quick else ''} first (it holds the optima)")
+    args.learned = finished_learned_records(args.out / "records.json", args.quick)
     return args
 
 
-def references(learned: dict) -> dict:
+def finished_learned_records(path: Path, quick: bool) -> dict:
+    """``experiments.learned``'s records.json, checked before any compute: a finished run (every
+    test map of its settings, every K: it is rewritten after each map, so an interrupted run's is
+    partial) with the same ``--quick``. ValueError otherwise."""
+    again = f"run python -m experiments.learned{' --quick' if quick else ''}"
+    if not path.is_file():
+        raise ValueError(f"{path} does not exist: {again} first (it holds the optima)")
+    try:
+        found = json.loads(path.read_text())
+        settings, records = found["settings"], found["records"]
+        have = {(r["set"], r["map"], r["K"]) for r in records}
+        names = learned.test_maps(argparse.Namespace(test_maps=settings["test_maps"], quick=settings["quick"]))
+        want = {(s, m, k) for s, m, _ in names for k in settings["ks"]}
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ValueError(f"{path} is not experiments.learned's records file ({exc!r})") from None
+    if settings["quick"] != quick:
+        raise ValueError(f"{path} holds a {'--quick' if settings['quick'] else 'full'} run; give the same --quick here")
+    if not want <= have:
+        raise ValueError(f"{path} holds {len(have & want)} of its {len(want)} (map, K) cells: {again} to the end first")
+    return found
+
+
+def references(found: dict) -> dict:
     """{(set, map, K): the optimum's coverage (the proven bound's where it is not proven)}, a fraction."""
-    return {(r["set"], r["map"], r["K"]): (r["optimum"] if r["proven_optimal"] else r["bound"]) / r["n_free"] for r in learned["records"]}
+    return {(r["set"], r["map"], r["K"]): (r["optimum"] if r["proven_optimal"] else r["bound"]) / r["n_free"] for r in found["records"]}
 
 
-def scores(learned: dict, dqn_records: list[dict], ks) -> dict:
+def scores(found: dict, dqn_records: list[dict], ks) -> dict:
     """{"(a) zero-shot test maps": float[seeds x maps, K], "(b) paper maps": ...}: zero-shot DQN's coverage over each (map, K)'s
     optimum (the proven bound where the optimum is not proven)."""
-    ref = references(learned)
+    ref = references(found)
     out = {}
     for group in GROUPS:
         cols = []
@@ -95,32 +116,32 @@ def scores(learned: dict, dqn_records: list[dict], ks) -> dict:
     return out
 
 
-def iql_scores(learned: dict, iql_records: list[dict], ks, field: str) -> dict:
+def iql_scores(found: dict, iql_records: list[dict], ks, field: str) -> dict:
     """As :func:`scores`, for IQL's records (one per test map, K and seed) and its ``field``
     (``best_coverage``: the policy's; ``train_best_coverage``: the best visited)."""
-    ref = references(learned)
+    ref = references(found)
     out = {}
-    for group, members in zip(GROUPS, (lambda s: s != "paper", lambda s: s == "paper")):
+    for group, members in learned.SETS.items():
         out[group] = np.array([[r[field] / ref[(r["set"], r["map"], k)] for r in iql_records if r["K"] == k and members(r["set"])]
                                for k in ks], float).T
     return out
 
 
-def test_maps(learned: dict) -> list[tuple[str, int, np.ndarray]]:
-    """(set, map, grid) of every test map of ``records.json``, in its order."""
-    names = list(dict.fromkeys((r["set"], r["map"]) for r in learned["records"]))
-    return [(s, m, maps.paper_map(m) if s == "paper" else maps.zero_shot_map("test", int(s.split("-")[1]), m)) for s, m in names]
+def test_maps(found: dict) -> list[tuple[str, int, np.ndarray]]:
+    """(set, map, grid) of every test map of ``experiments.learned``'s records, in its order."""
+    return learned.test_maps(argparse.Namespace(test_maps=found["settings"]["test_maps"], quick=found["settings"]["quick"]))
 
 
-def built_tables(grids) -> tuple[list, list[float]]:
-    """The visibility table of each grid and the seconds it took (the builder compiled first)."""
+def table_seconds(grids) -> list[float]:
+    """The seconds each grid's visibility table takes to build (the builder compiled first; each
+    table dropped once timed, so memory holds one)."""
     jax.block_until_ready(visibility_table(grids[0], SensorConfig()))
-    tables, seconds = [], []
+    seconds = []
     for g in grids:
         t0 = time.perf_counter()
-        tables.append(jax.block_until_ready(visibility_table(g, SensorConfig())))
+        jax.block_until_ready(visibility_table(g, SensorConfig()))
         seconds.append(time.perf_counter() - t0)
-    return tables, seconds
+    return seconds
 
 
 def rollout_seconds(st: dict, ks, grid, table) -> dict:
@@ -153,35 +174,34 @@ def run_dqn(args, st, ks, n_test) -> dict:
                                                    episode_len=st["episode_len"], n_train_maps=st["n_train_maps"], n_test_maps=n_test))
 
 
-def run_iql(args, st, ks, names, tables, table_s) -> dict:
-    grids = [g for _, _, g in names]
-    records = protocol.run_iql_per_map(list(zip(grids, tables)), ks=ks, n_seeds=args.seeds, config=st["iql"],
+def run_iql(args, st, ks, names) -> dict:
+    records = protocol.run_iql_per_map([g for _, _, g in names], ks=ks, n_seeds=args.seeds, config=st["iql"],
                                        episode_len=st["episode_len"], chunk=IQL_CHUNK)
     for r in records:
         s, m, _ = names[r["map"]]
-        r.update(set=s, map=m, table_s=table_s[r["map"]])
+        r.update(set=s, map=m)
     return dict(records=records)
 
 
-def method_scores(learned, results, ks) -> list[tuple[str, dict, float]]:
+def method_scores(found, results, ks) -> list[tuple[str, dict, float]]:
     """(method, {test set: scores} (see :func:`scores`), median placement time in ms) of each baseline in
     ``results`` (IQL twice: its policy, the best placement it visited)."""
     rows = []
     if "dqn_zero_shot" in results:
         res = results["dqn_zero_shot"]
         ms = 1000 * (float(np.median(res["table_s"])) + float(np.median([res["rollout_s"][str(k)] for k in ks])))
-        rows += [("dqn_zero_shot", scores(learned, res["records"], ks), ms)]
+        rows += [("dqn_zero_shot", scores(found, res["records"], ks), ms)]
     if "iql" in results:
         recs = results["iql"]["records"]
         ms = 1000 * float(np.median([r["table_s"] + r["run_s"] for r in recs]))
-        rows += [("iql", iql_scores(learned, recs, ks, "best_coverage"), ms),
-                 ("iql_visited", iql_scores(learned, recs, ks, "train_best_coverage"), ms)]
+        rows += [("iql", iql_scores(found, recs, ks, "best_coverage"), ms),
+                 ("iql_visited", iql_scores(found, recs, ks, "train_best_coverage"), ms)]
     return rows
 
 
-def report(args, learned, results, ks) -> str:
+def report(args, found, results, ks) -> str:
     reps = 200 if args.quick else statistics.DEFAULT_REPS
-    rows = method_scores(learned, results, ks)
+    rows = method_scores(found, results, ks)
     lines = ["| Test set | Method | Mean % of optimum [95% CI] | IQM % [95% CI] | Median placement time (ms) |", "|---|---|---|---|---|"]
     for group in GROUPS:
         for name, s, ms in rows:
@@ -193,14 +213,13 @@ def report(args, learned, results, ks) -> str:
 def main(argv=None) -> None:
     args = parse_args(argv)
     print_header("learned placement: the paper's zero-shot DQN and IQL on the gain network's test maps")
-    learned = json.loads((args.out / "records.json").read_text())
-    ks = learned["settings"]["ks"][:1] if args.quick else learned["settings"]["ks"]
-    n_test = learned["settings"]["test_maps"]
+    found = args.learned
+    ks = found["settings"]["ks"][:1] if args.quick else found["settings"]["ks"]
+    n_test = found["settings"]["test_maps"]
     settings = dict(quick=args.quick, seeds=args.seeds, ks=ks, test_maps=n_test)
     saved = {m: load_records(args.out / FILES[m], settings) for m in args.methods}  # before any compute
     st = reproduce_settings(args.quick)
-    names = test_maps(learned)
-    tables, table_s = built_tables([g for _, _, g in names])
+    names = test_maps(found)
     results = {}
     for m in args.methods:
         path = args.out / FILES[m]
@@ -209,17 +228,19 @@ def main(argv=None) -> None:
             print(f"{m}: done earlier ({path})")
         else:
             t0 = time.perf_counter()
-            results[m] = (run_dqn(args, st, ks, n_test) if m == "dqn_zero_shot" else run_iql(args, st, ks, names, tables, table_s))
+            results[m] = run_dqn(args, st, ks, n_test) if m == "dqn_zero_shot" else run_iql(args, st, ks, names)
             results[m].update(settings=settings, seconds=time.perf_counter() - t0)
             print(f"{m}: trained and evaluated in {results[m]['seconds']:.0f} s (compilation included)")
         timed = m != "dqn_zero_shot" or "rollout_s" in results[m]
         if not timed:  # its placement time: the map's table, then one frozen rollout
-            results[m].update(rollout_s=rollout_seconds(st, ks, names[0][2], tables[0]), table_s=table_s)
+            grid = names[0][2]
+            results[m].update(rollout_s=rollout_seconds(st, ks, grid, visibility_table(grid, SensorConfig())),
+                              table_s=table_seconds([g for _, _, g in names]))
         if not saved[m] or not timed:
             atomic_write_text(path, json.dumps(results[m]))
-    table = report(args, learned, results, ks)
+    table = report(args, found, results, ks)
     atomic_write_text(args.out / "learned_baselines.md", f"# The paper's learners on the learned-placement test maps\n\n"
-                      f"K in {ks}; {len(names)} test maps, median table build {1000 * np.median(table_s):.0f} ms.\n\n{table}\n")
+                      f"K in {ks}; {len(names)} test maps.\n\n{table}\n")
     print(table)
     print(f"wrote {args.out}/ (learned_baselines.md, " + ", ".join(FILES[m] for m in args.methods) + ")")
 

@@ -325,6 +325,8 @@ def parse_args(argv):
         sweep_gain_net.learner_settings(args)
     args.out = Path(args.out)
     cli.check_output_file(args.out)
+    if args.method == "gain_net" and sweep_gain_net.nets_folder(args.out).exists() and not sweep_gain_net.nets_folder(args.out).is_dir():
+        raise ValueError(f"{sweep_gain_net.nets_folder(args.out)} (where this sweep keeps its networks) is a file; move it or use another --out")
     return args
 
 
@@ -336,6 +338,8 @@ def main(argv=None) -> None:
         if max(args.ks) > int((~grid).sum()):
             raise ValueError(f"{spec} has {int((~grid).sum())} free cells, fewer than K = {max(args.ks)}")
         if args.method == "gain_net":  # no env and no table: the network scores the map itself
+            if args.verify > int((~grid).sum()):
+                raise ValueError(f"--verify {args.verify} is more positions than {spec}'s {int((~grid).sum())} free cells")
             continue
         env_config(args, grid.shape, max(args.ks))  # map size against the env's rules (obs_pool, K)
         n_dirs = env_config(args, grid.shape, 1).sensor.n_dirs
@@ -392,7 +396,7 @@ def open_run(args, settings, held: list, write: bool):
 
 def sweep(args, grids, settings, done, out, writer) -> None:
     if args.method == "gain_net":
-        return sweep_gain_net.sweep(args, grids, settings, done, out, writer)
+        return sweep_gain_net.sweep(args, grids, settings, done, out, writer, append, lambda: summary(read_done(out), args))
     mesh = sharding.runs_mesh()
     total = len(grids) * len(args.ks) * args.seeds
     print(f"{len(done)} runs already in {out}; {mesh.size} device(s) over {jax.process_count()} process(es)")

@@ -4,10 +4,12 @@ Run (map, K, seed) is network ``seed`` (trained on random maps only, :func:`jaxl
 train_gain_nets`, so the same network serves every map and K) placing K sensors on the map,
 frozen: alone (``coverage``) and with its ``--verify`` best positions a step checked exactly
 (``checked_coverage``), both over the map's free cells; ``wall_s`` is the two placements' time.
-The networks are kept beside the records, ``<out stem>.nets/seed-S.npz`` in the packaged format
+The networks are kept beside the records, ``<out>.nets/seed-S.npz`` in the packaged format
 (``jaxlidar place --method learned --network`` loads them), each written atomically when its
 chunk of seeds (``--chunk``, one vmapped training program) is trained, and reused by a rerun with
-the same settings, so an interrupted sweep never trains a finished network again. Training is
+the same settings, so an interrupted sweep never trains a finished network again. A network's
+random draws do not depend on the chunk; its weights may in the last bits (see
+:func:`jaxlidar.protocol.train_gain_nets`), and so, rarely, a placement that ties. Training is
 host-driven, in this process: one process only (not under ``experiments.launch``).
 """
 
@@ -18,7 +20,6 @@ import time
 from pathlib import Path
 
 import jax
-import numpy as np
 from tqdm import tqdm
 
 from jaxlidar import protocol
@@ -28,9 +29,8 @@ from jaxlidar.visibility import SensorConfig
 
 
 def net_config(args) -> gain_net.GainNetConfig:
-    """The network and training of ``--train-steps`` (the loss logged every 100 steps when they divide)."""
-    check_int(args.train_steps, "--train-steps", 1)
-    return gain_net.GainNetConfig(steps=args.train_steps, log_every=100 if args.train_steps % 100 == 0 else args.train_steps)
+    """The network and training of ``--train-steps`` (:func:`jaxlidar.learners.gain_net.trained_for`)."""
+    return gain_net.trained_for(check_int(args.train_steps, "--train-steps", 1))
 
 
 def learner_settings(args) -> dict:
@@ -41,7 +41,9 @@ def learner_settings(args) -> dict:
 
 
 def nets_folder(out: Path) -> Path:
-    return out.with_name(f"{out.stem}.nets")
+    """Where a sweep's networks are kept: ``<out>.nets`` (the whole file name: two sweeps whose files
+    differ by suffix keep theirs apart)."""
+    return out.with_name(f"{out.name}.nets")
 
 
 def networks(args, out: Path, learner: dict, seeds, writer: bool) -> dict:
@@ -50,10 +52,14 @@ def networks(args, out: Path, learner: dict, seeds, writer: bool) -> dict:
     folder, config, found = nets_folder(out), net_config(args), {}
     for s in seeds:
         path = folder / f"seed-{s}.npz"
-        if path.is_file():
-            net = gain_place.load_network(path)
-            if net.meta.get("settings") == learner and net.meta.get("seed") == s and net.meta.get("base_seed") == args.base_seed:
-                found[s] = net.net_params
+        try:
+            net = gain_place.load_network(path) if path.is_file() else None
+        except ValueError as exc:  # cut off or foreign: trained again and rewritten
+            tqdm.write(f"{path}: {' '.join(str(exc).split())[:200]}; training it again")
+            net = None
+        if net is not None and net.meta.get("settings") == learner and net.meta.get("seed") == s \
+                and net.meta.get("base_seed") == args.base_seed:
+            found[s] = net.net_params
     missing = [s for s in seeds if s not in found]
     if missing and writer:
         folder.mkdir(parents=True, exist_ok=True)
@@ -70,9 +76,9 @@ def networks(args, out: Path, learner: dict, seeds, writer: bool) -> dict:
     return found
 
 
-def sweep(args, grids, settings, done, out: Path, writer: bool) -> None:
-    """Every (map, K, seed) of the arguments not in ``done``, appended to ``out`` map by map and K by K."""
-    from experiments.sweep import append, read_done, summary  # the sweep's own file handling
+def sweep(args, grids, settings, done, out: Path, writer: bool, append, finish) -> None:
+    """Every (map, K, seed) of the arguments not in ``done``, appended to ``out`` (``append(out,
+    rows)``, the sweep's) map by map and K by K; then ``finish()`` (the sweep's summary)."""
 
     if jax.process_count() > 1:
         raise ValueError("--method gain_net trains its networks in one process; run it without experiments.launch")
@@ -83,18 +89,15 @@ def sweep(args, grids, settings, done, out: Path, writer: bool) -> None:
     config = net_config(args)
     bar = tqdm(total=sum(map(len, todo.values())), desc="gain_net", unit="run", disable=not writer)
     for (spec, k), need in todo.items():
-        grid, rows = grids[spec], []
-        n_free = int((~grid).sum())
+        rows = []
         for s in need:
             t0 = time.perf_counter()
-            alone = gain_place.place(nets[s], config, grid, k, verify=0)
-            checked = gain_place.place(nets[s], config, grid, k, verify=args.verify)
+            fields = protocol.gain_net_record(nets[s], config, grids[spec], k, args.verify)
             rows.append(dict(method="gain_net", map=spec, K=k, seed=s, wall_s=time.perf_counter() - t0, settings=settings[spec],
-                             coverage=alone.covered / n_free, checked_coverage=checked.covered / n_free,
-                             pose=np.asarray(alone.poses).tolist(), checked_pose=np.asarray(checked.poses).tolist()))
+                             **{f: fields[f] for f in ("coverage", "checked_coverage", "pose", "checked_pose")}))
             bar.update(1)
         if writer and rows:
             append(out, rows)
     bar.close()
     if writer:
-        summary(read_done(out), args)
+        finish()

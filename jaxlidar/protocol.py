@@ -142,59 +142,79 @@ def run_greedy(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=greedy.LocalS
                               tables, ks, n_seeds, base_seed, episode_len, on_k, devices)
 
 
+IQL_FIELDS = ["train_best_coverage", "train_best_overlap", "final_coverage", "final_overlap", "best_coverage"]
+
+
 def run_iql(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=iql.IQLConfig(), episode_len=800, on_k=None, devices=None):
     """IQL trained and evaluated per map (E x M x T = n_episodes x episode_len env steps), the seeds
     sharded over ``devices`` (default: all)."""
-    fields = ["train_best_coverage", "train_best_overlap", "final_coverage", "final_overlap", "best_coverage"]
-    return _run_on_fixed_maps("iql", lambda env: iql.make_train_on_maps(env, config), fields, ["train_best_pose", "train_curve"],
+    return _run_on_fixed_maps("iql", lambda env: iql.make_train_on_maps(env, config), IQL_FIELDS, ["train_best_pose", "train_curve"],
                               tables, ks, n_seeds, base_seed, episode_len, on_k, devices)
 
 
-def run_iql_per_map(maps, ks=PAPER_KS, n_seeds=1, base_seed=0, config=iql.IQLConfig(), episode_len=800, chunk=8, on_k=None,
-                    devices=None):
-    """IQL trained and evaluated on each of many maps, as :func:`run_iql` on the fixed maps, for
-    maps that outnumber what one batch holds (each brings its own table, 39 MB at 60 x 60).
+def run_iql_per_map(grids, ks=PAPER_KS, n_seeds=1, base_seed=0, config=iql.IQLConfig(), episode_len=800, chunk=8,
+                    sensor: SensorConfig = SensorConfig(), on_k=None, devices=None):
+    """IQL trained and evaluated on each of many maps, as :func:`run_iql` on the fixed maps, in
+    bounded memory: each map brings its own table (39 MB at 60 x 60), so only ``chunk`` maps'
+    tables are held at once.
 
-    ``maps`` is a list of (grid, table) of one shape. Per K one program is compiled for ``chunk``
-    maps (rounded up to a multiple of the device count; the maps are the sharded axis) and runs on
-    every chunk in turn, the last one padded with copies of its last map, dropped after. Run s on
-    map m uses ``run_keys(base_seed, len(maps), n_seeds)[m, s]``, so a map's numbers do not depend
-    on the chunk or the device count. Records carry ``map`` (the index in ``maps``) where
-    :func:`run_iql`'s carry ``n_obstacles``; ``compile_s`` is the K's compile, ``run_s`` each
-    chunk's run time shared out over its maps (the training time of one map)."""
+    ``grids`` is a list of bool[H, W] maps of one shape. They are taken ``chunk`` at a time (rounded
+    up to a multiple of the device count; the maps are the sharded axis; the last chunk padded with
+    copies of its last map, dropped after): the chunk's tables are built, then trained on for every
+    K, one program compiled per K for every chunk. Run s on map m uses
+    ``run_keys(base_seed, len(grids), n_seeds)[m, s]``, so a map's numbers do not depend on the
+    chunk or the device count. Records (in run_iql's order: K, map, seed) carry ``map`` (the index
+    in ``grids``) where run_iql's carry ``n_obstacles``, ``table_s`` the map's table build,
+    ``compile_s`` the K's compile and ``run_s`` its chunk's run time over the chunk's size
+    (throughput: ``chunk`` maps train together, one alone takes longer)."""
     devices = _devices(devices)
     check_int(n_seeds, "n_seeds", 1)
     check_int(chunk, "chunk", 1)
-    if not maps:
-        raise ValueError("maps must hold at least one (grid, table)")
-    h, w = map_shape(dict(enumerate(maps)))
+    if not len(grids):
+        raise ValueError("grids must hold at least one map")
+    shapes = {tuple(np.shape(g)) for g in grids}
+    if len(shapes) != 1:
+        raise ValueError(f"grids must be maps of one shape, got {sorted(shapes)}")
+    (h, w), = shapes
     mesh = sharding.runs_mesh(devices)
-    chunk = sharding.padded_size(min(chunk, len(maps)), len(devices))
+    chunk = sharding.padded_size(min(chunk, len(grids)), len(devices))
     split = sharding.NamedSharding(mesh, sharding.PartitionSpec(sharding.AXIS))
-    fields = ["train_best_coverage", "train_best_overlap", "final_coverage", "final_overlap", "best_coverage"]
-    all_keys = run_keys(base_seed, len(maps), n_seeds)
-    records = []
-    for k in ks:
-        env = LidarEnv(EnvConfig(height=h, width=w, n_agents=k, episode_len=episode_len))
-        train, compiled, compile_s = jax.jit(iql.make_train_on_maps(env, config)), None, 0.0
-        for start in range(0, len(maps), chunk):
-            index = [min(i, len(maps) - 1) for i in range(start, start + chunk)]  # padded with the last map
-            params = jax.device_put(_stack([env.make_params(maps[i][0], table=maps[i][1]) for i in index]), split)
-            keys = jax.device_put(all_keys[np.asarray(index)], split)
-            if compiled is None:
-                t0 = time.perf_counter()
-                compiled = train.lower(keys, params).compile()
-                compile_s = time.perf_counter() - t0
+    all_keys = run_keys(base_seed, len(grids), n_seeds)
+    envs = {k: LidarEnv(EnvConfig(height=h, width=w, n_agents=k, episode_len=episode_len, sensor=sensor)) for k in ks}
+    compiled, records = {}, []
+    for start in range(0, len(grids), chunk):
+        index = [min(i, len(grids) - 1) for i in range(start, start + chunk)]  # padded with the last map
+        n_real = min(chunk, len(grids) - start)
+        tables, table_s = [], []
+        for i in index[:n_real]:
             t0 = time.perf_counter()
-            res = jax.block_until_ready(compiled(keys, params))
-            n_real = min(chunk, len(maps) - start)
-            timing = dict(compile_s=compile_s, run_s=(time.perf_counter() - t0) / n_real)
-            res = jax.tree.map(lambda x: x[:n_real], res)
-            for row in _records("iql", list(range(start, start + n_real)), k, res, fields, timing, lists=["train_best_pose", "train_curve"]):
+            tables.append(jax.block_until_ready(visibility_table(grids[i], sensor)))
+            table_s.append(time.perf_counter() - t0)
+        tables += tables[-1:] * (chunk - n_real)
+        keys = jax.device_put(all_keys[np.asarray(index)], split)
+        for k in ks:
+            env = envs[k]
+            params = jax.device_put(_stack([env.make_params(grids[i], table=t) for i, t in zip(index, tables)]), split)
+            if k not in compiled:
+                t0 = time.perf_counter()
+                compiled[k] = (jax.jit(iql.make_train_on_maps(env, config)).lower(keys, params).compile(), time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            res = jax.tree.map(lambda x: x[:n_real], jax.block_until_ready(compiled[k][0](keys, params)))
+            timing = dict(compile_s=compiled[k][1], run_s=(time.perf_counter() - t0) / chunk)
+            for j, row in enumerate(_records("iql", list(range(start, start + n_real)), k, res, IQL_FIELDS, timing,
+                                             lists=["train_best_pose", "train_curve"])):
                 row["map"] = row.pop("n_obstacles")
+                row["table_s"] = table_s[j // n_seeds]
                 records.append(row)
-        _notify(on_k, k)
-    return records
+            del params
+        if start + chunk >= len(grids):
+            for k in ks:
+                _notify(on_k, k)
+    order = list(ks)
+    return sorted(records, key=lambda r: (order.index(r["K"]), r["map"], r["seed"]))
+
+
+MAX_SEED = 2**20  # a gain network's largest seed index (its key is split(key, index + 1)[index])
 
 
 def train_gain_nets(seeds, config=None, n_train_maps: int = 300, data_seed: int = 0, base_seed: int = 0, on_map=None):
@@ -203,12 +223,15 @@ def train_gain_nets(seeds, config=None, n_train_maps: int = 300, data_seed: int 
     drawn from ``data_seed``), then the networks of ``seeds`` (a count n: seeds 0..n-1; or a list
     of seed indices) in one ``jax.jit(jax.vmap(train))``. Network s trains from
     ``split(key(base_seed), n)[s]`` for any n > s (``jax.random.split`` is prefix-stable), so a
-    network does not depend on which others are trained with it. Returns (net_params with a leading
+    network's draws do not depend on which others are trained with it; its weights may differ in
+    the last bits with how many train at once (batched convolutions and Adam round differently
+    per batch shape, as DQN's matmuls do; tested to rtol 1e-4). Returns (net_params with a leading
     seed axis in the order of ``seeds``, loss float32[seeds, points], info dict with n_states,
     data_s, train_s: seconds of the data and of the training, compile included)."""
     config = gain_net.GainNetConfig() if config is None else config
     check_type(config, gain_net.GainNetConfig, "config")
-    seeds = list(range(check_int(seeds, "seeds", 1))) if np.ndim(seeds) == 0 else [check_int(s, "seeds", 0) for s in seeds]
+    seeds = list(range(check_int(seeds, "seeds", 1, MAX_SEED + 1))) if np.ndim(seeds) == 0 else \
+        [check_int(s, "seeds", 0, MAX_SEED) for s in seeds]
     if not seeds or len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds must be a count >= 1 or distinct seed indices, got {seeds}")
     check_int(n_train_maps, "n_train_maps", 1)
@@ -223,35 +246,48 @@ def train_gain_nets(seeds, config=None, n_train_maps: int = 300, data_seed: int 
     return result.net_params, np.asarray(result.loss), dict(n_states=len(data), data_s=data_s, train_s=time.perf_counter() - t0)
 
 
+def gain_net_record(net_params, config, grid, k: int, verify: int) -> dict:
+    """One gain network's placement of K sensors on ``grid``, alone and with its ``verify`` best
+    positions a step checked: the record fields :func:`run_gain_net` and the sweep share."""
+    alone = gain_place.place(net_params, config, grid, k, verify=0)
+    checked = gain_place.place(net_params, config, grid, k, verify=verify)
+    n_free = int((~np.asarray(grid)).sum())
+    return dict(coverage=alone.covered / n_free, checked_coverage=checked.covered / n_free, place_s=alone.seconds,
+                checked_place_s=checked.seconds, pose=alone.poses.tolist(), checked_pose=checked.poses.tolist())
+
+
 def run_gain_net(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=None, n_train_maps=300, data_seed=0, verify=32, nets=None,
                  on_k=None):
     """The gain network (beyond the paper) on the fixed maps: ``n_seeds`` networks trained on random
     maps only (:func:`train_gain_nets`; or ``nets``, already trained with ``config``, a leading
-    seed axis), frozen, each placing K sensors on every map: alone (``coverage``) and with its
-    ``verify`` best positions a step checked exactly (``checked_coverage``), both over the map's
-    free cells, with the placements' poses and seconds (``place_s``, ``checked_place_s``; the first
-    call on a map shape compiles the network for it). One record per (map, K, seed), network s
-    serving every map and K."""
+    seed axis, and then the training arguments are unused), frozen, each placing K sensors on every
+    map (:func:`gain_net_record`: alone, ``coverage``, and checked, ``checked_coverage``, over the
+    map's free cells; the first call on a map shape compiles the network for it). One record per
+    (map, K, seed), network s serving every map and K; ``network`` is its
+    :func:`~jaxlidar.learners.gain_place.digest`. K and ``verify`` are checked against every map
+    before any training."""
     config = gain_net.GainNetConfig() if config is None else config
+    check_type(config, gain_net.GainNetConfig, "config")
+    check_int(n_seeds, "n_seeds", 1)
+    for n, (grid, _) in tables.items():
+        n_free = int((~np.asarray(grid, bool)).sum())
+        for k in ks:
+            check_int(k, "ks", 1, n_free * config.n_dirs)
+        check_int(verify, "verify", 1, n_free)
     if nets is None:
         nets, _, info = train_gain_nets(n_seeds, config, n_train_maps, data_seed, base_seed)
     else:
         info = {}
         if jax.tree.leaves(nets)[0].shape[0] != n_seeds:
             raise ValueError(f"nets must hold n_seeds = {n_seeds} networks (a leading seed axis), got {jax.tree.leaves(nets)[0].shape[0]}")
-    check_int(verify, "verify", 1)
+    seed_nets = [jax.tree.map(lambda x, s=s: x[s], nets) for s in range(n_seeds)]
+    ids = [gain_place.digest(gain_place.TrainedNetwork(net, config, SensorConfig(), {})) for net in seed_nets]
     records = []
     for k in ks:
         for n in sorted(tables):
-            grid = np.asarray(tables[n][0])
-            for seed in range(n_seeds):
-                net = jax.tree.map(lambda x, seed=seed: x[seed], nets)
-                alone = gain_place.place(net, config, grid, k, verify=0)
-                checked = gain_place.place(net, config, grid, k, verify=verify)
-                n_free = int((~grid).sum())
-                records.append(dict(method="gain_net", n_obstacles=int(n), K=k, seed=seed, coverage=alone.covered / n_free,
-                                    checked_coverage=checked.covered / n_free, place_s=alone.seconds, checked_place_s=checked.seconds,
-                                    pose=alone.poses.tolist(), checked_pose=checked.poses.tolist(), **info))
+            for seed, net in enumerate(seed_nets):
+                records.append(dict(method="gain_net", n_obstacles=int(n), K=k, seed=seed, network=ids[seed],
+                                    **gain_net_record(net, config, np.asarray(tables[n][0]), k, verify), **info))
         _notify(on_k, k)
     return records
 

@@ -147,7 +147,18 @@ def test_the_baselines_are_scored_against_the_gain_network_s_optima(tmp_path):
     np.testing.assert_allclose(visited[b], [[0.875]])  # 0.7 / 0.8
     with pytest.raises(ValueError, match="run python -m experiments.learned first"):
         learned_baselines.parse_args(["--out", str(tmp_path)])
+    # records.json must be experiments.learned's, finished (every test map and K), of the same --quick
     (tmp_path / "records.json").write_text("{}")
+    with pytest.raises(ValueError, match="is not experiments.learned's records file"):
+        learned_baselines.parse_args(["--quick", "--out", str(tmp_path)])
+    cells = [dict(set=s, map=m, K=1) for s, m in [("random-1", 0), ("random-2", 0), ("random-4", 0), ("paper", 1)]]
+    (tmp_path / "records.json").write_text(json.dumps(dict(settings=dict(ks=[1], test_maps=1, quick=True), records=cells[:3])))
+    with pytest.raises(ValueError, match="holds 3 of its 4 .map, K. cells"):
+        learned_baselines.parse_args(["--quick", "--out", str(tmp_path)])
+    (tmp_path / "records.json").write_text(json.dumps(dict(settings=dict(ks=[1], test_maps=1, quick=True), records=cells)))
+    assert learned_baselines.parse_args(["--quick", "--out", str(tmp_path)]).learned["records"] == cells
+    with pytest.raises(ValueError, match="holds a --quick run"):
+        learned_baselines.parse_args(["--out", str(tmp_path)])
     for argv, name in [(["--seeds", "0"], "--seeds"), (["--seeds", "17"], "--seeds"), (["--methods", "iql", "iql"], "--methods")]:
         with pytest.raises(ValueError, match=name):
             learned_baselines.parse_args(argv + ["--out", str(tmp_path)])

@@ -35,18 +35,21 @@ def test_run_iql_on_two_devices_equals_one_device_and_in_chunks_of_maps():
     # many maps in chunks (the maps sharded over the devices, the last chunk padded): map m, seed s
     # has the key it has among the fixed maps, so the same records
     def per_map(chunk, devices):
-        recs = protocol.run_iql_per_map([tables[n] for n in (1, 2, 4)], ks=(2,), n_seeds=3, config=iql.IQLConfig(n_episodes=2),
+        recs = protocol.run_iql_per_map([tables[n][0] for n in (1, 2, 4)], ks=(2,), n_seeds=3, config=iql.IQLConfig(n_episodes=2),
                                         episode_len=10, chunk=chunk, devices=devices)
         assert len({r["compile_s"] for r in recs}) == 1  # one program for every chunk
-        return [dict({k: v for k, v in r.items() if k not in ("map", "compile_s", "run_s")}, n_obstacles=(1, 2, 4)[r["map"]])
+        assert all(r["table_s"] > 0 for r in recs)
+        return [dict({k: v for k, v in r.items() if k not in ("map", "compile_s", "run_s", "table_s")}, n_obstacles=(1, 2, 4)[r["map"]])
                 for r in recs]
 
     assert per_map(2, None) == single  # chunks [1, 2] and [4, 4 (padding)] over 2 devices
     assert per_map(1, jax.devices()[:1]) == single
-    with pytest.raises(ValueError, match="maps must hold"):
+    with pytest.raises(ValueError, match="grids must hold"):
         protocol.run_iql_per_map([], ks=(1,))
     with pytest.raises(ValueError, match="chunk"):
-        protocol.run_iql_per_map([tables[1]], ks=(1,), chunk=0)
+        protocol.run_iql_per_map([tables[1][0]], ks=(1,), chunk=0)
+    with pytest.raises(ValueError, match="one shape"):
+        protocol.run_iql_per_map([tables[1][0], np.zeros((6, 7), bool)], ks=(1,))
 
 
 def test_fixed_maps_must_share_one_shape():

@@ -68,6 +68,12 @@ class GainNetConfig:
             raise ValueError(f"steps ({self.steps}) must be a multiple of log_every ({self.log_every})")
 
 
+def trained_for(steps: int) -> GainNetConfig:
+    """The default network trained for ``steps`` Adam steps, its loss logged every 100 steps when
+    they divide ``steps`` (else once): the configuration ``experiments.learned`` and the sweep train."""
+    return GainNetConfig(steps=steps, log_every=100 if steps % 100 == 0 else steps)
+
+
 def patches(x: jax.Array, stride: int = 1) -> jax.Array:
     """[..., H', W', 9 C]: the 3 x 3 neighbourhood of every ``stride``-th cell of ``x`` [..., H, W,
     C] (zero outside the map), H' = ceil(H / stride): a 3 x 3 convolution is then one matmul."""
