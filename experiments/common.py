@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import jax
+import numpy as np
 
 
 def cpu_name() -> str:
@@ -103,3 +104,14 @@ def percent(interval) -> str:
 def csv_fields(mean, iqm) -> list[str]:
     """The CSV columns mean, mean_low, mean_high, iqm, iqm_low, iqm_high of two intervals."""
     return [f"{v:.4f}" for v in (mean.estimate, mean.low, mean.high, iqm.estimate, iqm.low, iqm.high)]
+
+
+def timed_table(grid, cfg):
+    """(the visibility table of ``grid`` for sensor ``cfg`` as NumPy, the seconds its build took):
+    what a method that needs the table pays on a new map (compile the builder for the shape first
+    to time the build alone)."""
+    from jaxlidar.visibility import visibility_table
+
+    t0 = time.perf_counter()
+    table = np.asarray(jax.block_until_ready(visibility_table(grid, cfg)))
+    return table, time.perf_counter() - t0

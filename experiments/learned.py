@@ -52,12 +52,12 @@ from pathlib import Path
 import jax
 import numpy as np
 
-from experiments.common import check_placement_args, csv_fields, load_records, percent, print_header, score_intervals
+from experiments.common import check_placement_args, csv_fields, load_records, percent, print_header, score_intervals, timed_table
 from jaxlidar import checkpoint, cli, maps, protocol, statistics
 from jaxlidar.floor_plans import random_rooms
 from jaxlidar.io import atomic_write_text
 from jaxlidar.learners import gain_net, gain_place
-from jaxlidar.optimum.heuristics import greedy_then_swap, lazy_greedy
+from jaxlidar.optimum.heuristics import greedy_then_swap, lazy_greedy, swap_search
 from jaxlidar.optimum.records import run_optimum
 from jaxlidar.validation import check_int
 from jaxlidar.visibility import SensorConfig, visibility_rows, visibility_table
@@ -157,9 +157,7 @@ def evaluate_map(args, config, nets, grid) -> list[dict]:
     """One record per K on one map (see the module docstring)."""
     cfg = SensorConfig()
     n_free = int((~grid).sum())
-    t0 = time.perf_counter()
-    table = np.asarray(jax.block_until_ready(visibility_table(grid, cfg)))
-    table_s = time.perf_counter() - t0
+    table, table_s = timed_table(grid, cfg)
     optimum = {r["K"]: r for r in run_optimum({0: (grid, table)}, ks=args.ks, time_limit=args.time_limit)}
     seeds = [network(nets, s) for s in range(args.seeds)]
     records = []
@@ -206,21 +204,18 @@ def exact_seconds(args, grids) -> dict:
     """{"greedy": [[s by map] by K], "greedy_swap": ...}: seconds of static greedy and of greedy +
     1-swap on a new map, the map's table build (timed once a map) included, each K compiled on the
     first map first."""
-    cfg = SensorConfig()
-    tables, table_s = [], []
-    for g in grids:
-        t0 = time.perf_counter()
-        tables.append(np.asarray(jax.block_until_ready(visibility_table(g, cfg))))
-        table_s.append(time.perf_counter() - t0)
+    built = [timed_table(g, SensorConfig()) for g in grids]
     out = {"greedy": [], "greedy_swap": []}
     for k in args.ks:
-        greedy_then_swap(tables[0], k)  # compiles for this K (and the table's shape)
+        greedy_then_swap(built[0][0], k)  # compiles for this K (and the table's shape)
         greedy, swap = [], []
-        for table, t in zip(tables, table_s):
+        for table, table_s in built:  # greedy + 1-swap is greedy, then 1-swap from its picks: greedy runs once
             t0 = time.perf_counter()
-            lazy_greedy(table, k)
-            greedy.append(t + time.perf_counter() - t0)
-            swap.append(t + greedy_then_swap(table, k).seconds)
+            rows, _, _ = lazy_greedy(table, k)
+            t1 = time.perf_counter()
+            jax.block_until_ready(swap_search(table, rows))
+            greedy.append(table_s + t1 - t0)
+            swap.append(table_s + time.perf_counter() - t0)
         out["greedy"].append(greedy)
         out["greedy_swap"].append(swap)
     return out

@@ -61,7 +61,7 @@ def rows(out: Path) -> list[dict]:
     table = []
     found = json.loads((out / "records.json").read_text())
     ks = found["settings"]["ks"]
-    timed = json.loads((out / "timings.json").read_text())["median_ms"]  # greedy + 1-swap's time, timed apart
+    timed = json.loads((out / "timings.json").read_text())["median_ms"]  # the greedy methods' times, timed apart
     for group, member in SETS.items():
         recs = [r for r in found["records"] if member(r["set"])]
         for m in learned.METHODS:

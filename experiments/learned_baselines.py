@@ -40,7 +40,7 @@ import jax
 import numpy as np
 
 from experiments import learned
-from experiments.common import load_records, percent, print_header, score_intervals
+from experiments.common import load_records, percent, print_header, score_intervals, timed_table
 from experiments.reproduce import settings as reproduce_settings
 from jaxlidar import cli, protocol, statistics
 from jaxlidar.io import atomic_write_text
@@ -66,14 +66,15 @@ def parse_args(argv=None):
     check_int(args.seeds, "--seeds", 1, 16)
     cli.check_unique(args.methods, "--methods")
     args.out = args.out or Path("results-quick/learned" if args.quick else "results/learned")
-    args.learned = finished_learned_records(args.out / "records.json", args.quick)
+    args.learned, args.test_maps = finished_learned_records(args.out / "records.json", args.quick)
     return args
 
 
-def finished_learned_records(path: Path, quick: bool) -> dict:
+def finished_learned_records(path: Path, quick: bool) -> tuple[dict, list]:
     """``experiments.learned``'s records.json, checked before any compute: a finished run (every
     test map of its settings, every K: it is rewritten after each map, so an interrupted run's is
-    partial) with the same ``--quick``. ValueError otherwise."""
+    partial) with the same ``--quick``; and its test maps, (set, map, grid) in its order
+    (:func:`experiments.learned.test_maps`). ValueError otherwise."""
     again = f"run python -m experiments.learned{' --quick' if quick else ''}"
     if not path.is_file():
         raise ValueError(f"{path} does not exist: {again} first (it holds the optima)")
@@ -89,7 +90,7 @@ def finished_learned_records(path: Path, quick: bool) -> dict:
         raise ValueError(f"{path} holds a {'--quick' if settings['quick'] else 'full'} run; give the same --quick here")
     if not want <= have:
         raise ValueError(f"{path} holds {len(have & want)} of its {len(want)} (map, K) cells: {again} to the end first")
-    return found
+    return found, names
 
 
 def references(found: dict) -> dict:
@@ -97,51 +98,39 @@ def references(found: dict) -> dict:
     return {(r["set"], r["map"], r["K"]): (r["optimum"] if r["proven_optimal"] else r["bound"]) / r["n_free"] for r in found["records"]}
 
 
-def scores(found: dict, dqn_records: list[dict], ks) -> dict:
-    """{"(a) zero-shot test maps": float[seeds x maps, K], "(b) paper maps": ...}: zero-shot DQN's coverage over each (map, K)'s
-    optimum (the proven bound where the optimum is not proven)."""
+def relative(found: dict, rows, ks) -> dict:
+    """{test set: float[runs, K]}: each row's coverage ``value`` (a fraction) over the optimum of
+    its (set, map, K) (the proven bound where the optimum is not proven), a column a K, in the
+    rows' order."""
     ref = references(found)
-    out = {}
-    for group in GROUPS:
-        cols = []
-        for k in ks:
-            col = []
-            for r in (x for x in dqn_records if x["K"] == k):
-                if group == GROUPS[0]:
-                    col += [c / ref[(f"random-{r['n_obstacles']}", i, k)] for i, c in enumerate(r["test_best_coverage"])]
-                elif ("paper", r["n_obstacles"], k) in ref:
-                    col.append(r["best_coverage"] / ref[("paper", r["n_obstacles"], k)])
-            cols.append(col)
-        out[group] = np.array(cols, float).T
-    return out
+    return {group: np.array([[r["value"] / ref[(r["set"], r["map"], k)] for r in rows if r["K"] == k and member(r["set"])]
+                             for k in ks], float).T for group, member in learned.SETS.items()}
+
+
+def scores(found: dict, dqn_records: list[dict], ks) -> dict:
+    """:func:`relative` of zero-shot DQN's records: test map i's best coverage is (random-n, i)'s,
+    the fixed map's is (paper, n)'s where ``found`` has that paper map."""
+    ref = references(found)
+    rows = []
+    for r in dqn_records:
+        n, k = r["n_obstacles"], r["K"]
+        rows += [dict(set=f"random-{n}", map=i, K=k, value=c) for i, c in enumerate(r["test_best_coverage"])]
+        if ("paper", n, k) in ref:
+            rows.append(dict(set="paper", map=n, K=k, value=r["best_coverage"]))
+    return relative(found, rows, ks)
 
 
 def iql_scores(found: dict, iql_records: list[dict], ks, field: str) -> dict:
-    """As :func:`scores`, for IQL's records (one per test map, K and seed) and its ``field``
+    """:func:`relative` of IQL's records (one per test map, K and seed) by ``field``
     (``best_coverage``: the policy's; ``train_best_coverage``: the best visited)."""
-    ref = references(found)
-    out = {}
-    for group, members in learned.SETS.items():
-        out[group] = np.array([[r[field] / ref[(r["set"], r["map"], k)] for r in iql_records if r["K"] == k and members(r["set"])]
-                               for k in ks], float).T
-    return out
-
-
-def test_maps(found: dict) -> list[tuple[str, int, np.ndarray]]:
-    """(set, map, grid) of every test map of ``experiments.learned``'s records, in its order."""
-    return learned.test_maps(argparse.Namespace(test_maps=found["settings"]["test_maps"], quick=found["settings"]["quick"]))
+    return relative(found, [dict(r, value=r[field]) for r in iql_records], ks)
 
 
 def table_seconds(grids) -> list[float]:
     """The seconds each grid's visibility table takes to build (the builder compiled first; each
     table dropped once timed, so memory holds one)."""
-    jax.block_until_ready(visibility_table(grids[0], SensorConfig()))
-    seconds = []
-    for g in grids:
-        t0 = time.perf_counter()
-        jax.block_until_ready(visibility_table(g, SensorConfig()))
-        seconds.append(time.perf_counter() - t0)
-    return seconds
+    timed_table(grids[0], SensorConfig())
+    return [timed_table(g, SensorConfig())[1] for g in grids]
 
 
 def rollout_seconds(st: dict, ks, grid, table) -> dict:
@@ -219,7 +208,7 @@ def main(argv=None) -> None:
     settings = dict(quick=args.quick, seeds=args.seeds, ks=ks, test_maps=n_test)
     saved = {m: load_records(args.out / FILES[m], settings) for m in args.methods}  # before any compute
     st = reproduce_settings(args.quick)
-    names = test_maps(found)
+    names = args.test_maps
     results = {}
     for m in args.methods:
         path = args.out / FILES[m]

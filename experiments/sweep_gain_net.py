@@ -47,7 +47,7 @@ def nets_folder(out: Path) -> Path:
 
 
 def networks(args, out: Path, learner: dict, seeds, writer: bool) -> dict:
-    """{seed: net_params} for ``seeds``: loaded where ``<out stem>.nets`` holds the seed's network
+    """{seed: net_params} for ``seeds``: loaded where :func:`nets_folder` holds the seed's network
     trained with these settings, the others trained (chunks of ``--chunk`` seeds) and saved."""
     folder, config, found = nets_folder(out), net_config(args), {}
     for s in seeds:

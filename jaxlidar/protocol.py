@@ -206,7 +206,6 @@ def run_iql_per_map(grids, ks=PAPER_KS, n_seeds=1, base_seed=0, config=iql.IQLCo
                 row["map"] = row.pop("n_obstacles")
                 row["table_s"] = table_s[j // n_seeds]
                 records.append(row)
-            del params
         if start + chunk >= len(grids):
             for k in ks:
                 _notify(on_k, k)

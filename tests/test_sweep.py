@@ -250,6 +250,7 @@ def test_a_gain_net_sweep_keeps_its_networks_and_places_as_the_protocol(tmp_path
 
     from jaxlidar import protocol
     from jaxlidar.learners import gain_place
+    from jaxlidar.reference import visibility as ref_vis
 
     grid = np.zeros((10, 10), bool)
     grid[3:6, 4:7] = True
@@ -274,6 +275,9 @@ def test_a_gain_net_sweep_keeps_its_networks_and_places_as_the_protocol(tmp_path
             e["coverage"], e["checked_coverage"], e["pose"], e["checked_pose"])
         assert e["network"] == gain_place.digest(nets[e["seed"]])
         assert 0 < r["coverage"] <= 1 and 0 < r["checked_coverage"] <= 1
+        for field, poses in (("coverage", r["pose"]), ("checked_coverage", r["checked_pose"])):  # recounted apart
+            seen = np.any([ref_vis.visible_mask(grid, p, 24, 70.4) for p in poses], axis=0)
+            assert r[field] == seen.sum() / (~grid).sum(), (field, r)
 
     monkeypatch.setattr(protocol, "train_gain_nets", lambda *a, **k: pytest.fail("a saved network was trained again"))
     sweep.main(argv)

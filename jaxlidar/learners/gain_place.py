@@ -145,8 +145,8 @@ def load_network(path=None) -> TrainedNetwork:
         if len(config.widths) > MAX_LEVELS or max(config.widths) > MAX_WIDTH:
             raise ValueError(f"its config claims a network of widths {config.widths} (at most {MAX_LEVELS} levels of "
                              f"{MAX_WIDTH} channels are read)")
-        like = jax.eval_shape(lambda: init_net(jax.random.key(0), config, (8, 8)))
-        net_params, _ = checkpoint.load(path, jax.tree.map(lambda x: np.zeros(x.shape, x.dtype), like))
+        structure, leaves = _net_shapes(config)
+        net_params, _ = checkpoint.load(path, jax.tree.unflatten(structure, [np.zeros(s, d) for s, d in leaves]))
     except (ValueError, KeyError, TypeError, AttributeError) as exc:
         raise ValueError(f"{path} is not a packaged gain network: {exc}") from None
     if not all(np.isfinite(np.asarray(x)).all() for x in jax.tree.leaves(net_params)):
