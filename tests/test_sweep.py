@@ -258,15 +258,15 @@ def test_a_gain_net_sweep_keeps_its_networks_and_places_as_the_protocol(tmp_path
     save_map(map_file, grid)
     out = tmp_path / "gain.jsonl"
     argv = ["--method", "gain_net", "--maps", f"file:{map_file}", "--ks", "1", "2", "--seeds", "2", "--train-maps", "2",
-            "--train-steps", "2", "--chunk", "1", "--out", str(out)]
-    sweep.main(argv)  # one network a chunk: the protocol trains both at once below
+            "--train-steps", "2", "--chunk", "2", "--out", str(out)]
+    sweep.main(argv)  # both networks in one chunk: the protocol's training below, the same program
     records = sweep_records(out)
     assert [(r["K"], r["seed"]) for r in records] == [(1, 0), (1, 1), (2, 0), (2, 1)]
     nets = [gain_place.load_network(tmp_path / "gain.jsonl.nets" / f"seed-{s}.npz") for s in (0, 1)]
     trained, _, _ = protocol.train_gain_nets([0, 1], nets[0].config, 2)
-    for s, net in enumerate(nets):  # trained one a chunk against two at once: equal but for rounding
+    for s, net in enumerate(nets):  # bit for bit (other chunk sizes round differently: tests/learners/test_gain_net.py)
         for a, b in zip(jax.tree.leaves(net.net_params), jax.tree.leaves(trained)):
-            np.testing.assert_allclose(np.asarray(a), np.asarray(b)[s], rtol=1e-4, atol=1e-6)
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b)[s])
     stacked = jax.tree.map(lambda *x: jnp.stack(x), *[n.net_params for n in nets])
     expected = protocol.run_gain_net({0: (grid, None)}, ks=(1, 2), n_seeds=2, config=nets[0].config, nets=stacked)
     for r, e in zip(records, expected):

@@ -1,8 +1,6 @@
-"""The golden setting of test_golden.py (its numbers are pinned there), as runs a test can make in
-this process or in a fresh one: ``python -m tests.learners.golden_runs`` prints the pinned fields
-as JSON, compiled with whatever XLA flags that process was given."""
+"""The golden setting of test_golden.py (its numbers are pinned there), as runs a test can make,
+compiled with the process's XLA flags or with ``compiler_options`` overriding some of them."""
 
-import json
 import types
 
 import jax
@@ -29,19 +27,16 @@ def setting():
                                  params=pose_env.make_params(GRID))
 
 
-def run_iql(golden):
-    """IQL, 3 episodes, one run per key."""
-    train = jax.jit(jax.vmap(iql.make_train(golden.pose_env, iql.IQLConfig(n_episodes=3)), in_axes=(0, None)))
+def run_iql(golden, compiler_options=None):
+    """IQL, 3 episodes, one run per key (``compiler_options``: XLA options over the process's flags)."""
+    train = jax.jit(jax.vmap(iql.make_train(golden.pose_env, iql.IQLConfig(n_episodes=3)), in_axes=(0, None)),
+                    compiler_options=compiler_options)
     return train(golden.keys, golden.params)
 
 
-def run_dqn(golden):
+def run_dqn(golden, compiler_options=None):
     """DQN (GOLDEN_DQN, fixed start, evaluated after training), one run per key."""
     maps, _ = stack_maps([golden.rich_env.make_params(golden.grid)])
-    return jax.jit(jax.vmap(dqn.make_train(golden.rich_env, GOLDEN_DQN), in_axes=(0, None)))(golden.keys, maps)
+    train = jax.jit(jax.vmap(dqn.make_train(golden.rich_env, GOLDEN_DQN), in_axes=(0, None)), compiler_options=compiler_options)
+    return train(golden.keys, maps)
 
-
-if __name__ == "__main__":
-    golden = setting()
-    runs = {"iql": run_iql(golden), "dqn": run_dqn(golden)}
-    print(json.dumps({m: {f: np.asarray(getattr(runs[m], f), np.float64).ravel().tolist() for f in PINNED[m]} for m in runs}))

@@ -2,18 +2,14 @@
 the learners/optimum split). A refactor that changes a learner's numbers fails here. The setting
 (map, sensor, K, budgets, keys) is in golden_runs.py; conftest.py runs each learner once per session."""
 
-import json
 import os
-import subprocess
-import sys
-from pathlib import Path
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 
 from tests import suite_xla_flags
 from tests.learners import golden_runs
-
-ROOT = Path(__file__).resolve().parents[2]
 
 IQL_BEST = ["0x1.0df6b00000000p-1", "0x1.3c82540000000p-1", "0x1.61bed60000000p-1"]
 IQL_FINAL = ["0x1.bed61c0000000p-4", "0x1.bed61c0000000p-3", "0x1.3c82540000000p-2"]
@@ -53,15 +49,16 @@ def test_dqn_numbers_are_those_of_the_previous_release_to_four_digits(golden_dqn
     check_dqn(_fields(golden_dqn, "dqn"))
 
 
-def test_the_compiler_settings_of_the_experiments_give_the_same_numbers():
+def test_the_compiler_settings_of_the_experiments_give_the_same_numbers(golden):
     """The suite compiles with XLA's legacy CPU emitters (tests/suite_xla_flags.py); the
-    experiments with XLA's default ones: the same runs in a fresh process with the experiments'
-    flags (the suite's taken out) give the same golden numbers."""
-    flags = " ".join(f for f in os.environ.get("XLA_FLAGS", "").split() if f != suite_xla_flags.FLAG)
-    env = dict(os.environ, XLA_FLAGS=flags, PYTHONPATH=str(ROOT))
-    proc = subprocess.run([sys.executable, "-m", "tests.learners.golden_runs"], cwd=ROOT, env=env, capture_output=True,
-                          text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    runs = json.loads(proc.stdout.splitlines()[-1])
-    check_iql(runs["iql"])
-    check_dqn(runs["dqn"])
+    experiments with XLA's default ones: the same runs compiled with the suite's flag undone
+    (an XLA option of these compilations alone; the process's other flags are the experiments')
+    give the same golden numbers."""
+    name, value = suite_xla_flags.FLAG.lstrip("-").split("=")
+    assert value == "false"
+    experiments_compiler = {name: True}
+    if suite_xla_flags.FLAG in os.environ.get("XLA_FLAGS", ""):  # the option takes effect: another program
+        tiny = jax.jit(jnp.cumsum).lower(jnp.ones(64))
+        assert tiny.compile().as_text() != tiny.compile(compiler_options=experiments_compiler).as_text()
+    check_iql(_fields(golden_runs.run_iql(golden, experiments_compiler), "iql"))
+    check_dqn(_fields(golden_runs.run_dqn(golden, experiments_compiler), "dqn"))
