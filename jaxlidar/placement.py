@@ -251,19 +251,26 @@ def visibility_plan(problem: SiteProblem, method: str = "optimum", objective: st
                          f"the solvers' copies, over the memory budget of {budget / 2**20:,.0f} MiB: use a coarser cell, fewer "
                          f"headings or a larger budget (--memory-budget-mb, JAXLIDAR_MEMORY_BUDGET_MB); the coverage objective "
                          f"with --method greedy or optimum streams the visible sets instead")
-    need = sets_bytes(problem)
+    return "streamed", check_sets_memory(problem)
+
+
+def check_sets_memory(problem: SiteProblem) -> int:
+    """:func:`sets_bytes` of the problem; ValueError if that would not fit the memory budget."""
+    need, budget = sets_bytes(problem), memory_budget_bytes()
     if need > budget:
         raise ValueError(f"the site's visible sets need about {need / 2**20:,.0f} MiB even streamed (one line-of-sight set per "
                          f"mountable cell: {int(problem.mount.sum()):,} of them on {problem.grid.shape[0]} x {problem.grid.shape[1]} "
                          f"cells), over the memory budget of {budget / 2**20:,.0f} MiB: use a coarser cell, a tighter mount rule "
                          f"or a larger budget (--memory-budget-mb, JAXLIDAR_MEMORY_BUDGET_MB)")
-    return "streamed", need
+    return need
 
 
 def build_sets(problem: SiteProblem) -> streamed.LosSets:
     """The problem's visible sets, streamed (:func:`visibility_plan`): one line-of-sight set per
     mountable cell (row-major, the table's order), cut to the target cells the pre-placed sensors
-    leave uncovered (what a placed sensor can still add), every model's heading masks beside."""
+    leave uncovered (what a placed sensor can still add), every model's heading masks beside.
+    ValueError before building if they would not fit the memory budget (:func:`check_sets_memory`)."""
+    check_sets_memory(problem)
     _, targets = residual_cover(problem, fixed_rows(problem))
     return streamed.build(problem.grid, _configs(problem), np.argwhere(problem.mount), target=targets.reshape(problem.grid.shape))
 

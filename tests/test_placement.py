@@ -383,8 +383,11 @@ def test_visibility_plan_streams_where_the_table_would_not_fit_and_refuses_what_
             placement.visibility_plan(problem, objective="worst-failure")
         plan = solve(problem, "greedy")  # neither given: streamed, as the plan says
         assert plan.status.startswith("placement: greedy") and plan.coverage > 0
-    with memory_budget(placement.sets_bytes(problem) - 1), pytest.raises(ValueError, match="even streamed"):
-        placement.visibility_plan(problem)
+    with memory_budget(placement.sets_bytes(problem) - 1):
+        with pytest.raises(ValueError, match="even streamed"):
+            placement.visibility_plan(problem)
+        with pytest.raises(ValueError, match="even streamed"):  # built directly: refused before allocating, not a MemoryError
+            placement.build_sets(problem)
     with pytest.raises(ValueError, match="give table or sets, not both"):
         solve(problem, table=placement.build_table(problem), sets=placement.build_sets(problem))
     foreign = [make_problem(site, [(NARROW, 2)], n_dirs=8), make_problem(site, [(WIDE, 2)], n_dirs=N_DIRS),  # other headings, model
