@@ -11,8 +11,8 @@ RSS is its own; a side whose sets would not fit ``--memory-budget-mb`` (default 
 before anything is built, and the bytes it would need are printed. Numba's first calls (compile or cache load) are made on a small plan first, untimed. Printed (and written to ``<out>/site_growth.json`` and a log-log plot
 ``<out>/site_growth.png``): the mountable positions, the sets' build and the solve in seconds,
 coverage, bound and gap, the sets' memory, the dense table's (what the streamed path avoids), the
-peak RSS, and the cells in a position's line of sight (mean and 95th percentile: what a sparse
-set would hold).
+peak RSS, the cells in a position's line of sight (mean and 95th percentile) and the runs of
+consecutive cells the sets keep them as (mean).
 """
 
 from __future__ import annotations
@@ -58,12 +58,12 @@ def one(side: int, k: int, budget_mb: int) -> dict:
     t1 = time.perf_counter()
     plan = placement.solve(problem, "greedy", sets=sets)
     t2 = time.perf_counter()
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # before the count below, which is not the method's
-    # the cells each position's line of sight holds, a chunk of positions at a time
-    in_sight = np.concatenate([np.bitwise_count(sets.los[i : i + 4096]).sum(axis=1) for i in range(0, len(sets.los), 4096)])
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    in_sight = sets.in_sight()  # the cells each position's line of sight holds
     return dict(side=side, k=k, positions=int(problem.mount.sum()), need_bytes=int(need), sets_s=t1 - t0, solve_s=t2 - t1, coverage=plan.coverage,
                 bound=plan.upper_bound, gap=plan.gap, mean_in_sight=float(in_sight.mean()),
-                p95_in_sight=float(np.percentile(in_sight, 95)), sets_bytes=int(sets.nbytes), dense_bytes=int(placement.table_bytes(problem)),
+                p95_in_sight=float(np.percentile(in_sight, 95)),
+                mean_runs=float(sets.start[-1] / len(sets.positions)), sets_bytes=int(sets.nbytes), dense_bytes=int(placement.table_bytes(problem)),
                 peak_rss_bytes=peak)
 
 
@@ -109,7 +109,7 @@ def main(argv=None) -> None:
 
     print_header(f"streamed placement: growth with the side ({args.k} {SENSOR}, mounted within 0.2 m of a wall, 24 headings)")
     print(f"{'side':>5} {'positions':>9} {'sets s':>7} {'solve s':>8} {'coverage':>9} {'bound':>7} {'gap':>6} {'sets MiB':>9} "
-          f"{'dense GiB':>10} {'peak RSS MiB':>13} {'in sight: mean':>14} {'p95':>6}", flush=True)
+          f"{'dense GiB':>10} {'peak RSS MiB':>13} {'in sight: mean':>14} {'p95':>6} {'runs: mean':>10}", flush=True)
     rows = []
     for side in args.sides:
         proc = subprocess.run([sys.executable, "-m", "experiments.bench_site_growth", "--one", str(side), "--k", str(args.k),
@@ -124,7 +124,7 @@ def main(argv=None) -> None:
             continue
         print(f"{side:>5} {r['positions']:>9} {r['sets_s']:>7.1f} {r['solve_s']:>8.1f} {100 * r['coverage']:>8.2f}% "
               f"{100 * r['bound']:>6.2f}% {100 * r['gap']:>5.2f}% {r['sets_bytes'] / 2**20:>9.0f} {r['dense_bytes'] / 2**30:>10.1f} "
-              f"{r['peak_rss_bytes'] / 2**20:>13.0f} {r['mean_in_sight']:>14.0f} {r['p95_in_sight']:>6.0f}", flush=True)
+              f"{r['peak_rss_bytes'] / 2**20:>13.0f} {r['mean_in_sight']:>14.0f} {r['p95_in_sight']:>6.0f} {r['mean_runs']:>10.0f}", flush=True)
     args.out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(args.out / "site_growth.json", json.dumps(rows, indent=1))
     plot(rows, args.out / "site_growth.png")

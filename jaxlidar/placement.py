@@ -225,12 +225,28 @@ SEARCH_BYTES_PER_POSE = 128  # the search's per-pose arrays (rows, models, cells
 
 def sets_bytes(problem: SiteProblem) -> int:
     """Bytes the streamed path takes at its peak: the sets and the models' heading masks while
-    they are built (:func:`~jaxlidar.optimum.streamed.build_bytes`), then the search's arrays
-    and a gain pass's temporaries (:data:`SEARCH_BYTES_PER_POSE` a pose)."""
-    n_mount = int(problem.mount.sum())
-    m = len(problem.sensors)
-    return (streamed.build_bytes(problem.grid.shape, n_mount, m, problem.n_dirs)
-            + SEARCH_BYTES_PER_POSE * n_mount * m * problem.n_dirs)
+    they are built (:func:`~jaxlidar.optimum.streamed.build_bytes`, for the runs of cells in sight
+    that :func:`~jaxlidar.optimum.streamed.estimate_spans` estimates from a sample of the mountable
+    cells), then the search's arrays and a gain pass's temporaries (:data:`SEARCH_BYTES_PER_POSE`
+    a pose)."""
+    return _sets_plan(problem)[1]
+
+
+def _sets_plan(problem: SiteProblem) -> tuple[int, int]:
+    # (the estimated runs of cells in sight, the bytes of sets_bytes); 8 bytes a run on top of the rest
+    n_spans = streamed.estimate_spans(problem.grid, _configs(problem), np.argwhere(problem.mount), target=_sets_target(problem))
+    return n_spans, _sets_fixed_bytes(problem) + 8 * n_spans
+
+
+def _sets_fixed_bytes(problem: SiteProblem) -> int:
+    # what the streamed path takes whatever the cells in sight: 8 bytes a run of them come on top
+    n_mount, m = int(problem.mount.sum()), len(problem.sensors)
+    return streamed.build_bytes(problem.grid.shape, n_mount, 0, m, problem.n_dirs) + SEARCH_BYTES_PER_POSE * n_mount * m * problem.n_dirs
+
+
+def _sets_target(problem: SiteProblem) -> np.ndarray:
+    # bool[H, W]: what a placed sensor can still add, the target cells the pre-placed ones leave uncovered
+    return residual_cover(problem, fixed_rows(problem))[1].reshape(problem.grid.shape)
 
 
 def visibility_plan(problem: SiteProblem, method: str = "optimum", objective: str = "coverage") -> tuple[str, int]:
@@ -256,23 +272,29 @@ def visibility_plan(problem: SiteProblem, method: str = "optimum", objective: st
 
 def check_sets_memory(problem: SiteProblem) -> int:
     """:func:`sets_bytes` of the problem; ValueError if that would not fit the memory budget."""
-    need, budget = sets_bytes(problem), memory_budget_bytes()
+    return _check_sets_plan(problem)[1]
+
+
+def _check_sets_plan(problem: SiteProblem) -> tuple[int, int]:
+    (n_spans, need), budget = _sets_plan(problem), memory_budget_bytes()
     if need > budget:
         raise ValueError(f"the site's visible sets need about {need / 2**20:,.0f} MiB even streamed (one line-of-sight set per "
                          f"mountable cell: {int(problem.mount.sum()):,} of them on {problem.grid.shape[0]} x {problem.grid.shape[1]} "
                          f"cells), over the memory budget of {budget / 2**20:,.0f} MiB: use a coarser cell, a tighter mount rule "
                          f"or a larger budget (--memory-budget-mb, JAXLIDAR_MEMORY_BUDGET_MB)")
-    return need
+    return n_spans, need
 
 
 def build_sets(problem: SiteProblem) -> streamed.LosSets:
     """The problem's visible sets, streamed (:func:`visibility_plan`): one line-of-sight set per
     mountable cell (row-major, the table's order), cut to the target cells the pre-placed sensors
     leave uncovered (what a placed sensor can still add), every model's heading masks beside.
-    ValueError before building if they would not fit the memory budget (:func:`check_sets_memory`)."""
-    check_sets_memory(problem)
-    _, targets = residual_cover(problem, fixed_rows(problem))
-    return streamed.build(problem.grid, _configs(problem), np.argwhere(problem.mount), target=targets.reshape(problem.grid.shape))
+    ValueError before building if their estimate would not fit the memory budget
+    (:func:`check_sets_memory`), and while building if the sets themselves outgrow it."""
+    n_spans, _ = _check_sets_plan(problem)
+    most = (memory_budget_bytes() - _sets_fixed_bytes(problem)) // 8  # the runs the budget holds
+    return streamed.build(problem.grid, _configs(problem), np.argwhere(problem.mount), target=_sets_target(problem),
+                          capacity=n_spans, max_spans=most)
 
 
 def _configs(problem: SiteProblem) -> list:
@@ -760,7 +782,7 @@ class _StreamedRows:
 
     def __init__(self, sets: streamed.LosSets):
         self.los = sets
-        self.words = sets.los.shape[1]
+        self.words = sets.words
 
     def gains(self, covered) -> np.ndarray:
         return streamed.gains(self.los, covered).reshape(-1)

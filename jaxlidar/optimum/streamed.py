@@ -2,11 +2,13 @@
 per allowed position, the headings' fields of view applied while counting.
 
 The dense table holds a row per pose, (H W)^2 n_dirs / 8 bytes (12.9 GB at 256 x 256). Here each
-allowed position keeps one bit set, its line of sight cut to the target cells (:class:`LosSets`,
-H W / 8 bytes a position: 0.5 GB for every cell of 256 x 256), built by the exact angular sweep
-(:mod:`jaxlidar.line_of_sight`); a pose's visible set is that set within the heading's field of
-view and range, read from the same per-offset heading masks as the table's, so every count here
-is the table's count of the same pose. Several sensor models share one set per position (line of
+allowed position keeps its line of sight cut to the target cells as runs of consecutive cells
+(:class:`LosSets`, 8 bytes a run: a position near a wall of a floor plan sees about a room's
+worth, some 1,800 cells in 50 to 90 runs whatever the floor's size, where a bit set of the whole
+floor would take H W / 8 bytes; ``python -m experiments.bench_site_growth``), built by the exact
+angular sweep (:mod:`jaxlidar.line_of_sight`) a chunk of positions at a time; a pose's visible
+set is that set within the heading's field of view and range, read from the same per-offset
+heading masks as the table's, so every count here is the table's count of the same pose. Several sensor models share one set per position (line of
 sight does not depend on the model); their poses are (position i, model m, heading d), in the
 order i M n_dirs + m n_dirs + d of a site's table (:mod:`jaxlidar.placement`).
 
@@ -35,8 +37,10 @@ from jaxlidar.validation import check_grid, check_int, check_mask
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class LosSets:
-    """positions int64[n, 2] (r, c); los uint32[n, words]: the target cells in sight of each
-    (bit k of word k // 32 is cell k = r W + c); shape (H, W); n_dirs headings per model; masks
+    """positions int64[n, 2] (r, c); span_first, span_len int32[n_spans], start int64[n + 1]: the
+    target cells in sight of position i are the runs t = start[i] .. start[i + 1] - 1 of cells
+    span_first[t] .. span_first[t] + span_len[t] - 1 (cell k = r W + c; runs increasing, maximal:
+    two never touch); shape (H, W); n_dirs headings per model; masks
     uint32[M, n_dir_words, 2H-1, 2W-1]: the per-offset heading masks (field of view and range)
     of each of the M sensor models, and the same as runs: first, count int32[M, 2H-1, 2W-1], the
     headings that admit an offset are first, first + 1, ... (count of them, mod n_dirs; a field
@@ -44,7 +48,9 @@ class LosSets:
     heading d. target uint32[words]: the target cells the sets were cut to."""
 
     positions: np.ndarray
-    los: np.ndarray
+    span_first: np.ndarray
+    span_len: np.ndarray
+    start: np.ndarray
     shape: tuple[int, int]
     n_dirs: int
     masks: np.ndarray
@@ -54,7 +60,25 @@ class LosSets:
 
     @property
     def nbytes(self) -> int:
-        return self.los.nbytes + self.masks.nbytes + self.first.nbytes + self.count.nbytes
+        return (self.span_first.nbytes + self.span_len.nbytes + self.start.nbytes + self.masks.nbytes + self.first.nbytes
+                + self.count.nbytes)
+
+    @property
+    def words(self) -> int:
+        """uint32 words of a bit set of the map's cells."""
+        return n_words(self.shape[0] * self.shape[1])
+
+    def in_sight(self) -> np.ndarray:
+        """int64[n]: how many target cells each position has in sight."""
+        total = np.concatenate([[0], np.cumsum(self.span_len, dtype=np.int64)])
+        return total[self.start[1:]] - total[self.start[:-1]]
+
+    def los(self, i: int) -> np.ndarray:
+        """uint32[words]: position i's line of sight (cut to the target) as a bit set of the cells."""
+        bits = np.zeros(self.shape[0] * self.shape[1], bool)
+        for t in range(self.start[i], self.start[i + 1]):
+            bits[self.span_first[t] : self.span_first[t] + self.span_len[t]] = True
+        return np_pack_bits(bits)
 
     @property
     def poses_per_position(self) -> int:
@@ -62,15 +86,39 @@ class LosSets:
         return self.masks.shape[0] * self.n_dirs
 
 
-def build_bytes(shape, n_positions: int, n_models: int = 1, n_dirs: int = 24) -> int:
-    """Peak bytes of :func:`build` for ``n_positions`` positions on a map of ``shape``, for
-    ``n_models`` models of ``n_dirs`` headings: the sets, the models' heading masks and runs, and
-    the masks' construction, one heading at a time (``_geometry.heading_masks``: offsets, bearings
-    and one heading's admission; then :func:`heading_runs`): measured 51 bytes an offset whatever
-    n_dirs, bounded here by 64."""
+CHUNK_BYTES = 32 * 2**20  # the bit sets of one chunk of positions, swept together before their runs are listed
+SAMPLE = 256  # positions swept to estimate the runs (evenly spaced in the given order)
+MARGIN_PERCENT = 125  # the estimate's margin (the build itself stops with a ValueError if the sets outgrow the budget)
+
+
+def _chunk(shape, n_positions: int) -> int:
+    return max(1, min(n_positions, CHUNK_BYTES // (4 * n_words(shape[0] * shape[1]))))
+
+
+def estimate_spans(grid, cfg, positions, target=None) -> int:
+    """An estimate of the runs of cells in sight of all ``positions`` (:func:`build`'s
+    arguments): the mean over :data:`SAMPLE` of them, evenly spaced, times their number, plus the
+    margin :data:`MARGIN_PERCENT` (what the memory plan reserves; rounded up, in integers)."""
+    positions = check_positions(positions, np.shape(grid))
+    if not len(positions):
+        return 0
+    sample = positions[np.unique(np.linspace(0, len(positions) - 1, min(SAMPLE, len(positions))).astype(np.int64))]
+    seen = build(grid, cfg, sample, target)
+    return -(-MARGIN_PERCENT * int(seen.start[-1]) * len(positions) // (100 * len(sample)))
+
+
+def build_bytes(shape, n_positions: int, n_spans: int, n_models: int = 1, n_dirs: int = 24) -> int:
+    """Peak bytes of :func:`build` for ``n_positions`` positions on a map of ``shape`` with
+    ``n_spans`` runs of cells in sight in all (:func:`estimate_spans`), for ``n_models`` models of
+    ``n_dirs`` headings: the runs, the starts, one chunk's bit sets and their counts, the
+    models' heading masks and runs, and the masks' construction, one
+    heading at a time (``_geometry.heading_masks``: offsets, bearings and one heading's admission;
+    then :func:`heading_runs`): measured 51 bytes an offset whatever n_dirs, bounded here by 64."""
     h, w = shape
     offsets = (2 * h - 1) * (2 * w - 1)
-    return n_positions * n_words(h * w) * 4 + n_models * (-(-n_dirs // 32) + 2) * offsets * 4 + 64 * offsets
+    chunk = _chunk(shape, n_positions) if n_positions else 0
+    return (8 * n_spans + 16 * (n_positions + 1) + 2 * chunk * n_words(h * w) * 4
+            + n_models * (-(-n_dirs // 32) + 2) * offsets * 4 + 64 * offsets)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -90,11 +138,37 @@ def _build(blocked, target_bits, positions, reach, out):
             out[i, j] &= target_bits[j]
 
 
-def build(grid, cfg, positions, target=None) -> LosSets:
+@nb.njit(cache=True, parallel=True)
+def _spans(bits, offsets, first, length, counts, fill):
+    # The maximal runs of consecutive set bits in each row i of bits: their number into counts[i]
+    # (fill False), or the runs themselves as (first cell, length) from first[offsets[i]] on.
+    for i in nb.prange(bits.shape[0]):
+        t, prev = offsets[i] - 1, -2
+        for word in range(bits.shape[1]):
+            v = np.int64(bits[i, word])
+            while v:
+                low = v & -v
+                v ^= low
+                k = word * 32 + _popcount(low - 1)
+                if k != prev + 1:
+                    t += 1
+                    if fill:
+                        first[t], length[t] = k, 0
+                if fill:
+                    length[t] += 1
+                prev = k
+        counts[i] = t + 1 - offsets[i]
+
+
+def build(grid, cfg, positions, target=None, capacity: int | None = None, max_spans: int | None = None) -> LosSets:
     """The :class:`LosSets` of ``positions`` int[n, 2] on ``grid`` for sensor ``cfg`` (a
     SensorConfig, or a list of them with one n_dirs: several models; exact line of sight, no beam
     model), cut to ``target`` bool[H, W] (default every free cell). Line of sight does not depend
-    on the model: it is swept once per position, out to the longest range of the models."""
+    on the model: it is swept once per position, out to the longest range of the models, a chunk
+    of positions at a time (:data:`CHUNK_BYTES` of bit sets), each chunk then listed as runs.
+    ``capacity``: the runs to reserve room for (the memory plan's :func:`estimate_spans`; the
+    lists grow past it if they must); ``max_spans``: the most runs the sets may hold in all (what
+    the memory budget holds): a ValueError stops the build as soon as a chunk would pass it."""
     grid = check_grid(grid)
     cfgs = list(cfg) if isinstance(cfg, (list, tuple)) else [cfg]
     if not cfgs:
@@ -106,12 +180,38 @@ def build(grid, cfg, positions, target=None) -> LosSets:
     h, w = grid.shape
     positions = check_positions(positions, grid.shape)
     target = ~grid if target is None else check_mask(target, "target", grid.shape) & ~grid
-    los = np.zeros((len(positions), n_words(h * w)), np.uint32)
-    _build(np.ascontiguousarray(grid), np_pack_bits(target.reshape(-1)), positions, max(reach(grid.shape, c) for c in cfgs), los)
+    blocked, target_bits, far = np.ascontiguousarray(grid), np_pack_bits(target.reshape(-1)), max(reach(grid.shape, c) for c in cfgs)
+    chunk = _chunk((h, w), len(positions))
+    bits = np.zeros((chunk, n_words(h * w)), np.uint32)
+    start, total = np.zeros(len(positions) + 1, np.int64), 0
+    limit = max_spans if max_spans is not None else np.iinfo(np.int64).max
+    size = min(limit, capacity if capacity is not None else chunk * 64)
+    span_first, span_len = np.empty(size, np.int32), np.empty(size, np.int32)  # grown as they fill
+    counts = np.zeros(chunk, np.int64)
+    for lo in range(0, len(positions), chunk):
+        part = bits[: min(chunk, len(positions) - lo)]
+        part[:] = 0
+        _build(blocked, target_bits, positions[lo : lo + len(part)], far, part)
+        none = np.zeros(0, np.int32)
+        _spans(part, np.zeros(len(part), np.int64), none, none, counts[: len(part)], False)
+        n = int(counts[: len(part)].sum())
+        if total + n > limit:
+            raise ValueError(f"the line-of-sight sets outgrow the memory budget: {total + n:,} runs of cells in sight after "
+                             f"{lo + len(part):,} of {len(positions):,} positions, over the {limit:,} it holds (the plan's estimate, "
+                             f"from a sample of positions, was lower); use a larger budget, a coarser cell or a tighter mount rule")
+        if total + n > len(span_first):
+            size = min(limit, max(total + n, len(span_first) * 3 // 2))
+            span_first, span_len = (np.concatenate([a[:total], np.empty(size - total, np.int32)]) for a in (span_first, span_len))
+        offsets = total + np.concatenate([[0], np.cumsum(counts[: len(part)])[:-1]])
+        _spans(part, offsets, span_first, span_len, counts[: len(part)], True)
+        start[lo + 1 : lo + len(part) + 1] = counts[: len(part)]
+        total += n
+    span_first, span_len = span_first[:total], span_len[:total]
+    del bits
     masks = model_masks((h, w), cfgs)
     first, count = heading_runs(masks, cfgs[0].n_dirs)
-    return LosSets(positions=positions, los=los, shape=(h, w), n_dirs=cfgs[0].n_dirs, masks=masks, first=first, count=count,
-                   target=np_pack_bits(target.reshape(-1)))
+    return LosSets(positions=positions, span_first=span_first, span_len=span_len, start=np.cumsum(start),
+                   shape=(h, w), n_dirs=cfgs[0].n_dirs, masks=masks, first=first, count=count, target=target_bits)
 
 
 def model_masks(shape, cfgs) -> np.ndarray:
@@ -153,7 +253,7 @@ def _popcount(x):
 
 
 @nb.njit(cache=True, parallel=True)
-def _gains(los, positions, idx, alive, weight, first, count, n_dirs, h, w, out):
+def _gains(span_first, span_len, start, positions, idx, alive, weight, first, count, n_dirs, h, w, out):
     # Per position, each alive cell in sight adds its weight to the run of headings that admit
     # its offset, as +w / -w in a difference array over the headings: O(1) a cell and model,
     # whatever n_dirs; one prefix sum per position gives every heading's sum.
@@ -162,12 +262,10 @@ def _gains(los, positions, idx, alive, weight, first, count, n_dirs, h, w, out):
         i = idx[j]
         r0, c0 = positions[i, 0], positions[i, 1]
         diff = np.zeros((n_models, n_dirs + 1))
-        for word in range(los.shape[1]):
-            v = np.int64(los[i, word] & alive[word])
-            while v:
-                low = v & -v
-                v ^= low
-                k = word * 32 + _popcount(low - 1)
+        for t in range(start[i], start[i + 1]):  # the runs of cells in sight, in increasing order
+            for k in range(span_first[t], span_first[t] + span_len[t]):
+                if not (alive[k >> 5] >> (k & 31)) & 1:
+                    continue
                 a, b, wk = h - 1 + k // w - r0, w - 1 + k % w - c0, weight[k]
                 for m in range(n_models):
                     n = count[m, a, b]
@@ -177,7 +275,7 @@ def _gains(los, positions, idx, alive, weight, first, count, n_dirs, h, w, out):
                     diff[m, lo] += wk
                     if lo + n <= n_dirs:
                         diff[m, lo + n] -= wk
-                    else:  # the run wraps past the last heading
+                    else:  # the run of headings wraps past the last one
                         diff[m, 0] += wk
                         diff[m, lo + n - n_dirs] -= wk
         for m in range(n_models):
@@ -199,8 +297,8 @@ def _positions(sets: LosSets, idx) -> np.ndarray:
 
 def _cover(sets: LosSets, covered) -> np.ndarray:
     arr = np.asarray(covered)
-    if arr.shape != (sets.los.shape[1],) or arr.dtype != np.uint32:
-        raise ValueError(f"covered must be uint32[{sets.los.shape[1]}] (the cells' bits), got {arr.dtype}{arr.shape}")
+    if arr.shape != (sets.words,) or arr.dtype != np.uint32:
+        raise ValueError(f"covered must be uint32[{sets.words}] (the cells' bits), got {arr.dtype}{arr.shape}")
     return np.ascontiguousarray(arr)
 
 
@@ -211,7 +309,7 @@ def gains(sets: LosSets, covered: np.ndarray, idx=None) -> np.ndarray:
     alive = ~_cover(sets, covered)
     out = np.zeros((len(idx), sets.poses_per_position), np.float64)  # sums of ones: exact
     h, w = sets.shape
-    _gains(sets.los, sets.positions, idx, alive, np.ones(h * w), sets.first, sets.count, sets.n_dirs, h, w, out)
+    _gains(sets.span_first, sets.span_len, sets.start, sets.positions, idx, alive, np.ones(h * w), sets.first, sets.count, sets.n_dirs, h, w, out)
     return out.astype(np.int64)
 
 
@@ -224,7 +322,8 @@ def weighted_gains(sets: LosSets, weight: np.ndarray, idx=None) -> np.ndarray:
     if weight.shape != (h * w,):
         raise ValueError(f"weight must be float64[{h * w}] (one per cell), got shape {weight.shape}")
     out = np.zeros((len(idx), sets.poses_per_position), np.float64)
-    _gains(sets.los, sets.positions, idx, np_pack_bits(weight != 0), weight, sets.first, sets.count, sets.n_dirs, h, w, out)
+    _gains(sets.span_first, sets.span_len, sets.start, sets.positions, idx, np_pack_bits(weight != 0), weight, sets.first, sets.count, sets.n_dirs, h, w,
+           out)
     return out
 
 
@@ -234,7 +333,7 @@ def pose_set(sets: LosSets, i: int, j: int) -> np.ndarray:
     r0, c0 = sets.positions[i]
     m, d = divmod(int(j), sets.n_dirs)
     bit = (sets.masks[m, d // 32, h - 1 - r0: 2 * h - 1 - r0, w - 1 - c0: 2 * w - 1 - c0] >> np.uint32(d % 32)) & 1
-    return sets.los[i] & np_pack_bits(bit.astype(bool).reshape(-1))
+    return sets.los(i) & np_pack_bits(bit.astype(bool).reshape(-1))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -259,7 +358,7 @@ def greedy(sets: LosSets, k: int) -> StreamedGreedy:
         raise ValueError("sets has no position: nowhere to place a sensor")
     per = sets.poses_per_position
     check_int(k, "k", 1, n * per)
-    covered = np.zeros(sets.los.shape[1], np.uint32)
+    covered = np.zeros(sets.words, np.uint32)
     picks, best, at = [], None, 0
     for step in range(k + 1):
         g = gains(sets, covered).reshape(-1)

@@ -100,3 +100,33 @@ def test_several_models_share_a_position_s_set_and_count_as_their_own_tables():
         np.testing.assert_array_equal(gains[:, m * 40:(m + 1) * 40], np_popcount(dense & ~covered))
         seen = np.unpackbits(dense.view(np.uint8), axis=-1, bitorder="little")[..., :grid.size].astype(bool)
         np.testing.assert_array_equal(weighted[:, m * 40:(m + 1) * 40], (seen * lam[cells]).sum(axis=-1))
+
+
+def test_the_runs_do_not_depend_on_the_chunks_or_the_reservation_and_the_budget_stops_the_build(rng, monkeypatch):
+    """The sets are each position's line of sight as maximal runs of consecutive cells, whatever
+    the chunk of positions swept at once and the runs' first reservation; runs that would pass
+    ``max_spans`` stop the build with a ValueError; the estimate from a sample is the exact count
+    (plus the margin) where the sample is every position."""
+    cfg = SensorConfig(n_dirs=8, fov_deg=90.0)
+    grid = random_grid(rng, (13, 11), 0.25)
+    positions = np.argwhere(~grid)
+    whole = streamed.build(grid, cfg, positions)
+    for i in range(len(positions)):
+        # the headings' sets together (90 degrees x 8 cover the circle) are the line of sight
+        union = np.bitwise_or.reduce([streamed.pose_set(whole, i, d) for d in range(8)])
+        np.testing.assert_array_equal(whole.los(i), union)
+        cells = np.flatnonzero(np.unpackbits(union.view(np.uint8), bitorder="little")[: grid.size])
+        runs = np.split(cells, np.flatnonzero(np.diff(cells) > 1) + 1) if len(cells) else []  # maximal runs, by hand
+        t = slice(whole.start[i], whole.start[i + 1])
+        assert whole.span_first[t].tolist() == [int(r[0]) for r in runs] and whole.span_len[t].tolist() == [len(r) for r in runs]
+        assert whole.in_sight()[i] == len(cells) and not grid.reshape(-1)[cells].any()
+    n_spans = int(whole.start[-1])
+    monkeypatch.setattr(streamed, "CHUNK_BYTES", 4 * whole.words * 5)  # 5 positions a chunk, the last one short
+    for capacity in (None, 1, n_spans):  # grown from one run, or reserved exactly
+        other = streamed.build(grid, cfg, positions, capacity=capacity, max_spans=n_spans)
+        for field in ("span_first", "span_len", "start"):
+            np.testing.assert_array_equal(getattr(other, field), getattr(whole, field))
+    with pytest.raises(ValueError, match="outgrow the memory budget"):
+        streamed.build(grid, cfg, positions, max_spans=n_spans - 1)
+    monkeypatch.setattr(streamed, "SAMPLE", len(positions))
+    assert streamed.estimate_spans(grid, cfg, positions) == -(-streamed.MARGIN_PERCENT * n_spans // 100)
