@@ -180,10 +180,11 @@ def bad_inputs(tmp_path):
     # 80 cells x 360 headings x 3 words x 4 B = 345,600 B, six copies 2 MiB: over 1 MiB; IQL trains on that table
     yield (["--map", good, "--n-dirs", "360", "--method", "iql", "--memory-budget-mb", "1"] + base,
            "--method iql needs the site's dense table, about 2 MiB .* over the memory budget of 1 MiB")
-    # streamed: 3,359 free cells x 360 headings x 128 B of the search's arrays, their sets and masks: 151 MiB, over 10 MiB
+    # streamed: 3,359 free cells x 360 headings x 128 B of the search's arrays (148 MiB), the sets' build (one chunk of
+    # bit sets and their counts, 3 MiB; the runs) and the masks: 154 MiB, over 10 MiB
     big = room(tmp_path, "big", (60, 60))
     yield (["--map", big, "--n-dirs", "360", "--memory-budget-mb", "10"] + base,
-           "the site's visible sets need about 151 MiB even streamed .* over the memory budget of 10 MiB")
+           "the site's visible sets need about 154 MiB even streamed .* over the memory budget of 10 MiB")
     # the gain network scores one model of its 24 headings and 70.4 degree field of view
     yield ["--map", good, "--method", "learned", "--n-dirs", "8", "--sensor", "livox-mid70", "--out", tmp_path / "o"], "give --n-dirs 24"
     yield ["--map", good, "--method", "learned"] + base, "trained for a 70.4 degree field of view .* vlp16 has 360 degrees"
