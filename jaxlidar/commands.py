@@ -269,8 +269,13 @@ def _solve_and_write(args, site, res, problem, out, kind) -> None:
     from jaxlidar import placement, plan_files
 
     with tqdm(total=3, desc="jaxlidar place", unit="step", leave=False, file=sys.stderr) as bar:
-        bar.set_postfix_str(f"visibility of {int(problem.mount.sum())} mountable cells")
-        built = dict(table=placement.build_table(problem)) if kind == "table" else dict(sets=placement.build_sets(problem))
+        n_mount = int(problem.mount.sum())
+        bar.set_postfix_str(f"visibility of {n_mount:,} mountable cells")
+
+        def swept(done):  # the streamed sets: a chunk of positions at a time
+            bar.set_postfix_str(f"visibility: {done:,} of {n_mount:,} mountable cells swept")
+
+        built = dict(table=placement.build_table(problem)) if kind == "table" else dict(sets=placement.build_sets(problem, swept))
         bar.update(1)
         bar.set_postfix_str(f"solving ({args.method})")
         learned = {} if args.method != "learned" else dict(network=args.network_loaded,

@@ -285,16 +285,17 @@ def _check_sets_plan(problem: SiteProblem) -> tuple[int, int]:
     return n_spans, need
 
 
-def build_sets(problem: SiteProblem) -> streamed.LosSets:
+def build_sets(problem: SiteProblem, on_swept=None) -> streamed.LosSets:
     """The problem's visible sets, streamed (:func:`visibility_plan`): one line-of-sight set per
     mountable cell (row-major, the table's order), cut to the target cells the pre-placed sensors
     leave uncovered (what a placed sensor can still add), every model's heading masks beside.
     ValueError before building if their estimate would not fit the memory budget
-    (:func:`check_sets_memory`), and while building if the sets themselves outgrow it."""
+    (:func:`check_sets_memory`), and while building if the sets themselves outgrow it.
+    ``on_swept(n)``: called as the mountable cells' lines of sight are swept (n done so far)."""
     n_spans, _ = _check_sets_plan(problem)
     most = (memory_budget_bytes() - _sets_fixed_bytes(problem)) // 8  # the runs the budget holds
     return streamed.build(problem.grid, _configs(problem), np.argwhere(problem.mount), target=_sets_target(problem),
-                          capacity=n_spans, max_spans=most)
+                          capacity=n_spans, max_spans=most, on_swept=on_swept)
 
 
 def _configs(problem: SiteProblem) -> list:

@@ -160,7 +160,8 @@ def _spans(bits, offsets, first, length, counts, fill):
         counts[i] = t + 1 - offsets[i]
 
 
-def build(grid, cfg, positions, target=None, capacity: int | None = None, max_spans: int | None = None) -> LosSets:
+def build(grid, cfg, positions, target=None, capacity: int | None = None, max_spans: int | None = None,
+          on_swept=None) -> LosSets:
     """The :class:`LosSets` of ``positions`` int[n, 2] on ``grid`` for sensor ``cfg`` (a
     SensorConfig, or a list of them with one n_dirs: several models; exact line of sight, no beam
     model), cut to ``target`` bool[H, W] (default every free cell). Line of sight does not depend
@@ -168,7 +169,9 @@ def build(grid, cfg, positions, target=None, capacity: int | None = None, max_sp
     of positions at a time (:data:`CHUNK_BYTES` of bit sets), each chunk then listed as runs.
     ``capacity``: the runs to reserve room for (the memory plan's :func:`estimate_spans`; the
     lists grow past it if they must); ``max_spans``: the most runs the sets may hold in all (what
-    the memory budget holds): a ValueError stops the build as soon as a chunk would pass it."""
+    the memory budget holds): a ValueError stops the build as soon as a chunk would pass it.
+    ``on_swept(n)``, if given, is called after each chunk with the positions done so far (a
+    progress bar's hook)."""
     grid = check_grid(grid)
     cfgs = list(cfg) if isinstance(cfg, (list, tuple)) else [cfg]
     if not cfgs:
@@ -206,6 +209,8 @@ def build(grid, cfg, positions, target=None, capacity: int | None = None, max_sp
         _spans(part, offsets, span_first, span_len, counts[: len(part)], True)
         start[lo + 1 : lo + len(part) + 1] = counts[: len(part)]
         total += n
+        if on_swept is not None:
+            on_swept(lo + len(part))
     span_first, span_len = span_first[:total], span_len[:total]
     del bits
     masks = model_masks((h, w), cfgs)

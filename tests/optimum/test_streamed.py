@@ -123,7 +123,9 @@ def test_the_runs_do_not_depend_on_the_chunks_or_the_reservation_and_the_budget_
     n_spans = int(whole.start[-1])
     monkeypatch.setattr(streamed, "CHUNK_BYTES", 4 * whole.words * 5)  # 5 positions a chunk, the last one short
     for capacity in (None, 1, n_spans):  # grown from one run, or reserved exactly
-        other = streamed.build(grid, cfg, positions, capacity=capacity, max_spans=n_spans)
+        swept = []
+        other = streamed.build(grid, cfg, positions, capacity=capacity, max_spans=n_spans, on_swept=swept.append)
+        assert swept == list(range(5, len(positions), 5)) + [len(positions)]  # the progress hook, chunk by chunk
         for field in ("span_first", "span_len", "start"):
             np.testing.assert_array_equal(getattr(other, field), getattr(whole, field))
     with pytest.raises(ValueError, match="outgrow the memory budget"):
