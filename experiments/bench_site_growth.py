@@ -27,22 +27,20 @@ from pathlib import Path
 
 import numpy as np
 
-RESOLUTION = 0.1
 SENSOR = "livox-mid70"
+NEAR_WALLS = 0.2  # metres from a wall within which the sensors may stand
 
 
 def one(side: int, k: int, budget_mb: int) -> dict:
     """The measurements of one side, in this process; where the streamed sets would not fit the
     memory budget, the bytes they would need instead (the build is refused before it allocates)."""
+    from experiments.bench_sites import floor_problem
     from jaxlidar import placement
-    from jaxlidar.visibility import memory_budget
     from jaxlidar.floor_plans import random_rooms
-    from jaxlidar.sensors import preset
-    from jaxlidar.sites import FREE, OCCUPIED, MapFrame, Site
+    from jaxlidar.visibility import memory_budget
 
     def problem_of(grid, k):
-        site = Site(np.where(grid, OCCUPIED, FREE).astype(np.uint8), MapFrame(RESOLUTION))
-        return placement.make_problem(site, [(preset(SENSOR), k)], mount=placement.mount_near_walls(grid, 0.2 / RESOLUTION))
+        return floor_problem(grid, [(SENSOR, k)], NEAR_WALLS)
 
     warm = problem_of(random_rooms(shape=(32, 32), min_room=30, door=9, wall=1, seed=0), 2)  # Numba's first calls, not timed
     placement.solve(warm, "greedy", sets=placement.build_sets(warm))
@@ -107,7 +105,7 @@ def main(argv=None) -> None:
     from experiments.common import print_header
     from jaxlidar.io import atomic_write_text
 
-    print_header(f"streamed placement: growth with the side ({args.k} {SENSOR}, mounted within 0.2 m of a wall, 24 headings)")
+    print_header(f"streamed placement: growth with the side ({args.k} {SENSOR}, mounted within {NEAR_WALLS} m of a wall, 24 headings)")
     print(f"{'side':>5} {'positions':>9} {'sets s':>7} {'solve s':>8} {'coverage':>9} {'bound':>7} {'gap':>6} {'sets MiB':>9} "
           f"{'dense GiB':>10} {'peak RSS MiB':>13} {'in sight: mean':>14} {'p95':>6} {'runs: mean':>10}", flush=True)
     rows = []

@@ -48,7 +48,13 @@ SITES = {
 
 def site_problem(name: str) -> placement.SiteProblem:
     draw, args, sensors, near_walls, spacing, _ = SITES[name]
-    grid = draw(seed=0, **args)
+    return floor_problem(draw(seed=0, **args), sensors, near_walls, spacing)
+
+
+def floor_problem(grid, sensors, near_walls: float | None, spacing: float = 0.0) -> placement.SiteProblem:
+    """The placement problem of floor plan ``grid`` at :data:`RESOLUTION`: ``sensors`` (preset
+    name, count) pairs mounted within ``near_walls`` metres of a wall (None: every free cell),
+    ``spacing`` metres apart."""
     site = Site(np.where(grid, OCCUPIED, FREE).astype(np.uint8), MapFrame(RESOLUTION))
     mount = None if near_walls is None else placement.mount_near_walls(grid, near_walls / RESOLUTION)
     return placement.make_problem(site, [(preset(s), n) for s, n in sensors], mount=mount, min_spacing=spacing / RESOLUTION)

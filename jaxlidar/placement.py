@@ -229,12 +229,12 @@ def sets_bytes(problem: SiteProblem) -> int:
     that :func:`~jaxlidar.optimum.streamed.estimate_spans` estimates from a sample of the mountable
     cells), then the search's arrays and a gain pass's temporaries (:data:`SEARCH_BYTES_PER_POSE`
     a pose)."""
-    return _sets_plan(problem)[1]
+    return _sets_plan(problem, _sets_target(problem))[1]
 
 
-def _sets_plan(problem: SiteProblem) -> tuple[int, int]:
+def _sets_plan(problem: SiteProblem, target: np.ndarray) -> tuple[int, int]:
     # (the estimated runs of cells in sight, the bytes of sets_bytes); 8 bytes a run on top of the rest
-    n_spans = streamed.estimate_spans(problem.grid, _configs(problem), np.argwhere(problem.mount), target=_sets_target(problem))
+    n_spans = streamed.estimate_spans(problem.grid, _configs(problem), np.argwhere(problem.mount), target=target)
     return n_spans, _sets_fixed_bytes(problem) + 8 * n_spans
 
 
@@ -267,16 +267,14 @@ def visibility_plan(problem: SiteProblem, method: str = "optimum", objective: st
                          f"the solvers' copies, over the memory budget of {budget / 2**20:,.0f} MiB: use a coarser cell, fewer "
                          f"headings or a larger budget (--memory-budget-mb, JAXLIDAR_MEMORY_BUDGET_MB); the coverage objective "
                          f"with --method greedy or optimum streams the visible sets instead")
-    return "streamed", check_sets_memory(problem)
+    return "streamed", check_sets_memory(problem)[1]
 
 
-def check_sets_memory(problem: SiteProblem) -> int:
-    """:func:`sets_bytes` of the problem; ValueError if that would not fit the memory budget."""
-    return _check_sets_plan(problem)[1]
-
-
-def _check_sets_plan(problem: SiteProblem) -> tuple[int, int]:
-    (n_spans, need), budget = _sets_plan(problem), memory_budget_bytes()
+def check_sets_memory(problem: SiteProblem, target: np.ndarray | None = None) -> tuple[int, int]:
+    """(the estimated runs of cells in sight, :func:`sets_bytes`) of the problem, whose
+    :func:`_sets_target` ``target`` is if given; ValueError if the bytes would not fit the
+    memory budget."""
+    (n_spans, need), budget = _sets_plan(problem, _sets_target(problem) if target is None else target), memory_budget_bytes()
     if need > budget:
         raise ValueError(f"the site's visible sets need about {need / 2**20:,.0f} MiB even streamed (one line-of-sight set per "
                          f"mountable cell: {int(problem.mount.sum()):,} of them on {problem.grid.shape[0]} x {problem.grid.shape[1]} "
@@ -292,9 +290,10 @@ def build_sets(problem: SiteProblem, on_swept=None) -> streamed.LosSets:
     ValueError before building if their estimate would not fit the memory budget
     (:func:`check_sets_memory`), and while building if the sets themselves outgrow it.
     ``on_swept(n)``: called as the mountable cells' lines of sight are swept (n done so far)."""
-    n_spans, _ = _check_sets_plan(problem)
-    most = (memory_budget_bytes() - _sets_fixed_bytes(problem)) // 8  # the runs the budget holds
-    return streamed.build(problem.grid, _configs(problem), np.argwhere(problem.mount), target=_sets_target(problem),
+    target = _sets_target(problem)
+    n_spans, need = check_sets_memory(problem, target)
+    most = (memory_budget_bytes() - need) // 8 + n_spans  # the runs the budget holds (need counts 8 bytes a planned run)
+    return streamed.build(problem.grid, _configs(problem), np.argwhere(problem.mount), target=target,
                           capacity=n_spans, max_spans=most, on_swept=on_swept)
 
 

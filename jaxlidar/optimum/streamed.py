@@ -99,12 +99,13 @@ def estimate_spans(grid, cfg, positions, target=None) -> int:
     """An estimate of the runs of cells in sight of all ``positions`` (:func:`build`'s
     arguments): the mean over :data:`SAMPLE` of them, evenly spaced, times their number, plus the
     margin :data:`MARGIN_PERCENT` (what the memory plan reserves; rounded up, in integers)."""
-    positions = check_positions(positions, np.shape(grid))
+    grid = check_grid(grid)
+    positions = check_positions(positions, grid.shape)
     if not len(positions):
         return 0
     sample = positions[np.unique(np.linspace(0, len(positions) - 1, min(SAMPLE, len(positions))).astype(np.int64))]
-    seen = build(grid, cfg, sample, target)
-    return -(-MARGIN_PERCENT * int(seen.start[-1]) * len(positions) // (100 * len(sample)))
+    _, _, start = _sweep(grid, _configs(cfg), sample, _target_bits(grid, target))
+    return -(-MARGIN_PERCENT * int(start[-1]) * len(positions) // (100 * len(sample)))
 
 
 def build_bytes(shape, n_positions: int, n_spans: int, n_models: int = 1, n_dirs: int = 24) -> int:
@@ -172,7 +173,24 @@ def build(grid, cfg, positions, target=None, capacity: int | None = None, max_sp
     the memory budget holds): a ValueError stops the build as soon as a chunk would pass it.
     ``on_swept(n)``, if given, is called after each chunk with the positions done so far (a
     progress bar's hook)."""
-    grid = check_grid(grid)
+    grid, cfgs = check_grid(grid), _configs(cfg)
+    positions = check_positions(positions, grid.shape)
+    target_bits = _target_bits(grid, target)
+    span_first, span_len, start = _sweep(grid, cfgs, positions, target_bits, capacity, max_spans, on_swept)
+    masks = model_masks(grid.shape, cfgs)
+    first, count = heading_runs(masks, cfgs[0].n_dirs)
+    return LosSets(positions=positions, span_first=span_first, span_len=span_len, start=start, shape=grid.shape,
+                   n_dirs=cfgs[0].n_dirs, masks=masks, first=first, count=count, target=target_bits)
+
+
+def _target_bits(grid, target) -> np.ndarray:
+    """uint32[words]: ``target`` bool[H, W] (checked; default every free cell) within the free cells, bit-packed."""
+    target = ~grid if target is None else check_mask(target, "target", grid.shape) & ~grid
+    return np_pack_bits(target.reshape(-1))
+
+
+def _configs(cfg) -> list:
+    """``cfg`` (a SensorConfig or a list of them) as a checked list: exact line of sight, one n_dirs."""
     cfgs = list(cfg) if isinstance(cfg, (list, tuple)) else [cfg]
     if not cfgs:
         raise ValueError("cfg must be a SensorConfig or a non-empty list of them")
@@ -180,23 +198,26 @@ def build(grid, cfg, positions, target=None, capacity: int | None = None, max_sp
         raise ValueError("streamed sets need the exact line of sight (beam_step_deg=None)")
     if len({c.n_dirs for c in cfgs}) != 1:
         raise ValueError(f"the models must share n_dirs, got {sorted({c.n_dirs for c in cfgs})}")
+    return cfgs
+
+
+def _sweep(grid, cfgs, positions, target_bits, capacity=None, max_spans=None, on_swept=None):
+    """(span_first, span_len, start) of :class:`LosSets` for checked arguments (see :func:`build`):
+    the sweep a chunk of positions at a time, each chunk's runs counted, then listed."""
     h, w = grid.shape
-    positions = check_positions(positions, grid.shape)
-    target = ~grid if target is None else check_mask(target, "target", grid.shape) & ~grid
-    blocked, target_bits, far = np.ascontiguousarray(grid), np_pack_bits(target.reshape(-1)), max(reach(grid.shape, c) for c in cfgs)
+    blocked, far = np.ascontiguousarray(grid), max(reach(grid.shape, c) for c in cfgs)
     chunk = _chunk((h, w), len(positions))
     bits = np.zeros((chunk, n_words(h * w)), np.uint32)
     start, total = np.zeros(len(positions) + 1, np.int64), 0
     limit = max_spans if max_spans is not None else np.iinfo(np.int64).max
     size = min(limit, capacity if capacity is not None else chunk * 64)
     span_first, span_len = np.empty(size, np.int32), np.empty(size, np.int32)  # grown as they fill
-    counts = np.zeros(chunk, np.int64)
+    counts, no_runs = np.zeros(chunk, np.int64), np.zeros(0, np.int32)
     for lo in range(0, len(positions), chunk):
         part = bits[: min(chunk, len(positions) - lo)]
         part[:] = 0
         _build(blocked, target_bits, positions[lo : lo + len(part)], far, part)
-        none = np.zeros(0, np.int32)
-        _spans(part, np.zeros(len(part), np.int64), none, none, counts[: len(part)], False)
+        _spans(part, np.zeros(len(part), np.int64), no_runs, no_runs, counts[: len(part)], False)
         n = int(counts[: len(part)].sum())
         if total + n > limit:
             raise ValueError(f"the line-of-sight sets outgrow the memory budget: {total + n:,} runs of cells in sight after "
@@ -204,19 +225,15 @@ def build(grid, cfg, positions, target=None, capacity: int | None = None, max_sp
                              f"from a sample of positions, was lower); use a larger budget, a coarser cell or a tighter mount rule")
         if total + n > len(span_first):
             size = min(limit, max(total + n, len(span_first) * 3 // 2))
-            span_first, span_len = (np.concatenate([a[:total], np.empty(size - total, np.int32)]) for a in (span_first, span_len))
+            span_first = np.concatenate([span_first[:total], np.empty(size - total, np.int32)])
+            span_len = np.concatenate([span_len[:total], np.empty(size - total, np.int32)])
         offsets = total + np.concatenate([[0], np.cumsum(counts[: len(part)])[:-1]])
         _spans(part, offsets, span_first, span_len, counts[: len(part)], True)
         start[lo + 1 : lo + len(part) + 1] = counts[: len(part)]
         total += n
         if on_swept is not None:
             on_swept(lo + len(part))
-    span_first, span_len = span_first[:total], span_len[:total]
-    del bits
-    masks = model_masks((h, w), cfgs)
-    first, count = heading_runs(masks, cfgs[0].n_dirs)
-    return LosSets(positions=positions, span_first=span_first, span_len=span_len, start=np.cumsum(start),
-                   shape=(h, w), n_dirs=cfgs[0].n_dirs, masks=masks, first=first, count=count, target=target_bits)
+    return span_first[:total], span_len[:total], np.cumsum(start)
 
 
 def model_masks(shape, cfgs) -> np.ndarray:
