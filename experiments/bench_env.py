@@ -1,15 +1,22 @@
-"""Benchmark: env throughput, K = 4, random actions, 60x60 table-backed paper map (4 obstacles).
+"""Benchmark: env throughput against the machine's memory bandwidth and a vectorised NumPy twin.
 
-    python -m experiments.bench_env [--steps 200]
+    python -m experiments.bench_env                      # K = 1..5, batches 256..16384, 60x60 paper map
+    python -m experiments.bench_env --k 4 --batches 4096 # one cell of the table
     python -m experiments.bench_env --side 128 --k 8 --batches 1024   # a 128 x 128 room, K = 8
 
-JAX: B env copies stepped ``steps`` times inside one jitted ``lax.scan``, actions drawn on device
-each step (16 random bits per action mapped to 0..10 by multiply-shift, bias < 2e-4: cheaper than
-``jax.random.randint``, which would cost about a sixth of the step); compile time printed apart;
-best of 3 runs. NumPy: the same step, vectorised over the
-batch with bit-packed masks and ``np.bitwise_count`` (jaxlidar.reference.vector_env). Goal:
->= 1,000,000 env-steps/s at B = 4096 and >= 5x NumPy. With ``--side`` other than 60 the map is
-``experiments.bench_visibility.room(side)`` (still table-backed) and the NumPy twin is skipped.
+JAX: B env copies stepped ``steps`` times inside one jitted ``lax.scan`` over joint actions drawn
+before the timed runs (int8 on the device, the NumPy twin's way: the figure is the env step's, not a
+random generator's); compile time printed apart; best of 5 runs. At K = 4, B = 4096 the same
+rollout with the actions drawn on the device each step is timed too (16 random bits per action
+mapped to 0..10 by multiply-shift). NumPy: the same step, vectorised over the batch with bit-packed
+masks and ``np.bitwise_count`` (:mod:`jaxlidar.reference.vector_env`), at K = 4, B = 4096. Goals:
+>= 3,000,000 env-steps/s at K = 4, B = 4096 and >= 8x NumPy.
+
+The memory-bandwidth limit: a step must read its K visible sets, K rows of the table (K x 113 words,
+1.8 KB at K = 4 on 60 x 60); the machine's copy bandwidth is measured here (NumPy copying 256 MiB,
+best of 5, bytes read + bytes written per second), and the limit is that bandwidth over the bytes a
+step reads. With ``--side`` other than 60 the map is ``experiments.bench_visibility.room(side)``
+(still table-backed) and the NumPy twin is skipped.
 """
 
 from __future__ import annotations
@@ -29,11 +36,41 @@ from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.maps import paper_map
 from jaxlidar.reference.vector_env import NumpyVectorEnv
 
+COPY_BYTES = 256 * 2**20
+REF_K, REF_BATCH = 4, 4096
+REPEATS = 5  # best of: the VM's speed varies from one run to the next
+
+
+def copy_bandwidth(repeats: int = 5) -> float:
+    """Bytes per second a NumPy copy of COPY_BYTES moves (read + write), best of ``repeats``."""
+    src = np.ones(COPY_BYTES // 8, np.uint64)
+    dst = np.empty_like(src)
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        np.copyto(dst, src)
+        best = min(best, time.perf_counter() - t0)
+    return 2 * COPY_BYTES / best
+
+
 def make_reset(env: LidarEnv, batch: int):
     return jax.jit(lambda key, params: jax.vmap(env.reset, (0, None))(jax.random.split(key, batch), params)[1])
 
 
-def make_rollout(env: LidarEnv, batch: int, steps: int):
+def make_rollout(env: LidarEnv):
+    """rollout(state, actions int8[steps, B, K], params) -> mean reward per step."""
+    def rollout(state, actions, params):
+        def body(state, a):
+            _, state, reward, _, _, _ = jax.vmap(env.step, (None, 0, 0, None))(None, state, a.astype(jnp.int32), params)
+            return state, reward.mean()
+
+        return jax.lax.scan(body, state, actions)[1]
+
+    return jax.jit(rollout)
+
+
+def make_drawing_rollout(env: LidarEnv, batch: int, steps: int):
+    """rollout(state, key, params): the same, the actions drawn on the device each step."""
     def rollout(state, key, params):
         def body(state, k):
             bits = jax.random.bits(k, (batch, env.config.n_agents), jnp.uint32) >> 16
@@ -41,8 +78,7 @@ def make_rollout(env: LidarEnv, batch: int, steps: int):
             _, state, reward, _, _, _ = jax.vmap(env.step, (None, 0, 0, None))(k, state, actions, params)
             return state, reward.mean()
 
-        _, rewards = jax.lax.scan(body, state, jax.random.split(key, steps))
-        return rewards
+        return jax.lax.scan(body, state, jax.random.split(key, steps))[1]
 
     return jax.jit(rollout)
 
@@ -66,29 +102,41 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=200, help="env steps per copy per timed run")
     ap.add_argument("--batches", type=int, nargs="+", default=[256, 1024, 4096, 16384])
     ap.add_argument("--side", type=int, default=60, help="60: the 4-obstacle paper map; else a square room of this side")
-    ap.add_argument("--k", type=int, default=4, help="sensors")
+    ap.add_argument("--k", type=int, nargs="+", default=[1, 2, 3, 4, 5], help="sensors, one table row each")
     args = ap.parse_args()
     grid = paper_map(4) if args.side == 60 else room(args.side)
     what = "60x60 paper map (4 obstacles)" if args.side == 60 else f"{args.side}x{args.side} room"
-    print_header(f"env throughput, K={args.k}, random actions, {what}, table-backed")
-    env = LidarEnv(EnvConfig(height=args.side, width=args.side, n_agents=args.k))
-    t0 = time.perf_counter()
-    params = jax.block_until_ready(env.make_params(grid))
-    print(f"make_params (checks and the visibility table): {time.perf_counter() - t0:.1f} s")
-    print(f"{'batch':>7} {'compile+first s':>16} {'run s':>8} {'env-steps/s':>14} {'reset ms':>9}")
+    print_header(f"env throughput, random actions drawn beforehand, {what}, table-backed")
+    bandwidth = copy_bandwidth()
+    print(f"copy bandwidth (NumPy, {COPY_BYTES >> 20} MiB, read + write): {bandwidth / 1e9:.1f} GB/s")
+    print(f"{'K':>2} {'batch':>7} {'compile+first s':>16} {'run s':>8} {'env-steps/s':>12} "
+          f"{'bytes/step':>10} {'limit':>11} {'of limit':>8}")
     rates = {}
-    for batch in args.batches:
-        _, reset_s, state = time_call(make_reset(env, batch), jax.random.key(0), params)
-        first, best, _ = time_call(make_rollout(env, batch, args.steps), state, jax.random.key(1), params)
-        rates[batch] = batch * args.steps / best
-        print(f"{batch:>7} {first:>16.2f} {best:>8.3f} {rates[batch]:>14,.0f} {reset_s * 1e3:>9.2f}")
-    ref_batch = 4096
-    if args.side != 60:
-        return
-    np_rate = numpy_rate(env, params, ref_batch, max(20, args.steps // 4))
-    print(f"numpy vectorised baseline, batch {ref_batch}: {np_rate:,.0f} env-steps/s")
-    if ref_batch in rates:
-        print(f"jax / numpy at batch {ref_batch}: {rates[ref_batch] / np_rate:.1f}x")
+    for k in args.k:
+        env = LidarEnv(EnvConfig(height=args.side, width=args.side, n_agents=k))
+        t0 = time.perf_counter()
+        params = jax.block_until_ready(env.make_params(grid))
+        if k == args.k[0]:
+            print(f"make_params (checks and the visibility table): {time.perf_counter() - t0:.1f} s")
+        row_bytes = k * env.config.n_words * 4  # the K table rows a step reads
+        limit = bandwidth / row_bytes
+        rollout = make_rollout(env)
+        for batch in args.batches:
+            state = make_reset(env, batch)(jax.random.key(0), params)
+            actions = jax.random.randint(jax.random.key(1), (args.steps, batch, k), 0, N_ACTIONS, jnp.int8)
+            first, best, _ = time_call(rollout, state, actions, params, repeats=REPEATS)
+            rates[k, batch] = batch * args.steps / best
+            print(f"{k:>2} {batch:>7} {first:>16.2f} {best:>8.3f} {rates[k, batch]:>12,.0f} "
+                  f"{row_bytes:>10,} {limit:>11,.0f} {rates[k, batch] / limit:>8.0%}", flush=True)
+            if (k, batch) == (REF_K, REF_BATCH):
+                first, best, _ = time_call(make_drawing_rollout(env, batch, args.steps), state, jax.random.key(1), params,
+                                           repeats=REPEATS)
+                print(f"   (the same with the actions drawn on the device each step: {batch * args.steps / best:,.0f} "
+                      f"env-steps/s, compile+first {first:.2f} s)", flush=True)
+                if args.side == 60:
+                    np_rate = numpy_rate(env, params, batch, max(20, args.steps // 4))
+                    print(f"   numpy vectorised twin, K={k}, batch {batch}: {np_rate:,.0f} env-steps/s; "
+                          f"jax / numpy: {rates[k, batch] / np_rate:.1f}x", flush=True)
 
 
 if __name__ == "__main__":

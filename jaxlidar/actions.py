@@ -36,16 +36,19 @@ class Movement:
 
 def apply_actions(pose: jax.Array, actions: jax.Array, blocked: jax.Array, n_dirs: int) -> Movement:
     """Move sensors at ``pose`` int32[K, 3] by ``actions`` int32[K]; ``blocked`` bool[H, W] the
-    cells no sensor may move onto (the obstacles; the env passes ``~params.mount``)."""
-    h, w = blocked.shape
+    cells no sensor may move onto (the obstacles; the env passes ``~params.mount``). Poses are on the
+    grid (the env's states always are)."""
+    w = blocked.shape[1]
     actions = jnp.asarray(actions, jnp.int32)
     known = (actions >= 0) & (actions < N_ACTIONS)
     a = jnp.where(known, actions, STAY)
     target = pose[:, :2] + jnp.asarray(_DELTA)[a]
-    inside = (target[:, 0] >= 0) & (target[:, 0] < h) & (target[:, 1] >= 0) & (target[:, 1] < w)
-    cell = jnp.clip(target[:, 0], 0, h - 1) * w + jnp.clip(target[:, 1], 0, w - 1)
+    # the blocked cells inside a blocked border one cell wide: a step off the grid lands on the
+    # border, so one lookup answers both "off the grid" and "blocked" (XLA repeats the bounds tests
+    # in every fusion that reads the new pose: a tenth of the env step at K = 4)
+    walled = jnp.pad(blocked, 1, constant_values=True).reshape(-1)
     is_move = a < 8
-    moved = is_move & inside & ~blocked.reshape(-1)[cell]
+    moved = is_move & ~walled[(target[:, 0] + 1) * (w + 2) + target[:, 1] + 1]
     rc = jnp.where(moved[:, None], target, pose[:, :2])
     d = (pose[:, 2] + jnp.asarray(_TURN)[a]) % n_dirs
     return Movement(

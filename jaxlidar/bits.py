@@ -27,9 +27,25 @@ def unpack_bits(words: jax.Array, n: int) -> jax.Array:
     return bits.reshape(words.shape[:-1] + (-1,))[..., :n].astype(bool)
 
 
+# Up to this many bits a float32 sum of per-word counts is exact in any order (every partial sum
+# is an integer below 2**24).
+EXACT_F32_BITS = 2**24
+
+
 def popcount(words: jax.Array) -> jax.Array:
-    """int32[...]: number of set bits over the last axis of uint32 words."""
-    return jnp.sum(jax.lax.population_count(words).astype(jnp.int32), axis=-1)
+    """int32[...]: number of set bits over the last axis of uint32 words.
+
+    The per-word counts are summed by a float32 matrix-vector product with ones where that is exact
+    (fewer than 2**24 bits a row): XLA's CPU backend splits an integer sum over a long axis into a
+    windowed partial sum that reads the counts from memory once more, while the product runs as one
+    pass (the env step at K = 4, batch 4096: about 8% faster). HIGHEST precision keeps the product in
+    float32 on every backend (no TF32 or bfloat16 passes)."""
+    counts = jax.lax.population_count(words)
+    n = words.shape[-1]
+    if n * 32 >= EXACT_F32_BITS:
+        return jnp.sum(counts.astype(jnp.int32), axis=-1)
+    ones = jnp.ones((n,), jnp.float32)
+    return jnp.dot(counts.astype(jnp.float32), ones, precision=jax.lax.Precision.HIGHEST).astype(jnp.int32)
 
 
 def np_pack_bits(mask: np.ndarray) -> np.ndarray:

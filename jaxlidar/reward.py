@@ -113,14 +113,15 @@ def band_reward(r_ov: jax.Array, p: RewardParams) -> jax.Array:
     return jnp.where(r_ov < lo, under, jnp.where(r_ov > hi, over, inside)).astype(jnp.float32)
 
 
-def _pair_geometry(positions: jax.Array):
-    """(same cell bool[K, K], distance float32[K, K], upper-triangle mask bool[K, K] constant)."""
-    k = positions.shape[0]
-    r, c = positions[:, 0], positions[:, 1]
-    dr = (r[:, None] - r[None, :]).astype(jnp.float32)
-    dc = (c[:, None] - c[None, :]).astype(jnp.float32)
-    upper = np.triu(np.ones((k, k), bool), 1)  # constant mask, no gathers under vmap
-    return (dr == 0) & (dc == 0), jnp.sqrt(dr * dr + dc * dc), upper
+def _pairs(k: int) -> list[tuple[int, int]]:
+    """The pairs i < j of K sensors, row by row: (0, 1), (0, 2), ..., (K-2, K-1)."""
+    return [(i, j) for i in range(k) for j in range(i + 1, k)]
+
+
+# The pair terms below are unrolled over the K(K-1)/2 pairs (K is small and static) rather than
+# built as K x K matrices: under vmap a K x K intermediate is a [B, K, K] array that XLA re-derives
+# from the actions in every fusion that reads it, a fifth of the env step at K = 4. Sums run over
+# the pairs in row order, the order the masked K x K sum took, so the numbers are the same.
 
 
 def proximity_penalty(positions: jax.Array, d_min: jax.Array) -> jax.Array:
@@ -128,15 +129,25 @@ def proximity_penalty(positions: jax.Array, d_min: jax.Array) -> jax.Array:
     k = positions.shape[0]
     if k < 2:
         return jnp.float32(0.0)
-    _, dist, upper = _pair_geometry(positions)
-    return jnp.sum(jnp.where(upper, jnp.maximum(0.0, d_min - dist), 0.0)) * (1.0 / (k * (k - 1) // 2))
+    r, c = positions[:, 0], positions[:, 1]
+    total = jnp.float32(0.0)
+    for i, j in _pairs(k):
+        dr = (r[i] - r[j]).astype(jnp.float32)
+        dc = (c[i] - c[j]).astype(jnp.float32)
+        total = total + jnp.maximum(0.0, d_min - jnp.sqrt(dr * dr + dc * dc))
+    return total * (1.0 / (k * (k - 1) // 2))
 
 
 def colliding_pairs(positions: jax.Array) -> tuple[jax.Array, jax.Array]:
     """(Xi, collided): number of sensor pairs sharing a cell (int32) and bool[K] 'shares a cell'."""
-    same, _, upper = _pair_geometry(positions)
-    xi = jnp.sum(same & upper).astype(jnp.int32)
-    return xi, jnp.any(same & ~np.eye(positions.shape[0], dtype=bool), axis=1)
+    k = positions.shape[0]
+    r, c = positions[:, 0], positions[:, 1]
+    same = {(i, j): (r[i] == r[j]) & (c[i] == c[j]) for i, j in _pairs(k)}
+    xi = sum((s.astype(jnp.int32) for s in same.values()), jnp.int32(0))
+    collided = [jnp.bool_(False)] * k
+    for (i, j), s in same.items():
+        collided[i], collided[j] = collided[i] | s, collided[j] | s
+    return xi, jnp.stack(collided)
 
 
 def team_reward(

@@ -93,6 +93,27 @@ def test_colliding_pairs():
     assert np.asarray(col).tolist() == [True, True, False, True, False]
 
 
+@pytest.mark.parametrize("k", [1, 2, 3, 5, 8])
+def test_pair_terms_match_brute_force_and_do_not_depend_on_the_batch(rng, k):
+    # a 6 x 6 floor, so that random sensors often share a cell and often stand closer than d_min
+    pos = rng.integers(0, 6, (256, k, 2)).astype(np.int32)
+    d_min = np.float32(3.7)
+    xi, collided = jax.jit(jax.vmap(rw.colliding_pairs))(jnp.asarray(pos))
+    prox = np.asarray(jax.jit(jax.vmap(lambda p: rw.proximity_penalty(p, d_min)))(jnp.asarray(pos)))
+    for b in range(len(pos)):
+        pairs = [(i, j) for i in range(k) for j in range(i + 1, k)]
+        same = [(i, j) for i, j in pairs if (pos[b, i] == pos[b, j]).all()]
+        assert int(xi[b]) == len(same)
+        assert np.asarray(collided[b]).tolist() == [any(i in p for p in same) for i in range(k)]
+        assert prox[b] == pytest.approx(ref.proximity(pos[b].tolist(), float(d_min)) if k > 1 else 0.0, abs=1e-6)
+    # one sensor set at a time, with and without jit: the same float32 bits as inside the batch (a
+    # masked K x K sum let XLA pick the summation order by batch shape)
+    single = jax.jit(lambda p: rw.proximity_penalty(p, d_min))
+    for b in range(0, len(pos), 8):
+        assert np.float32(single(jnp.asarray(pos[b]))).view(np.uint32) == prox[b].view(np.uint32)
+        assert np.float32(rw.proximity_penalty(jnp.asarray(pos[b]), d_min)).view(np.uint32) == prox[b].view(np.uint32)
+
+
 def test_team_reward_hand_case():
     # K = 2, one valid move and one rotation, no collision, overlap in the band centre.
     args = dict(

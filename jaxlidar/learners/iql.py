@@ -31,7 +31,7 @@ from jaxlidar.actions import N_ACTIONS
 from jaxlidar.reward import nan_unless_finite
 from jaxlidar.env import EnvParams, LidarEnv
 from jaxlidar.learners.keys import split_run_key
-from jaxlidar.learners.rollout import Rollout, epsilon_greedy, greedy_rollout, keep_best
+from jaxlidar.learners.rollout import Rollout, action_draws, epsilon_greedy_from, greedy_rollout, keep_best
 from jaxlidar.fp import rounded
 from jaxlidar.validation import check_bool, check_int, check_real, check_type
 
@@ -130,15 +130,18 @@ def make_train(env: LidarEnv, config: IQLConfig = IQLConfig()):
             s0 = env.state_from_pose(starts[w], params, 0)
             obs0 = env.observe(s0, params)
 
-            def step(carry, step_key):
+            def step(carry, xs):
                 q, obs, state, best = carry
-                a = epsilon_greedy(step_key, q[agents, obs.state_index], epsilon)
+                step_key, u = xs
+                a = epsilon_greedy_from(u, q[agents, obs.state_index], epsilon)
                 obs2, state2, r, _, _, _ = env.step(step_key, state, a, params)
                 q = td_update(q, obs.state_index, a, r, obs2.state_index, config.alpha, config.gamma)
                 return (q, obs2, state2, keep_best(best, state2)), state2.coverage
 
             init = (q, obs0, s0, best)
-            (q, _, _, best), cov = jax.lax.scan(step, init, jax.random.split(ep_key, horizon), unroll=config.unroll)
+            step_keys = jax.random.split(ep_key, horizon)  # the episode's draws made at once (same numbers)
+            xs = (step_keys, action_draws(step_keys, k))
+            (q, _, _, best), cov = jax.lax.scan(step, init, xs, unroll=config.unroll)
             return (q, best), jnp.mean(cov)
 
         q0 = jnp.zeros((k, n_states, N_ACTIONS), jnp.float32)

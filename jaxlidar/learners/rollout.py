@@ -20,12 +20,24 @@ def greedy_actions(noise: jax.Array, q_rows: jax.Array) -> jax.Array:
     return jnp.argmax(jnp.where(is_max, noise, -1.0), axis=-1).astype(jnp.int32)
 
 
+def action_draws(keys: jax.Array, k: int) -> jax.Array:
+    """float32[T, K, 13]: the uniform draws :func:`epsilon_greedy` makes from each of T step keys,
+    all at once. The numbers are the per-step calls' (the random bits are elementwise in the key);
+    one generator over T x K x 13 numbers instead of T small ones, whose fixed cost per call (XLA's
+    CPU threefry is a rolled loop) was a third of an IQL sweep's step."""
+    return jax.vmap(lambda key: jax.random.uniform(key, (k, N_ACTIONS + 2)))(keys)
+
+
 def epsilon_greedy(key: jax.Array, q_rows: jax.Array, epsilon: jax.Array) -> jax.Array:
     """int32[K]: with probability epsilon a uniform action, else greedy with random tie-break.
 
     One uniform draw of shape [K, 13] feeds all three choices (one RNG call per step, not three).
     """
-    u = jax.random.uniform(key, (q_rows.shape[0], N_ACTIONS + 2))
+    return epsilon_greedy_from(jax.random.uniform(key, (q_rows.shape[0], N_ACTIONS + 2)), q_rows, epsilon)
+
+
+def epsilon_greedy_from(u: jax.Array, q_rows: jax.Array, epsilon: jax.Array) -> jax.Array:
+    """:func:`epsilon_greedy` given its uniform draws u float32[K, 13] (:func:`action_draws`)."""
     greedy = greedy_actions(u[:, :N_ACTIONS], q_rows)
     rand = jnp.minimum(jnp.floor(u[:, N_ACTIONS + 1] * N_ACTIONS), N_ACTIONS - 1).astype(jnp.int32)
     return jnp.where(u[:, N_ACTIONS] < epsilon, rand, greedy)
@@ -59,12 +71,15 @@ def greedy_rollout(env: LidarEnv, q_fn, params: EnvParams, start: jax.Array, key
     """Roll the policy argmax q_fn(obs) (float32[K, 11]; random tie-break) for ``steps`` steps."""
     first = env.state_from_pose(start, params, 0)
 
-    def step(carry, step_key):
+    def step(carry, xs):
         obs, state, best = carry
-        a = epsilon_greedy(step_key, q_fn(obs), 0.0)
+        step_key, u = xs
+        a = epsilon_greedy_from(u, q_fn(obs), 0.0)
         obs2, state2, _, _, _, _ = env.step(step_key, state, a, params)
         return (obs2, state2, keep_best(best, state2)), None
 
-    (_, last, best), _ = jax.lax.scan(step, (env.observe(first, params), first, first), jax.random.split(key, steps))
+    keys = jax.random.split(key, steps)
+    xs = (keys, action_draws(keys, env.config.n_agents))
+    (_, last, best), _ = jax.lax.scan(step, (env.observe(first, params), first, first), xs)
     return Rollout(final_coverage=last.coverage, final_overlap=last.overlap, best_coverage=best.coverage,
                    best_overlap=best.overlap, best_pose=best.pose, start_pose=start)
