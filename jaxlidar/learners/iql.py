@@ -31,7 +31,7 @@ from jaxlidar.actions import N_ACTIONS
 from jaxlidar.reward import nan_unless_finite
 from jaxlidar.env import EnvParams, LidarEnv
 from jaxlidar.learners.keys import split_run_key
-from jaxlidar.learners.rollout import Rollout, action_draws, epsilon_greedy_from, greedy_rollout, keep_best
+from jaxlidar.learners.rollout import Rollout, epsilon_greedy_from, greedy_rollout, keep_best, scan_with_draws
 from jaxlidar.fp import rounded
 from jaxlidar.validation import check_bool, check_int, check_real, check_type
 
@@ -139,9 +139,8 @@ def make_train(env: LidarEnv, config: IQLConfig = IQLConfig()):
                 return (q, obs2, state2, keep_best(best, state2)), state2.coverage
 
             init = (q, obs0, s0, best)
-            step_keys = jax.random.split(ep_key, horizon)  # the episode's draws made at once (same numbers)
-            xs = (step_keys, action_draws(step_keys, k))
-            (q, _, _, best), cov = jax.lax.scan(step, init, xs, unroll=config.unroll)
+            step_keys = jax.random.split(ep_key, horizon)
+            (q, _, _, best), cov = scan_with_draws(step, init, step_keys, k, config.unroll)
             return (q, best), jnp.mean(cov)
 
         q0 = jnp.zeros((k, n_states, N_ACTIONS), jnp.float32)

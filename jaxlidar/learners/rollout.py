@@ -4,6 +4,7 @@ tracking, and the greedy (eps = 0) evaluation rollout."""
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import jax
 import jax.numpy as jnp
@@ -20,12 +21,31 @@ def greedy_actions(noise: jax.Array, q_rows: jax.Array) -> jax.Array:
     return jnp.argmax(jnp.where(is_max, noise, -1.0), axis=-1).astype(jnp.int32)
 
 
+# Steps whose action draws are made at once (the largest divisor of the step count up to this):
+# one generator call per block instead of per step, and in memory a block's draws, not a run's.
+DRAW_BLOCK = 100
+
+
 def action_draws(keys: jax.Array, k: int) -> jax.Array:
     """float32[T, K, 13]: the uniform draws :func:`epsilon_greedy` makes from each of T step keys,
     all at once. The numbers are the per-step calls' (the random bits are elementwise in the key);
     one generator over T x K x 13 numbers instead of T small ones, whose fixed cost per call (XLA's
-    CPU threefry is a rolled loop) was a third of an IQL sweep's step."""
+    CPU threefry is a rolled loop) is most of a small batch's step."""
     return jax.vmap(lambda key: jax.random.uniform(key, (k, N_ACTIONS + 2)))(keys)
+
+
+def scan_with_draws(step, carry, keys: jax.Array, k: int, unroll: int = 1):
+    """``lax.scan`` of ``step(carry, (key, u)) -> (carry, y)`` over step keys int[T], u float32[K, 13]
+    the step's :func:`action_draws`, made a block of steps at a time (:data:`DRAW_BLOCK`). Returns
+    (carry, ys) as one scan over the T steps would."""
+    n = keys.shape[0]
+    block = math.gcd(n, DRAW_BLOCK)
+
+    def run_block(carry, block_keys):
+        return jax.lax.scan(step, carry, (block_keys, action_draws(block_keys, k)), unroll=unroll)
+
+    carry, ys = jax.lax.scan(run_block, carry, keys.reshape(n // block, block))
+    return carry, jax.tree.map(lambda y: y.reshape((n,) + y.shape[2:]), ys)
 
 
 def epsilon_greedy(key: jax.Array, q_rows: jax.Array, epsilon: jax.Array) -> jax.Array:
@@ -78,8 +98,7 @@ def greedy_rollout(env: LidarEnv, q_fn, params: EnvParams, start: jax.Array, key
         obs2, state2, _, _, _, _ = env.step(step_key, state, a, params)
         return (obs2, state2, keep_best(best, state2)), None
 
-    keys = jax.random.split(key, steps)
-    xs = (keys, action_draws(keys, env.config.n_agents))
-    (_, last, best), _ = jax.lax.scan(step, (env.observe(first, params), first, first), xs)
+    init = (env.observe(first, params), first, first)
+    (_, last, best), _ = scan_with_draws(step, init, jax.random.split(key, steps), env.config.n_agents)
     return Rollout(final_coverage=last.coverage, final_overlap=last.overlap, best_coverage=best.coverage,
                    best_overlap=best.overlap, best_pose=best.pose, start_pose=start)

@@ -3,9 +3,10 @@
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from jaxlidar.actions import N_ACTIONS
-from jaxlidar.learners.rollout import action_draws, epsilon_greedy, epsilon_greedy_from
+from jaxlidar.learners.rollout import action_draws, epsilon_greedy, epsilon_greedy_from, scan_with_draws
 
 
 def test_draws_made_at_once_are_the_per_step_draws_bit_for_bit():
@@ -21,3 +22,24 @@ def test_draws_made_at_once_are_the_per_step_draws_bit_for_bit():
         got = [np.asarray(epsilon_greedy_from(jnp.asarray(at_once[t]), q, eps)).tolist() for t in range(37)]
         want = [np.asarray(epsilon_greedy(keys[t], q, eps)).tolist() for t in range(37)]
         assert got == want
+
+
+@pytest.mark.parametrize("steps", [7, 120, 300])  # draw blocks of 1, 20 and 100 steps
+def test_a_scan_with_draws_in_blocks_is_the_scan_with_a_draw_per_step(steps):
+    q = jnp.asarray(np.random.default_rng(1).integers(0, 2, (3, N_ACTIONS)), jnp.float32)
+
+    def step(total, xs):  # a carry that depends on every action, in order
+        key, u = xs
+        a = epsilon_greedy_from(u, q, 0.3)
+        return total * 7 + jnp.sum(a), a
+
+    def plain(total, key):
+        a = epsilon_greedy(key, q, 0.3)
+        return total * 7 + jnp.sum(a), a
+
+    keys = jax.random.split(jax.random.key(5), steps)
+    got = jax.jit(lambda c, k: scan_with_draws(step, c, k, 3))(jnp.int32(1), keys)
+    want = jax.jit(lambda c, k: jax.lax.scan(plain, c, k))(jnp.int32(1), keys)
+    assert int(got[0]) == int(want[0])
+    np.testing.assert_array_equal(np.asarray(got[1]), np.asarray(want[1]))
+    assert got[1].shape == (steps, 3)
