@@ -171,8 +171,13 @@ def team_reward(
         + p.w_invalid * invalid.astype(jnp.float32)
         + p.w_collide * collided.astype(jnp.float32)
     )
-    # rounded(): no FMA contraction, so a run's reward does not depend on its batch (see jaxlidar.fp)
-    r = delta_coverage - rounded(jnp.mean(per_agent))
+    # The mean over agents summed in agent order, not by jnp.mean: XLA picked that reduction's order
+    # by the program around it, so a step's reward could differ in its last bit alone and inside a
+    # batch. rounded(): no FMA contraction, for the same reason (see jaxlidar.fp).
+    total = per_agent[0]
+    for i in range(1, k):
+        total = total + per_agent[i]
+    r = delta_coverage - rounded(total * (1.0 / k))
     if k >= 2:
         r = r + rounded(band_reward(overlap, p)) - rounded(p.w_prox * proximity_penalty(positions, p.d_min))
     return r.astype(jnp.float32)

@@ -10,6 +10,7 @@ import pytest
 
 from jaxlidar import reward as rw
 from jaxlidar.actions import N_ACTIONS
+from jaxlidar.maps import paper_map
 from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.reference import visibility as ref_vis
 from jaxlidar.reference.env import ReferenceEnv
@@ -75,6 +76,21 @@ def test_batched_steps_match_numpy_vector_env(rng):
         np.testing.assert_array_equal(np.asarray(state.pose), poses)
         np.testing.assert_allclose(np.asarray(r), r_np, atol=1e-5)
         np.testing.assert_allclose(np.asarray(info["overlap"]), ov, atol=1e-6)
+
+
+@pytest.mark.parametrize("k", [3, 5])
+def test_a_step_s_reward_is_the_same_alone_and_inside_a_batch(k):
+    # the mean penalty over agents was a reduction whose order XLA picked by the program around it:
+    # on the paper map a few rewards in a hundred of a batched step differed in their last bit
+    env = LidarEnv(EnvConfig(n_agents=k))
+    params = env.make_params(paper_map(4))
+    n = 256  # compared alone, of a batch of 2,048 (the batch shape decided XLA's reduction order)
+    _, state = jax.jit(jax.vmap(env.reset, (0, None)))(jax.random.split(jax.random.key(0), 2048), params)
+    actions = jax.random.randint(jax.random.key(1), (2048, k), 0, N_ACTIONS)
+    batched = np.asarray(jax.jit(jax.vmap(env.step, (None, 0, 0, None)))(jax.random.key(0), state, actions, params)[2])
+    alone = jax.jit(env.step)
+    got = [np.float32(alone(jax.random.key(0), jax.tree.map(lambda x: x[i], state), actions[i], params)[2]) for i in range(n)]
+    np.testing.assert_array_equal(np.array(got).view(np.uint32), batched[:n].view(np.uint32))
 
 
 def test_invalid_moves_and_collisions_by_hand():
