@@ -36,16 +36,22 @@ def action_draws(keys: jax.Array, k: int) -> jax.Array:
 
 def scan_with_draws(step, carry, keys: jax.Array, k: int, unroll: int = 1):
     """``lax.scan`` of ``step(carry, (key, u)) -> (carry, y)`` over step keys int[T], u float32[K, 13]
-    the step's :func:`action_draws`, made a block of steps at a time (:data:`DRAW_BLOCK`). Returns
-    (carry, ys) as one scan over the T steps would."""
+    the step's :func:`action_draws`, made a block of steps at a time (:data:`DRAW_BLOCK`) and
+    carried until used. Returns (carry, ys) as one scan over the T steps would: it is one (a scan
+    of scans would also reorder XLA's reductions over the ys, e.g. an episode's mean coverage)."""
     n = keys.shape[0]
     block = math.gcd(n, DRAW_BLOCK)
 
-    def run_block(carry, block_keys):
-        return jax.lax.scan(step, carry, (block_keys, action_draws(block_keys, k)), unroll=unroll)
+    def body(c, xs):
+        inner, draws = c
+        t, key = xs
+        draws = jax.lax.cond(t % block == 0, lambda: action_draws(jax.lax.dynamic_slice_in_dim(keys, t, block), k), lambda: draws)
+        inner, y = step(inner, (key, draws[t % block]))
+        return (inner, draws), y
 
-    carry, ys = jax.lax.scan(run_block, carry, keys.reshape(n // block, block))
-    return carry, jax.tree.map(lambda y: y.reshape((n,) + y.shape[2:]), ys)
+    first = jnp.zeros((block, k, N_ACTIONS + 2), jnp.float32)
+    (carry, _), ys = jax.lax.scan(body, (carry, first), (jnp.arange(n), keys), unroll=unroll)
+    return carry, ys
 
 
 def epsilon_greedy(key: jax.Array, q_rows: jax.Array, epsilon: jax.Array) -> jax.Array:
