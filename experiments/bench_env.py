@@ -57,30 +57,32 @@ def make_reset(env: LidarEnv, batch: int):
     return jax.jit(lambda key, params: jax.vmap(env.reset, (0, None))(jax.random.split(key, batch), params)[1])
 
 
-def make_rollout(env: LidarEnv):
-    """rollout(state, actions int8[steps, B, K], params) -> mean reward per step."""
-    def rollout(state, actions, params):
-        def body(state, a):
-            _, state, reward, _, _, _ = jax.vmap(env.step, (None, 0, 0, None))(None, state, a.astype(jnp.int32), params)
+def _rollout(env: LidarEnv, actions_of):
+    """The timed loop: B env copies stepped once per ``xs`` item, ``actions_of(x)`` their int32[B, K]
+    joint actions; returns the mean reward per step."""
+    def rollout(state, xs, params):
+        def body(state, x):
+            _, state, reward, _, _, _ = jax.vmap(env.step, (None, 0, 0, None))(None, state, actions_of(x), params)
             return state, reward.mean()
 
-        return jax.lax.scan(body, state, actions)[1]
+        return jax.lax.scan(body, state, xs)[1]
 
-    return jax.jit(rollout)
+    return rollout
+
+
+def make_rollout(env: LidarEnv):
+    """rollout(state, actions int8[steps, B, K], params) -> mean reward per step."""
+    return jax.jit(_rollout(env, lambda a: a.astype(jnp.int32)))
 
 
 def make_drawing_rollout(env: LidarEnv, batch: int, steps: int):
     """rollout(state, key, params): the same, the actions drawn on the device each step."""
-    def rollout(state, key, params):
-        def body(state, k):
-            bits = jax.random.bits(k, (batch, env.config.n_agents), jnp.uint32) >> 16
-            actions = ((bits * N_ACTIONS) >> 16).astype(jnp.int32)
-            _, state, reward, _, _, _ = jax.vmap(env.step, (None, 0, 0, None))(k, state, actions, params)
-            return state, reward.mean()
+    def actions_of(k):
+        bits = jax.random.bits(k, (batch, env.config.n_agents), jnp.uint32) >> 16
+        return ((bits * N_ACTIONS) >> 16).astype(jnp.int32)
 
-        return jax.lax.scan(body, state, jax.random.split(key, steps))[1]
-
-    return jax.jit(rollout)
+    rollout = _rollout(env, actions_of)
+    return jax.jit(lambda state, key, params: rollout(state, jax.random.split(key, steps), params))
 
 
 def numpy_rate(env: LidarEnv, params, batch: int, steps: int) -> float:

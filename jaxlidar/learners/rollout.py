@@ -31,7 +31,12 @@ def action_draws(keys: jax.Array, k: int) -> jax.Array:
     all at once. The numbers are the per-step calls' (the random bits are elementwise in the key);
     one generator over T x K x 13 numbers instead of T small ones, whose fixed cost per call (XLA's
     CPU threefry is a rolled loop) is most of a small batch's step."""
-    return jax.vmap(lambda key: jax.random.uniform(key, (k, N_ACTIONS + 2)))(keys)
+    return jax.vmap(lambda key: _draws(key, k))(keys)
+
+
+def _draws(key: jax.Array, k: int) -> jax.Array:
+    """float32[K, 13]: one step's uniform draws (11 tie-break noises, the explore test, the random action)."""
+    return jax.random.uniform(key, (k, N_ACTIONS + 2))
 
 
 def scan_with_draws(step, carry, keys: jax.Array, k: int, unroll: int = 1):
@@ -59,7 +64,7 @@ def epsilon_greedy(key: jax.Array, q_rows: jax.Array, epsilon: jax.Array) -> jax
 
     One uniform draw of shape [K, 13] feeds all three choices (one RNG call per step, not three).
     """
-    return epsilon_greedy_from(jax.random.uniform(key, (q_rows.shape[0], N_ACTIONS + 2)), q_rows, epsilon)
+    return epsilon_greedy_from(_draws(key, q_rows.shape[0]), q_rows, epsilon)
 
 
 def epsilon_greedy_from(u: jax.Array, q_rows: jax.Array, epsilon: jax.Array) -> jax.Array:

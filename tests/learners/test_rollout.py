@@ -16,12 +16,15 @@ def test_draws_made_at_once_are_the_per_step_draws_bit_for_bit():
     for t in range(37):
         one = np.asarray(jax.jit(lambda k: jax.random.uniform(k, (4, N_ACTIONS + 2)))(keys[t]))
         np.testing.assert_array_equal(at_once[t].view(np.uint32), one.view(np.uint32))
-    # and the actions they give are those of epsilon_greedy on each step's key
-    q = jnp.asarray(np.random.default_rng(0).integers(0, 3, (4, N_ACTIONS)), jnp.float32)  # many ties
-    for eps in (0.0, 0.5, 1.0):
-        got = [np.asarray(epsilon_greedy_from(jnp.asarray(at_once[t]), q, eps)).tolist() for t in range(37)]
-        want = [np.asarray(epsilon_greedy(keys[t], q, eps)).tolist() for t in range(37)]
-        assert got == want
+    # what the draws mean, worked out from them by hand: with eps = 0 the largest tie-break noise
+    # among each row's maxima, with eps = 1 floor(11 * the last draw)
+    q = np.random.default_rng(0).integers(0, 3, (4, N_ACTIONS)).astype(np.float32)  # many ties
+    for t in range(37):
+        u = at_once[t]
+        greedy = [max(np.flatnonzero(q[i] == q[i].max()), key=lambda a: u[i, a]) for i in range(4)]
+        assert np.asarray(epsilon_greedy_from(jnp.asarray(u), jnp.asarray(q), 0.0)).tolist() == greedy
+        explore = [min(int(np.floor(u[i, N_ACTIONS + 1] * N_ACTIONS)), N_ACTIONS - 1) for i in range(4)]
+        assert np.asarray(epsilon_greedy_from(jnp.asarray(u), jnp.asarray(q), 1.0)).tolist() == explore
 
 
 @pytest.mark.parametrize("steps", [7, 120, 300])  # draw blocks of 1, 20 and 100 steps
