@@ -155,7 +155,7 @@ def max_coverage(table, grid, k: int, instance: CoverInstance, *, extend_top: in
     pairs extended (0: none); ``time_limit`` seconds for the K = 3 branch and bound, or for HiGHS
     (K >= 4, small instances only); ``pairs``: :func:`best_pairs` of this map if already computed
     (it does not depend on K); ``triple_max_poses``: the most kept poses the K = 3 branch and bound
-    takes on (its pair tables take 6 P^2 bytes: 3.75 GB at 25,000); beyond it K = 3 falls back to
+    takes on (its pair table takes 2 P^2 bytes: 1.25 GB at 25,000); beyond it K = 3 falls back to
     the K >= 4 path; ``heuristic``: :func:`~jaxlidar.optimum.heuristics.greedy_then_swap` of this
     map and K if already computed; ``table_dev``: the table already on the device. ``instance``,
     ``pairs`` and ``heuristic`` must come from this table and grid (their recorded digests are

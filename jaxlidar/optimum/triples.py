@@ -2,8 +2,9 @@
 
 Poses are sorted by size |S| (cells seen), largest first, and a triple is enumerated once as
 i < j < k, so |S_k| <= |S_j| <= |S_i|. All pairwise intersections I[a, b] = |S_a & S_b| are
-computed once (an int8 matmul of the 0/1 rows, int32 accumulation: exact integers), which gives the union U2(a, b) = |S_a| + |S_b| - I and
-the residual gain D(a, k) = |S_k minus S_a| = |S_k| - I[a, k]. Two certified cuts follow:
+computed once (popcounts of the rows' AND, in blocks of rows that stay in cache), which gives
+the union U2(a, b) = |S_a| + |S_b| - I and the residual gain D(a, k) = |S_k minus S_a| =
+|S_k| - I[a, k]. Two certified cuts follow:
 
 * pair cut: the triple (i, j, k) covers U2(i, j) + |S_k minus (S_i | S_j)|, and the last term is at
   most min(max_{k>j} D(i, k), max_{k>j} D(j, k), |S_j|); pairs whose U2 plus that cannot beat the
@@ -14,11 +15,15 @@ the residual gain D(a, k) = |S_k minus S_a| = |S_k| - I[a, k]. Two certified cut
   exactly, by popcount of S_i | S_j | S_k.
 
 Roots i are searched in order and the incumbent rises as better triples appear, so the cuts tighten
-as the search goes. It is anytime: when ``time_limit`` runs out before a root, the largest pair
-bound among the roots not yet searched is returned as a proven upper bound instead of a proof.
+as the search goes. A root's candidates k are sorted by D(i, k), largest first: the triple cut
+needs D(i, k) above the pair's threshold, so a pair's candidates are a prefix of that order and
+the rest is never scanned. The kernels are Numba's; a few roots at a time are searched side by
+side on the cores against the same incumbent (:func:`_search_roots` says why the triple found is
+the same). It is anytime: when ``time_limit`` runs out before a root, the largest pair bound
+among the roots not yet searched is returned as a proven upper bound instead of a proof.
 
-Memory: P x P int16 tables, 6 P^2 bytes in all (on the 4-obstacle map, 19,603 kept poses: 2.3 GB;
-3.7 GB peak RSS). Time there: see experiments/optimum.py and the README.
+Memory: the P x P int16 pair table, 2 P^2 bytes (0.77 GB for the 19,603 kept poses of the
+4-obstacle map). Time there: see experiments/optimum.py and the README.
 """
 
 from __future__ import annotations
@@ -26,14 +31,16 @@ from __future__ import annotations
 import dataclasses
 import time
 
-import jax
-import jax.numpy as jnp
+import numba as nb
 import numpy as np
+from numba import types
+from numba.extending import intrinsic
 
-from jaxlidar.bits import np_popcount, np_unpack_bits
+from jaxlidar.bits import np_as_u64, np_popcount
 from jaxlidar.validation import check_int, check_real
 
-_TILE = 1024  # rows and columns of one pair-table tile
+_BLOCK = 64  # rows of the pair table computed together (29 KB of bit rows at 3,600 cells)
+_ROOTS = 4  # roots searched side by side per thread, between two checks of the time limit
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,84 +59,179 @@ class TripleResult:
     seconds: float
 
 
-@jax.jit
-def _tile_intersections(a: jax.Array, b: jax.Array) -> jax.Array:
-    """int16[m, n]: |a_r & b_c| for 0/1 int8 rows a[m, N], b[n, N]: an int8 matmul with int32
-    accumulation (exact integers, and the fastest way a CPU counts common bits: VNNI dot products)."""
-    dot = jax.lax.dot_general(a, b, (((1,), (1,)), ((), ())), preferred_element_type=jnp.int32)
-    return dot.astype(jnp.int16)
+@intrinsic
+def _ctpop(typingctx, x):
+    """The number of set bits of a uint64 as an int64 (LLVM's ctpop: one POPCNT instruction on a CPU
+    that has it)."""
+    if x != types.uint64:
+        return None
+
+    def codegen(context, builder, signature, args):
+        return builder.ctpop(args[0])
+
+    return types.int64(types.uint64), codegen
 
 
-def pair_intersections(bits: np.ndarray, tile: int = _TILE) -> np.ndarray:
-    """int16[P, P] symmetric table of |S_a & S_b| (diagonal: |S_a|) for uint32[P, W] bit rows
-    with at most 32,767 bits set each. Computed in ``tile`` x ``tile`` blocks (one compilation)
-    over the upper triangle and mirrored."""
-    bits = np.asarray(bits, np.uint32)
-    check_int(tile, "tile", 1)
-    p = len(bits)
-    ones = np_unpack_bits(bits, bits.shape[1] * 32).astype(np.int8)
-    padded = jnp.asarray(np.pad(ones, [(0, (-p) % tile), (0, 0)]))
-    out = np.zeros((p, p), np.int16)
-    for r0 in range(0, p, tile):
-        r1 = min(p, r0 + tile)
-        for c0 in range(r0, p, tile):
-            c1 = min(p, c0 + tile)
-            block = np.asarray(_tile_intersections(padded[r0:r0 + tile], padded[c0:c0 + tile]))
-            out[r0:r1, c0:c1] = block[: r1 - r0, : c1 - c0]
-    for r0 in range(tile, p, tile):  # the lower triangle, mirrored from the upper one
-        out[r0:r0 + tile, :r0] = out[:r0, r0:r0 + tile].T
+@nb.njit(cache=True, parallel=True)
+def _intersections(b64, block):
+    """int16[P, P]: |S_a & S_b| of uint64[P, W] bit rows (symmetric; diagonal |S_a|). Rows in
+    blocks of ``block``: a block's rows stay in cache while every later row streams past them once.
+    The blocks are taken in pairs from both ends (a long one with a short one), so the two halves
+    of the triangle's work are even across threads."""
+    p, w = b64.shape
+    out = np.empty((p, p), np.int16)
+    n_blocks = (p + block - 1) // block
+    for t in nb.prange((n_blocks + 1) // 2):
+        for side in range(2):
+            blk = t if side == 0 else n_blocks - 1 - t
+            if side == 1 and blk == t:
+                continue
+            a0 = blk * block
+            a1 = min(p, a0 + block)
+            for b in range(a0, p):
+                for a in range(a0, min(a1, b + 1)):
+                    s = 0
+                    for x in range(w):
+                        s += _ctpop(b64[a, x] & b64[b, x])
+                    out[a, b] = s
+                    out[b, a] = s
     return out
 
 
-@jax.jit
-def _suffix_max(gain_rows: jax.Array) -> jax.Array:
-    """int16[m, P]: out[r, j] = max over k > j of gain_rows[r, k] (0 past the end)."""
-    run = jax.lax.cummax(gain_rows, axis=1, reverse=True)
-    return jnp.concatenate([run[:, 1:], jnp.zeros_like(run[:, :1])], axis=1)
+def pair_intersections(bits: np.ndarray, block: int = _BLOCK) -> np.ndarray:
+    """int16[P, P] symmetric table of |S_a & S_b| (diagonal: |S_a|) for uint32[P, W] bit rows
+    with at most 32,767 bits set each, by popcounts of the rows' AND (exact integers)."""
+    bits = np.asarray(bits, np.uint32)
+    check_int(block, "block", 1)
+    return _intersections(np_as_u64(bits), block)
 
 
-@jax.jit
-def _candidate_mask(inter, size, i, js, ks, best):
-    """bool[C, L]: k_l > j_c and the triple cut of (i, j_c, k_l) beats ``best``. ``js`` int32[C],
-    ``ks`` int32[L] rows, both padded with P (which masks the entry out)."""
+@nb.njit(cache=True, parallel=True)
+def _own_bounds(inter, size):
+    """int64[P]: own[j] = max over k > j of D(j, k) = |S_k| - I[j, k] (0 for the last row)."""
     p = size.shape[0]
-    jc, kc = jnp.minimum(js, p - 1), jnp.minimum(ks, p - 1)
-    s = size.astype(jnp.int32)
-    s_k = s[kc]
-    d_i = s_k - inter[i, kc].astype(jnp.int32)  # [L]
-    d_j = s_k[None, :] - inter[jc[:, None], kc[None, :]].astype(jnp.int32)  # [C, L]
-    i_ij = inter[i, jc].astype(jnp.int32)  # [C]
-    u2 = s[i] + s[jc] - i_ij
-    cut = jnp.minimum(jnp.minimum(d_i[None, :], d_j), d_i[None, :] + d_j - s_k[None, :] + i_ij[:, None])
-    ok = (js < p)[:, None] & (ks < p)[None, :] & (ks[None, :] > js[:, None])
-    return ok & (u2[:, None] + cut > best)
+    own = np.zeros(p, np.int64)
+    for j in nb.prange(p):
+        m = 0
+        for k in range(j + 1, p):
+            m = max(m, size[k] - inter[j, k])
+        own[j] = m
+    return own
 
 
-def _bucket(n: int) -> int:
-    """Padded length for ``n`` entries: a power of two (at least 256), so few shapes compile."""
-    return max(256, 1 << (max(n, 1) - 1).bit_length())
+@nb.njit(cache=True)
+def _root_bounds(i, inter, size, own, d, suffix):
+    """Fills d[k] = D(i, k) and suffix[j] = max over k > j of D(i, k) (0 past the end); returns
+    the largest pair cut of root ``i`` over its partners j > i (-1 if there are none)."""
+    p = size.shape[0]
+    for k in range(p):
+        d[k] = size[k] - inter[i, k]
+    run = 0
+    for j in range(p - 1, -1, -1):
+        suffix[j] = run
+        run = max(run, d[j])
+    top = -1
+    for j in range(i + 1, p):
+        top = max(top, size[i] + d[j] + min(suffix[j], own[j], size[j]))
+    return top
 
 
-@jax.jit
-def _triple_cells(bits, triples):
-    """int32[T]: |S_a | S_b | S_c| for triples int32[T, 3] of rows of uint32 ``bits``."""
-    u = bits[triples[:, 0]] | bits[triples[:, 1]] | bits[triples[:, 2]]
-    return jnp.sum(jax.lax.population_count(u).astype(jnp.int32), axis=-1)
+@nb.njit(cache=True)
+def _search_root(i, inter, size, own, b64, best, win, d, suffix, js, ks, by_gain, union):
+    """The triples of root ``i`` that beat ``best`` cells (the module docstring's two cuts), each
+    counted exactly; returns (best, pairs scored, triples counted), the best triple's rows in
+    ``win`` when it beats ``best``. ``d`` .. ``union``: scratch arrays. Of a pair's triples the
+    one kept is the best, the lowest k among equals, and a pair's replaces the incumbent only when
+    strictly better: the triple found is the first best one in (i, j, k) order, as if every triple
+    were counted in that order (a triple of the best value is never cut, each cut being an upper
+    bound of its coverage, until that value is reached)."""
+    p, w = b64.shape
+    _root_bounds(i, inter, size, own, d, suffix)
+    n_js, top_u2 = 0, -1
+    for j in range(i + 1, p):  # pair cut
+        u2 = size[i] + d[j]
+        if u2 + min(suffix[j], own[j], size[j]) > best:
+            js[n_js] = j
+            n_js += 1
+            top_u2 = max(top_u2, u2)
+    if n_js == 0:
+        return best, 0, 0
+    # a k can only help if D(i, k) beats best - U2(i, j) for the best pair partner j; those k
+    # sorted by D(i, k), largest first (a counting sort: D is a cell count), so that a pair's
+    # candidates are a prefix
+    start = np.zeros(size[i] + 2, np.int64)
+    n_ks = 0
+    for k in range(js[0] + 1, p):
+        if d[k] > best - top_u2:
+            ks[n_ks] = k
+            n_ks += 1
+            start[size[i] - d[k] + 1] += 1
+    for v in range(1, len(start)):
+        start[v] += start[v - 1]
+    for r in range(n_ks):
+        k = ks[r]
+        by_gain[start[size[i] - d[k]]] = k
+        start[size[i] - d[k]] += 1
+    pairs, counted = 0, 0
+    for q in range(n_js):
+        j = js[q]
+        u2 = size[i] + d[j]
+        if u2 + min(suffix[j], own[j], size[j]) <= best:  # best has risen since the pair cut
+            continue
+        pairs += 1
+        need = best - u2  # the triple cut of (i, j, k) must exceed it
+        i_ij = inter[i, j]
+        pair_best, pair_k = best, p
+        for x in range(w):
+            union[x] = b64[i, x] | b64[j, x]
+        for r in range(n_ks):
+            k = by_gain[r]
+            if d[k] <= need:
+                break
+            if k <= j:
+                continue
+            d_j = size[k] - inter[j, k]
+            if d_j <= need or d[k] + d_j - size[k] + i_ij <= need:
+                continue
+            cells = 0
+            for x in range(w):
+                cells += _ctpop(union[x] | b64[k, x])
+            counted += 1
+            if cells > pair_best or (cells == pair_best and pair_k < p and k < pair_k):
+                pair_best, pair_k = cells, k
+        if pair_best > best:
+            best = pair_best
+            win[0], win[1], win[2] = i, j, pair_k
+    return best, pairs, counted
 
 
-def _pad_to(x: np.ndarray, n: int, fill) -> np.ndarray:
-    return np.concatenate([x, np.full((n - len(x),) + x.shape[1:], fill, x.dtype)]) if len(x) < n else x
+@nb.njit(cache=True, parallel=True)
+def _search_roots(i0, i1, inter, size, own, b64, best):
+    """Roots i0..i1-1 searched side by side, each against the same incumbent ``best``: per root
+    (the best cells found, or ``best``), its triple's rows, (pairs scored, triples counted). Taken
+    in root order, a root's triple replaces the incumbent only when strictly better: a root
+    searched against a lower incumbent than the one it would have met in turn counts more
+    triples, but finds the same first best one."""
+    n, p, w = i1 - i0, size.shape[0], b64.shape[1]
+    found = np.full(n, best, np.int64)
+    wins = np.zeros((n, 3), np.int64)
+    work = np.zeros((n, 2), np.int64)
+    for t in nb.prange(n):
+        i = i0 + t
+        if 3 * size[i] <= best:
+            continue
+        scratch = np.empty((5, p), np.int64)  # d, suffix, js, ks, by_gain: each root its own
+        found[t], work[t, 0], work[t, 1] = _search_root(i, inter, size, own, b64, best, wins[t], scratch[0], scratch[1], scratch[2],
+                                                        scratch[3], scratch[4], np.empty(w, np.uint64))
+    return found, wins, work
 
 
-def best_triple(bits, known: int = -1, time_limit: float = 300.0, chunk: int = 256, batch: int = 1 << 16) -> TripleResult:
+def best_triple(bits, known: int = -1, time_limit: float = 300.0) -> TripleResult:
     """The best 3 rows of ``bits`` (uint32[P, W] bit rows, e.g. a map's kept poses) by coverage,
     with a proof (see the module docstring). ``known``: cells some triple is known to cover (from a
     heuristic; it seeds the cuts, and only triples that beat it are looked for); ``time_limit``:
-    seconds before the search stops with a bound; ``chunk`` pairs scored and ``batch`` triples
-    counted per call (speed only). ``rows`` is None when no triple beats ``known``."""
+    seconds before the search stops with a bound. ``rows`` is None when no triple beats ``known``."""
     check_real(time_limit, "time_limit", 0.0, float("inf"), low_open=True, high_open=True)
-    check_int(chunk, "chunk", 1)
-    check_int(batch, "batch", 1)
     t0 = time.perf_counter()
     bits = np.asarray(bits, np.uint32)
     if bits.ndim != 2 or len(bits) < 3:
@@ -145,60 +247,26 @@ def best_triple(bits, known: int = -1, time_limit: float = 300.0, chunk: int = 2
     best_rows, best = None, known
 
     inter = pair_intersections(sbits)
-    suffix = np.empty((p, p), np.int16)  # suffix[a, j] = max over k > j of D(a, k)
-    for r0 in range(0, p, _TILE):
-        gain = size[None, :] - inter[r0:r0 + _TILE]
-        suffix[r0:r0 + _TILE] = np.asarray(_suffix_max(jnp.asarray(_pad_to(gain, _TILE, 0))))[: len(gain)]
-    own = suffix[np.arange(p), np.arange(p)].astype(np.int32)  # max over k > j of D(j, k)
-
-    s32 = size.astype(np.int32)
-
-    def root_row(i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """int32[P] each: D(i, k), U2(i, j), and the pair cut of (i, j) (meaningful for j > i)."""
-        d_i = s32 - inter[i].astype(np.int32)
-        u2 = s32[i] + d_i
-        return d_i, u2, u2 + np.minimum(np.minimum(suffix[i].astype(np.int32), own), s32)
-
-    inter_dev, size_dev, bits_dev = jnp.asarray(inter), jnp.asarray(size), jnp.asarray(sbits)
+    s64, b64 = size.astype(np.int64), np_as_u64(sbits)
+    own = _own_bounds(inter, s64)
     pairs_scored = triples_counted = 0
     complete, open_bound = True, best
-    for i in range(p - 2):
-        if 3 * int(size[i]) <= best:
+    block = _ROOTS * nb.get_num_threads()
+    for i0 in range(0, p - 2, block):
+        if 3 * int(size[i0]) <= best:
             break  # no later root (all no larger) can beat the incumbent
         if time.perf_counter() - t0 > time_limit:
             complete = False
-            open_bound = max((int(root_row(r)[2][r + 1:].max()) for r in range(i, p - 2) if 3 * int(size[r]) > best),
+            d, suffix = np.empty(p, np.int64), np.empty(p, np.int64)
+            open_bound = max((_root_bounds(r, inter, s64, own, d, suffix) for r in range(i0, p - 2) if 3 * int(size[r]) > best),
                              default=best)
             break
-        d_i, u2, bounds = root_row(i)
-        js = np.flatnonzero(bounds > best)
-        js = js[js > i].astype(np.int32)
-        if not len(js):
-            continue
-        # a k can only help if D(i, k) beats best - U2(i, j) for the best pair partner j
-        ks = np.flatnonzero(d_i > best - int(u2[js].max()))
-        ks = ks[ks > js[0]].astype(np.int32)
-        if not len(ks):
-            continue
-        ks_dev = jnp.asarray(_pad_to(ks, _bucket(len(ks)), p))
-        for c0 in range(0, len(js), chunk):
-            part = _pad_to(js[c0:c0 + chunk], chunk, p)
-            mask = np.asarray(_candidate_mask(inter_dev, size_dev, i, jnp.asarray(part), ks_dev, best))
-            pairs_scored += int((part < p).sum())
-            hit = np.flatnonzero(mask.any(axis=1))  # rows with a candidate: most rows have none
-            if not len(hit):
-                continue
-            jj, kk = np.nonzero(mask[hit])
-            jj = hit[jj]
-            triples = np.stack([np.full(len(jj), i), part[jj], ks[kk]], axis=1).astype(np.int32)
-            triples_counted += len(triples)
-            for t0b in range(0, len(triples), batch):
-                part_t = triples[t0b:t0b + batch]
-                cells = np.asarray(_triple_cells(bits_dev, jnp.asarray(_pad_to(part_t, min(batch, _bucket(len(part_t))), 0))))
-                cells = cells[: len(part_t)]
-                top = int(np.argmax(cells))
-                if cells[top] > best:
-                    best, best_rows = int(cells[top]), [int(x) for x in triples[t0b + top]]
+        found, wins, work = _search_roots(i0, min(i0 + block, p - 2), inter, s64, own, b64, best)
+        pairs_scored += int(work[:, 0].sum())
+        triples_counted += int(work[:, 1].sum())
+        for f, win in zip(found, wins):  # in root order: a later root's triple counts only if strictly better
+            if f > best:
+                best, best_rows = int(f), [int(x) for x in win]
     bound = best if complete else max(best, open_bound)
     rows = None if best_rows is None else np.sort(order[best_rows])
     return TripleResult(rows=rows, cells=best, bound=bound, complete=complete,

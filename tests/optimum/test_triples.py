@@ -26,8 +26,8 @@ def brute_force(bits):
 def test_pair_intersections_match_sets(rng):
     bits = random_rows(rng, 300, 100, 0.2)
     bools = np.unpackbits(bits.view(np.uint8), axis=1, bitorder="little").astype(np.int64)
-    for tile in (1024, 64, 7):  # one tile; many, so that tiles and mirroring are used; ragged
-        assert (pair_intersections(bits, tile=tile) == bools @ bools.T).all()
+    for block in (1024, 64, 7, 1):  # one block; several, so that blocks are paired from both ends; ragged
+        assert (pair_intersections(bits, block=block) == bools @ bools.T).all()
 
 
 @pytest.mark.parametrize("n_rows,n_bits,p_on", [(12, 40, 0.25), (30, 70, 0.15), (45, 90, 0.1)])
@@ -38,6 +38,21 @@ def test_best_triple_equals_brute_force(rng, n_rows, n_bits, p_on):
         res = best_triple(bits)
         assert res.complete and res.cells == res.bound == best
         assert tuple(int(r) for r in res.rows) in winners
+
+
+def test_the_triple_found_is_the_first_best_one_in_size_order(rng):
+    """Among several best triples, the one returned is the first in (i, j, k) order of the poses
+    sorted by size (largest first, ties by index), whatever roots are searched side by side:
+    few cells and many rows make many ties, within a root and across roots."""
+    for n_rows, n_bits in ((40, 20), (60, 24), (25, 12)):
+        bits = random_rows(rng, n_rows, n_bits, 0.2)
+        best, _ = brute_force(bits)
+        sets = [frozenset(np.flatnonzero(np.unpackbits(r.view(np.uint8), bitorder="little"))) for r in bits]
+        order = sorted(range(n_rows), key=lambda r: -len(sets[r]))  # stable: ties by index
+        first = next(t for t in itertools.combinations(order, 3) if len(sets[t[0]] | sets[t[1]] | sets[t[2]]) == best)
+        for known in (-1, best - 2):
+            res = best_triple(bits, known=known)
+            assert res.cells == best and tuple(int(r) for r in res.rows) == tuple(sorted(first))
 
 
 def test_a_known_optimum_is_proven_and_a_weaker_one_is_beaten(rng):
