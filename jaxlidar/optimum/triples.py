@@ -19,8 +19,10 @@ as the search goes. A root's candidates k are sorted by D(i, k), largest first: 
 needs D(i, k) above the pair's threshold, so a pair's candidates are a prefix of that order and
 the rest is never scanned. The kernels are Numba's; a few roots at a time are searched side by
 side on the cores against the same incumbent (:func:`_search_roots` says why the triple found is
-the same). It is anytime: when ``time_limit`` runs out before a root, the largest pair bound
-among the roots not yet searched is returned as a proven upper bound instead of a proof.
+the same). It is anytime: the time limit is checked before each block of roots, and once it
+has run out the largest pair bound among the roots not yet searched is returned as a proven
+upper bound instead of a proof (a block started before the limit is finished, so a search may
+overrun it by one block).
 
 Memory: the P x P int16 pair table, 2 P^2 bytes (0.77 GB for the 19,603 kept poses of the
 4-obstacle map). Time there: see experiments/optimum.py and the README.
@@ -103,6 +105,11 @@ def pair_intersections(bits: np.ndarray, block: int = _BLOCK) -> np.ndarray:
     with at most 32,767 bits set each, by popcounts of the rows' AND (exact integers)."""
     bits = np.asarray(bits, np.uint32)
     check_int(block, "block", 1)
+    if bits.ndim != 2:
+        raise ValueError(f"bits must be 2-D uint32 bit rows, got shape {bits.shape}")
+    most = int(np_popcount(bits).max(initial=0))
+    if most > np.iinfo(np.int16).max:
+        raise ValueError(f"each row may have at most {np.iinfo(np.int16).max} bits set (the table is int16), got {most}")
     return _intersections(np_as_u64(bits), block)
 
 
@@ -120,9 +127,8 @@ def _own_bounds(inter, size):
 
 
 @nb.njit(cache=True)
-def _root_bounds(i, inter, size, own, d, suffix):
-    """Fills d[k] = D(i, k) and suffix[j] = max over k > j of D(i, k) (0 past the end); returns
-    the largest pair cut of root ``i`` over its partners j > i (-1 if there are none)."""
+def _root_gains(i, inter, size, d, suffix):
+    """Fills d[k] = D(i, k) and suffix[j] = max over k > j of D(i, k) (0 past the end)."""
     p = size.shape[0]
     for k in range(p):
         d[k] = size[k] - inter[i, k]
@@ -130,6 +136,14 @@ def _root_bounds(i, inter, size, own, d, suffix):
     for j in range(p - 1, -1, -1):
         suffix[j] = run
         run = max(run, d[j])
+
+
+@nb.njit(cache=True)
+def _root_bound(i, inter, size, own, d, suffix):
+    """The largest pair cut of root ``i`` over its partners j > i (-1 if there are none): a
+    proven bound on every triple with root i (``d``, ``suffix``: scratch)."""
+    p = size.shape[0]
+    _root_gains(i, inter, size, d, suffix)
     top = -1
     for j in range(i + 1, p):
         top = max(top, size[i] + d[j] + min(suffix[j], own[j], size[j]))
@@ -146,7 +160,7 @@ def _search_root(i, inter, size, own, b64, best, win, d, suffix, js, ks, by_gain
     were counted in that order (a triple of the best value is never cut, each cut being an upper
     bound of its coverage, until that value is reached)."""
     p, w = b64.shape
-    _root_bounds(i, inter, size, own, d, suffix)
+    _root_gains(i, inter, size, d, suffix)
     n_js, top_u2 = 0, -1
     for j in range(i + 1, p):  # pair cut
         u2 = size[i] + d[j]
@@ -258,7 +272,7 @@ def best_triple(bits, known: int = -1, time_limit: float = 300.0) -> TripleResul
         if time.perf_counter() - t0 > time_limit:
             complete = False
             d, suffix = np.empty(p, np.int64), np.empty(p, np.int64)
-            open_bound = max((_root_bounds(r, inter, s64, own, d, suffix) for r in range(i0, p - 2) if 3 * int(size[r]) > best),
+            open_bound = max((_root_bound(r, inter, s64, own, d, suffix) for r in range(i0, p - 2) if 3 * int(size[r]) > best),
                              default=best)
             break
         found, wins, work = _search_roots(i0, min(i0 + block, p - 2), inter, s64, own, b64, best)

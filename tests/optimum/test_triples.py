@@ -81,3 +81,7 @@ def test_bad_inputs(rng):
         best_triple(bits, time_limit=0.0)
     with pytest.raises(ValueError, match="known"):
         best_triple(bits, known=-2)
+    full = np.full((3, 1024), 0xFFFFFFFF, np.uint32)  # 32,768 bits a row: past the int16 table
+    for call in (best_triple, pair_intersections):
+        with pytest.raises(ValueError, match="at most 32767 bits"):
+            call(full)
