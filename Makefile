@@ -18,25 +18,31 @@ $(STAMP): pyproject.toml
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -n auto --maxprocesses 4 --dist loadgroup
 
+# The experiment targets run with glibc's malloc mapping large buffers in transparent huge pages
+# (experiments/common.py: HUGE_PAGES says why; the same numbers, fewer TLB misses), added to any
+# tunables already set; elsewhere the variable is ignored.
+HUGE_PAGES_ENV = GLIBC_TUNABLES=$(if $(GLIBC_TUNABLES),$(GLIBC_TUNABLES):,)glibc.malloc.hugetlb=1
+EXPERIMENT = $(HUGE_PAGES_ENV) $(BIN)/python -m
+
 bench: $(STAMP)
-	$(BIN)/python -m experiments.bench_visibility
-	$(BIN)/python -m experiments.bench_env
-	$(BIN)/python -m experiments.bench_compile
+	$(EXPERIMENT) experiments.bench_visibility
+	$(EXPERIMENT) experiments.bench_env
+	$(EXPERIMENT) experiments.bench_compile
 
 bench-algorithms: $(STAMP)
-	$(BIN)/python -m experiments.bench_algorithms
+	$(EXPERIMENT) experiments.bench_algorithms
 
 # make reproduce BEYOND=1 adds the methods beyond the paper (VDN) and their tables (into a finished
 # results/, only those run); make reproduce QUICK=1 runs the same pipeline on tiny budgets into results-quick/; SEEDS=50 runs
 # the protocol with 50 seeds per (map, K) into results-seeds50/ (results-quick-seeds50/ with QUICK)
 REPRODUCE_OUT = results$(if $(QUICK),-quick,)$(if $(SEEDS),-seeds$(SEEDS),)
 reproduce: $(STAMP)
-	$(BIN)/python -m experiments.reproduce $(if $(QUICK),--quick,) $(if $(SEEDS),--seeds $(SEEDS),) $(if $(BEYOND),--beyond,) --out $(REPRODUCE_OUT)
+	$(EXPERIMENT) experiments.reproduce $(if $(QUICK),--quick,) $(if $(SEEDS),--seeds $(SEEDS),) $(if $(BEYOND),--beyond,) --out $(REPRODUCE_OUT)
 
 # learned placement, every test set x method (experiments.learned, learned_baselines, learned_large
 # in turn, each resuming what is done), then one table and figure: results/learned/learned_all.*
 learned: $(STAMP)
-	$(BIN)/python -m experiments.learned_all $(if $(QUICK),--quick,)
+	$(EXPERIMENT) experiments.learned_all $(if $(QUICK),--quick,)
 
 # the three example sites (maps drawn by examples/make_examples.py) and their plans in examples/plans/
 examples: $(STAMP)

@@ -24,10 +24,31 @@ def cpu_name() -> str:
     return platform.processor() or platform.machine()
 
 
+# glibc's malloc asks the kernel for transparent huge pages (2 MiB) when this tunable is set at
+# process start (glibc >= 2.35; the Makefile's experiment targets set it). XLA's CPU buffers come
+# from malloc, so IQL's Q-tables and the visibility table are then mapped in huge pages: a random
+# row costs fewer TLB misses (dear under a VM's nested paging). Numbers do not change.
+HUGE_PAGES = "glibc.malloc.hugetlb=1"
+
+
+def huge_pages() -> str:
+    """How this process's malloc maps memory, for benchmark headers: 'on' (the tunable is set and
+    the kernel's transparent huge pages are not off), or why not."""
+    try:
+        with open("/sys/kernel/mm/transparent_hugepage/enabled") as f:
+            if "[never]" in f.read():
+                return "off (the kernel's transparent huge pages are disabled)"
+    except OSError:
+        return "off (no transparent huge pages on this system)"
+    if HUGE_PAGES not in os.environ.get("GLIBC_TUNABLES", "").split(":"):
+        return f"off (start the process with GLIBC_TUNABLES={HUGE_PAGES}, as the Makefile does)"
+    return "on"
+
+
 def print_header(title: str) -> None:
     print(f"# {title}")
     print(f"# cpu: {cpu_name()} ({os.cpu_count()} logical cores) | devices: {jax.devices()}")
-    print(f"# python {platform.python_version()} | jax {jax.__version__} | jaxlib {jax.lib.__version__}")
+    print(f"# python {platform.python_version()} | jax {jax.__version__} | jaxlib {jax.lib.__version__} | malloc huge pages: {huge_pages()}")
 
 
 def time_call(fn, *args, repeats: int = 3):
