@@ -107,10 +107,17 @@ def pair_intersections(bits: np.ndarray, block: int = _BLOCK) -> np.ndarray:
     check_int(block, "block", 1)
     if bits.ndim != 2:
         raise ValueError(f"bits must be 2-D uint32 bit rows, got shape {bits.shape}")
-    most = int(np_popcount(bits).max(initial=0))
-    if most > np.iinfo(np.int16).max:
-        raise ValueError(f"each row may have at most {np.iinfo(np.int16).max} bits set (the table is int16), got {most}")
+    _row_sizes(bits)
     return _intersections(np_as_u64(bits), block)
+
+
+def _row_sizes(bits: np.ndarray) -> np.ndarray:
+    """int64[P]: the bits set in each row of uint32[P, W] ``bits``; ValueError past the int16
+    pair table's 32,767."""
+    size = np_popcount(bits)
+    if size.max(initial=0) > np.iinfo(np.int16).max:
+        raise ValueError(f"each row may have at most {np.iinfo(np.int16).max} bits set (the pair table is int16), got {size.max()}")
+    return size
 
 
 @nb.njit(cache=True, parallel=True)
@@ -138,6 +145,13 @@ def _root_gains(i, inter, size, d, suffix):
         run = max(run, d[j])
 
 
+@nb.njit(cache=True, inline="always")
+def _pair_cut(i, j, size, own, d, suffix):
+    """The pair cut of (i, j): U2(i, j) plus the most any later k could add (module docstring),
+    from root i's ``d`` and ``suffix`` (:func:`_root_gains`)."""
+    return size[i] + d[j] + min(suffix[j], own[j], size[j])
+
+
 @nb.njit(cache=True)
 def _root_bound(i, inter, size, own, d, suffix):
     """The largest pair cut of root ``i`` over its partners j > i (-1 if there are none): a
@@ -146,7 +160,7 @@ def _root_bound(i, inter, size, own, d, suffix):
     _root_gains(i, inter, size, d, suffix)
     top = -1
     for j in range(i + 1, p):
-        top = max(top, size[i] + d[j] + min(suffix[j], own[j], size[j]))
+        top = max(top, _pair_cut(i, j, size, own, d, suffix))
     return top
 
 
@@ -162,12 +176,11 @@ def _search_root(i, inter, size, own, b64, best, win, d, suffix, js, ks, by_gain
     p, w = b64.shape
     _root_gains(i, inter, size, d, suffix)
     n_js, top_u2 = 0, -1
-    for j in range(i + 1, p):  # pair cut
-        u2 = size[i] + d[j]
-        if u2 + min(suffix[j], own[j], size[j]) > best:
+    for j in range(i + 1, p):
+        if _pair_cut(i, j, size, own, d, suffix) > best:
             js[n_js] = j
             n_js += 1
-            top_u2 = max(top_u2, u2)
+            top_u2 = max(top_u2, size[i] + d[j])
     if n_js == 0:
         return best, 0, 0
     # a k can only help if D(i, k) beats best - U2(i, j) for the best pair partner j; those k
@@ -189,11 +202,10 @@ def _search_root(i, inter, size, own, b64, best, win, d, suffix, js, ks, by_gain
     pairs, counted = 0, 0
     for q in range(n_js):
         j = js[q]
-        u2 = size[i] + d[j]
-        if u2 + min(suffix[j], own[j], size[j]) <= best:  # best has risen since the pair cut
+        if _pair_cut(i, j, size, own, d, suffix) <= best:  # best has risen since the pair cut
             continue
         pairs += 1
-        need = best - u2  # the triple cut of (i, j, k) must exceed it
+        need = best - size[i] - d[j]  # the triple cut of (i, j, k) must exceed it
         i_ij = inter[i, j]
         pair_best, pair_k = best, p
         for x in range(w):
@@ -250,19 +262,16 @@ def best_triple(bits, known: int = -1, time_limit: float = 300.0) -> TripleResul
     bits = np.asarray(bits, np.uint32)
     if bits.ndim != 2 or len(bits) < 3:
         raise ValueError(f"bits must be 2-D with at least 3 rows, got shape {bits.shape}")
-    size0 = np_popcount(bits)
-    if size0.max(initial=0) > np.iinfo(np.int16).max:
-        raise ValueError(f"each row may have at most {np.iinfo(np.int16).max} bits set, got {size0.max()}")
+    size0 = _row_sizes(bits)
     check_int(known, "known", -1, int(size0.sum()))
 
     order = np.argsort(-size0, kind="stable")
-    sbits, size = bits[order], size0[order].astype(np.int16)
+    b64, size = np_as_u64(bits[order]), size0[order]  # rows sorted by size, largest first
     p = len(size)
     best_rows, best = None, known
 
-    inter = pair_intersections(sbits)
-    s64, b64 = size.astype(np.int64), np_as_u64(sbits)
-    own = _own_bounds(inter, s64)
+    inter = _intersections(b64, _BLOCK)
+    own = _own_bounds(inter, size)
     pairs_scored = triples_counted = 0
     complete, open_bound = True, best
     block = _ROOTS * nb.get_num_threads()
@@ -272,10 +281,10 @@ def best_triple(bits, known: int = -1, time_limit: float = 300.0) -> TripleResul
         if time.perf_counter() - t0 > time_limit:
             complete = False
             d, suffix = np.empty(p, np.int64), np.empty(p, np.int64)
-            open_bound = max((_root_bound(r, inter, s64, own, d, suffix) for r in range(i0, p - 2) if 3 * int(size[r]) > best),
+            open_bound = max((_root_bound(r, inter, size, own, d, suffix) for r in range(i0, p - 2) if 3 * int(size[r]) > best),
                              default=best)
             break
-        found, wins, work = _search_roots(i0, min(i0 + block, p - 2), inter, s64, own, b64, best)
+        found, wins, work = _search_roots(i0, min(i0 + block, p - 2), inter, size, own, b64, best)
         pairs_scored += int(work[:, 0].sum())
         triples_counted += int(work[:, 1].sum())
         for f, win in zip(found, wins):  # in root order: a later root's triple counts only if strictly better
