@@ -3,6 +3,7 @@
 :mod:`jaxlidar.optimum.streamed`).
 
     python -m experiments.bench_sites [--sites office 256 512] [--time-limit S]
+    python -m experiments.bench_sites --via-place FOLDER [--sites ...]   # the same rows through `jaxlidar place`
 
 Each site is a random floor plan (:mod:`jaxlidar.floor_plans`, seed 0) at 10 cm:
 
@@ -15,6 +16,12 @@ Each site is a random floor plan (:mod:`jaxlidar.floor_plans`, seed 0) at 10 cm:
   rack rows 1 m deep, 3 m aisles, cross aisles; 16 Hokuyo UTM-30LX (270 degrees, 30 m),
   mounted within 0.2 m of a rack or wall.
 
+With ``--via-place`` each site's floor plan is written to FOLDER as map_server files
+(``<site>.yaml`` and ``.pgm``) and the row runs as the command a user types (printed first):
+``jaxlidar place --map FOLDER/<site>.yaml --sensor ... --mount ... --time-limit ... --out
+FOLDER/<site>-plan``, with its memory plan, progress bar and result line; the problem it solves is
+the benchmark's own (:func:`place_argv`, tested).
+
 24 headings throughout. Printed apart: Numba's first call (compile, or load from its disk cache),
 the sets' build, the solve (greedy, 1-swap under the rules, the streamed Lagrangian bound in what
 is left of the time limit), coverage, the proven bound, the gap, the sets' memory, the dense
@@ -25,12 +32,14 @@ from __future__ import annotations
 
 import argparse
 import resource
+import shlex
 import time
+from pathlib import Path
 
 import numpy as np
 
 from experiments.common import print_header
-from jaxlidar import placement
+from jaxlidar import commands, placement, sites
 from jaxlidar.floor_plans import random_rooms, warehouse_racks
 from jaxlidar.sensors import preset
 from jaxlidar.sites import FREE, OCCUPIED, MapFrame, Site
@@ -51,11 +60,31 @@ def site_problem(name: str) -> placement.SiteProblem:
     return floor_problem(draw(seed=0, **args), sensors, near_walls, spacing)
 
 
+def place_argv(name: str, folder, time_limit: float | None = None) -> list[str]:
+    """Write site ``name``'s floor plan to ``folder/<name>.yaml`` (and ``.pgm``) and return the
+    arguments of ``jaxlidar place`` (after ``place``) that solve :func:`site_problem` ``(name)`` on
+    it, plan into ``folder/<name>-plan``."""
+    draw, args, sensors, near_walls, spacing, limit = SITES[name]
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    grid = draw(seed=0, **args)
+    path = folder / f"{name}.yaml"
+    sites.save_ros_map(path, _site(grid))
+    argv = ["--map", str(path), *(f"--sensor={s}:{n}" for s, n in sensors),
+            "--mount", "all" if near_walls is None else f"near-walls:{near_walls:g}"]
+    argv += ["--min-spacing", f"{spacing:g}"] if spacing else []
+    return argv + ["--time-limit", f"{time_limit or limit:g}", "--out", str(folder / f"{name}-plan")]
+
+
+def _site(grid) -> Site:
+    return Site(np.where(grid, OCCUPIED, FREE).astype(np.uint8), MapFrame(RESOLUTION))
+
+
 def floor_problem(grid, sensors, near_walls: float | None, spacing: float = 0.0) -> placement.SiteProblem:
     """The placement problem of floor plan ``grid`` at :data:`RESOLUTION`: ``sensors`` (preset
     name, count) pairs mounted within ``near_walls`` metres of a wall (None: every free cell),
     ``spacing`` metres apart."""
-    site = Site(np.where(grid, OCCUPIED, FREE).astype(np.uint8), MapFrame(RESOLUTION))
+    site = _site(grid)
     mount = None if near_walls is None else placement.mount_near_walls(grid, near_walls / RESOLUTION)
     return placement.make_problem(site, [(preset(s), n) for s, n in sensors], mount=mount, min_spacing=spacing / RESOLUTION)
 
@@ -66,7 +95,11 @@ def main(argv=None) -> None:
     ap.add_argument("--time-limit", type=float, default=None,
                     help="seconds for each solve, the bound's descent included (default: 55 for the office, 100 for 256, "
                          "270 for 512, 540 for the warehouse)")
+    ap.add_argument("--via-place", metavar="FOLDER", default=None,
+                    help="write each site's map into FOLDER and run the row as `jaxlidar place` on it")
     args = ap.parse_args(argv)
+    if args.via_place is not None:
+        return via_place(args.sites, args.via_place, args.time_limit)
     print_header("placement on streamed visible sets (24 headings, random rooms at 10 cm)")
     t0 = time.perf_counter()
     warm = site_problem("office")
@@ -89,6 +122,19 @@ def main(argv=None) -> None:
               f"{t2 - t1:>8.1f} {100 * plan.coverage:>8.2f}% {100 * plan.upper_bound:>6.2f}% {100 * plan.gap:>5.2f}% "
               f"{sets.nbytes / 2**20:>9.0f} {placement.table_bytes(problem) / 2**30:>10.1f} {peak:>13.0f}", flush=True)
         print(f"        {plan.status}", flush=True)
+
+
+def via_place(names, folder, time_limit: float | None) -> None:
+    """Each site as ``jaxlidar place`` on its written map: the command, its own output, its wall
+    time (the map read, the sets, the solve and the plan's files) and the peak RSS so far."""
+    print_header("the benchmark's sites through `jaxlidar place` (24 headings, random rooms at 10 cm)")
+    for name in names:
+        argv = place_argv(name, folder, time_limit)
+        print(f"\n$ jaxlidar place {shlex.join(argv)}", flush=True)
+        t0 = time.perf_counter()
+        commands.main(["place", *argv])
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        print(f"{name}: {time.perf_counter() - t0:.1f} s for the command; peak RSS so far {peak:.0f} MiB", flush=True)
 
 
 if __name__ == "__main__":

@@ -202,10 +202,42 @@ def _network(args, problem):
 
 
 def place(args) -> None:
+    from jaxlidar import placement
+    from jaxlidar.visibility import memory_budget, memory_budget_bytes
+
+    site, res, problem = _problem_of(args)  # everything is read and checked before the work starts
+    args.network_loaded = _network(args, problem)
+    if args.memory_budget_mb is not None:
+        budget = args.memory_budget_mb * 2**20
+    else:
+        budget = memory_budget_bytes() if "JAXLIDAR_MEMORY_BUDGET_MB" in os.environ else DEFAULT_MEMORY_BUDGET_MB * 2**20
+    with memory_budget(budget):
+        kind, need = placement.visibility_plan(problem, args.method, args.objective)
+        if args.method in placement.LEARNED:
+            from jaxlidar import learned_placement
+
+            learned_placement.check_memory(problem, args.method)
+        out = Path(args.out)
+        cli.check_output_dir(out)
+        what = ("the table and the solvers' copies" if kind == "table" else
+                "the streamed visible sets (the dense table would not fit: one line-of-sight set per mountable cell)")
+        print(f"memory plan: {what}, about {need / 2**30:.2f} GiB of a {budget / 2**30:.2f} GiB budget (--memory-budget-mb)")
+        _solve_and_write(args, site, res, problem, out, kind)
+
+
+def place_problem(argv: list[str]):
+    """The :class:`~jaxlidar.placement.SiteProblem` that ``jaxlidar place ARGV`` would solve (the
+    map read and every flag checked, nothing computed): what a benchmark or a test compares with
+    the problem it builds itself."""
+    return _problem_of(_parser().parse_args(["place", *argv]))[2]
+
+
+def _problem_of(args):
+    """(site, metres per cell, :class:`~jaxlidar.placement.SiteProblem`) of ``jaxlidar place``'s
+    parsed arguments: the map read and every flag checked, nothing computed yet."""
     import numpy as np
 
     from jaxlidar import placement
-    from jaxlidar.visibility import memory_budget, memory_budget_bytes
 
     if args.min_spacing < 0:
         raise ValueError(f"--min-spacing must be >= 0 metres, got {args.min_spacing}")
@@ -224,7 +256,7 @@ def place(args) -> None:
     fixed_specs = [_fixed(f) for f in args.fixed]
     mount_rule = _mask_rule(args.mount, "--mount", near_walls=True)
     target_rule = _mask_rule(args.target, "--target", near_walls=False)
-    site, read = _load_site(args)  # everything is read and checked before the work starts
+    site, read = _load_site(args)
     grid = site.obstacles(args.unknown)
     res = site.frame.resolution
     mount = _mask(mount_rule, "--mount", site, grid, read, args.cell)
@@ -244,23 +276,7 @@ def place(args) -> None:
         raise ValueError(f"--min-spacing {args.min_spacing:g} m is longer than the map's diagonal ({diagonal:.2f} m)")
     problem = placement.make_problem(site, sensors, mount=mount, target=target, fixed=fixed, min_spacing=args.min_spacing / res,
                                      n_dirs=args.n_dirs, unknown=args.unknown)
-    args.network_loaded = _network(args, problem)
-    if args.memory_budget_mb is not None:
-        budget = args.memory_budget_mb * 2**20
-    else:
-        budget = memory_budget_bytes() if "JAXLIDAR_MEMORY_BUDGET_MB" in os.environ else DEFAULT_MEMORY_BUDGET_MB * 2**20
-    with memory_budget(budget):
-        kind, need = placement.visibility_plan(problem, args.method, args.objective)
-        if args.method in placement.LEARNED:
-            from jaxlidar import learned_placement
-
-            learned_placement.check_memory(problem, args.method)
-        out = Path(args.out)
-        cli.check_output_dir(out)
-        what = ("the table and the solvers' copies" if kind == "table" else
-                "the streamed visible sets (the dense table would not fit: one line-of-sight set per mountable cell)")
-        print(f"memory plan: {what}, about {need / 2**30:.2f} GiB of a {budget / 2**30:.2f} GiB budget (--memory-budget-mb)")
-        _solve_and_write(args, site, res, problem, out, kind)
+    return site, res, problem
 
 
 def _solve_and_write(args, site, res, problem, out, kind) -> None:

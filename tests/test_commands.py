@@ -289,3 +289,20 @@ def test_place_for_the_worst_single_failure(tmp_path, capsys):
     rob = saved["robustness"]
     assert saved["objective"] == "worst-failure" and "one sensor failed: >= " in printed and "(proven bound" in printed
     assert rob["min_coverage_one_failed"] <= rob["min_coverage_one_failed_upper_bound"] <= 1.0
+
+
+def test_the_benchmark_s_sites_are_what_place_solves_on_their_written_maps(tmp_path):
+    """``experiments.bench_sites --via-place`` runs each row as `jaxlidar place` on the site's map
+    written to disk: the problem the command reads from the file and flags is the benchmark's own,
+    cell for cell (map, mount cells, target, sensors, spacing, headings)."""
+    from experiments import bench_sites
+
+    argv = bench_sites.place_argv("office", tmp_path)
+    assert argv == ["--map", str(tmp_path / "office.yaml"), "--sensor=livox-mid70:2", "--sensor=vlp16:1", "--sensor=sick-tim571:1",
+                    "--mount", "near-walls:0.3", "--min-spacing", "1.5", "--time-limit", "55", "--out", str(tmp_path / "office-plan")]
+    assert bench_sites.place_argv("256", tmp_path, time_limit=7)[-5:] == ["all", "--time-limit", "7", "--out", str(tmp_path / "256-plan")]
+    for name in bench_sites.SITES:
+        ours, placed = bench_sites.site_problem(name), commands.place_problem(bench_sites.place_argv(name, tmp_path))
+        assert np.array_equal(placed.grid, ours.grid) and np.array_equal(placed.mount, ours.mount), name
+        assert np.array_equal(placed.target, ours.target) and placed.site.frame == ours.site.frame, name
+        assert (placed.sensors, placed.min_spacing, placed.n_dirs, placed.fixed) == (ours.sensors, ours.min_spacing, 24, ()), name
