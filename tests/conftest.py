@@ -1,6 +1,7 @@
 import os
 import shutil
 import tempfile
+from pathlib import Path
 
 # One XLA CPU device per core, before anything imports jax: the sharded paths (protocol, sweep)
 # then run here as `make reproduce` runs them, whatever order the test modules are collected in.
@@ -16,18 +17,26 @@ from tests import suite_xla_flags  # noqa: E402
 if os.environ.get("JAXLIDAR_TEST_XLA_EMITTERS", "legacy") != "default" and "xla_cpu_use_fusion_emitters" not in os.environ["XLA_FLAGS"]:
     os.environ["XLA_FLAGS"] += " " + suite_xla_flags.FLAG
 
-# JAX's persistent compilation cache in a temporary folder for this run only, set before anything
-# imports jax and inherited by the xdist workers, the notebook kernels and the subprocess tests:
-# a program one of them compiled (the sweep CLI's, a notebook's) is loaded, not compiled again, by
-# the others. Never needed for a result (a hit returns the same executable), removed at the end.
-# JAXLIDAR_TEST_XLA_CACHE=off runs without it.
-_OWN_CACHE = "JAXLIDAR_TEST_XLA_CACHE" not in os.environ  # the controller (or a plain pytest run)
+# JAX's persistent compilation cache, set before anything imports jax and inherited by the xdist
+# workers, the notebook kernels and the subprocess tests: a program one of them compiled (the sweep
+# CLI's, a notebook's) is loaded, not compiled again, by the others, and by the next run of the
+# suite. It is kept in the checkout (.pytest_cache/jaxlidar-xla: gitignored, `make clean` removes
+# it) and held under CACHE_MAX_BYTES, least recently used out first. Never needed for a result (a
+# hit returns the executable the same compile would make; the key holds the program, the XLA flags
+# and the jaxlib version, so an edit recompiles only the programs it changed). A fresh clone, CI's,
+# starts cold. JAXLIDAR_TEST_XLA_CACHE=off runs without it, =fresh in a temporary folder removed
+# at the end, =DIR in DIR.
+CACHE_MAX_BYTES = 2 * 2**30
+_OWN_CACHE = os.environ.get("JAXLIDAR_TEST_XLA_CACHE") == "fresh"  # the controller (or a plain pytest run)
 if _OWN_CACHE:
     os.environ["JAXLIDAR_TEST_XLA_CACHE"] = tempfile.mkdtemp(prefix="jaxlidar-test-xla-cache-")
+elif "JAXLIDAR_TEST_XLA_CACHE" not in os.environ:
+    os.environ["JAXLIDAR_TEST_XLA_CACHE"] = str(Path(__file__).resolve().parent.parent / ".pytest_cache" / "jaxlidar-xla")
 if os.environ["JAXLIDAR_TEST_XLA_CACHE"] != "off":
     # JAX's default threshold (programs that took >= 1 s to compile): the small ones are compiled
     # again faster than they are worth storing (a threshold of 0 measured no faster)
     os.environ["JAX_COMPILATION_CACHE_DIR"] = os.environ["JAXLIDAR_TEST_XLA_CACHE"]
+    os.environ.setdefault("JAX_COMPILATION_CACHE_MAX_SIZE", str(CACHE_MAX_BYTES))
 # the scripts' and notebooks' own cache (jaxlidar.compile_cache) is this run's, or off: never the
 # user's folder
 os.environ["JAXLIDAR_CACHE"] = "0" if os.environ["JAXLIDAR_TEST_XLA_CACHE"] == "off" else os.environ["JAXLIDAR_TEST_XLA_CACHE"]
