@@ -6,8 +6,8 @@ IQL with the paper's hyperparameters on the 1-obstacle paper map, ``--seeds`` ru
 CPU device (the sweep's batch per device is 125-250), ``--episodes`` episodes of 800 steps. The
 program is compiled and run once untraced (warm), then run under ``jax.profiler.trace`` with
 XLA's per-kernel trace events (``--xla_cpu_enable_xprof_traceme``). Printed: the wall time of
-the traced and untraced runs, the one-off kernel that zero-fills the Q-tables apart, then the
-kernels' time per env step (the training episodes' and the greedy evaluation's) grouped by what they are (by XLA's fusion names: gathers,
+the traced and untraced runs, the kernels that ran once a run apart (the Q-tables' zero fill is
+most of them), then the other kernels' time per env step (the training episodes' and the greedy evaluation's) grouped by what they are (by XLA's fusion names: gathers,
 scatters, reductions, the random generator's additions, copies/conversions, the rest) and the
 ten largest kernels. The numbers of the run are not changed by tracing.
 """
@@ -33,33 +33,36 @@ import jax  # noqa: E402
 from experiments.common import print_header  # noqa: E402
 from jaxlidar.env import EnvConfig, LidarEnv  # noqa: E402
 from jaxlidar.learners import iql  # noqa: E402
+from jaxlidar import cli  # noqa: E402
 from jaxlidar.maps import paper_map  # noqa: E402
 from jaxlidar.validation import check_int  # noqa: E402
 
-# XLA's CPU fusion names say what a kernel does; the first group whose word is in the name
-GROUPS = (("scatter", "scatter"), ("gather", "gather"), ("reduce", "reductions (max, argmax, sums)"),
-          ("broadcast_add", "random generator (threefry additions)"), ("copy", "copies, conversions, concatenations"),
-          ("convert", "copies, conversions, concatenations"), ("concatenate", "copies, conversions, concatenations"))
+# XLA's CPU fusion names say what a kernel does: the first group with a word in the name
+GROUPS = ((("scatter",), "scatter"), (("gather",), "gather"), (("reduce",), "reductions (max, argmax, sums)"),
+          (("broadcast_add",), "random generator (threefry additions)"),
+          (("copy", "convert", "concatenate"), "copies, conversions, concatenations"))
 
 
-def kernel_times(trace_dir: Path) -> collections.Counter:
-    """{kernel name: microseconds} summed over the trace's complete events, XLA's kernels only
-    (not the Python frames, ``$...``, nor the executor and loop events that contain kernels)."""
+def kernel_times(trace_dir: Path) -> tuple[collections.Counter, collections.Counter]:
+    """({kernel name: microseconds}, {kernel name: executions}) over the trace's complete events,
+    XLA's kernels only (not the Python frames, ``$...``, nor the executor and loop events that
+    contain kernels)."""
     trace = json.load(gzip.open(next(trace_dir.rglob("*.json.gz"))))
-    times = collections.Counter()
+    times, counts = collections.Counter(), collections.Counter()
     for event in trace["traceEvents"] if isinstance(trace, dict) else trace:
         name = event.get("name", "")
         if event.get("ph") == "X" and not name.startswith(("$", "ThunkExecutor", "while")):
             times[name] += event.get("dur", 0)
-    return times
+            counts[name] += 1
+    return times, counts
 
 
 def group_of(name: str) -> str:
-    return next((label for word, label in GROUPS if word in name), "the rest")
+    return next((label for words, label in GROUPS if any(w in name for w in words)), "the rest")
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = cli.Parser(prog="experiments.profile_iql", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, default=250)
     ap.add_argument("--episodes", type=int, default=2)
     ap.add_argument("--k", type=int, default=2)
@@ -83,11 +86,11 @@ def main(argv=None) -> None:
             t0 = time.perf_counter()
             jax.block_until_ready(compiled(keys, params))
             traced = time.perf_counter() - t0
-        times = kernel_times(Path(folder))
+        times, counts = kernel_times(Path(folder))
     steps = (args.episodes + 1) * env.config.episode_len  # the training episodes and the greedy evaluation
-    fill = times.pop("wrapped_broadcast.1", 0)  # the zero Q-tables, written once a run
+    once = sum(times.pop(name) for name in [n for n, c in counts.items() if c == 1])  # the zero Q-tables among them
     total = sum(times.values())
-    print(f"run: {untraced:.3f} s untraced, {traced:.3f} s traced; Q-tables zero-filled once: {fill / 1e6:.3f} s; "
+    print(f"run: {untraced:.3f} s untraced, {traced:.3f} s traced; kernels run once (the Q-tables' zero fill): {once / 1e6:.3f} s; "
           f"every other kernel: {total / 1e6:.3f} s over {steps} steps a run (training and the greedy evaluation), "
           f"{total / steps:.1f} us a step of all {args.seeds} runs ({steps * args.seeds / total:.2f} M env-steps/s)")
     groups = collections.Counter()
@@ -101,4 +104,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    cli.run(main, "experiments.profile_iql")

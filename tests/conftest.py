@@ -27,7 +27,7 @@ if os.environ.get("JAXLIDAR_TEST_XLA_EMITTERS", "legacy") != "default" and "xla_
 # starts cold. JAXLIDAR_TEST_XLA_CACHE=off runs without it, =fresh in a temporary folder removed
 # at the end, =DIR in DIR.
 CACHE_MAX_BYTES = 2 * 2**30
-_OWN_CACHE = os.environ.get("JAXLIDAR_TEST_XLA_CACHE") == "fresh"  # the controller (or a plain pytest run)
+_OWN_CACHE = os.environ.get("JAXLIDAR_TEST_XLA_CACHE") == "fresh"  # this process makes the folder (the workers inherit its path)
 if _OWN_CACHE:
     os.environ["JAXLIDAR_TEST_XLA_CACHE"] = tempfile.mkdtemp(prefix="jaxlidar-test-xla-cache-")
 elif "JAXLIDAR_TEST_XLA_CACHE" not in os.environ:
