@@ -35,7 +35,8 @@ by side: row ``(r W + c) M n_dirs + m n_dirs + d`` is model m at pose (r, c, d).
   the memory budget): the same search over one line-of-sight set per mountable cell, every
   model's headings applied while counting (:mod:`jaxlidar.optimum.streamed`, the table's counts
   exactly); ``"optimum"`` then bounds by the Lagrangian relaxation over every mountable pose
-  (:func:`_streamed_bound`) in what is left of the time limit. The learners and the
+  (:func:`_streamed_bound`: multipliers from the LP over a growing working set of poses, then
+  subgradient steps) in what is left of the time limit. The learners and the
   worst-failure objective need the table.
 * ``method="iql"`` / ``"dqn"``: the paper's learner trained on the site's own table
   (:mod:`jaxlidar.learned_placement`, one run of the paper's budget from ``seed``), its placement
@@ -64,6 +65,7 @@ from jaxlidar.bits import n_words, np_pack_bits, np_popcount, np_unpack_bits
 from jaxlidar.optimum import streamed
 from jaxlidar.optimum.certified import max_coverage, milp_upper_bound
 from jaxlidar.optimum.instance import first_of_each_row, reduce_instance, strictly_dominated
+from jaxlidar.optimum.column_generation import column_generation_bound
 from jaxlidar.optimum.lagrangian import descend, lagrangian_bound
 from jaxlidar.sensors import PRESETS, SensorModel
 from jaxlidar.sites import Site
@@ -641,25 +643,47 @@ def _partition_bound(problem, search, targets, placed_rows, time_limit, max_nonz
 
 def _streamed_bound(search, targets, placed_rows, time_limit) -> tuple[int, str]:
     """(a proven bound in residual cells, how) on the streamed path: the Lagrangian relaxation of
-    max coverage with a budget per model (:func:`~jaxlidar.optimum.lagrangian.descend`) over
-    every mountable pose and every residual target cell, one weighted gain pass over the streamed
-    sets a step (no reduction: that would need the sets of every pose side by side), started from
-    the submodular bound's multipliers at the placement ``placed_rows``."""
+    max coverage with a budget per model over every mountable pose and every residual target cell,
+    its multipliers from the LP over a working set of poses (column generation,
+    :mod:`jaxlidar.optimum.column_generation`, started from the placement ``placed_rows`` and the
+    submodular bound's multipliers there), then subgradient steps from the best of them
+    (:func:`~jaxlidar.optimum.lagrangian.descend`) in what is left of ``time_limit``; one weighted
+    gain pass over the streamed sets evaluates each bound. The memory budget, less what the sets
+    hold and :data:`CG_RESERVE_BYTES`, bounds the working set and its LP."""
     src, n_cells = search.source, targets.shape[0]
     uncovered = targets & ~np_unpack_bits(search.cover(placed_rows), n_cells)
+    weights = targets.astype(np.float64)
 
     def values(lam):
         return streamed.weighted_gains(src.los, lam).reshape(-1)
+
+    def cells_of(p):
+        return np.flatnonzero(np_unpack_bits(src.sets([p])[0], n_cells))
 
     def seen_by(picked):
         return np_unpack_bits(src.sets(picked), n_cells).sum(axis=0, dtype=np.float64)
 
     budgets = [(search.model == m, int(q)) for m, q in enumerate(search.quota)]
-    t0 = time.perf_counter()
-    cells, steps = descend(values, seen_by, (len(search.rows), n_cells), targets.astype(np.float64), budgets,
-                           lower=search.cells(placed_rows), start=uncovered.astype(np.float64), time_limit=time_limit)
-    return cells, (f"Lagrangian relaxation with a budget per model over the streamed sets ({len(search.rows):,} poses, "
-                   f"{int(targets.sum()):,} cells, {steps} subgradient steps in {time.perf_counter() - t0:.0f} s)")
+    t0, lower, shape = time.perf_counter(), search.cells(placed_rows), (len(search.rows), n_cells)
+    how = (f"Lagrangian relaxation with a budget per model over the streamed sets ({len(search.rows):,} poses, "
+           f"{int(targets.sum()):,} cells): ")
+    room = max(memory_budget_bytes() - src.los.nbytes - CG_RESERVE_BYTES, 2**20)
+    cg = column_generation_bound(values, cells_of, len(search.rows), weights, budgets,
+                                 [search.index[int(r)] for r in placed_rows], start=uncovered.astype(np.float64),
+                                 time_limit=time_limit - (time.perf_counter() - t0), max_bytes=room, lower=lower)
+    cells, steps = cg.bound, 0
+    left = time_limit - (time.perf_counter() - t0)
+    if cells > lower and left > 0:
+        more, steps = descend(values, seen_by, shape, weights, budgets, lower=lower, start=cg.lam, time_limit=left)
+        cells = min(cells, more)
+    lp = (f"; the LP over its last working set reached {cg.relaxation_at_least:,.0f} cells, so no bound of this kind "
+          f"can fall below that" if cg.rounds else "")
+    return cells, how + (f"{cg.rounds} rounds of column generation ({cg.working:,} working "
+                         f"poses{', converged' if cg.converged else ''}), then {steps} subgradient steps, "
+                         f"{time.perf_counter() - t0:.0f} s{lp}")
+
+
+CG_RESERVE_BYTES = 2**30  # the process itself (Python, NumPy, the search's arrays) beside the column generation's
 
 
 def _robust_swap(search, full: np.ndarray, fixed: np.ndarray, picks: list, max_rounds: int = 50) -> list:

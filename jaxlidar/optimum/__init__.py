@@ -9,6 +9,9 @@ wall-clock limits and certificates; nothing here is differentiable or vmapped ov
 * :mod:`~jaxlidar.optimum.certified`: :func:`max_coverage`, the certified solver (exact for K <= 3).
 * :mod:`~jaxlidar.optimum.triples`: the exact K = 3 branch and bound.
 * :mod:`~jaxlidar.optimum.band`: the same with the overlap ratio inside the band of Eq. 10.
+* :mod:`~jaxlidar.optimum.lagrangian`: the Lagrangian (LP-dual) bound with a budget per part, by subgradient steps.
+* :mod:`~jaxlidar.optimum.column_generation`: the same bound, its multipliers from the LP over a working set of poses.
+* :mod:`~jaxlidar.optimum.streamed`: visible sets where the dense table does not fit, and greedy over them.
 * :mod:`~jaxlidar.optimum.records`: every (map, K) of a set of maps as flat records (the tables' columns).
 
 The learners, which these certify against, live in :mod:`jaxlidar.learners`.

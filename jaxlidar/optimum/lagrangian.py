@@ -51,13 +51,7 @@ def descend(values, seen_by, shape: tuple[int, int], weights, budgets, lower: in
     p, g = shape
     if w.shape != (g,) or not np.all(np.isfinite(w)) or np.any(w < 0) or np.any(w != np.floor(w)):
         raise ValueError(f"weights must be {g} non-negative whole numbers (the bound is floored), got shape {w.shape}")
-    if any(np.shape(part) != (p,) for part, _ in budgets):
-        raise ValueError(f"every budget's part must be bool[{p}]")
-    parts = [(np.flatnonzero(np.asarray(part, bool)), check_int(k, "budget", 0)) for part, k in budgets]
-    free = np.ones(p, bool)
-    for idx, _ in parts:
-        free[idx] = False
-    free = np.flatnonzero(free)  # in no part: every one of them may be picked
+    parts, free = budget_parts(budgets, p)
     check_int(lower, "lower", 0)
     check_int(iterations, "iterations", 1)
     check_real(time_limit, "time_limit", 0.0, math.inf, low_open=True, high_open=True)
@@ -68,8 +62,8 @@ def descend(values, seen_by, shape: tuple[int, int], weights, budgets, lower: in
     for it in range(1, iterations + 1):
         lam = np.round(lam * SCALE) / SCALE
         value = values(lam)  # float[P]: sum_g lambda_g a_gp, exact (dyadic)
-        picked = np.concatenate([_top(value, idx, k) for idx, k in parts] + [free])
-        bound = float(np.maximum(w - lam, 0.0).sum() + value[picked].sum())
+        picked = _picked(value, parts, free)
+        bound = relaxed_value(lam, value, w, parts, free)
         if math.floor(bound) < best:
             best, stale = math.floor(bound), 0
         else:
@@ -84,6 +78,27 @@ def descend(values, seen_by, shape: tuple[int, int], weights, budgets, lower: in
             break  # lambda is optimal: no step lowers L
         lam = np.clip(lam - theta * (bound - lower) / norm * grad, 0.0, w)
     return int(best), it
+
+
+def budget_parts(budgets, p: int) -> tuple[list, np.ndarray]:
+    """([(pose indices of part j, k_j)], the poses in no part) of ``budgets`` [(bool[p], k)], checked."""
+    if any(np.shape(part) != (p,) for part, _ in budgets):
+        raise ValueError(f"every budget's part must be bool[{p}]")
+    parts = [(np.flatnonzero(np.asarray(part, bool)), check_int(k, "budget", 0)) for part, k in budgets]
+    free = np.ones(p, bool)
+    for idx, _ in parts:
+        free[idx] = False
+    return parts, np.flatnonzero(free)  # in no part: every one of them may be picked
+
+
+def relaxed_value(lam: np.ndarray, value: np.ndarray, w: np.ndarray, parts: list, free: np.ndarray) -> float:
+    """L(lambda) (the module docstring) from the poses' values ``value`` = sum_g lambda_g a_gp:
+    exact where lambda is dyadic, as the descent keeps it."""
+    return float(np.maximum(w - lam, 0.0).sum() + value[_picked(value, parts, free)].sum())
+
+
+def _picked(value: np.ndarray, parts: list, free: np.ndarray) -> np.ndarray:
+    return np.concatenate([_top(value, idx, k) for idx, k in parts] + [free])
 
 
 def _top(value: np.ndarray, idx: np.ndarray, k: int) -> np.ndarray:

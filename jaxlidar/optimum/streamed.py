@@ -285,10 +285,15 @@ def _gains(span_first, span_len, start, positions, idx, alive, weight, first, co
         r0, c0 = positions[i, 0], positions[i, 1]
         diff = np.zeros((n_models, n_dirs + 1))
         for t in range(start[i], start[i + 1]):  # the runs of cells in sight, in increasing order
-            for k in range(span_first[t], span_first[t] + span_len[t]):
+            k0 = span_first[t]
+            a, b = h - 1 + k0 // w - r0, w - 1 + k0 % w - c0 - 1  # the offset of the cell before the run's first
+            for k in range(k0, k0 + span_len[t]):
+                b += 1  # one division a run, not a cell: the next cell is one column on, or the next row's first
+                if b == 2 * w - 1 - c0:
+                    a, b = a + 1, w - 1 - c0
                 if not (alive[k >> 5] >> (k & 31)) & 1:
                     continue
-                a, b, wk = h - 1 + k // w - r0, w - 1 + k % w - c0, weight[k]
+                wk = weight[k]
                 for m in range(n_models):
                     n = count[m, a, b]
                     if n == 0:

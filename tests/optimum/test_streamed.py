@@ -132,3 +132,19 @@ def test_the_runs_do_not_depend_on_the_chunks_or_the_reservation_and_the_budget_
         streamed.build(grid, cfg, positions, max_spans=n_spans - 1)
     monkeypatch.setattr(streamed, "SAMPLE", len(positions))
     assert streamed.estimate_spans(grid, cfg, positions) == -(-streamed.MARGIN_PERCENT * n_spans // 100)
+
+
+def test_a_run_of_cells_in_sight_that_wraps_to_the_next_row_counts_each_cell_at_its_own_offset():
+    """With no walls a corner position sees every cell: one run of all of them, through every row
+    end; the pass steps its offsets cell by cell (no division a cell), so weight every cell apart
+    and compare each heading's sum with the dense table's row."""
+    grid = np.zeros((4, 5), bool)
+    cfg = SensorConfig(n_dirs=8, fov_deg=90.0)
+    sets = streamed.build(grid, cfg, np.array([[0, 0], [2, 3]]))
+    assert sets.start[1] - sets.start[0] == 1 and sets.span_len[0] == 20  # one run, 20 cells, through 3 row ends
+    table = np.asarray(visibility_table(grid, cfg))
+    weight = 2.0 ** np.arange(20)  # a sum says which cells it took
+    for i, (r, c) in enumerate([(0, 0), (2, 3)]):
+        rows = table[(r * 5 + c) * 8 + np.arange(8)]
+        bits = np.unpackbits(rows.view(np.uint8), axis=1, bitorder="little")[:, :20]
+        np.testing.assert_array_equal(streamed.weighted_gains(sets, weight, [i])[0], bits @ weight)

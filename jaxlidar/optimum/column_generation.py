@@ -1,0 +1,218 @@
+"""The Lagrangian bound of max coverage by column generation, where every pose's sets cannot sit
+side by side (the streamed sets of :mod:`jaxlidar.optimum.streamed`).
+
+The bound is :mod:`jaxlidar.optimum.lagrangian`'s: for *any* multipliers lambda_c in [0, w_c], one
+per cell,
+
+    L(lambda) = sum_c (w_c - lambda_c) + sum over parts j of (the k_j largest sum_{c in p} lambda_c, p in part j)
+
+is a proven upper bound, and its minimum is the LP relaxation's value. Subgradient steps reach it
+slowly where every pose sees thousands of cells and each step is a pass over all of them. Here the
+multipliers come from the LP itself, solved exactly (HiGHS's simplex, through SciPy) over a
+*working set* of poses (the restricted master):
+
+1. the working poses' cells are grouped by which working poses see them (two 64-bit random keys
+   summed per cell, one per pose: cells with the same sums fall in one group; a collision only
+   blurs the multipliers, never the bound, which is always evaluated cell by cell over every pose);
+2. the master LP, max sum_g W_g y_g with y_g <= sum_{p sees g} x_p, y_g <= 1, x_p <= 1 and the
+   budgets, is one row a group; its duals mu_g give each cell of group g the multiplier
+   w_c mu_g / W_g, and a cell no working pose sees gets w_c (the master cannot cover it);
+3. one pass over every pose gives every pose's value sum_c lambda_c (``values``) and with it
+   L(lambda), rounded as in the descent (lambda a multiple of 1/1024: exact sums in float64);
+4. the poses of largest value outside the working set (the ones the master undervalues most)
+   join it, and the next round begins; the least bound is kept.
+
+The master's own optimum is a lower bound on the LP relaxation (it is the LP over fewer poses),
+so it also says how far *any* bound of this kind (Lagrangian or LP) can fall: the returned
+``relaxation_at_least``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.optimize import linprog
+
+from jaxlidar.optimum.lagrangian import SCALE, budget_parts, relaxed_value
+from jaxlidar.validation import check_int, check_real
+
+ADD = 400  # poses that join the working set a round
+GROWTH = 2.5  # a round takes at most this many times the last one: the next starts only if that fits the time left
+# what the master LP holds per pose-group nonzero: its column entry, y's identity, SciPy's matrices and
+# HiGHS's copies (measured: about 180 bytes, the warehouse's 12 million nonzeros in 2.2 GB)
+LP_BYTES_PER_NONZERO = 200
+
+
+@dataclasses.dataclass(frozen=True)
+class ColumnGenerationBound:
+    """bound: the least L(lambda) over the rounds, floored (weight units); lam float64[G] its
+    multipliers; relaxation_at_least: the last master's optimum (the LP relaxation, and so every
+    Lagrangian bound, is at least this, up to HiGHS's tolerance); rounds run, and the working
+    poses at the end; converged: no pose outside the working set could raise the master (the
+    bound is then the LP relaxation's value, up to the rounding of lambda)."""
+
+    bound: int
+    lam: np.ndarray
+    relaxation_at_least: float
+    rounds: int
+    working: int
+    converged: bool
+
+
+def column_generation_bound(values, cells_of, n_poses: int, weights, budgets, start_poses, start=None,
+                            time_limit: float = 60.0, add: int = ADD, max_bytes: int = 2**30, seed: int = 0,
+                            lower: int | None = None) -> ColumnGenerationBound:
+    """The rounds of the module docstring within ``time_limit`` seconds. ``values(lam)``
+    float[P]: the sum of ``lam`` float64[G] over each pose's cells (exact for dyadic lam);
+    ``cells_of(p)`` int[]: the cells pose p sees (only cells of weight > 0 count); ``weights``
+    int[G] per cell; ``budgets`` [(bool[P] part, k)] as :func:`~jaxlidar.optimum.lagrangian.descend`;
+    ``start_poses`` the first working set (say, the placements found); ``start`` float[G] the
+    first multipliers (default ``weights``), evaluated before any master; ``add`` poses join a
+    round; ``max_bytes`` bounds the working set's cell lists and the master LP (no pose joins past
+    it); ``seed`` draws the grouping keys; ``lower``: a known placement's value (the rounds stop
+    once the bound reaches it: proven optimal)."""
+    w = np.asarray(weights, np.float64)
+    g_cells = len(w)
+    if w.ndim != 1 or not np.all(np.isfinite(w)) or np.any(w < 0) or np.any(w != np.floor(w)):
+        raise ValueError(f"weights must be non-negative whole numbers, one per cell, got shape {w.shape}")
+    n_poses = check_int(n_poses, "n_poses", 1)
+    parts, free = budget_parts(budgets, n_poses)
+    time_limit = check_real(time_limit, "time_limit", 0.0, math.inf, low_open=True, high_open=True)
+    add, max_bytes = check_int(add, "add", 1), check_int(max_bytes, "max_bytes", 1)
+    working = np.unique(np.asarray(start_poses, np.int64).reshape(-1))
+    if working.size and (working[0] < 0 or working[-1] >= n_poses):
+        raise ValueError(f"start_poses must be pose indices in [0, {n_poses - 1}]")
+    if start is not None and (np.shape(start) != (g_cells,) or not np.all(np.isfinite(start))):
+        raise ValueError(f"start must be {g_cells} finite numbers, got shape {np.shape(start)}")
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    lam = np.round(np.clip(w if start is None else np.asarray(start, np.float64), 0.0, w) * SCALE) / SCALE
+    value = values(lam)
+    best, best_lam = math.floor(relaxed_value(lam, value, w, parts, free)), lam
+    cells, held, master, rounds, converged = {}, 0, 0.0, 0, False
+    last = one_pass = time.perf_counter() - t0  # a round costs a master and a pass
+    while lower is None or best > lower:
+        before = len(working)
+        working, held = _join(working, value, add, cells, cells_of, held, max_bytes, n_poses)
+        if not len(working) or (rounds and len(working) == before):  # no room for a pose, or for another
+            break
+        if time.perf_counter() - t0 + GROWTH * last > time_limit:
+            break
+        r0 = time.perf_counter()
+        mu, groups, master_value, status = _master(working, cells, w, budgets, rng, time_limit - (r0 - t0) - one_pass,
+                                                   max_bytes - held)
+        if status != 0:  # the master would outgrow the memory, or HiGHS ran out of time: the bound so far stands
+            break
+        master = master_value
+        lam = w.copy()  # a cell no working pose sees: the master cannot cover it
+        seen = groups >= 0
+        group_w = np.bincount(groups[seen], weights=w[seen])
+        lam[seen] = w[seen] * np.clip(mu[groups[seen]] / np.maximum(group_w[groups[seen]], 1.0), 0.0, 1.0)
+        lam = np.round(lam * SCALE) / SCALE
+        value = values(lam)
+        bound = math.floor(relaxed_value(lam, value, w, parts, free))
+        if bound < best:
+            best, best_lam = bound, lam
+        rounds += 1
+        last = time.perf_counter() - r0
+        outside = np.ones(n_poses, bool)
+        outside[working] = False
+        if not _raises_master(value, outside, parts, free):
+            converged = True
+            break
+    return ColumnGenerationBound(bound=int(best), lam=best_lam, relaxation_at_least=float(master), rounds=rounds,
+                                 working=len(working), converged=converged)
+
+
+def _join(working, value, add, cells, cells_of, held, max_bytes, n_poses):
+    """The working set with the ``add`` poses of largest ``value`` outside it, as far as their
+    cell lists (4 bytes a cell) fit
+    a quarter of ``max_bytes``; (working, bytes held)."""
+    outside = np.ones(n_poses, bool)
+    outside[working] = False
+    idx = np.flatnonzero(outside)
+    if not len(idx):
+        return working, held
+    order = idx[np.argsort(-value[idx], kind="stable")[:add]]
+    for p in (int(q) for q in working):
+        if p not in cells:
+            held = _hold(cells, cells_of, p, held)
+    joined = []
+    for p in (int(q) for q in order):
+        c = np.asarray(cells_of(p), np.int64)
+        need = 4 * len(c)
+        if held + need > max_bytes // 4:  # the lists take at most a quarter; the master the rest
+            break
+        cells[p], held = c.astype(np.int32), held + need
+        joined.append(p)
+    return np.union1d(working, np.asarray(joined, np.int64)), held
+
+
+def _hold(cells, cells_of, p, held):
+    c = np.asarray(cells_of(p), np.int64)
+    cells[p] = c.astype(np.int32)
+    return held + 4 * len(c)
+
+
+def _master(working, cells, w, budgets, rng, time_left, max_bytes):
+    """(duals mu float[groups], group of every cell int[G] (-1: no working pose sees it), the
+    master's optimum, status: 0 optimal, -1 the master's nonzeros would take more than
+    ``max_bytes``, else HiGHS's) of the restricted master over ``working``."""
+    n_cells = len(w)
+    keys = rng.integers(1, 2**63, (2, len(working)), dtype=np.uint64)
+    h1, h2 = np.zeros(n_cells, np.uint64), np.zeros(n_cells, np.uint64)
+    for j, p in enumerate(working):
+        c = cells[int(p)]
+        h1[c] += keys[0, j]  # a pose lists each cell once: no repeated index in one add
+        h2[c] += keys[1, j]
+    seen = ((h1 != 0) | (h2 != 0)) & (w > 0)
+    groups = np.full(n_cells, -1, np.int64)
+    at = np.flatnonzero(seen)
+    if not len(at):
+        return np.zeros(0), groups, 0.0, 0
+    _, gid = np.unique(np.stack([h1[at], h2[at]], axis=1), axis=0, return_inverse=True)
+    groups[at] = gid.reshape(-1)
+    n_groups = int(groups.max()) + 1
+    weight = np.bincount(groups[at], weights=w[at], minlength=n_groups)
+    rows, cols = [], []
+    for j, p in enumerate(working):
+        g = np.unique(groups[cells[int(p)]])
+        g = g[g >= 0]
+        rows.append(g)
+        cols.append(np.full(len(g), j, np.int64))
+    nnz = sum(len(r) for r in rows)
+    if nnz * LP_BYTES_PER_NONZERO > max_bytes:
+        return np.zeros(n_groups), groups, 0.0, -1
+    seen_by = sp.csr_matrix((np.ones(nnz), (np.concatenate(rows), np.concatenate(cols))),
+                            shape=(n_groups, len(working)))
+    # variables: x (working poses) then y (groups); rows: y_g - sum_p a_gp x_p <= 0, then one per budget
+    budget_rows = [sp.csr_matrix(np.asarray(part, bool)[working].astype(np.float64)[None]) for part, _ in budgets]
+    a_ub = sp.vstack([sp.hstack([-seen_by, sp.eye(n_groups)])]
+                     + [sp.hstack([row, sp.csr_matrix((1, n_groups))]) for row in budget_rows]).tocsr()
+    b_ub = np.concatenate([np.zeros(n_groups), [float(k) for _, k in budgets]])
+    c = np.concatenate([np.zeros(len(working)), -weight])
+    res = linprog(c, A_ub=a_ub, b_ub=b_ub, bounds=(0.0, 1.0), method="highs", options={"time_limit": max(time_left, 1.0)})
+    if res.status != 0:
+        return np.zeros(n_groups), groups, 0.0, res.status
+    return -res.ineqlin.marginals[:n_groups], groups, float(-res.fun), 0
+
+
+def _raises_master(value, outside, parts, free) -> bool:
+    """Could a pose outside the working set raise the master? Only one whose value passes the
+    least value picked in its part (where its part is not all picked) or any free one outside."""
+    if free.size and outside[free].any():
+        return True
+    for idx, k in parts:
+        if k == 0 or not outside[idx].any():
+            continue
+        inside = idx[~outside[idx]]
+        if len(inside) < k:
+            return True
+        kth = np.partition(value[inside], len(inside) - k)[len(inside) - k]
+        if value[idx[outside[idx]]].max() > kth:
+            return True
+    return False

@@ -1,0 +1,93 @@
+"""The Lagrangian bound by column generation: never below the brute-force optimum, down to the
+LP relaxation (HiGHS over the whole instance, solved apart) when it converges, its master's value
+never above that LP, and still a bound when time or memory cut it short."""
+
+import numpy as np
+import pytest
+
+from jaxlidar.optimum.column_generation import column_generation_bound
+from tests.optimum.test_lagrangian import brute_force, lp_value, random_instance
+
+
+def oracles(a):
+    """values(lam) and cells_of(p) of a dense (cells, poses) incidence: what the streamed sets give."""
+    dense = a.toarray()
+
+    def values(lam):
+        return lam @ dense
+
+    def cells_of(p):
+        return np.flatnonzero(dense[:, p])
+
+    return values, cells_of
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_never_below_the_optimum_and_down_to_the_lp(seed):
+    rng = np.random.default_rng(seed)
+    a, w, part = random_instance(rng, 30, 10, 0.2)
+    budgets = [(part, 2), (~part, 1)]
+    opt, lp = brute_force(a, w, budgets), lp_value(a, w, budgets)
+    values, cells_of = oracles(a)
+    res = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=2, time_limit=30)
+    assert opt <= res.bound  # valid
+    assert res.converged and res.rounds >= 2  # two poses a round: the working set had to grow
+    assert res.relaxation_at_least <= lp + 1e-6  # the master is the LP over fewer poses
+    # converged: the LP's own value, up to lambda's rounding to 1/1024 (30 cells, each off by < 1/1024)
+    assert np.floor(lp + 1e-9) <= res.bound <= lp + 30 / 1024 + 1e-9
+    assert res.lam.shape == w.shape and np.all((0 <= res.lam) & (res.lam <= w))
+    # given the optimum's value it stops there, never below it
+    at = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=2, time_limit=30, lower=opt)
+    assert opt <= at.bound and at.rounds <= res.rounds
+    assert np.all(res.lam * 1024 == np.round(res.lam * 1024))  # dyadic: the bound's sums were exact
+
+
+def test_the_start_multipliers_are_the_first_bound_and_a_run_cut_short_still_bounds():
+    rng = np.random.default_rng(7)
+    a, w, part = random_instance(rng, 40, 12, 0.25)
+    budgets = [(part, 2), (~part, 2)]
+    opt = brute_force(a, w, budgets)
+    values, cells_of = oracles(a)
+    dense = a.toarray()
+    by_hand = sum(np.sort((w @ dense)[pt])[-k:].sum() for pt, k in budgets)  # lambda = w: the K largest sets per part
+    # no memory for any pose: no master is solved, the start's bound is the result
+    res = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[], max_bytes=1, time_limit=30)
+    assert (res.bound, res.rounds, res.working) == (by_hand, 0, 0)
+    # no time for a master after the first pass: the same
+    hurried = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[], time_limit=1e-6)
+    assert (hurried.bound, hurried.rounds) == (by_hand, 0)
+    # room for a few poses only: it stops when none more fits, with a valid bound between the two
+    tight = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[], add=1, max_bytes=4 * 4 * 40)
+    full = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[], add=1, time_limit=30)
+    assert tight.working < full.working and not tight.converged and full.converged
+    assert opt <= full.bound <= tight.bound <= by_hand
+
+
+def test_poses_in_no_part_are_unconstrained():
+    a = np.array([[True, True], [False, True]])
+    import scipy.sparse as sp
+
+    a = sp.csr_matrix(a)
+    w = np.array([1, 2])
+    values, cells_of = oracles(a)
+    # pose 1 is in no part: taken freely, it sees both cells: the optimum and the bound are 3
+    res = column_generation_bound(values, cells_of, 2, w, [(np.array([True, False]), 0)], start_poses=[0], time_limit=10)
+    assert res.bound == 3
+
+
+def test_bad_input_is_refused():
+    a = np.eye(3, dtype=bool)
+    import scipy.sparse as sp
+
+    values, cells_of = oracles(sp.csr_matrix(a))
+    ok = [(np.ones(3, bool), 1)]
+    with pytest.raises(ValueError, match="whole numbers"):
+        column_generation_bound(values, cells_of, 3, np.array([1.5, 1, 1]), ok, [0])
+    with pytest.raises(ValueError, match="part must be bool"):
+        column_generation_bound(values, cells_of, 3, np.ones(3), [(np.ones(2, bool), 1)], [0])
+    with pytest.raises(ValueError, match="start_poses"):
+        column_generation_bound(values, cells_of, 3, np.ones(3), ok, [3])
+    with pytest.raises(ValueError, match="time_limit"):
+        column_generation_bound(values, cells_of, 3, np.ones(3), ok, [0], time_limit=0)
+    with pytest.raises(ValueError, match="start must be 3 finite"):
+        column_generation_bound(values, cells_of, 3, np.ones(3), ok, [0], start=np.array([np.nan, 0, 0]))
