@@ -668,9 +668,12 @@ def _streamed_bound(search, targets, placed_rows, time_limit) -> tuple[int, str]
     how = (f"Lagrangian relaxation with a budget per model over the streamed sets ({len(search.rows):,} poses, "
            f"{int(targets.sum()):,} cells): ")
     room = max(memory_budget_bytes() - src.los.nbytes - CG_RESERVE_BYTES, 2**20)
+    left = time_limit - (time.perf_counter() - t0)
+    if left <= 0:  # counting the placement took what was left: the trivial bound, so the caller's stands
+        return int(targets.sum()), "trivial (no time left for the Lagrangian bound)"
     cg = column_generation_bound(values, cells_of, len(search.rows), weights, budgets,
                                  [search.index[int(r)] for r in placed_rows], start=uncovered.astype(np.float64),
-                                 time_limit=time_limit - (time.perf_counter() - t0), max_bytes=room, lower=lower)
+                                 time_limit=left, max_bytes=room, lower=lower)
     cells, steps = cg.bound, 0
     left = time_limit - (time.perf_counter() - t0)
     if cells > lower and left > 0:

@@ -365,6 +365,11 @@ def test_streamed_sets_are_the_table_s_rows_and_their_search_keeps_the_rules_and
             hurried = solve(problem, "optimum", sets=sets, time_limit=1e-6)  # no time left after greedy and 1-swap
             assert hurried.proven_optimal or "no Lagrangian bound" in hurried.status
             assert hurried.coverage == streamed.coverage <= best + 1e-12 <= hurried.upper_bound + 2e-12
+            # time ran out inside the bound itself (counting the placement): the trivial bound, no error
+            search = placement._Search(problem, placement._StreamedRows(sets))
+            targets = placement.residual_cover(problem, placement.fixed_rows(problem))[1]
+            placed = np.asarray([placement.mountable_rows(problem)[i] for i in range(problem.k)])
+            assert placement._streamed_bound(search, targets, placed, 1e-12) == (int(targets.sum()), "trivial (no time left for the Lagrangian bound)")
 
 
 def test_visibility_plan_streams_where_the_table_would_not_fit_and_refuses_what_needs_the_table(monkeypatch):

@@ -8,7 +8,7 @@ per cell,
 
 is a proven upper bound, and its minimum is the LP relaxation's value. Subgradient steps reach it
 slowly where every pose sees thousands of cells and each step is a pass over all of them. Here the
-multipliers come from the LP itself, solved exactly (HiGHS's simplex, through SciPy) over a
+multipliers come from the LP itself, solved exactly (HiGHS, through SciPy) over a
 *working set* of poses (the restricted master):
 
 1. the working poses' cells are grouped by which working poses see them (two 64-bit random keys
@@ -24,7 +24,7 @@ multipliers come from the LP itself, solved exactly (HiGHS's simplex, through Sc
 
 The master's own optimum is a lower bound on the LP relaxation (it is the LP over fewer poses),
 so it also says how far *any* bound of this kind (Lagrangian or LP) can fall: the returned
-``relaxation_at_least``.
+``relaxation_at_least`` (unless two groups' keys collided, merging them: about 2^-128 a pair).
 """
 
 from __future__ import annotations
@@ -96,14 +96,14 @@ def column_generation_bound(values, cells_of, n_poses: int, weights, budgets, st
     cells, held, master, rounds, converged = {}, 0, 0.0, 0, False
     last = one_pass = time.perf_counter() - t0  # a round costs a master and a pass
     while lower is None or best > lower:
+        r0 = time.perf_counter()
+        if r0 - t0 + GROWTH * last > time_limit:
+            break
         before = len(working)
         working, held = _join(working, value, add, cells, cells_of, held, max_bytes, n_poses)
         if not len(working) or (rounds and len(working) == before):  # no room for a pose, or for another
             break
-        if time.perf_counter() - t0 + GROWTH * last > time_limit:
-            break
-        r0 = time.perf_counter()
-        mu, groups, master_value, status = _master(working, cells, w, budgets, rng, time_limit - (r0 - t0) - one_pass,
+        mu, groups, master_value, status = _master(working, cells, w, budgets, rng, time_limit - (time.perf_counter() - t0) - one_pass,
                                                    max_bytes - held)
         if status != 0:  # the master would outgrow the memory, or HiGHS ran out of time: the bound so far stands
             break
@@ -111,6 +111,7 @@ def column_generation_bound(values, cells_of, n_poses: int, weights, budgets, st
         lam = w.copy()  # a cell no working pose sees: the master cannot cover it
         seen = groups >= 0
         group_w = np.bincount(groups[seen], weights=w[seen])
+        mu = np.nan_to_num(mu, nan=1.0, posinf=1.0, neginf=0.0)  # insurance only: any lambda in [0, w] bounds
         lam[seen] = w[seen] * np.clip(mu[groups[seen]] / np.maximum(group_w[groups[seen]], 1.0), 0.0, 1.0)
         lam = np.round(lam * SCALE) / SCALE
         value = values(lam)

@@ -56,10 +56,10 @@ def test_the_start_multipliers_are_the_first_bound_and_a_run_cut_short_still_bou
     # no time for a master after the first pass: the same
     hurried = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[], time_limit=1e-6)
     assert (hurried.bound, hurried.rounds) == (by_hand, 0)
-    # room for a few poses only: it stops when none more fits, with a valid bound between the two
+    # room for one small master only: it stops when the next would not fit, with a valid bound
     tight = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[], add=1, max_bytes=4 * 4 * 40)
     full = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[], add=1, time_limit=30)
-    assert tight.working < full.working and not tight.converged and full.converged
+    assert tight.rounds >= 1 and tight.working < full.working and not tight.converged and full.converged
     assert opt <= full.bound <= tight.bound <= by_hand
 
 
