@@ -92,15 +92,15 @@ def column_generation_bound(values, cells_of, n_poses: int, weights, budgets, st
     rng = np.random.default_rng(seed)
     lam = np.round(np.clip(w if start is None else np.asarray(start, np.float64), 0.0, w) * SCALE) / SCALE
     value = values(lam)
-    best, best_lam = math.floor(relaxed_value(lam, value, w, parts, free)), lam
-    cells, held, master, rounds, converged = {}, 0, 0.0, 0, False
+    best, best_lam = math.floor(relaxed_value(lam, value, w, parts, free)[0]), lam
+    cells, master, rounds, converged = {}, 0.0, 0, False
     last = one_pass = time.perf_counter() - t0  # a round costs a master and a pass
     while lower is None or best > lower:
         r0 = time.perf_counter()
         if r0 - t0 + GROWTH * last > time_limit:
             break
         before = len(working)
-        working, held = _join(working, value, add, cells, cells_of, held, max_bytes, n_poses)
+        working, held = _join(working, value, add, cells, cells_of, max_bytes, n_poses)
         if not len(working) or (rounds and len(working) == before):  # no room for a pose, or for another
             break
         mu, groups, master_value, status = _master(working, cells, w, budgets, rng, time_limit - (time.perf_counter() - t0) - one_pass,
@@ -115,7 +115,7 @@ def column_generation_bound(values, cells_of, n_poses: int, weights, budgets, st
         lam[seen] = w[seen] * np.clip(mu[groups[seen]] / np.maximum(group_w[groups[seen]], 1.0), 0.0, 1.0)
         lam = np.round(lam * SCALE) / SCALE
         value = values(lam)
-        bound = math.floor(relaxed_value(lam, value, w, parts, free))
+        bound = math.floor(relaxed_value(lam, value, w, parts, free)[0])
         if bound < best:
             best, best_lam = bound, lam
         rounds += 1
@@ -129,34 +129,25 @@ def column_generation_bound(values, cells_of, n_poses: int, weights, budgets, st
                                  working=len(working), converged=converged)
 
 
-def _join(working, value, add, cells, cells_of, held, max_bytes, n_poses):
-    """The working set with the ``add`` poses of largest ``value`` outside it, as far as their
-    cell lists (4 bytes a cell) fit
-    a quarter of ``max_bytes``; (working, bytes held)."""
+def _join(working, value, add, cells, cells_of, max_bytes, n_poses):
+    """The working set with the ``add`` poses of largest ``value`` outside it, as far as the
+    working poses' cell lists ``cells`` (filled in here, 4 bytes a cell) fit a quarter of
+    ``max_bytes``; (working, bytes the lists hold)."""
+    for p in (int(q) for q in working):
+        if p not in cells:
+            cells[p] = np.asarray(cells_of(p), np.int32)
+    held = 4 * sum(len(c) for c in cells.values())
     outside = np.ones(n_poses, bool)
     outside[working] = False
     idx = np.flatnonzero(outside)
-    if not len(idx):
-        return working, held
-    order = idx[np.argsort(-value[idx], kind="stable")[:add]]
-    for p in (int(q) for q in working):
-        if p not in cells:
-            held = _hold(cells, cells_of, p, held)
     joined = []
-    for p in (int(q) for q in order):
-        c = np.asarray(cells_of(p), np.int64)
-        need = 4 * len(c)
-        if held + need > max_bytes // 4:  # the lists take at most a quarter; the master the rest
+    for p in (int(q) for q in idx[np.argsort(-value[idx], kind="stable")[:add]]):
+        c = np.asarray(cells_of(p), np.int32)
+        if held + 4 * len(c) > max_bytes // 4:  # the lists take at most a quarter; the master the rest
             break
-        cells[p], held = c.astype(np.int32), held + need
+        cells[p], held = c, held + 4 * len(c)
         joined.append(p)
     return np.union1d(working, np.asarray(joined, np.int64)), held
-
-
-def _hold(cells, cells_of, p, held):
-    c = np.asarray(cells_of(p), np.int64)
-    cells[p] = c.astype(np.int32)
-    return held + 4 * len(c)
 
 
 def _master(working, cells, w, budgets, rng, time_left, max_bytes):

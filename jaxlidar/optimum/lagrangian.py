@@ -62,8 +62,7 @@ def descend(values, seen_by, shape: tuple[int, int], weights, budgets, lower: in
     for it in range(1, iterations + 1):
         lam = np.round(lam * SCALE) / SCALE
         value = values(lam)  # float[P]: sum_g lambda_g a_gp, exact (dyadic)
-        picked = _picked(value, parts, free)
-        bound = relaxed_value(lam, value, w, parts, free)
+        bound, picked = relaxed_value(lam, value, w, parts, free)
         if math.floor(bound) < best:
             best, stale = math.floor(bound), 0
         else:
@@ -91,14 +90,11 @@ def budget_parts(budgets, p: int) -> tuple[list, np.ndarray]:
     return parts, np.flatnonzero(free)  # in no part: every one of them may be picked
 
 
-def relaxed_value(lam: np.ndarray, value: np.ndarray, w: np.ndarray, parts: list, free: np.ndarray) -> float:
-    """L(lambda) (the module docstring) from the poses' values ``value`` = sum_g lambda_g a_gp:
-    exact where lambda is dyadic, as the descent keeps it."""
-    return float(np.maximum(w - lam, 0.0).sum() + value[_picked(value, parts, free)].sum())
-
-
-def _picked(value: np.ndarray, parts: list, free: np.ndarray) -> np.ndarray:
-    return np.concatenate([_top(value, idx, k) for idx, k in parts] + [free])
+def relaxed_value(lam: np.ndarray, value: np.ndarray, w: np.ndarray, parts: list, free: np.ndarray) -> tuple[float, np.ndarray]:
+    """(L(lambda) (the module docstring), the poses its x-part picks) from the poses' values
+    ``value`` = sum_g lambda_g a_gp: exact where lambda is dyadic, as the descent keeps it."""
+    picked = np.concatenate([_top(value, idx, k) for idx, k in parts] + [free])
+    return float(np.maximum(w - lam, 0.0).sum() + value[picked].sum()), picked
 
 
 def _top(value: np.ndarray, idx: np.ndarray, k: int) -> np.ndarray:
