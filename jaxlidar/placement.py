@@ -65,7 +65,7 @@ from jaxlidar.bits import n_words, np_pack_bits, np_popcount, np_unpack_bits
 from jaxlidar.optimum import streamed
 from jaxlidar.optimum.certified import max_coverage, milp_upper_bound
 from jaxlidar.optimum.instance import first_of_each_row, reduce_instance, strictly_dominated
-from jaxlidar.optimum.column_generation import column_generation_bound
+from jaxlidar.optimum.column_generation import STOPS, column_generation_bound
 from jaxlidar.optimum.lagrangian import descend, lagrangian_bound
 from jaxlidar.sensors import PRESETS, SensorModel
 from jaxlidar.sites import Site
@@ -647,9 +647,12 @@ def _streamed_bound(search, targets, placed_rows, time_limit) -> tuple[int, str]
     its multipliers from the LP over a working set of poses (column generation,
     :mod:`jaxlidar.optimum.column_generation`, started from the placement ``placed_rows`` and the
     submodular bound's multipliers there), then subgradient steps from the best of them
-    (:func:`~jaxlidar.optimum.lagrangian.descend`) in what is left of ``time_limit``; one weighted
-    gain pass over the streamed sets evaluates each bound. The memory budget, less what the sets
-    hold and :data:`CG_RESERVE_BYTES`, bounds the working set and its LP."""
+    (:func:`~jaxlidar.optimum.lagrangian.descend`, aimed at the last master's optimum) in what is
+    left of ``time_limit``; one weighted gain pass over the streamed sets evaluates each bound. Once
+    a master's optimum is above the placement's value (no bound of this kind can then prove it
+    optimal), the rounds stop at :data:`CG_SHARE` of the time and the descent has the rest (the
+    README's "Large sites" gives what that did on the benchmark). The memory budget, less what the
+    sets hold and :data:`CG_RESERVE_BYTES`, bounds the working set and its LP."""
     src, n_cells = search.source, targets.shape[0]
     uncovered = targets & ~np_unpack_bits(search.cover(placed_rows), n_cells)
     weights = targets.astype(np.float64)
@@ -673,19 +676,20 @@ def _streamed_bound(search, targets, placed_rows, time_limit) -> tuple[int, str]
         return int(targets.sum()), "trivial (no time left for the Lagrangian bound)"
     cg = column_generation_bound(values, cells_of, len(search.rows), weights, budgets,
                                  [search.index[int(r)] for r in placed_rows], start=uncovered.astype(np.float64),
-                                 time_limit=left, max_bytes=room, lower=lower)
+                                 time_limit=left, max_bytes=room, lower=lower, open_limit=CG_SHARE * left)
     cells, steps = cg.bound, 0
     left = time_limit - (time.perf_counter() - t0)
     if cells > lower and left > 0:
-        more, steps = descend(values, seen_by, shape, weights, budgets, lower=lower, start=cg.lam, time_limit=left)
+        more, steps = descend(values, seen_by, shape, weights, budgets, lower=lower, start=cg.lam, time_limit=left,
+                              target=cg.relaxation_at_least)
         cells = min(cells, more)
     lp = (f"; the LP over its last working set reached {cg.relaxation_at_least:,.0f} cells, so no bound of this kind "
           f"can fall below that" if cg.rounds else "")
-    return cells, how + (f"{cg.rounds} rounds of column generation ({cg.working:,} working "
-                         f"poses{', converged' if cg.converged else ''}), then {steps} subgradient steps, "
-                         f"{time.perf_counter() - t0:.0f} s{lp}")
+    return cells, how + (f"{cg.rounds} rounds of column generation ({cg.working:,} working poses; stopped: "
+                         f"{STOPS[cg.stop]}), then {steps} subgradient steps, {time.perf_counter() - t0:.0f} s{lp}")
 
 
+CG_SHARE = 0.5  # of the bound's time, for the rounds once the LP is above the placement (the descent has the rest)
 CG_RESERVE_BYTES = 2**30  # the process itself (Python, NumPy, the search's arrays) beside the column generation's
 
 

@@ -53,7 +53,8 @@ class ColumnGenerationBound:
     multipliers; relaxation_at_least: the last master's optimum (the LP relaxation, and so every
     Lagrangian bound, is at least this, up to HiGHS's tolerance); rounds run, and the working
     poses at the end; converged: no pose outside the working set could raise the master (the
-    bound is then the LP relaxation's value, up to the rounding of lambda)."""
+    bound is then the LP relaxation's value, up to the rounding of lambda); stop: why the rounds
+    stopped, one of :data:`STOPS`."""
 
     bound: int
     lam: np.ndarray
@@ -61,11 +62,22 @@ class ColumnGenerationBound:
     rounds: int
     working: int
     converged: bool
+    stop: str
+
+
+STOPS = {
+    "converged": "converged",
+    "optimal": "the bound reached the placement's value",
+    "time": "the time limit",
+    "share": "the rounds' share of the time (the working set's LP is a cell or more above the placement's value)",
+    "memory": "the memory budget",
+    "master": "HiGHS did not solve a master",
+}
 
 
 def column_generation_bound(values, cells_of, n_poses: int, weights, budgets, start_poses, start=None,
                             time_limit: float = 60.0, add: int = ADD, max_bytes: int = 2**30, seed: int = 0,
-                            lower: int | None = None) -> ColumnGenerationBound:
+                            lower: int | None = None, open_limit: float | None = None) -> ColumnGenerationBound:
     """The rounds of the module docstring within ``time_limit`` seconds. ``values(lam)``
     float[P]: the sum of ``lam`` float64[G] over each pose's cells (exact for dyadic lam);
     ``cells_of(p)`` int[]: the cells pose p sees (only cells of weight > 0 count); ``weights``
@@ -74,7 +86,13 @@ def column_generation_bound(values, cells_of, n_poses: int, weights, budgets, st
     first multipliers (default ``weights``), evaluated before any master; ``add`` poses join a
     round; ``max_bytes`` bounds the working set's cell lists and the master LP (no pose joins past
     it); ``seed`` draws the grouping keys; ``lower``: a known placement's value (the rounds stop
-    once the bound reaches it: proven optimal)."""
+    once the bound reaches it: proven optimal); ``open_limit``: seconds (ignored without ``lower``,
+    and at or past ``time_limit``): once a master's optimum passes ``lower`` by a cell or more, no
+    round starts that would end past it (by the same GROWTH rule as ``time_limit``) and the
+    master's solver is held to it. The LP relaxation is then above the placement's value, so no
+    bound of this kind can prove it optimal, and the caller may spend the rest on a cheaper descent
+    from these multipliers (observed on the benchmark sites: each round's master takes longer
+    and gains less, each step of the descent costs one pass)."""
     w = np.asarray(weights, np.float64)
     g_cells = len(w)
     if w.ndim != 1 or not np.all(np.isfinite(w)) or np.any(w < 0) or np.any(w != np.floor(w)):
@@ -82,6 +100,8 @@ def column_generation_bound(values, cells_of, n_poses: int, weights, budgets, st
     n_poses = check_int(n_poses, "n_poses", 1)
     parts, free = budget_parts(budgets, n_poses)
     time_limit = check_real(time_limit, "time_limit", 0.0, math.inf, low_open=True, high_open=True)
+    if open_limit is not None:
+        open_limit = check_real(open_limit, "open_limit", 0.0, math.inf, low_open=True, high_open=True)
     add, max_bytes = check_int(add, "add", 1), check_int(max_bytes, "max_bytes", 1)
     working = np.unique(np.asarray(start_poses, np.int64).reshape(-1))
     if working.size and (working[0] < 0 or working[-1] >= n_poses):
@@ -93,19 +113,25 @@ def column_generation_bound(values, cells_of, n_poses: int, weights, budgets, st
     lam = np.round(np.clip(w if start is None else np.asarray(start, np.float64), 0.0, w) * SCALE) / SCALE
     value = values(lam)
     best, best_lam = math.floor(relaxed_value(lam, value, w, parts, free)[0]), lam
-    cells, master, rounds, converged = {}, 0.0, 0, False
+    cells, master, rounds, stop = {}, 0.0, 0, "optimal"
     last = one_pass = time.perf_counter() - t0  # a round costs a master and a pass
     while lower is None or best > lower:
         r0 = time.perf_counter()
-        if r0 - t0 + GROWTH * last > time_limit:
+        # a cell above, less a margin for the solver's tolerance (it only decides the time, never the bound)
+        share = open_limit is not None and lower is not None and open_limit < time_limit and master >= lower + 1 - 1e-3
+        limit = open_limit if share else time_limit
+        if r0 - t0 + GROWTH * last > limit:
+            stop = "share" if share and r0 - t0 + GROWTH * last <= time_limit else "time"
             break
         before = len(working)
         working, held = _join(working, value, add, cells, cells_of, max_bytes, n_poses)
         if not len(working) or (rounds and len(working) == before):  # no room for a pose, or for another
+            stop = "memory"
             break
-        mu, groups, master_value, status = _master(working, cells, w, budgets, rng, time_limit - (time.perf_counter() - t0) - one_pass,
+        mu, groups, master_value, status = _master(working, cells, w, budgets, rng, limit - (time.perf_counter() - t0) - one_pass,
                                                    max_bytes - held)
         if status != 0:  # the master would outgrow the memory, or HiGHS ran out of time: the bound so far stands
+            stop = {-1: "memory", 1: "share" if share else "time"}.get(status, "master")  # 1: HiGHS's time limit
             break
         master = master_value
         lam = w.copy()  # a cell no working pose sees: the master cannot cover it
@@ -122,11 +148,13 @@ def column_generation_bound(values, cells_of, n_poses: int, weights, budgets, st
         last = time.perf_counter() - r0
         outside = np.ones(n_poses, bool)
         outside[working] = False
+        if lower is not None and best <= lower:
+            break  # proven optimal ("optimal"), whether or not the master has converged too
         if not _raises_master(value, outside, parts, free):
-            converged = True
+            stop = "converged"
             break
     return ColumnGenerationBound(bound=int(best), lam=best_lam, relaxation_at_least=float(master), rounds=rounds,
-                                 working=len(working), converged=converged)
+                                 working=len(working), converged=stop == "converged", stop=stop)
 
 
 def _join(working, value, add, cells, cells_of, max_bytes, n_poses):

@@ -10,8 +10,9 @@ poses from part j. Relaxing the coverage constraints with multipliers lambda_g >
 minimum over lambda is the LP relaxation's value (LP duality). Two choices of lambda are familiar:
 lambda = w gives the sum of the K largest sets, and lambda_g = the weight of group g that a
 placement A leaves uncovered gives the submodular bound f(A) + sum of the top marginal gains. We
-start from the latter and descend by subgradient steps (Polyak's step towards the placement's
-value), keeping the least bound seen. Every bound is evaluated exactly: lambda is rounded to a
+start from the latter and descend by subgradient steps (Polyak's step towards a level: the
+placement's value, or a higher figure known to lie below the LP's, such as a restricted master's
+optimum), keeping the least bound seen. Every bound is evaluated exactly: lambda is rounded to a
 multiple of 1/1024, so every sum is of dyadic rationals that float64 holds without rounding.
 """
 
@@ -42,11 +43,17 @@ def lagrangian_bound(incidence, weights, budgets, lower: int, start=None, iterat
 
 
 def descend(values, seen_by, shape: tuple[int, int], weights, budgets, lower: int, start=None, iterations: int = 400,
-            time_limit: float = 10.0) -> tuple[int, int]:
+            time_limit: float = 10.0, target: float | None = None) -> tuple[int, int]:
     """:func:`lagrangian_bound` over any representation of the sets: ``values(lam)`` float[P]
     the sum of ``lam`` over each pose's groups (exact for dyadic ``lam``), ``seen_by(picked)``
     float[G] how many of the poses ``picked`` int[n] see each group (the streamed sets of
-    :mod:`jaxlidar.optimum.streamed` compute both without an incidence matrix); ``shape`` (P, G)."""
+    :mod:`jaxlidar.optimum.streamed` compute both without an incidence matrix); ``shape`` (P, G).
+    ``target``: a value known to be at most the LP relaxation's (say, the optimum of the LP over a
+    subset of the poses); the steps aim at it instead of ``lower`` where it is higher, which
+    overshoots less (Polyak's step converges when its level is the minimum; a lower level makes
+    the steps too long), and the descent stops once the bound is at the target's floor, which it
+    cannot pass if the target is at most the LP's value. It only steers the steps: every bound is
+    L(lambda) evaluated exactly, whatever the target."""
     w = np.asarray(weights, np.float64)
     p, g = shape
     if w.shape != (g,) or not np.all(np.isfinite(w)) or np.any(w < 0) or np.any(w != np.floor(w)):
@@ -55,6 +62,11 @@ def descend(values, seen_by, shape: tuple[int, int], weights, budgets, lower: in
     check_int(lower, "lower", 0)
     check_int(iterations, "iterations", 1)
     check_real(time_limit, "time_limit", 0.0, math.inf, low_open=True, high_open=True)
+    level = float(lower) if target is None else max(float(lower), check_real(target, "target", -math.inf, math.inf,
+                                                                              low_open=True, high_open=True))
+    # the least bound the level allows: the LP's floor, were the level the LP's value (a solver's
+    # figure may sit a little above it: a relative 1e-7 less; only a stop, never a bound)
+    floor_at = math.floor(level - 1e-7 * max(1.0, abs(level)))
     if start is not None and (np.shape(start) != (g,) or not np.all(np.isfinite(start))):
         raise ValueError(f"start must be {g} finite numbers, got shape {np.shape(start)}")
     lam = w.copy() if start is None else np.clip(np.asarray(start, np.float64), 0.0, w)
@@ -69,13 +81,13 @@ def descend(values, seen_by, shape: tuple[int, int], weights, budgets, lower: in
             stale += 1
             if stale >= 20:
                 theta, stale = theta / 2, 0
-        if best <= lower or time.perf_counter() - t0 > time_limit:
+        if best <= max(lower, floor_at) or bound <= level or time.perf_counter() - t0 > time_limit:
             break
         grad = seen_by(picked) - (lam < w)
         norm = float(grad @ grad)
         if norm == 0.0:
             break  # lambda is optimal: no step lowers L
-        lam = np.clip(lam - theta * (bound - lower) / norm * grad, 0.0, w)
+        lam = np.clip(lam - theta * (bound - level) / norm * grad, 0.0, w)
     return int(best), it
 
 

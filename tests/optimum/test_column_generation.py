@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from jaxlidar.optimum.column_generation import column_generation_bound
-from tests.optimum.test_lagrangian import brute_force, lp_value, random_instance
+from tests.optimum.test_lagrangian import brute_force, gapped_instance, lp_value, random_instance
 
 
 def oracles(a):
@@ -31,7 +31,7 @@ def test_never_below_the_optimum_and_down_to_the_lp(seed):
     values, cells_of = oracles(a)
     res = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=2, time_limit=30)
     assert opt <= res.bound  # valid
-    assert res.converged and res.rounds >= 2  # two poses a round: the working set had to grow
+    assert res.converged and res.stop == "converged" and res.rounds >= 2  # two poses a round: the working set had to grow
     assert res.relaxation_at_least <= lp + 1e-6  # the master is the LP over fewer poses
     # converged: the LP's own value, up to lambda's rounding to 1/1024 (30 cells, each off by < 1/1024)
     assert np.floor(lp + 1e-9) <= res.bound <= lp + 30 / 1024 + 1e-9
@@ -39,6 +39,11 @@ def test_never_below_the_optimum_and_down_to_the_lp(seed):
     # given the optimum's value it stops there, never below it
     at = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=2, time_limit=30, lower=opt)
     assert opt <= at.bound and at.rounds <= res.rounds
+    assert at.stop == ("optimal" if at.bound == opt else "converged")
+    # a placement's value at the start's own bound: proven at once, no master
+    start_bound = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], max_bytes=1).bound
+    done = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], lower=start_bound)
+    assert (done.stop, done.rounds, done.bound) == ("optimal", 0, start_bound)
     assert np.all(res.lam * 1024 == np.round(res.lam * 1024))  # dyadic: the bound's sums were exact
 
 
@@ -52,14 +57,15 @@ def test_the_start_multipliers_are_the_first_bound_and_a_run_cut_short_still_bou
     by_hand = sum(np.sort((w @ dense)[pt])[-k:].sum() for pt, k in budgets)  # lambda = w: the K largest sets per part
     # no memory for any pose: no master is solved, the start's bound is the result
     res = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[], max_bytes=1, time_limit=30)
-    assert (res.bound, res.rounds, res.working) == (by_hand, 0, 0)
+    assert (res.bound, res.rounds, res.working, res.stop) == (by_hand, 0, 0, "memory")
     # no time for a master after the first pass: the same
     hurried = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[], time_limit=1e-6)
-    assert (hurried.bound, hurried.rounds) == (by_hand, 0)
+    assert (hurried.bound, hurried.rounds, hurried.stop) == (by_hand, 0, "time")
     # room for one small master only: it stops when the next would not fit, with a valid bound
     tight = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[], add=1, max_bytes=4 * 4 * 40)
     full = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[], add=1, time_limit=30)
     assert tight.rounds >= 1 and tight.working < full.working and not tight.converged and full.converged
+    assert tight.stop == "memory"
     assert opt <= full.bound <= tight.bound <= by_hand
 
 
@@ -89,5 +95,56 @@ def test_bad_input_is_refused():
         column_generation_bound(values, cells_of, 3, np.ones(3), ok, [3])
     with pytest.raises(ValueError, match="time_limit"):
         column_generation_bound(values, cells_of, 3, np.ones(3), ok, [0], time_limit=0)
+    with pytest.raises(ValueError, match="open_limit"):
+        column_generation_bound(values, cells_of, 3, np.ones(3), ok, [0], open_limit=0)
     with pytest.raises(ValueError, match="start must be 3 finite"):
         column_generation_bound(values, cells_of, 3, np.ones(3), ok, [0], start=np.array([np.nan, 0, 0]))
+
+
+@pytest.mark.parametrize("seed, gapped", [(0, True), (1, True), (2, True), (7, False)])
+def test_the_open_limit_stops_the_rounds_only_once_the_lp_is_above_the_placement(seed, gapped):
+    # instances with an integrality gap: seeds 0-2 have an LP (HiGHS apart) at least a cell above
+    # the optimum (brute force), seed 7 half a cell (so no master can pass the optimum by a cell)
+    a, w, budgets, opt, lp = gapped_instance(seed)
+    assert (lp >= opt + 1 - 1e-6) == gapped and (gapped or lp == pytest.approx(opt + 0.5))
+    values, cells_of = oracles(a)
+    full = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=1, time_limit=30, lower=opt)
+    short = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=1, time_limit=30,
+                                    lower=opt, open_limit=1e-9)
+    assert full.stop == ("converged" if gapped else "optimal") and opt <= full.bound <= short.bound  # valid either way
+    if gapped:  # rounds until a master passed the optimum by a cell, and none after that one
+        assert short.stop == "share" and short.relaxation_at_least >= opt + 1 - 1e-6
+        assert 1 <= short.rounds < full.rounds
+    else:
+        assert (short.stop, short.rounds, short.bound) == ("optimal", full.rounds, full.bound)
+    # an open limit at or past the time limit changes nothing
+    late = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=1, time_limit=30,
+                                   lower=opt, open_limit=30)
+    assert (late.stop, late.rounds, late.bound) == (full.stop, full.rounds, full.bound)
+
+
+@pytest.mark.parametrize("status, share, stop", [(1, False, "time"), (1, True, "share"), (4, False, "master")])
+def test_a_master_the_solver_did_not_finish_ends_the_rounds_with_the_bound_so_far(monkeypatch, status, share, stop):
+    # HiGHS's status 1 (its time limit) or 4 (numerical trouble) on a master: the rounds before
+    # stand, and the stop says which limit it was (with an open limit: the master after the first
+    # one a cell above the optimum, so the open limit was the one in force)
+    from jaxlidar.optimum import column_generation as cg
+
+    a, w, budgets, opt, _ = gapped_instance(0)
+    values, cells_of = oracles(a)
+    one = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=1, time_limit=30,
+                                  lower=opt)
+    calls, real = [], cg.linprog
+
+    def failing(*args, **kwargs):
+        res = real(*args, **kwargs)
+        if calls and (not share or calls[-1] >= opt + 1 - 1e-6):
+            res.status = status
+        calls.append(-res.fun)
+        return res
+
+    monkeypatch.setattr(cg, "linprog", failing)
+    res = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=1, time_limit=30,
+                                  lower=opt, open_limit=29 if share else None)
+    assert (res.rounds, res.stop) == (len(calls) - 1, stop) and res.rounds < one.rounds and opt <= res.bound
+    assert res.rounds == 1 if not share else calls[-2] >= opt + 1 - 1e-6 > max(calls[:-2], default=0)

@@ -8,7 +8,7 @@ import pytest
 import scipy.optimize as so
 import scipy.sparse as sp
 
-from jaxlidar.optimum.lagrangian import lagrangian_bound
+from jaxlidar.optimum.lagrangian import descend, lagrangian_bound
 
 
 def random_instance(rng, g, p, density):
@@ -99,3 +99,56 @@ def test_fractional_weights_nan_starts_and_negative_lower_are_refused():
         lagrangian_bound(a, np.ones(2), part, lower=0, start=np.array([np.nan, 0.0]))
     with pytest.raises(ValueError, match="lower"):
         lagrangian_bound(a, np.ones(2), part, lower=-1)
+
+
+def gapped_instance(seed):
+    """(incidence, weights, budgets, brute-force optimum, LP value by HiGHS) of a random instance
+    of 40 cells and 12 poses, 2 from each half: large enough that the LP often sits above the
+    optimum, small enough for brute force."""
+    a, w, part = random_instance(np.random.default_rng(seed), 40, 12, 0.3)
+    budgets = [(part, 2), (~part, 2)]
+    return a, w, budgets, brute_force(a, w, budgets), lp_value(a, w, budgets)
+
+
+def dense_oracles(a):
+    """descend's values(lam) and seen_by(picked) over a (cells, poses) incidence."""
+    at = a.T.tocsr()
+    return (lambda lam: at @ lam), (lambda picked: np.asarray(at[picked].sum(axis=0)).ravel()), at.shape
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_target_only_steers_the_steps(seed):
+    # targets at the LP (HiGHS apart), between it and the start's bound, above the start's bound
+    # and below the placement's value: every bound returned is still L(lambda), never below the
+    # brute-force optimum nor the LP's floor (weak duality), never above the start's
+    a, w, budgets, opt, lp = gapped_instance(seed)
+    values, seen_by, shape = dense_oracles(a)
+    by_hand = sum(np.sort((w @ a.toarray())[pt])[-k:].sum() for pt, k in budgets)  # lambda = w: the K largest sets
+    for target in (lp, (lp + by_hand) / 2):
+        bound, steps = descend(values, seen_by, shape, w, budgets, lower=opt, iterations=100, target=target)
+        assert max(opt, np.floor(lp + 1e-9)) <= bound <= by_hand and steps >= 2
+    # a level at or above the start's own bound: nothing to step towards, the start's bound comes back
+    assert descend(values, seen_by, shape, w, budgets, lower=opt, iterations=100, target=by_hand) == (by_hand, 1)
+    # a target below the placement's value (and a fraction): the placement's value is the level, as without one
+    assert (descend(values, seen_by, shape, w, budgets, lower=opt, iterations=50, target=opt - 0.5)
+            == descend(values, seen_by, shape, w, budgets, lower=opt, iterations=50))
+
+
+def test_the_descent_stops_at_the_targets_floor():
+    # a target at the LP: once the bound is the LP's floor it cannot go lower, so the descent
+    # stops there instead of running out its iterations; without the target it runs on (the
+    # placement's value, its only other stop, lies below)
+    a, w, budgets, opt, lp = gapped_instance(3)
+    assert opt < np.floor(lp)  # the instance has a gap of a cell or more (HiGHS apart, brute force)
+    values, seen_by, shape = dense_oracles(a)
+    aimed, steps = descend(values, seen_by, shape, w, budgets, lower=opt, iterations=2000, target=lp)
+    plain, all_steps = descend(values, seen_by, shape, w, budgets, lower=opt, iterations=2000)
+    assert aimed == plain == np.floor(lp) and steps < all_steps == 2000
+
+
+def test_bad_targets_are_refused():
+    a = sp.csr_matrix(np.eye(2, dtype=bool))
+    values, seen_by, shape = dense_oracles(a)
+    for bad in (np.nan, np.inf, -np.inf, "2"):
+        with pytest.raises(ValueError, match="target"):
+            descend(values, seen_by, shape, np.ones(2), [(np.ones(2, bool), 1)], lower=0, target=bad)
