@@ -52,17 +52,20 @@ class ColumnGenerationBound:
     """bound: the least L(lambda) over the rounds, floored (weight units); lam float64[G] its
     multipliers; relaxation_at_least: the last master's optimum (the LP relaxation, and so every
     Lagrangian bound, is at least this, up to HiGHS's tolerance); rounds run, and the working
-    poses at the end; converged: no pose outside the working set could raise the master (the
-    bound is then the LP relaxation's value, up to the rounding of lambda); stop: why the rounds
-    stopped, one of :data:`STOPS`."""
+    poses at the end; stop: why the rounds stopped, one of :data:`STOPS`."""
 
     bound: int
     lam: np.ndarray
     relaxation_at_least: float
     rounds: int
     working: int
-    converged: bool
     stop: str
+
+    @property
+    def converged(self) -> bool:
+        """No pose outside the working set could raise the master: the bound is then the LP
+        relaxation's value, up to the rounding of lambda."""
+        return self.stop == "converged"
 
 
 STOPS = {
@@ -102,6 +105,8 @@ def column_generation_bound(values, cells_of, n_poses: int, weights, budgets, st
     time_limit = check_real(time_limit, "time_limit", 0.0, math.inf, low_open=True, high_open=True)
     if open_limit is not None:
         open_limit = check_real(open_limit, "open_limit", 0.0, math.inf, low_open=True, high_open=True)
+        if lower is None or open_limit >= time_limit:
+            open_limit = None  # no placement to be above, or no earlier limit: it changes nothing
     add, max_bytes = check_int(add, "add", 1), check_int(max_bytes, "max_bytes", 1)
     working = np.unique(np.asarray(start_poses, np.int64).reshape(-1))
     if working.size and (working[0] < 0 or working[-1] >= n_poses):
@@ -118,7 +123,7 @@ def column_generation_bound(values, cells_of, n_poses: int, weights, budgets, st
     while lower is None or best > lower:
         r0 = time.perf_counter()
         # a cell above, less a margin for the solver's tolerance (it only decides the time, never the bound)
-        share = open_limit is not None and lower is not None and open_limit < time_limit and master >= lower + 1 - 1e-3
+        share = open_limit is not None and master >= lower + 1 - 1e-3
         limit = open_limit if share else time_limit
         if r0 - t0 + GROWTH * last > limit:
             stop = "share" if share and r0 - t0 + GROWTH * last <= time_limit else "time"
@@ -154,7 +159,7 @@ def column_generation_bound(values, cells_of, n_poses: int, weights, budgets, st
             stop = "converged"
             break
     return ColumnGenerationBound(bound=int(best), lam=best_lam, relaxation_at_least=float(master), rounds=rounds,
-                                 working=len(working), converged=stop == "converged", stop=stop)
+                                 working=len(working), stop=stop)
 
 
 def _join(working, value, add, cells, cells_of, max_bytes, n_poses):
