@@ -35,8 +35,9 @@ by side: row ``(r W + c) M n_dirs + m n_dirs + d`` is model m at pose (r, c, d).
   the memory budget): the same search over one line-of-sight set per mountable cell, every
   model's headings applied while counting (:mod:`jaxlidar.optimum.streamed`, the table's counts
   exactly); ``"optimum"`` then bounds by the Lagrangian relaxation over every mountable pose
-  (:func:`_streamed_bound`: multipliers from the LP over a growing working set of poses, then
-  subgradient steps) in what is left of the time limit. The learners and the
+  (:func:`_streamed_bound`: multipliers from the LP over a working set of poses, then
+  subgradient steps) in what is left of the time limit, and between the two a pair swap over the
+  poses the LP uses (:mod:`jaxlidar.optimum.support_swap`) may find a better placement. The learners and the
   worst-failure objective need the table.
 * ``method="iql"`` / ``"dqn"``: the paper's learner trained on the site's own table
   (:mod:`jaxlidar.learned_placement`, one run of the paper's budget from ``seed``), its placement
@@ -67,6 +68,7 @@ from jaxlidar.optimum.certified import max_coverage, milp_upper_bound
 from jaxlidar.optimum.instance import first_of_each_row, reduce_instance, strictly_dominated
 from jaxlidar.optimum.column_generation import STOPS, column_generation_bound
 from jaxlidar.optimum.lagrangian import descend, lagrangian_bound
+from jaxlidar.optimum.support_swap import support_swap
 from jaxlidar.sensors import PRESETS, SensorModel
 from jaxlidar.sites import Site
 from jaxlidar.validation import check_int, check_real, check_type
@@ -525,7 +527,9 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
             if residual is not None:
                 cells, how = _partition_bound(problem, search, targets, rows, time_limit)
             elif time.perf_counter() - t0 < time_limit:  # in what is left of the time limit
-                cells, how = _streamed_bound(search, targets, rows, time_limit - (time.perf_counter() - t0))
+                cells, how, better, found = _streamed_bound(search, targets, rows, time_limit - (time.perf_counter() - t0))
+                if found:
+                    rows, placed_by = better, f"{placed_by}, then {found}"
             else:
                 cells, how = bound, bound_by
                 late = f"; greedy and 1-swap took the whole time limit ({time_limit:g} s): no Lagrangian bound"
@@ -641,8 +645,9 @@ def _partition_bound(problem, search, targets, placed_rows, time_limit, max_nonz
                    f"{incidence.shape[0]} cell groups, {iterations} subgradient steps)")
 
 
-def _streamed_bound(search, targets, placed_rows, time_limit) -> tuple[int, str]:
-    """(a proven bound in residual cells, how) on the streamed path: the Lagrangian relaxation of
+def _streamed_bound(search, targets, placed_rows, time_limit) -> tuple[int, str, np.ndarray, str]:
+    """(a proven bound in residual cells, how, a placement at least as good as ``placed_rows``,
+    what found it: "" where it is ``placed_rows``) on the streamed path: the Lagrangian relaxation of
     max coverage with a budget per model over every mountable pose and every residual target cell,
     its multipliers from the LP over a working set of poses (column generation,
     :mod:`jaxlidar.optimum.column_generation`, started from the placement ``placed_rows`` and the
@@ -651,8 +656,11 @@ def _streamed_bound(search, targets, placed_rows, time_limit) -> tuple[int, str]
     left of ``time_limit``; one weighted gain pass over the streamed sets evaluates each bound. Once
     a master's optimum is above the placement's value (no bound of this kind can then prove it
     optimal), the rounds stop at :data:`CG_SHARE` of the time and the descent has the rest (the
-    README's "Large sites" gives what that did on the benchmark). The memory budget, less what the
-    sets hold and :data:`CG_RESERVE_BYTES`, bounds the working set and its LP."""
+    README's "Large sites" gives what that did on the benchmark). Between the two, the last
+    master's support guides a search for a better placement (:func:`_support_placement`, until
+    :data:`SUPPORT_SHARE` of the time left has passed, checked between its moves), which the
+    descent then has as its placement. The memory budget, less what the sets hold and
+    :data:`CG_RESERVE_BYTES`, bounds the working set and its LP."""
     src, n_cells = search.source, targets.shape[0]
     uncovered = targets & ~np_unpack_bits(search.cover(placed_rows), n_cells)
     weights = targets.astype(np.float64)
@@ -673,22 +681,67 @@ def _streamed_bound(search, targets, placed_rows, time_limit) -> tuple[int, str]
     room = max(memory_budget_bytes() - src.los.nbytes - CG_RESERVE_BYTES, 2**20)
     left = time_limit - (time.perf_counter() - t0)
     if left <= 0:  # counting the placement took what was left: the trivial bound, so the caller's stands
-        return int(targets.sum()), "trivial (no time left for the Lagrangian bound)"
+        return int(targets.sum()), "trivial (no time left for the Lagrangian bound)", placed_rows, ""
     cg = column_generation_bound(values, cells_of, len(search.rows), weights, budgets,
                                  [search.index[int(r)] for r in placed_rows], start=uncovered.astype(np.float64),
                                  time_limit=left, max_bytes=room, lower=lower, open_limit=CG_SHARE * left)
-    cells, steps = cg.bound, 0
+    cells, steps, rows, found, swap_bound = cg.bound, 0, placed_rows, "", int(targets.sum())
     left = time_limit - (time.perf_counter() - t0)
-    if cells > lower and left > 0:
+    # only where the LP over the last working set is a cell or more above the placement: below
+    # that, no placement among the working poses is better
+    if cells > lower and len(cg.support) and left > 0 and cg.relaxation_at_least >= lower + 1 - 1e-3:
+        rows, swap_bound, found = _support_placement(search, cells_of, targets, placed_rows, cg.support[:SUPPORT_MAX],
+                                                     time.perf_counter() + SUPPORT_SHARE * left)
+        lower = search.cells(rows)
+    left = time_limit - (time.perf_counter() - t0)
+    if min(cells, swap_bound) > lower and left > 0:
         more, steps = descend(values, seen_by, shape, weights, budgets, lower=lower, start=cg.lam, time_limit=left,
                               target=cg.relaxation_at_least)
         cells = min(cells, more)
     lp = (f"; the LP over its last working set reached {cg.relaxation_at_least:,.0f} cells, so no bound of this kind "
           f"can fall below that" if cg.rounds else "")
-    return cells, how + (f"{cg.rounds} rounds of column generation ({cg.working:,} working poses; stopped: "
-                         f"{STOPS[cg.stop]}), then {steps} subgradient steps, {time.perf_counter() - t0:.0f} s{lp}")
+    how += (f"{cg.rounds} rounds of column generation ({cg.working:,} working poses; stopped: "
+            f"{STOPS[cg.stop]}), then {steps} subgradient steps, {time.perf_counter() - t0:.0f} s{lp}")
+    if swap_bound < cells:  # the submodular bound at a placement the last 1-swap visited is the least
+        cells, how = swap_bound, f"submodular, at a placement 1-swap visited after the pair swap (the Lagrangian: {how})"
+    return cells, how, rows, found
 
 
+def _support_placement(search, cells_of, targets, placed_rows, support, deadline) -> tuple[np.ndarray, int, str]:
+    """(a placement at least as good as ``placed_rows``, the least submodular bound its 1-swap
+    visited (the number of target cells where none ran), what was done): the pair swap of
+    :mod:`jaxlidar.optimum.support_swap` over the LP's ``support`` (search indices) and the
+    placement, then, where it raised the coverage, 1-swap over every pose under the rules; both
+    stop at ``deadline`` (a perf_counter time; the 1-swap checks it before each sensor's pass)."""
+    start = [search.index[int(r)] for r in placed_rows]
+    candidates = np.union1d(np.asarray(support, np.int64), start)
+    rc, before = search.rc[candidates], search.cells(placed_rows)
+    points = search.fixed_rc
+
+    def allowed(others):
+        return _far_from(rc, np.concatenate([points, rc[others]]), search.spacing2)
+
+    left = deadline - time.perf_counter()
+    if left <= 0:
+        return np.asarray(placed_rows), int(targets.sum()), ""
+    picks, _ = support_swap([cells_of(int(p)) for p in candidates], targets.shape[0], targets.astype(np.int64),
+                            [int(np.searchsorted(candidates, i)) for i in start], search.model[candidates], allowed,
+                            time_limit=left)
+    rows = search.rows[candidates[picks]]
+    if search.cells(rows) <= before:
+        return np.asarray(placed_rows), int(targets.sum()), ""
+    bound, swapped = int(targets.sum()), ""
+    if time.perf_counter() < deadline:
+        rows, bound = search.swap(rows, deadline=deadline)
+        swapped = ", then 1-swap"
+    if not search.feasible(rows):
+        raise RuntimeError("the placement from the LP's support breaks the rules")
+    return rows, bound, (f"a pair swap over the LP's support ({len(candidates):,} poses){swapped}: "
+                         f"+{search.cells(rows) - before:,} cells")
+
+
+SUPPORT_SHARE = 0.1  # of the bound's time left after the rounds, at most, for the pair swap over the LP's support
+SUPPORT_MAX = 1200  # poses of the support it searches at most (those of largest x): the search's memory is their cells
 CG_SHARE = 0.5  # of the bound's time, for the rounds once the LP is above the placement (the descent has the rest)
 CG_RESERVE_BYTES = 2**30  # the process itself (Python, NumPy, the search's arrays) beside the column generation's
 
@@ -864,11 +917,7 @@ class _Search:
 
     def _far(self, rc) -> np.ndarray:
         """bool[rows]: rows whose cell is none of the cells rc and keeps the spacing from each."""
-        ok = np.ones(len(self.rows), bool)
-        for r, c in np.asarray(rc).reshape(-1, 2):
-            d2 = (self.rc[:, 0] - r) ** 2 + (self.rc[:, 1] - c) ** 2
-            ok &= (d2 > 0) & (d2 >= self.spacing2 - 1e-9)
-        return ok
+        return _far_from(self.rc, rc, self.spacing2)
 
     def _bound(self, covered, quota=None) -> tuple[np.ndarray, int]:
         """(gains of every row given ``covered``, the submodular bound in cells for ``quota``
@@ -908,14 +957,17 @@ class _Search:
         best_bound = min(self._bound(covered, quota)[1], best_bound if best_bound is not None else np.inf)
         return self.rows[picks], int(best_bound)
 
-    def swap(self, rows, max_rounds: int = 100) -> tuple[np.ndarray, int]:
+    def swap(self, rows, max_rounds: int = 100, deadline: float = math.inf) -> tuple[np.ndarray, int]:
         """1-swap from ``rows`` (global), each sensor replaced only by a pose of its own model that
-        keeps the spacing, while coverage strictly rises; (rows, least bound visited)."""
+        keeps the spacing, while coverage strictly rises, until ``deadline`` (a perf_counter time,
+        checked before each sensor's pass); (rows, least bound visited)."""
         picks = [self.index[int(r)] for r in rows]
         bound = self._bound(self._cover_of(picks))[1]
         for _ in range(max_rounds):
             improved = False
             for s in range(len(picks)):
+                if time.perf_counter() >= deadline:
+                    return self.rows[picks], bound
                 others = picks[:s] + picks[s + 1:]
                 cov = self._cover_of(others)
                 gains = self.sizes if not cov.any() else self.source.gains(cov)
@@ -980,6 +1032,16 @@ class _Search:
 
     def cells(self, rows) -> int:
         return int(np_popcount(self.cover(rows)))
+
+
+def _far_from(rc: np.ndarray, points, spacing2: float) -> np.ndarray:
+    """bool[len(rc)]: which cells ``rc`` int[n, 2] are none of ``points`` (r, c) and keep the
+    spacing (squared: ``spacing2``) from each."""
+    ok = np.ones(len(rc), bool)
+    for r, c in np.asarray(points).reshape(-1, 2):
+        d2 = (rc[:, 0] - r) ** 2 + (rc[:, 1] - c) ** 2
+        ok &= (d2 > 0) & (d2 >= spacing2 - 1e-9)
+    return ok
 
 
 def _placed_sets(problem, table, rows) -> np.ndarray:

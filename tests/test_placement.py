@@ -3,6 +3,7 @@ caster), the certificate (placement <= optimum <= bound), and the problem's chec
 
 import functools
 import itertools
+import time
 
 import numpy as np
 import pytest
@@ -357,19 +358,123 @@ def test_streamed_sets_are_the_table_s_rows_and_their_search_keeps_the_rules_and
                 assert "could not fit" in str(exc) and best is None
                 break
             check_plan(problem, streamed)
-            if method == "greedy" or case == "mixed":  # one model: the table's path runs the certified optimiser
+            if "a pair swap over the LP's support" in streamed.status:  # the streamed path's own search found better
+                assert method == "optimum" and streamed.coverage > dense.coverage
+            elif method == "greedy" or case == "mixed":  # one model: the table's path runs the certified optimiser
                 assert streamed.sensors == dense.sensors
             assert streamed.coverage <= best + 1e-12 <= streamed.upper_bound + 2e-12, (case, trial, streamed.status)
         else:
             assert "Lagrangian relaxation with a budget per model over the streamed sets" in streamed.status or streamed.proven_optimal
             hurried = solve(problem, "optimum", sets=sets, time_limit=1e-6)  # no time left after greedy and 1-swap
             assert hurried.proven_optimal or "no Lagrangian bound" in hurried.status
-            assert hurried.coverage == streamed.coverage <= best + 1e-12 <= hurried.upper_bound + 2e-12
+            assert hurried.coverage <= streamed.coverage <= best + 1e-12 <= hurried.upper_bound + 2e-12
+            assert hurried.coverage == streamed.coverage or "a pair swap over the LP's support" in streamed.status
             # time ran out inside the bound itself (counting the placement): the trivial bound, no error
             search = placement._Search(problem, placement._StreamedRows(sets))
             targets = placement.residual_cover(problem, placement.fixed_rows(problem))[1]
             placed = np.asarray([placement.mountable_rows(problem)[i] for i in range(problem.k)])
-            assert placement._streamed_bound(search, targets, placed, 1e-12) == (int(targets.sum()), "trivial (no time left for the Lagrangian bound)")
+            cells, how, rows, found = placement._streamed_bound(search, targets, placed, 1e-12)
+            assert (cells, how, found) == (int(targets.sum()), "trivial (no time left for the Lagrangian bound)", "")
+            assert rows is placed
+
+
+def keeps_rules_by_hand(problem, rows, search):
+    """Counts per model, mount cells, one sensor per cell and the spacing (pre-placed sensors
+    included), from the rows' cells, written apart from the search's own check."""
+    idx = [search.index[int(r)] for r in rows]
+    rc = [tuple(int(v) for v in search.rc[i]) for i in idx] + [tuple(int(v) for v in f.pose[:2]) for f in problem.fixed]
+    counts = np.bincount(search.model[idx], minlength=len(problem.sensors))
+    return (list(counts) == [n for _, n in problem.sensors] and all(problem.mount[r, c] for r, c in rc[:len(idx)])
+            and len(set(rc)) == len(rc)
+            and all((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 >= problem.min_spacing ** 2 for a, b in itertools.combinations(rc, 2)))
+
+
+@pytest.mark.parametrize("case", ["mixed", "spacing", "fixed-spacing"])
+def test_the_placement_from_the_lp_s_support_keeps_the_rules_and_never_loses_coverage(rng, case):
+    """_support_placement over a random half of the poses as the "support", from a random
+    placement made to keep the rules: the rules kept (checked by hand), coverage (the reference
+    ray caster's) never below the start's nor above brute force's optimum, the bound it returns
+    never below that optimum, and a result line exactly when it raised the coverage."""
+    from jaxlidar.bits import np_unpack_bits
+
+    moved = 0
+    for trial in range(4):
+        site = tiny_site(rng, (6, 7))
+        free = ~site.obstacles()
+        mount = free & (rng.random(free.shape) < 0.5)
+        mount[tuple(np.argwhere(free)[0])] = True
+        sensors, kw = ([(NARROW, 1), (WIDE, 1)], {}) if case == "mixed" else ([(NARROW, 3)], dict(min_spacing=1.5))
+        if case == "fixed-spacing":
+            sensors, kw["fixed"] = [(NARROW, 2)], [FixedSensor(WIDE, tuple(int(v) for v in np.argwhere(free)[-1]) + (2,))]
+        problem = make_problem(site, sensors, mount=mount, n_dirs=N_DIRS, **kw)
+        sets = placement.build_sets(problem)
+        search = placement._Search(problem, placement._StreamedRows(sets))
+        targets = placement.residual_cover(problem, placement.fixed_rows(problem))[1]
+        picks = [int(rng.choice(np.flatnonzero(search.model == m))) for m, (_, n) in enumerate(sensors) for _ in range(n)]
+        try:
+            start = search.keep_rules(search.rows[picks])[0]
+        except ValueError:  # no room at the spacing for a placement: nothing to search
+            continue
+        support = rng.permutation(len(search.rows))[:len(search.rows) // 2]
+
+        def cells_of(p):
+            return np.flatnonzero(np_unpack_bits(search.source.sets([p])[0], targets.shape[0]))
+
+        def chosen(rows):
+            out = []
+            for r in rows:
+                i = search.index[int(r)]
+                out.append((problem.sensors[search.model[i]][0], tuple(int(v) for v in search.rc[i]) + (int(r) % search.n_dirs,)))
+            return out
+
+        rows, bound, found = placement._support_placement(search, cells_of, targets, start, support, time.perf_counter() + 10)
+        best, n_target = brute_force(problem), problem.target.sum()
+        assert keeps_rules_by_hand(problem, start, search) and keeps_rules_by_hand(problem, rows, search)
+        assert coverage_of(problem, chosen(start)) <= coverage_of(problem, chosen(rows)) <= best + 1e-12
+        fixed_cells = n_target - targets.sum()  # no target cell is left to the pre-placed sensors' sight
+        assert search.cells(rows) + fixed_cells == round(coverage_of(problem, chosen(rows)) * n_target)
+        assert bound + fixed_cells >= round(best * n_target)
+        assert bool(found) == (search.cells(rows) > search.cells(start))
+        moved += bool(found)
+    assert moved  # a random start leaves room to improve at least once
+
+
+def test_solve_takes_the_support_s_placement_where_it_is_better(rng, monkeypatch):
+    """Through solve on the streamed path, greedy and 1-swap made to return a random placement
+    that keeps the rules: the plan's placement is the support search's where it raised the
+    coverage, its numbers the reference's (check_plan), its bound never below brute force's."""
+    seen_better = 0
+    real_swap = placement._Search.swap
+    for trial in range(4):
+        site = tiny_site(rng, (6, 7))
+        free = ~site.obstacles()
+        mount = free & (rng.random(free.shape) < 0.5)
+        mount[tuple(np.argwhere(free)[0])] = True
+        problem = make_problem(site, [(NARROW, 2)], mount=mount, n_dirs=N_DIRS)
+        sets = placement.build_sets(problem)
+        draw = np.random.default_rng(trial)
+
+        def poor_greedy(self, quota=None, start=()):
+            idx = draw.permutation(len(self.rows))
+            picks = []
+            for i in idx:
+                if len(picks) < self.k and self._far(self.rc[picks]).take(i):
+                    picks.append(int(i))
+            return self.rows[picks], int(self.source.gains(self._none()).sum())
+
+        monkeypatch.setattr(placement._Search, "greedy", poor_greedy)
+        monkeypatch.setattr(placement._Search, "swap", lambda self, rows, max_rounds=100, deadline=np.inf:
+                            (np.asarray(rows), 10**9) if max_rounds == 100 and deadline == np.inf else
+                            real_swap(self, rows, max_rounds, deadline))
+        plan = solve(problem, "optimum", sets=sets, time_limit=10)
+        monkeypatch.undo()
+        check_plan(problem, plan)
+        best = brute_force(problem)
+        assert plan.coverage <= best + 1e-12 <= plan.upper_bound + 2e-12
+        if "a pair swap over the LP's support" in plan.status:
+            seen_better += 1
+            assert "cells" in plan.status.split("a pair swap over the LP's support")[1]
+    assert seen_better  # a random start leaves the support search room at least once
 
 
 def test_visibility_plan_streams_where_the_table_would_not_fit_and_refuses_what_needs_the_table(monkeypatch):

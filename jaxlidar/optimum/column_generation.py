@@ -20,7 +20,11 @@ multipliers come from the LP itself, solved exactly (HiGHS, through SciPy) over 
 3. one pass over every pose gives every pose's value sum_c lambda_c (``values``) and with it
    L(lambda), rounded as in the descent (lambda a multiple of 1/1024: exact sums in float64);
 4. the poses of largest value outside the working set (the ones the master undervalues most)
-   join it, and the next round begins; the least bound is kept.
+   join it, and the next round begins; the least bound is kept. Past ``keep`` working poses, a
+   round first drops those of least value outside the last master's support (the poses its
+   optimum uses), so each master stays small: its optimum stays feasible, so the masters' optima
+   never fall, and a dropped pose may join again when its value rises. It drops only after the
+   master has risen since its last drop, so the drops cannot cycle.
 
 The master's own optimum is a lower bound on the LP relaxation (it is the LP over fewer poses),
 so it also says how far *any* bound of this kind (Lagrangian or LP) can fall: the returned
@@ -41,6 +45,9 @@ from jaxlidar.optimum.lagrangian import SCALE, budget_parts, relaxed_value
 from jaxlidar.validation import check_int, check_real
 
 ADD = 400  # poses that join the working set a round
+SUPPORT_X = 1e-7  # a master's x above this (HiGHS's feasibility tolerance) puts its pose in the support
+KEEP = 800  # working poses kept from a round to the next (the master's support first)
+RISE = 1e-3  # weight units the master must rise by, at least, between two drops
 GROWTH = 2.5  # a round takes at most this many times the last one: the next starts only if that fits the time left
 # what the master LP holds per pose-group nonzero: its column entry, y's identity, SciPy's matrices and
 # HiGHS's copies (measured: about 180 bytes, the warehouse's 12 million nonzeros in 2.2 GB)
@@ -52,7 +59,10 @@ class ColumnGenerationBound:
     """bound: the least L(lambda) over the rounds, floored (weight units); lam float64[G] its
     multipliers; relaxation_at_least: the last master's optimum (the LP relaxation, and so every
     Lagrangian bound, is at least this, up to HiGHS's tolerance); rounds run, and the working
-    poses at the end; stop: why the rounds stopped, one of :data:`STOPS`."""
+    poses at the end; stop: why the rounds stopped, one of :data:`STOPS`; support int64[]: the
+    poses the last master's optimum uses (x_p > :data:`SUPPORT_X`), by decreasing x_p (ties by
+    pose; empty where no master was solved): a better placement than the caller's may lie
+    among them, as the LP over them alone is the master's optimum."""
 
     bound: int
     lam: np.ndarray
@@ -60,6 +70,7 @@ class ColumnGenerationBound:
     rounds: int
     working: int
     stop: str
+    support: np.ndarray
 
     @property
     def converged(self) -> bool:
@@ -80,7 +91,8 @@ STOPS = {
 
 def column_generation_bound(values, cells_of, n_poses: int, weights, budgets, start_poses, start=None,
                             time_limit: float = 60.0, add: int = ADD, max_bytes: int = 2**30, seed: int = 0,
-                            lower: int | None = None, open_limit: float | None = None) -> ColumnGenerationBound:
+                            lower: int | None = None, open_limit: float | None = None,
+                            keep: int | None = KEEP) -> ColumnGenerationBound:
     """The rounds of the module docstring within ``time_limit`` seconds. ``values(lam)``
     float[P]: the sum of ``lam`` float64[G] over each pose's cells (exact for dyadic lam);
     ``cells_of(p)`` int[]: the cells pose p sees (only cells of weight > 0 count); ``weights``
@@ -95,7 +107,8 @@ def column_generation_bound(values, cells_of, n_poses: int, weights, budgets, st
     master's solver is held to it. The LP relaxation is then above the placement's value, so no
     bound of this kind can prove it optimal, and the caller may spend the rest on a cheaper descent
     from these multipliers (observed on the benchmark sites: each round's master takes longer
-    and gains less, each step of the descent costs one pass)."""
+    and gains less, each step of the descent costs one pass). ``keep``: the working poses kept
+    from a round to the next (the module docstring; None: all, the working set only grows)."""
     w = np.asarray(weights, np.float64)
     g_cells = len(w)
     if w.ndim != 1 or not np.all(np.isfinite(w)) or np.any(w < 0) or np.any(w != np.floor(w)):
@@ -108,6 +121,7 @@ def column_generation_bound(values, cells_of, n_poses: int, weights, budgets, st
         if lower is None or open_limit >= time_limit:
             open_limit = None  # no placement to be above, or no earlier limit: it changes nothing
     add, max_bytes = check_int(add, "add", 1), check_int(max_bytes, "max_bytes", 1)
+    keep = None if keep is None else check_int(keep, "keep", 1)
     working = np.unique(np.asarray(start_poses, np.int64).reshape(-1))
     if working.size and (working[0] < 0 or working[-1] >= n_poses):
         raise ValueError(f"start_poses must be pose indices in [0, {n_poses - 1}]")
@@ -118,7 +132,8 @@ def column_generation_bound(values, cells_of, n_poses: int, weights, budgets, st
     lam = np.round(np.clip(w if start is None else np.asarray(start, np.float64), 0.0, w) * SCALE) / SCALE
     value = values(lam)
     best, best_lam = math.floor(relaxed_value(lam, value, w, parts, free)[0]), lam
-    cells, master, rounds, stop = {}, 0.0, 0, "optimal"
+    cells, master, rounds, stop, support = {}, 0.0, 0, "optimal", np.zeros(0, np.int64)
+    dropped_at = -math.inf  # the master's optimum at the last drop
     last = one_pass = time.perf_counter() - t0  # a round costs a master and a pass
     while lower is None or best > lower:
         r0 = time.perf_counter()
@@ -128,17 +143,25 @@ def column_generation_bound(values, cells_of, n_poses: int, weights, budgets, st
         if r0 - t0 + GROWTH * last > limit:
             stop = "share" if share and r0 - t0 + GROWTH * last <= time_limit else "time"
             break
+        # drop only once the master has risen since the last drop: a pose dropped may rejoin and
+        # be dropped again without end where the masters stall (degenerate duals). Each drop needs
+        # the master RISE (or a relative 1e-6, above HiGHS's tolerance) above the last drop's, and
+        # the masters are bounded by the LP, so the drops end and the rounds converge as without them
+        if keep is not None and rounds and len(working) > keep and master > dropped_at + max(RISE, 1e-6 * abs(master)):
+            working, dropped_at = _kept(working, support, value, keep, cells), master
         before = len(working)
         working, held = _join(working, value, add, cells, cells_of, max_bytes, n_poses)
         if not len(working) or (rounds and len(working) == before):  # no room for a pose, or for another
             stop = "memory"
             break
-        mu, groups, master_value, status = _master(working, cells, w, budgets, rng, limit - (time.perf_counter() - t0) - one_pass,
+        mu, x, groups, master_value, status = _master(working, cells, w, budgets, rng, limit - (time.perf_counter() - t0) - one_pass,
                                                    max_bytes - held)
         if status != 0:  # the master would outgrow the memory, or HiGHS ran out of time: the bound so far stands
             stop = {-1: "memory", 1: "share" if share else "time"}.get(status, "master")  # 1: HiGHS's time limit
             break
         master = master_value
+        used = x > SUPPORT_X  # by decreasing x (the first are the ones the LP leans on most), ties by pose
+        support = working[used][np.lexsort((working[used], -x[used]))]
         lam = w.copy()  # a cell no working pose sees: the master cannot cover it
         seen = groups >= 0
         group_w = np.bincount(groups[seen], weights=w[seen])
@@ -159,7 +182,19 @@ def column_generation_bound(values, cells_of, n_poses: int, weights, budgets, st
             stop = "converged"
             break
     return ColumnGenerationBound(bound=int(best), lam=best_lam, relaxation_at_least=float(master), rounds=rounds,
-                                 working=len(working), stop=stop)
+                                 working=len(working), stop=stop, support=support)
+
+
+def _kept(working, support, value, keep, cells):
+    """The working poses kept for the next master: the last master's support (its optimum stays
+    feasible, so the next master's is at least as high) and, up to ``keep`` in all, the others of
+    largest value; the cell lists of the dropped ones are freed."""
+    rest = np.setdiff1d(working, support)
+    rest = rest[np.argsort(-value[rest], kind="stable")[:max(keep - len(support), 0)]]
+    kept = np.union1d(support, rest)
+    for p in np.setdiff1d(working, kept):
+        cells.pop(int(p), None)
+    return kept
 
 
 def _join(working, value, add, cells, cells_of, max_bytes, n_poses):
@@ -184,8 +219,8 @@ def _join(working, value, add, cells, cells_of, max_bytes, n_poses):
 
 
 def _master(working, cells, w, budgets, rng, time_left, max_bytes):
-    """(duals mu float[groups], group of every cell int[G] (-1: no working pose sees it), the
-    master's optimum, status: 0 optimal, -1 the master's nonzeros would take more than
+    """(duals mu float[groups], its optimal x float[working] (None where it was not solved),
+    group of every cell int[G] (-1: no working pose sees it), the master's optimum, status: 0 optimal, -1 the master's nonzeros would take more than
     ``max_bytes``, else HiGHS's) of the restricted master over ``working``."""
     n_cells = len(w)
     keys = rng.integers(1, 2**63, (2, len(working)), dtype=np.uint64)
@@ -198,7 +233,7 @@ def _master(working, cells, w, budgets, rng, time_left, max_bytes):
     groups = np.full(n_cells, -1, np.int64)
     at = np.flatnonzero(seen)
     if not len(at):
-        return np.zeros(0), groups, 0.0, 0
+        return np.zeros(0), np.zeros(len(working)), groups, 0.0, 0
     _, gid = np.unique(np.stack([h1[at], h2[at]], axis=1), axis=0, return_inverse=True)
     groups[at] = gid.reshape(-1)
     n_groups = int(groups.max()) + 1
@@ -211,7 +246,7 @@ def _master(working, cells, w, budgets, rng, time_left, max_bytes):
         cols.append(np.full(len(g), j, np.int64))
     nnz = sum(len(r) for r in rows)
     if nnz * LP_BYTES_PER_NONZERO > max_bytes:
-        return np.zeros(n_groups), groups, 0.0, -1
+        return np.zeros(n_groups), None, groups, 0.0, -1
     seen_by = sp.csr_matrix((np.ones(nnz), (np.concatenate(rows), np.concatenate(cols))),
                             shape=(n_groups, len(working)))
     # variables: x (working poses) then y (groups); rows: y_g - sum_p a_gp x_p <= 0, then one per budget
@@ -222,8 +257,8 @@ def _master(working, cells, w, budgets, rng, time_left, max_bytes):
     c = np.concatenate([np.zeros(len(working)), -weight])
     res = linprog(c, A_ub=a_ub, b_ub=b_ub, bounds=(0.0, 1.0), method="highs", options={"time_limit": max(time_left, 1.0)})
     if res.status != 0:
-        return np.zeros(n_groups), groups, 0.0, res.status
-    return -res.ineqlin.marginals[:n_groups], groups, float(-res.fun), 0
+        return np.zeros(n_groups), None, groups, 0.0, res.status
+    return -res.ineqlin.marginals[:n_groups], res.x[:len(working)], groups, float(-res.fun), 0
 
 
 def _raises_master(value, outside, parts, free) -> bool:

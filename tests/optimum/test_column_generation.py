@@ -57,7 +57,7 @@ def test_the_start_multipliers_are_the_first_bound_and_a_run_cut_short_still_bou
     by_hand = sum(np.sort((w @ dense)[pt])[-k:].sum() for pt, k in budgets)  # lambda = w: the K largest sets per part
     # no memory for any pose: no master is solved, the start's bound is the result
     res = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[], max_bytes=1, time_limit=30)
-    assert (res.bound, res.rounds, res.working, res.stop) == (by_hand, 0, 0, "memory")
+    assert (res.bound, res.rounds, res.working, res.stop, len(res.support)) == (by_hand, 0, 0, "memory", 0)
     # no time for a master after the first pass: the same
     hurried = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[], time_limit=1e-6)
     assert (hurried.bound, hurried.rounds, hurried.stop) == (by_hand, 0, "time")
@@ -148,3 +148,45 @@ def test_a_master_the_solver_did_not_finish_ends_the_rounds_with_the_bound_so_fa
                                   lower=opt, open_limit=29 if share else None)
     assert (res.rounds, res.stop) == (len(calls) - 1, stop) and res.rounds < one.rounds and opt <= res.bound
     assert res.rounds == 1 if not share else calls[-2] >= opt + 1 - 1e-6 > max(calls[:-2], default=0)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_dropping_poses_outside_the_support_keeps_the_masters_rising_and_still_converges_to_the_lp(monkeypatch, seed):
+    # 40 poses, one joins a round and at most three are kept: the working set must drop poses
+    from jaxlidar.optimum import column_generation as cg
+
+    rng = np.random.default_rng(100 + seed)
+    a, w, part = random_instance(rng, 40, 40, 0.1)
+    budgets = [(part, 2), (~part, 1)]
+    lp = lp_value(a, w, budgets)
+    values, cells_of = oracles(a)
+    masters, real = [], cg._master
+
+    def recorded(working, *args):
+        out = real(working, *args)
+        masters.append((set(working.tolist()), out[3]))
+        return out
+
+    monkeypatch.setattr(cg, "_master", recorded)
+    res = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=1, keep=3, time_limit=60)
+    assert res.converged and np.floor(lp + 1e-9) <= res.bound <= lp + 40 / 1024 + 1e-9  # the LP of every pose
+    optima = [v for _, v in masters]
+    assert all(later >= earlier - 1e-6 for earlier, later in zip(optima, optima[1:]))  # the support kept: never falls
+    drops = [i for i in range(len(masters) - 1) if masters[i][0] - masters[i + 1][0]]  # after master i, a pose left
+    assert drops  # it had to drop
+    assert all(optima[i] > optima[j] + 1e-3 for j, i in zip(drops, drops[1:]))  # each drop after a rise: no cycling
+    # the support: the LP over those poses alone (HiGHS apart) is the last master's optimum, and so the LP's
+    support = res.support
+    assert len(support) == len(set(support.tolist())) and 0 <= support.min() and support.max() < a.shape[1]
+    alone = lp_value(a[:, support], w, [(np.asarray(p)[support], k) for p, k in budgets])
+    assert alone == pytest.approx(res.relaxation_at_least, abs=1e-6) and alone == pytest.approx(lp, abs=1e-6)
+    # without dropping: the same LP, the working set only growing
+    grown = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=1, keep=None, time_limit=60)
+    assert grown.converged and grown.relaxation_at_least == pytest.approx(lp, abs=1e-6)
+    later = [ws for ws, _ in masters[len(optima):]]
+    assert all(before <= after for before, after in zip(later, later[1:]))
+    # keep 1, below any support here (three sensors): the support alone is kept, and it converges the same
+    least = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=1, keep=1, time_limit=60)
+    assert least.converged and least.relaxation_at_least == pytest.approx(lp, abs=1e-6) and len(least.support) > 1
+    with pytest.raises(ValueError, match="keep"):
+        column_generation_bound(values, cells_of, a.shape[1], w, budgets, [0], keep=0)

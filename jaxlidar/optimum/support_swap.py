@@ -1,0 +1,138 @@
+"""A placement from the LP's support: local search over the few poses the LP relaxation uses.
+
+Column generation (:mod:`jaxlidar.optimum.column_generation`) ends with the LP's optimum over its
+working set, and that optimum puts weight on a few hundred poses only (its *support*). A
+placement better than greedy + 1-swap's often lies among them, but no rounding of the fractional
+optimum finds it reliably and a MILP over them stalls (HiGHS, 230 poses: a 44% incumbent in a
+minute against greedy's 87%). So this searches them directly, exactly:
+
+1. the cells the candidate poses (the support and the placement) see are grouped by which of
+   them see each (exact: the groups are the distinct bit columns), so the coverage of any
+   placement among them is a sum of group weights;
+2. 1-swap over the candidates to a local optimum;
+3. pair swap: for each pair of sensors in turn, take both out and try putting back each of the
+   ``width`` candidates of largest gain with the best second given it, each of the model it
+   replaces and keeping the rules (``allowed``); at the first pair of sensors where one of these
+   raises the coverage, the best of them is taken and 1-swap runs again; until no pair raises
+   it, or the time is up (checked between pairs).
+
+Every move strictly raises the coverage, so it ends; the result is never worse than the start.
+Host NumPy and SciPy's sparse products, memory linear in the candidates' cells (the caller
+bounds how many candidates there are).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from jaxlidar.validation import check_int, check_real
+
+WIDTH = 20  # first replacements tried for each pair (by gain); the second is the best given it
+
+
+def support_swap(cells_of, n_cells: int, weights, start, model, allowed, width: int = WIDTH,
+                 time_limit: float = 30.0) -> tuple[list[int], int]:
+    """(picks, their coverage in weight units) from ``start``, by the module docstring's search.
+    ``cells_of`` [int[]]: the cells each candidate sees (its index is the candidate's);
+    ``weights`` int[n_cells] per cell; ``start`` [int]: candidates placed (they keep the rules);
+    ``model`` int[candidates]: each one's model (a sensor is only replaced by its own model);
+    ``allowed(others)`` bool[candidates]: which may join the placement ``others`` [int] under the
+    rules (one per cell, spacing; ``others`` themselves included or not, the search never re-picks
+    them)."""
+    n_cells = check_int(n_cells, "n_cells", 1)
+    width = check_int(width, "width", 1)
+    time_limit = check_real(time_limit, "time_limit", 0.0, math.inf, low_open=True, high_open=True)
+    w = np.asarray(weights, np.int64)
+    if w.shape != (n_cells,) or np.any(w < 0):
+        raise ValueError(f"weights must be {n_cells} non-negative whole numbers, got shape {w.shape}")
+    n = len(cells_of)
+    model = np.asarray(model, np.int64)
+    if model.shape != (n,):
+        raise ValueError(f"model must be one per candidate ({n}), got shape {model.shape}")
+    picks = [int(i) for i in start]
+    if any(i < 0 or i >= n for i in picks) or len(set(picks)) != len(picks):
+        raise ValueError(f"start must be distinct candidate indices in [0, {n - 1}]")
+    t0 = time.perf_counter()
+    sees, group_w = _groups(cells_of, n_cells, w)
+
+    def value(sel) -> int:
+        return int(group_w[sees[sel].sum(axis=0).A1 > 0].sum()) if sel else 0
+
+    def gains(others) -> np.ndarray:
+        left = np.where(sees[others].sum(axis=0).A1 > 0, 0, group_w) if others else group_w
+        return sees @ left
+
+    def best_of(others, m, among=None) -> np.ndarray:
+        """Candidates of model m that may join ``others``, by gain (largest first)."""
+        g = gains(others)
+        ok = allowed(others) & (model == m)
+        ok[others] = False
+        if among is not None:
+            ok &= among
+        idx = np.flatnonzero(ok)
+        return idx[np.argsort(-g[idx], kind="stable")]
+
+    def one_swap(sel, cur):
+        improved = True
+        while improved and time.perf_counter() - t0 < time_limit:
+            improved = False
+            for s in range(len(sel)):
+                others = sel[:s] + sel[s + 1:]
+                order = best_of(others, model[sel[s]])
+                if len(order) and value(others + [int(order[0])]) > cur:
+                    sel = others + [int(order[0])]
+                    cur, improved = value(sel), True
+        return sel, cur
+
+    picks, cur = one_swap(picks, value(picks))
+    improved = True
+    while improved and time.perf_counter() - t0 < time_limit:
+        improved = False
+        for a, b in itertools.combinations(range(len(picks)), 2):
+            if time.perf_counter() - t0 >= time_limit:
+                break
+            others = [picks[j] for j in range(len(picks)) if j not in (a, b)]
+            best = (cur, None)
+            for i in best_of(others, model[picks[a]])[:width]:
+                second = best_of(others + [int(i)], model[picks[b]])
+                if len(second):
+                    v = value(others + [int(i), int(second[0])])
+                    if v > best[0]:
+                        best = (v, others + [int(i), int(second[0])])
+            if best[1] is not None:
+                picks, cur = one_swap(best[1], best[0])
+                improved = True
+                break
+    return picks, cur
+
+
+def _groups(cells_of, n_cells: int, w: np.ndarray) -> tuple[sp.csr_matrix, np.ndarray]:
+    """(which candidates see each group, CSR float64 (candidates, groups); each group's weight
+    int64[groups]): the cells of weight > 0 any candidate sees, grouped by exactly which
+    candidates see them. The partition is refined one candidate at a time (the cells it sees
+    leave their group for a new one, one per group they came from), so memory is a label per
+    cell and the candidates' cell lists, never cells x candidates."""
+    n = len(cells_of)
+    cells_of = [np.unique(np.asarray(c, np.int64)) for c in cells_of]
+    cells_of = [c[w[c] > 0] for c in cells_of]
+    label, next_label = np.zeros(n_cells, np.int64), 1  # 0: seen by no candidate so far
+    for c in cells_of:
+        old, inverse = np.unique(label[c], return_inverse=True)
+        label[c] = next_label + inverse.reshape(-1)
+        next_label += len(old)
+    at = np.flatnonzero(label)
+    if not len(at):
+        return sp.csr_matrix((n, 0)), np.zeros(0, np.int64)
+    labels, group = np.unique(label[at], return_inverse=True)
+    group_of = np.zeros(n_cells, np.int64)
+    group_of[at] = group.reshape(-1)
+    group_w = np.bincount(group_of[at], weights=w[at], minlength=len(labels)).astype(np.int64)
+    per = [np.unique(group_of[c]) for c in cells_of]
+    rows = np.concatenate([np.full(len(g), j, np.int64) for j, g in enumerate(per)])
+    sees = sp.csr_matrix((np.ones(len(rows)), (rows, np.concatenate(per))), shape=(n, len(labels)))
+    return sees, group_w
