@@ -742,7 +742,7 @@ def _support_placement(search, cells_of, targets, placed_rows, support, deadline
 
 SUPPORT_SHARE = 0.1  # of the bound's time left after the rounds, at most, for the pair swap over the LP's support
 SUPPORT_MAX = 1200  # poses of the support it searches at most (those of largest x): the search's memory is their cells
-CG_SHARE = 0.5  # of the bound's time, for the rounds once the LP is above the placement (the descent has the rest)
+CG_SHARE = 0.8  # of the bound's time, for the rounds once the LP is above the placement (the search and steps: the rest)
 CG_RESERVE_BYTES = 2**30  # the process itself (Python, NumPy, the search's arrays) beside the column generation's
 
 

@@ -47,10 +47,13 @@ def support_swap(cells_of, n_cells: int, weights, start, model, allowed, width: 
     n_cells = check_int(n_cells, "n_cells", 1)
     width = check_int(width, "width", 1)
     time_limit = check_real(time_limit, "time_limit", 0.0, math.inf, low_open=True, high_open=True)
-    w = np.asarray(weights, np.int64)
-    if w.shape != (n_cells,) or np.any(w < 0):
-        raise ValueError(f"weights must be {n_cells} non-negative whole numbers, got shape {w.shape}")
+    raw = np.asarray(weights)
+    w = raw.astype(np.int64) if raw.dtype.kind in "biuf" else np.zeros(0, np.int64)
+    if raw.shape != (n_cells,) or w.shape != raw.shape or np.any(w != raw) or np.any(w < 0):
+        raise ValueError(f"weights must be {n_cells} non-negative whole numbers, got {raw.dtype}{raw.shape}")
     n = len(cells_of)
+    if any(len(c) and (np.min(c) < 0 or np.max(c) >= n_cells) for c in cells_of):
+        raise ValueError(f"cells_of must list cells in [0, {n_cells - 1}]")
     model = np.asarray(model, np.int64)
     if model.shape != (n,):
         raise ValueError(f"model must be one per candidate ({n}), got shape {model.shape}")

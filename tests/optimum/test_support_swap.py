@@ -84,7 +84,9 @@ def test_a_tiny_time_limit_returns_a_placement_no_worse_and_bad_input_is_refused
     picks, value = support_swap(cells_of, n_cells, w, start, model, allowed, time_limit=1e-9)
     assert value == covered(cells_of, w, picks) >= covered(cells_of, w, start)
     ok = dict(cells_of=cells_of, n_cells=n_cells, weights=w, start=start, model=model, allowed=allowed)
-    for name, bad, match in [("weights", w[:-1], "weights must be"), ("weights", -w, "weights must be"),
+    for name, bad, match in [("weights", w[:-1], "weights must be"), ("weights", -w, "weights must be"), ("weights", w + 0.5, "weights must be"),
+                             ("weights", np.array(["a"] * n_cells), "weights must be"),
+                             ("cells_of", [*cells_of[:-1], [n_cells]], "cells_of must list"),
                              ("model", model[:-1], "model must be"), ("start", [start[0], start[0]], "start must be"),
                              ("start", [len(cells_of)], "start must be"), ("n_cells", 0, "n_cells"),
                              ("width", 0, "width"), ("time_limit", 0, "time_limit")]:
