@@ -690,9 +690,8 @@ def _streamed_bound(search, targets, placed_rows, time_limit) -> tuple[int, str,
     # only where the LP over the last working set is a cell or more above the placement: below
     # that, no placement among the working poses is better
     if cells > lower and len(cg.support) and left > 0 and cg.relaxation_at_least >= lower + 1 - 1e-3:
-        rows, swap_bound, found = _support_placement(search, cells_of, targets, placed_rows, cg.support[:SUPPORT_MAX],
-                                                     time.perf_counter() + SUPPORT_SHARE * left)
-        lower = search.cells(rows)
+        rows, lower, swap_bound, found = _support_placement(search, cells_of, targets, placed_rows, lower,
+                                                            cg.support[:SUPPORT_MAX], time.perf_counter() + SUPPORT_SHARE * left)
     left = time_limit - (time.perf_counter() - t0)
     if min(cells, swap_bound) > lower and left > 0:
         more, steps = descend(values, seen_by, shape, weights, budgets, lower=lower, start=cg.lam, time_limit=left,
@@ -707,37 +706,35 @@ def _streamed_bound(search, targets, placed_rows, time_limit) -> tuple[int, str,
     return cells, how, rows, found
 
 
-def _support_placement(search, cells_of, targets, placed_rows, support, deadline) -> tuple[np.ndarray, int, str]:
-    """(a placement at least as good as ``placed_rows``, the least submodular bound its 1-swap
-    visited (the number of target cells where none ran), what was done): the pair swap of
+def _support_placement(search, cells_of, targets, placed_rows, before, support, deadline) -> tuple[np.ndarray, int, int, str]:
+    """(a placement at least as good as ``placed_rows`` (which covers ``before`` cells), the
+    cells it covers, the least submodular bound its 1-swap visited (the number of target cells
+    where none ran), what was done): the pair swap of
     :mod:`jaxlidar.optimum.support_swap` over the LP's ``support`` (search indices) and the
     placement, then, where it raised the coverage, 1-swap over every pose under the rules; both
     stop at ``deadline`` (a perf_counter time; the 1-swap checks it before each sensor's pass)."""
     start = [search.index[int(r)] for r in placed_rows]
     candidates = np.union1d(np.asarray(support, np.int64), start)
-    rc, before = search.rc[candidates], search.cells(placed_rows)
-    points = search.fixed_rc
+    rc, points, unchanged = search.rc[candidates], search.fixed_rc, (np.asarray(placed_rows), before, int(targets.sum()), "")
 
     def allowed(others):
         return _far_from(rc, np.concatenate([points, rc[others]]), search.spacing2)
 
     left = deadline - time.perf_counter()
     if left <= 0:
-        return np.asarray(placed_rows), int(targets.sum()), ""
-    picks, _ = support_swap([cells_of(int(p)) for p in candidates], targets.shape[0], targets.astype(np.int64),
+        return unchanged
+    picks, cells = support_swap([cells_of(int(p)) for p in candidates], targets.shape[0], targets.astype(np.int64),
                             [int(np.searchsorted(candidates, i)) for i in start], search.model[candidates], allowed,
                             time_limit=left)
-    rows = search.rows[candidates[picks]]
-    if search.cells(rows) <= before:
-        return np.asarray(placed_rows), int(targets.sum()), ""
-    bound, swapped = int(targets.sum()), ""
+    if cells <= before:  # its coverage in target cells (weight 1 each): the placement's own
+        return unchanged
+    rows, bound, swapped = search.rows[candidates[picks]], int(targets.sum()), ""
     if time.perf_counter() < deadline:
         rows, bound = search.swap(rows, deadline=deadline)
-        swapped = ", then 1-swap"
+        cells, swapped = search.cells(rows), ", then 1-swap"
     if not search.feasible(rows):
         raise RuntimeError("the placement from the LP's support breaks the rules")
-    return rows, bound, (f"a pair swap over the LP's support ({len(candidates):,} poses){swapped}: "
-                         f"+{search.cells(rows) - before:,} cells")
+    return rows, cells, bound, f"a pair swap over the LP's support ({len(candidates):,} poses){swapped}: +{cells - before:,} cells"
 
 
 SUPPORT_SHARE = 0.1  # of the bound's time left after the rounds, at most, for the pair swap over the LP's support

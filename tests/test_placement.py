@@ -427,7 +427,9 @@ def test_the_placement_from_the_lp_s_support_keeps_the_rules_and_never_loses_cov
                 out.append((problem.sensors[search.model[i]][0], tuple(int(v) for v in search.rc[i]) + (int(r) % search.n_dirs,)))
             return out
 
-        rows, bound, found = placement._support_placement(search, cells_of, targets, start, support, time.perf_counter() + 10)
+        rows, cells, bound, found = placement._support_placement(search, cells_of, targets, start, search.cells(start), support,
+                                                                 time.perf_counter() + 10)
+        assert cells == search.cells(rows)
         best, n_target = brute_force(problem), problem.target.sum()
         assert keeps_rules_by_hand(problem, start, search) and keeps_rules_by_hand(problem, rows, search)
         assert coverage_of(problem, chosen(start)) <= coverage_of(problem, chosen(rows)) <= best + 1e-12

@@ -220,8 +220,9 @@ def _join(working, value, add, cells, cells_of, max_bytes, n_poses):
 
 def _master(working, cells, w, budgets, rng, time_left, max_bytes):
     """(duals mu float[groups], its optimal x float[working] (None where it was not solved),
-    group of every cell int[G] (-1: no working pose sees it), the master's optimum, status: 0 optimal, -1 the master's nonzeros would take more than
-    ``max_bytes``, else HiGHS's) of the restricted master over ``working``."""
+    group of every cell int[G] (-1: no working pose sees it), the master's optimum, status: 0
+    optimal, -1 the master's nonzeros would take more than ``max_bytes``, else HiGHS's) of the
+    restricted master over ``working``."""
     n_cells = len(w)
     keys = rng.integers(1, 2**63, (2, len(working)), dtype=np.uint64)
     h1, h2 = np.zeros(n_cells, np.uint64), np.zeros(n_cells, np.uint64)

@@ -6,9 +6,8 @@ placement better than greedy + 1-swap's often lies among them, but no rounding o
 optimum finds it reliably and a MILP over them stalls (HiGHS, 230 poses: a 44% incumbent in a
 minute against greedy's 87%). So this searches them directly, exactly:
 
-1. the cells the candidate poses (the support and the placement) see are grouped by which of
-   them see each (exact: the groups are the distinct bit columns), so the coverage of any
-   placement among them is a sum of group weights;
+1. the cells the candidate poses (the support and the placement) see are grouped by exactly
+   which of them see each, so the coverage of any placement among them is a sum of group weights;
 2. 1-swap over the candidates to a local optimum;
 3. pair swap: for each pair of sensors in turn, take both out and try putting back each of the
    ``width`` candidates of largest gain with the best second given it, each of the model it
@@ -63,22 +62,20 @@ def support_swap(cells_of, n_cells: int, weights, start, model, allowed, width: 
     t0 = time.perf_counter()
     sees, group_w = _groups(cells_of, n_cells, w)
 
+    def seen(sel) -> np.ndarray:
+        """bool[groups]: the groups placement ``sel`` sees."""
+        return sees[sel].sum(axis=0).A1 > 0 if sel else np.zeros(len(group_w), bool)
+
     def value(sel) -> int:
-        return int(group_w[sees[sel].sum(axis=0).A1 > 0].sum()) if sel else 0
+        return int(group_w[seen(sel)].sum())
 
-    def gains(others) -> np.ndarray:
-        left = np.where(sees[others].sum(axis=0).A1 > 0, 0, group_w) if others else group_w
-        return sees @ left
-
-    def best_of(others, m, among=None) -> np.ndarray:
+    def best_of(others, m) -> np.ndarray:
         """Candidates of model m that may join ``others``, by gain (largest first)."""
-        g = gains(others)
+        gains = sees @ np.where(seen(others), 0, group_w)
         ok = allowed(others) & (model == m)
         ok[others] = False
-        if among is not None:
-            ok &= among
         idx = np.flatnonzero(ok)
-        return idx[np.argsort(-g[idx], kind="stable")]
+        return idx[np.argsort(-gains[idx], kind="stable")]
 
     def one_swap(sel, cur):
         improved = True
@@ -87,9 +84,12 @@ def support_swap(cells_of, n_cells: int, weights, start, model, allowed, width: 
             for s in range(len(sel)):
                 others = sel[:s] + sel[s + 1:]
                 order = best_of(others, model[sel[s]])
-                if len(order) and value(others + [int(order[0])]) > cur:
-                    sel = others + [int(order[0])]
-                    cur, improved = value(sel), True
+                if not len(order):
+                    continue
+                trial = others + [int(order[0])]
+                v = value(trial)
+                if v > cur:
+                    sel, cur, improved = trial, v, True
         return sel, cur
 
     picks, cur = one_swap(picks, value(picks))
@@ -121,8 +121,7 @@ def _groups(cells_of, n_cells: int, w: np.ndarray) -> tuple[sp.csr_matrix, np.nd
     leave their group for a new one, one per group they came from), so memory is a label per
     cell and the candidates' cell lists, never cells x candidates."""
     n = len(cells_of)
-    cells_of = [np.unique(np.asarray(c, np.int64)) for c in cells_of]
-    cells_of = [c[w[c] > 0] for c in cells_of]
+    cells_of = [c[w[c] > 0] for c in (np.asarray(c, np.int64) for c in cells_of)]  # a repeated cell is harmless
     label, next_label = np.zeros(n_cells, np.int64), 1  # 0: seen by no candidate so far
     for c in cells_of:
         old, inverse = np.unique(label[c], return_inverse=True)
