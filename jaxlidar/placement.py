@@ -36,8 +36,8 @@ by side: row ``(r W + c) M n_dirs + m n_dirs + d`` is model m at pose (r, c, d).
   model's headings applied while counting (:mod:`jaxlidar.optimum.streamed`, the table's counts
   exactly); ``"optimum"`` then bounds by the Lagrangian relaxation over every mountable pose
   (:func:`_streamed_bound`: multipliers from the LP over a working set of poses, then
-  subgradient steps) in what is left of the time limit, and between the two a pair swap over the
-  poses the LP uses (:mod:`jaxlidar.optimum.support_swap`) may find a better placement. The learners and the
+  subgradient steps) in what is left of the time limit, and between the two a pair swap and kicks
+  over the poses the LP uses (:mod:`jaxlidar.optimum.support_swap`) may find a better placement. The learners and the
   worst-failure objective need the table.
 * ``method="iql"`` / ``"dqn"``: the paper's learner trained on the site's own table
   (:mod:`jaxlidar.learned_placement`, one run of the paper's budget from ``seed``), its placement
@@ -702,14 +702,14 @@ def _streamed_bound(search, targets, placed_rows, time_limit) -> tuple[int, str,
     how += (f"{cg.rounds} rounds of column generation ({cg.working:,} working poses; stopped: "
             f"{STOPS[cg.stop]}), then {steps} subgradient steps, {time.perf_counter() - t0:.0f} s{lp}")
     if swap_bound < cells:  # the submodular bound at a placement the last 1-swap visited is the least
-        cells, how = swap_bound, f"submodular, at a placement 1-swap visited after the pair swap (the Lagrangian: {how})"
+        cells, how = swap_bound, f"submodular, at a placement 1-swap visited after the support search (the Lagrangian: {how})"
     return cells, how, rows, found
 
 
 def _support_placement(search, cells_of, targets, placed_rows, before, support, deadline) -> tuple[np.ndarray, int, int, str]:
     """(a placement at least as good as ``placed_rows`` (which covers ``before`` cells), the
     cells it covers, the least submodular bound its 1-swap visited (the number of target cells
-    where none ran), what was done): the pair swap of
+    where none ran), what was done): the pair swap and kicks of
     :mod:`jaxlidar.optimum.support_swap` over the LP's ``support`` (search indices) and the
     placement, then, where it raised the coverage, 1-swap over every pose under the rules; both
     stop at ``deadline`` (a perf_counter time; the 1-swap checks it before each sensor's pass)."""
@@ -734,10 +734,10 @@ def _support_placement(search, cells_of, targets, placed_rows, before, support, 
         cells, swapped = search.cells(rows), ", then 1-swap"
     if not search.feasible(rows):
         raise RuntimeError("the placement from the LP's support breaks the rules")
-    return rows, cells, bound, f"a pair swap over the LP's support ({len(candidates):,} poses){swapped}: +{cells - before:,} cells"
+    return rows, cells, bound, f"a pair swap and kicks over the LP's support ({len(candidates):,} poses){swapped}: +{cells - before:,} cells"
 
 
-SUPPORT_SHARE = 0.1  # of the bound's time left after the rounds, at most, for the pair swap over the LP's support
+SUPPORT_SHARE = 0.1  # of the bound's time left after the rounds, at most, for the pair swap and kicks over the LP's support
 SUPPORT_MAX = 1200  # poses of the support it searches at most (those of largest x): the search's memory is their cells
 CG_SHARE = 0.8  # of the bound's time, for the rounds once the LP is above the placement (the search and steps: the rest)
 CG_RESERVE_BYTES = 2**30  # the process itself (Python, NumPy, the search's arrays) beside the column generation's

@@ -358,7 +358,7 @@ def test_streamed_sets_are_the_table_s_rows_and_their_search_keeps_the_rules_and
                 assert "could not fit" in str(exc) and best is None
                 break
             check_plan(problem, streamed)
-            if "a pair swap over the LP's support" in streamed.status:  # the streamed path's own search found better
+            if "over the LP's support" in streamed.status:  # the streamed path's own search found better
                 assert method == "optimum" and streamed.coverage > dense.coverage
             elif method == "greedy" or case == "mixed":  # one model: the table's path runs the certified optimiser
                 assert streamed.sensors == dense.sensors
@@ -368,7 +368,7 @@ def test_streamed_sets_are_the_table_s_rows_and_their_search_keeps_the_rules_and
             hurried = solve(problem, "optimum", sets=sets, time_limit=1e-6)  # no time left after greedy and 1-swap
             assert hurried.proven_optimal or "no Lagrangian bound" in hurried.status
             assert hurried.coverage <= streamed.coverage <= best + 1e-12 <= hurried.upper_bound + 2e-12
-            assert hurried.coverage == streamed.coverage or "a pair swap over the LP's support" in streamed.status
+            assert hurried.coverage == streamed.coverage or "over the LP's support" in streamed.status
             # time ran out inside the bound itself (counting the placement): the trivial bound, no error
             search = placement._Search(problem, placement._StreamedRows(sets))
             targets = placement.residual_cover(problem, placement.fixed_rows(problem))[1]
@@ -473,9 +473,9 @@ def test_solve_takes_the_support_s_placement_where_it_is_better(rng, monkeypatch
         check_plan(problem, plan)
         best = brute_force(problem)
         assert plan.coverage <= best + 1e-12 <= plan.upper_bound + 2e-12
-        if "a pair swap over the LP's support" in plan.status:
+        if "over the LP's support" in plan.status:
             seen_better += 1
-            assert "cells" in plan.status.split("a pair swap over the LP's support")[1]
+            assert "cells" in plan.status.split("over the LP's support")[1]
     assert seen_better  # a random start leaves the support search room at least once
 
 

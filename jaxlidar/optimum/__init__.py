@@ -11,7 +11,7 @@ wall-clock limits and certificates; nothing here is differentiable or vmapped ov
 * :mod:`~jaxlidar.optimum.band`: the same with the overlap ratio inside the band of Eq. 10.
 * :mod:`~jaxlidar.optimum.lagrangian`: the Lagrangian (LP-dual) bound with a budget per part, by subgradient steps.
 * :mod:`~jaxlidar.optimum.column_generation`: the same bound, its multipliers from the LP over a working set of poses.
-* :mod:`~jaxlidar.optimum.support_swap`: a placement from the LP's support: 1-swap and pair swap over the poses it uses.
+* :mod:`~jaxlidar.optimum.support_swap`: a placement from the LP's support: 1-swap, pair swap and kicks over the poses it uses.
 * :mod:`~jaxlidar.optimum.streamed`: visible sets where the dense table does not fit, and greedy over them.
 * :mod:`~jaxlidar.optimum.records`: every (map, K) of a set of maps as flat records (the tables' columns).
 

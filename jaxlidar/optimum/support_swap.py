@@ -13,11 +13,21 @@ minute against greedy's 87%). So this searches them directly, exactly:
    ``width`` candidates of largest gain with the best second given it, each of the model it
    replaces and keeping the rules (``allowed``); at the first pair of sensors where one of these
    raises the coverage, the best of them is taken and 1-swap runs again; until no pair raises
-   it, or the time is up (checked between pairs).
+   it, or the time is up (checked between pairs);
+4. kicks (iterated local search): from the current placement (at first the pair swap's), 2 to 4
+   random sensors (at most all of them) each move to a random candidate of their model that
+   keeps the rules (possibly where it stands), and a best-improvement 1-swap (the largest rise
+   over every sensor's every move, each step) descends again; a descent that ends no worse
+   becomes the current placement, one that ends better than any before the best. Until
+   ``kicks`` kicks in a row find nothing better, or the time is up (checked between kicks). The
+   pair swap's moves are systematic but few; kicks leave its local optima (the README's "Large
+   sites" gives what each did on the warehouse benchmark).
 
-Every move strictly raises the coverage, so it ends; the result is never worse than the start.
-Host NumPy and SciPy's sparse products, memory linear in the candidates' cells (the caller
-bounds how many candidates there are).
+Every descent step strictly raises the coverage, so each ends; the result is the best placement
+seen, never worse than the start, and (unless the time ran out first) a 1-swap local optimum
+among the candidates. Host NumPy and SciPy's sparse products; memory: the candidates' cell
+lists, a label per cell, and a few dense (sensors x groups) arrays in the kicks' descent (the
+caller bounds how many candidates there are).
 """
 
 from __future__ import annotations
@@ -32,19 +42,25 @@ import scipy.sparse as sp
 from jaxlidar.validation import check_int, check_real
 
 WIDTH = 20  # first replacements tried for each pair (by gain); the second is the best given it
+KICKS = 500  # kicks in a row that find nothing better before the search stops
+KICK_SIZES = (2, 4)  # sensors one kick moves, fewest and most
 
 
 def support_swap(cells_of, n_cells: int, weights, start, model, allowed, width: int = WIDTH,
-                 time_limit: float = 30.0) -> tuple[list[int], int]:
+                 time_limit: float = 30.0, kicks: int = KICKS, seed: int = 0) -> tuple[list[int], int]:
     """(picks, their coverage in weight units) from ``start``, by the module docstring's search.
     ``cells_of`` [int[]]: the cells each candidate sees (its index is the candidate's);
     ``weights`` int[n_cells] per cell; ``start`` [int]: candidates placed (they keep the rules);
     ``model`` int[candidates]: each one's model (a sensor is only replaced by its own model);
     ``allowed(others)`` bool[candidates]: which may join the placement ``others`` [int] under the
     rules (one per cell, spacing; ``others`` themselves included or not, the search never re-picks
-    them)."""
+    them); ``kicks``: the kicks in a row without a better placement before it stops (0: none);
+    ``seed``: the kicks' random choices (where the time limit does not cut the search, the result
+    is a function of the arguments, ``allowed`` being one)."""
     n_cells = check_int(n_cells, "n_cells", 1)
     width = check_int(width, "width", 1)
+    kicks = check_int(kicks, "kicks", 0)
+    seed = check_int(seed, "seed", 0)
     time_limit = check_real(time_limit, "time_limit", 0.0, math.inf, low_open=True, high_open=True)
     raw = np.asarray(weights)
     w = raw.astype(np.int64) if raw.dtype.kind in "biuf" else np.zeros(0, np.int64)
@@ -111,6 +127,45 @@ def support_swap(cells_of, n_cells: int, weights, start, model, allowed, width: 
                 picks, cur = one_swap(best[1], best[0])
                 improved = True
                 break
+    if not picks or not kicks or cur == int(group_w.sum()):  # nothing to kick, or every group already seen
+        return picks, cur
+
+    def joinable(others, m) -> np.ndarray:
+        ok = allowed(others) & (model == m)
+        ok[others] = False
+        return ok
+
+    def descend(sel) -> tuple[list[int], int]:
+        """Best-improvement 1-swap from ``sel``: each step takes the largest rise over every
+        sensor's every move (gains of all candidates for all sensors in one sparse product)."""
+        sel = list(sel)
+        while True:
+            own = sees[sel].toarray()  # (K, groups): the groups each sensor sees
+            alone = (own.sum(axis=0)[None, :] - own == 0) * group_w  # (K, groups): weight no other sensor sees
+            rise = (sees @ alone.T) - (own * alone).sum(axis=1)  # (candidates, K): a move's change
+            for s in range(len(sel)):
+                rise[~joinable(sel[:s] + sel[s + 1:], model[sel[s]]), s] = -np.inf
+            i, s = np.unravel_index(np.argmax(rise), rise.shape)
+            if rise[i, s] < 0.5:  # weights are whole: no move raises it
+                return sel, value(sel)
+            sel[s] = int(i)
+
+    rng = np.random.default_rng(seed)
+    here, here_v = picks, cur
+    since = 0
+    while since < kicks and time.perf_counter() - t0 < time_limit:
+        trial = list(here)
+        size = rng.integers(min(KICK_SIZES[0], len(trial)), min(KICK_SIZES[1], len(trial)) + 1)
+        for s in rng.choice(len(trial), size=size, replace=False):
+            ok = np.flatnonzero(joinable(trial[:s] + trial[s + 1:], model[trial[s]]))
+            if len(ok):
+                trial[s] = int(rng.choice(ok))
+        trial, v = descend(trial)
+        if v >= here_v:
+            here, here_v = trial, v
+        since += 1
+        if v > cur:
+            picks, cur, since = trial, v, 0
     return picks, cur
 
 

@@ -1,8 +1,11 @@
-"""The pair swap over a few candidate poses: its coverage recounted apart, never below the start,
+"""The search over a few candidate poses: its coverage recounted apart, never below the start,
 the rules and the models' counts kept, a 1-swap local optimum at the end (brute force over every
-single swap), and out of a 1-swap local optimum that only a pair of moves leaves (by hand)."""
+single swap), out of a 1-swap local optimum that only a pair of moves leaves (by hand), and the
+kicks reaching brute force's optimum where the pair swap stops short of it."""
 
+import collections
 import itertools
+import time
 
 import numpy as np
 import pytest
@@ -64,7 +67,8 @@ def keeps_rules(picks, model, site, start):
 def test_random_candidates_against_brute_force(seed):
     cells_of, n_cells, w, model, site, start, allowed = random_case(seed)
     start_value = covered(cells_of, w, start)
-    picks, value = support_swap(cells_of, n_cells, w, start, model, allowed)
+    checked = asked_only_of_placements_that_keep_the_rules(site, model, start)
+    picks, value = support_swap(cells_of, n_cells, w, start, model, checked, kicks=100)
     assert value == covered(cells_of, w, picks) >= start_value
     assert keeps_rules(picks, model, site, start)
     # no single swap (same model, keeping the rules) raises it: a 1-swap local optimum
@@ -76,7 +80,52 @@ def test_random_candidates_against_brute_force(seed):
     best = max(covered(cells_of, w, list(c)) for c in itertools.combinations(range(len(cells_of)), len(start))
                if keeps_rules(list(c), model, site, start))
     assert value <= best
-    assert support_swap(cells_of, n_cells, w, start, model, allowed) == (picks, value)  # deterministic
+    assert support_swap(cells_of, n_cells, w, start, model, allowed, kicks=100) == (picks, value)  # deterministic
+
+
+MIXED_SEEDS = (1, 2, 5, 6, 10, 23, 44, 50)
+
+
+def asked_only_of_placements_that_keep_the_rules(site, model, start):
+    """``allowed`` (one sensor per site) that also fails the test if the search asks it about a
+    placement (``others``) that breaks the rules: sites shared, or more sensors of a model than
+    the start has."""
+    quota = collections.Counter(model[start].tolist())
+
+    def allowed(others):
+        others = list(others)
+        assert len(set(site[others])) == len(others)
+        assert all(quota[m] >= c for m, c in collections.Counter(model[others].tolist()).items())
+        return ~np.isin(site, site[others])
+
+    return allowed
+
+
+# every seed in 0-39 (one model) and 0-59 (two) where 1-swap and the pair swap end below the best
+# placement that keeps the rules (brute force); with kicks each reaches it
+@pytest.mark.parametrize("models, seed", [*((1, s) for s in (2, 3, 4, 9, 19, 32, 39)), *((2, s) for s in MIXED_SEEDS)])
+def test_kicks_reach_the_optimum_where_the_pair_swap_stops_short(models, seed):
+    # 20 candidates on 12 sites, 5 sensors: of one model, or 3 of model 0 and 2 of model 1
+    rng = np.random.default_rng(seed)
+    n, n_cells, k = 20, 80, 5
+    cells_of = [np.flatnonzero(rng.random(n_cells) < rng.uniform(0.05, 0.3)) for _ in range(n)]
+    w = rng.integers(0, 4, n_cells)
+    if models == 1:
+        model, site = np.zeros(n, np.int64), rng.integers(0, 12, n)
+    else:
+        model = rng.integers(0, 2, n)
+        model[:k] = [0, 0, 0, 1, 1]
+        site = rng.integers(0, 12, n)
+    start = list(range(k))
+    site[start] = np.arange(k)
+    allowed = asked_only_of_placements_that_keep_the_rules(site, model, start)
+    best = max(covered(cells_of, w, list(c)) for c in itertools.combinations(range(n), k)
+               if keeps_rules(list(c), model, site, start))
+    _, pair_only = support_swap(cells_of, n_cells, w, start, model, allowed, kicks=0)
+    picks, value = support_swap(cells_of, n_cells, w, start, model, allowed, kicks=50)
+    assert pair_only < best
+    assert value == best == covered(cells_of, w, picks) and keeps_rules(picks, model, site, start)
+    assert support_swap(cells_of, n_cells, w, start, model, allowed, kicks=50) == (picks, value)  # deterministic
 
 
 def test_a_tiny_time_limit_returns_a_placement_no_worse_and_bad_input_is_refused():
@@ -89,28 +138,45 @@ def test_a_tiny_time_limit_returns_a_placement_no_worse_and_bad_input_is_refused
                              ("cells_of", [*cells_of[:-1], [n_cells]], "cells_of must list"),
                              ("model", model[:-1], "model must be"), ("start", [start[0], start[0]], "start must be"),
                              ("start", [len(cells_of)], "start must be"), ("n_cells", 0, "n_cells"),
-                             ("width", 0, "width"), ("time_limit", 0, "time_limit")]:
+                             ("width", 0, "width"), ("time_limit", 0, "time_limit"), ("kicks", -1, "kicks"),
+                             ("seed", -1, "seed"), ("kicks", 1.5, "kicks")]:
         with pytest.raises(ValueError, match=match):
             support_swap(**{**ok, name: bad})
     # a candidate that sees nothing of weight: no group, the start stands
     assert support_swap([[0], [1]], 2, np.zeros(2, np.int64), [0], np.zeros(2, np.int64), anywhere(2)) == ([0], 0)
 
 
-def test_the_time_limit_is_kept_between_pairs():
-    # 600 candidates, 12 sensors: the whole search takes longer than 0.2 s (it is run in full to
-    # check that); cut at 0.2 s it returns soon after (a pair's tries at most), no worse than the start
-    import time
-
-    rng = np.random.default_rng(5)
-    n, n_cells = 600, 6000
-    cells_of = [np.flatnonzero(rng.random(n_cells) < 0.03) for _ in range(n)]
+def unit_case(seed, n, n_cells, density, k):
+    """(cells_of, weights, support_swap's first six arguments): n random candidates over cells of
+    weight 1, one model, no rules, the first k placed."""
+    rng = np.random.default_rng(seed)
+    cells_of = [np.flatnonzero(rng.random(n_cells) < density) for _ in range(n)]
     w = np.ones(n_cells, np.int64)
-    args = (cells_of, n_cells, w, list(range(12)), np.zeros(n, np.int64), anywhere(n))
+    return cells_of, w, (cells_of, n_cells, w, list(range(k)), np.zeros(n, np.int64), anywhere(n))
+
+
+def test_the_time_limit_is_kept_between_pairs():
+    # 600 candidates, 12 sensors: the pair swap takes longer than 0.2 s (it is run in full to
+    # check that); cut at 0.2 s it returns soon after (a pair's tries at most), no worse than the start
+    cells_of, w, args = unit_case(seed=5, n=600, n_cells=6000, density=0.03, k=12)
     t0 = time.perf_counter()
-    full = support_swap(*args, time_limit=60)
+    full = support_swap(*args, time_limit=60, kicks=0)
     whole = time.perf_counter() - t0
     t0 = time.perf_counter()
-    picks, value = support_swap(*args, time_limit=min(0.2, whole / 2))
+    picks, value = support_swap(*args, time_limit=min(0.2, whole / 2), kicks=0)
     assert time.perf_counter() - t0 < whole / 2 + 2.0  # one pair's tries past the limit, generously
     assert value == covered(cells_of, w, picks) >= covered(cells_of, w, list(range(12)))
     assert len(picks) == 12 and full[1] == covered(cells_of, w, full[0]) >= value
+
+
+def test_kicks_without_end_stop_at_the_time_limit():
+    # a patience no run reaches: the kicks stop at the limit (checked between kicks, so one
+    # descent past it), with the pair swap's placement or better
+    cells_of, w, args = unit_case(seed=6, n=80, n_cells=2000, density=0.05, k=6)
+    t0 = time.perf_counter()
+    pair = support_swap(*args, kicks=0)
+    limit = 4 * (time.perf_counter() - t0) + 0.5  # the pair swap ends well before it
+    t0 = time.perf_counter()
+    picks, value = support_swap(*args, time_limit=limit, kicks=10**9)
+    assert limit <= time.perf_counter() - t0 < limit + 1.0
+    assert value == covered(cells_of, w, picks) >= pair[1] and len(picks) == 6
