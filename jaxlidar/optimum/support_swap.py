@@ -85,12 +85,16 @@ def support_swap(cells_of, n_cells: int, weights, start, model, allowed, width: 
     def value(sel) -> int:
         return int(group_w[seen(sel)].sum())
 
+    def joinable(others, m) -> np.ndarray:
+        """bool[candidates]: those of model m that may join ``others`` (not already in it)."""
+        ok = allowed(others) & (model == m)
+        ok[others] = False
+        return ok
+
     def best_of(others, m) -> np.ndarray:
         """Candidates of model m that may join ``others``, by gain (largest first)."""
         gains = sees @ np.where(seen(others), 0, group_w)
-        ok = allowed(others) & (model == m)
-        ok[others] = False
-        idx = np.flatnonzero(ok)
+        idx = np.flatnonzero(joinable(others, m))
         return idx[np.argsort(-gains[idx], kind="stable")]
 
     def one_swap(sel, cur):
@@ -129,11 +133,6 @@ def support_swap(cells_of, n_cells: int, weights, start, model, allowed, width: 
                 break
     if not picks or not kicks or cur == int(group_w.sum()):  # nothing to kick, or every group already seen
         return picks, cur
-
-    def joinable(others, m) -> np.ndarray:
-        ok = allowed(others) & (model == m)
-        ok[others] = False
-        return ok
 
     def descend(sel) -> tuple[list[int], int]:
         """Best-improvement 1-swap from ``sel``: each step takes the largest rise over every
