@@ -221,7 +221,9 @@ def place(args) -> None:
         cli.check_output_dir(out)
         what = ("the table and the solvers' copies" if kind == "table" else
                 "the streamed visible sets (the dense table would not fit: one line-of-sight set per mountable cell)")
-        print(f"memory plan: {what}, about {need / 2**30:.2f} GiB of a {budget / 2**30:.2f} GiB budget (--memory-budget-mb)")
+        lp = (f"; the bound's LP may then take the rest of the budget, less {placement.CG_RESERVE_BYTES / 2**30:.0f} GiB kept "
+              f"for the process" if kind == "streamed" and args.method == "optimum" else "")
+        print(f"memory plan: {what}, about {need / 2**30:.2f} GiB of a {budget / 2**30:.2f} GiB budget (--memory-budget-mb){lp}")
         _solve_and_write(args, site, res, problem, out, kind)
 
 

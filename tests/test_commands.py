@@ -218,12 +218,14 @@ def test_a_site_whose_table_would_not_fit_is_placed_from_streamed_sets(tmp_path,
     argv = ["--map", room_yaml, "--sensor", "sick-tim571:2", "--n-dirs", "360", "--method", "greedy", "--min-spacing", "1.0"]
     printed = place(argv + ["--memory-budget-mb", "64", "--out", out], capsys)
     assert "memory plan: the streamed visible sets (the dense table would not fit" in printed
+    assert "the bound's LP" not in printed  # --method greedy: no LP
     place(argv + ["--out", dense_out], capsys)
     saved, dense = (json.loads((o / "plan.json").read_text()) for o in (out, dense_out))
     assert saved["coverage"] == pytest.approx(recompute(out, room_yaml, 360)[0], abs=1e-12)
     assert saved["sensors"] == dense["sensors"] and saved["upper_bound"] == dense["upper_bound"]
-    place(["--map", room_yaml, "--sensor", "sick-tim571:2", "--sensor", "vlp16:1", "--n-dirs", "360",
-           "--time-limit", "2", "--memory-budget-mb", "128", "--out", tmp_path / "opt"], capsys)  # the table: 287 MiB
+    printed = place(["--map", room_yaml, "--sensor", "sick-tim571:2", "--sensor", "vlp16:1", "--n-dirs", "360",
+                     "--time-limit", "2", "--memory-budget-mb", "128", "--out", tmp_path / "opt"], capsys)  # the table: 287 MiB
+    assert "of a 0.12 GiB budget (--memory-budget-mb); the bound's LP may then take the rest of the budget, less 1 GiB" in printed
     saved = json.loads((tmp_path / "opt" / "plan.json").read_text())
     assert saved["coverage"] == pytest.approx(recompute(tmp_path / "opt", room_yaml, 360)[0], abs=1e-12)
     assert "greedy + 1-swap under the rules" in saved["status"] and saved["coverage"] <= saved["upper_bound"]
