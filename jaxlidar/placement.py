@@ -715,10 +715,11 @@ def _support_placement(search, cells_of, targets, placed_rows, before, support, 
     stop at ``deadline`` (a perf_counter time; the 1-swap checks it before each sensor's pass)."""
     start = [search.index[int(r)] for r in placed_rows]
     candidates = np.union1d(np.asarray(support, np.int64), start)
-    rc, points, unchanged = search.rc[candidates], search.fixed_rc, (np.asarray(placed_rows), before, int(targets.sum()), "")
+    rc = search.rc[candidates]
+    unchanged = (np.asarray(placed_rows), before, int(targets.sum()), "")
 
     def allowed(others):
-        return _far_from(rc, np.concatenate([points, rc[others]]), search.spacing2)
+        return _far_from(rc, np.concatenate([search.fixed_rc, rc[others]]), search.spacing2)
 
     left = deadline - time.perf_counter()
     if left <= 0:

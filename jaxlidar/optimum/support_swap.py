@@ -75,7 +75,7 @@ def support_swap(cells_of, n_cells: int, weights, start, model, allowed, width: 
     picks = [int(i) for i in start]
     if any(i < 0 or i >= n for i in picks) or len(set(picks)) != len(picks):
         raise ValueError(f"start must be distinct candidate indices in [0, {n - 1}]")
-    t0 = time.perf_counter()
+    deadline = time.perf_counter() + time_limit
     sees, group_w = _groups(cells_of, n_cells, w)
 
     def seen(sel) -> np.ndarray:
@@ -99,7 +99,7 @@ def support_swap(cells_of, n_cells: int, weights, start, model, allowed, width: 
 
     def one_swap(sel, cur):
         improved = True
-        while improved and time.perf_counter() - t0 < time_limit:
+        while improved and time.perf_counter() < deadline:
             improved = False
             for s in range(len(sel)):
                 others = sel[:s] + sel[s + 1:]
@@ -114,10 +114,10 @@ def support_swap(cells_of, n_cells: int, weights, start, model, allowed, width: 
 
     picks, cur = one_swap(picks, value(picks))
     improved = True
-    while improved and time.perf_counter() - t0 < time_limit:
+    while improved and time.perf_counter() < deadline:
         improved = False
         for a, b in itertools.combinations(range(len(picks)), 2):
-            if time.perf_counter() - t0 >= time_limit:
+            if time.perf_counter() >= deadline:
                 break
             others = [picks[j] for j in range(len(picks)) if j not in (a, b)]
             best = (cur, None)
@@ -146,13 +146,13 @@ def support_swap(cells_of, n_cells: int, weights, start, model, allowed, width: 
                 rise[~joinable(sel[:s] + sel[s + 1:], model[sel[s]]), s] = -np.inf
             i, s = np.unravel_index(np.argmax(rise), rise.shape)
             if rise[i, s] < 0.5:  # weights are whole: no move raises it
-                return sel, value(sel)
+                return sel, int(group_w[own.any(axis=0)].sum())  # own is sel's: its value
             sel[s] = int(i)
 
     rng = np.random.default_rng(seed)
     here, here_v = picks, cur
     since = 0
-    while since < kicks and time.perf_counter() - t0 < time_limit:
+    while since < kicks and time.perf_counter() < deadline:
         trial = list(here)
         size = rng.integers(min(KICK_SIZES[0], len(trial)), min(KICK_SIZES[1], len(trial)) + 1)
         for s in rng.choice(len(trial), size=size, replace=False):
