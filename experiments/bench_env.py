@@ -3,6 +3,7 @@
     python -m experiments.bench_env                      # K = 1..5, batches 256..16384, 60x60 paper map
     python -m experiments.bench_env --k 4 --batches 4096 # one cell of the table
     python -m experiments.bench_env --side 128 --k 8 --batches 1024   # a 128 x 128 room, K = 8
+    python -m experiments.bench_env --visibility runs --map rooms --side 512 --k 8 --batches 16 64
 
 JAX: B env copies stepped ``steps`` times inside one jitted ``lax.scan`` over joint actions drawn
 before the timed runs (int8 on the device, the NumPy twin's way: the figure is the env step's, not a
@@ -16,7 +17,12 @@ The memory-bandwidth limit: a step must read its K visible sets, K rows of the t
 1.8 KB at K = 4 on 60 x 60); the machine's copy bandwidth is measured here (NumPy copying 256 MiB,
 best of 5, bytes read + bytes written per second), and the limit is that bandwidth over the bytes a
 step reads. With ``--side`` other than 60 the map is ``experiments.bench_visibility.room(side)``
-(still table-backed) and the NumPy twin is skipped.
+(``--map room``, a room with boxes) or a floor plan of rooms at 10 cm (``--map rooms``:
+:func:`jaxlidar.floor_plans.random_rooms`, seed 0, rooms of at least 3 m, 0.9 m doors), and the
+NumPy twin is skipped. ``--visibility``: the env's visible sets from the table (``table``), from
+rays cast each step (``rays``, ``EnvConfig(use_table=False)``) or from each cell's line of sight
+kept as runs (``runs``, ``EnvConfig(use_table=False, los_runs=True)``); the bandwidth limit is the
+table's only.
 """
 
 from __future__ import annotations
@@ -33,11 +39,13 @@ from experiments.bench_visibility import room
 from experiments.common import print_header, time_call
 from jaxlidar.actions import N_ACTIONS
 from jaxlidar.env import EnvConfig, LidarEnv
+from jaxlidar.floor_plans import random_rooms
 from jaxlidar.maps import paper_map
 from jaxlidar.reference.vector_env import NumpyVectorEnv
 
 COPY_BYTES = 256 * 2**20
 REF_K, REF_BATCH = 4, 4096
+VISIBILITY = {"table": dict(use_table=True), "rays": dict(use_table=False), "runs": dict(use_table=False, los_runs=True)}
 REPEATS = 5  # best of: the VM's speed varies from one run to the next
 
 
@@ -105,23 +113,32 @@ def main() -> None:
     ap.add_argument("--batches", type=int, nargs="+", default=[256, 1024, 4096, 16384])
     ap.add_argument("--side", type=int, default=60, help="60: the 4-obstacle paper map; else a square room of this side")
     ap.add_argument("--k", type=int, nargs="+", default=[1, 2, 3, 4, 5], help="sensors, one table row each")
+    ap.add_argument("--map", choices=("room", "rooms"), default="room", help="with --side other than 60: a room with "
+                    "boxes, or a floor plan of rooms")
+    ap.add_argument("--visibility", choices=tuple(VISIBILITY), default="table", help="where the env's visible sets come from")
     args = ap.parse_args()
-    grid = paper_map(4) if args.side == 60 else room(args.side)
-    what = "60x60 paper map (4 obstacles)" if args.side == 60 else f"{args.side}x{args.side} room"
-    print_header(f"env throughput, random actions drawn beforehand, {what}, table-backed")
+    if args.side == 60:
+        grid, what = paper_map(4), "60x60 paper map (4 obstacles)"
+    elif args.map == "room":
+        grid, what = room(args.side), f"{args.side}x{args.side} room"
+    else:
+        grid, what = random_rooms((args.side, args.side), seed=0, min_room=30, door=9), f"{args.side}x{args.side} floor of rooms"
+    print_header(f"env throughput, random actions drawn beforehand, {what}, visible sets: {args.visibility}")
     bandwidth = copy_bandwidth()
     print(f"copy bandwidth (NumPy, {COPY_BYTES >> 20} MiB, read + write): {bandwidth / 1e9:.1f} GB/s")
     print(f"{'K':>2} {'batch':>7} {'compile+first s':>16} {'run s':>8} {'env-steps/s':>12} "
           f"{'bytes/step':>10} {'limit':>11} {'of limit':>8}")
     rates = {}
     for k in args.k:
-        env = LidarEnv(EnvConfig(height=args.side, width=args.side, n_agents=k))
+        env = LidarEnv(EnvConfig(height=args.side, width=args.side, n_agents=k, **VISIBILITY[args.visibility]))
         t0 = time.perf_counter()
         params = jax.block_until_ready(env.make_params(grid))
         if k == args.k[0]:
-            print(f"make_params (checks and the visibility table): {time.perf_counter() - t0:.1f} s")
+            made = {"table": "the visibility table", "rays": "no table", "runs": "the line-of-sight runs"}[args.visibility]
+            held = f", {params.los.nbytes / 2**20:,.0f} MiB of runs, at most {params.los.max_runs} a cell" if params.los else ""
+            print(f"make_params (checks and {made}): {time.perf_counter() - t0:.1f} s{held}")
         row_bytes = k * env.config.n_words * 4  # the K table rows a step reads
-        limit = bandwidth / row_bytes
+        limit = bandwidth / row_bytes if args.visibility == "table" else float("nan")
         rollout = make_rollout(env)
         for batch in args.batches:
             state = make_reset(env, batch)(jax.random.key(0), params)
@@ -135,7 +152,7 @@ def main() -> None:
                                            repeats=REPEATS)
                 print(f"   (the same with the actions drawn on the device each step: {batch * args.steps / best:,.0f} "
                       f"env-steps/s, compile+first {first:.2f} s)", flush=True)
-                if args.side == 60:
+                if args.side == 60 and args.visibility == "table":
                     np_rate = numpy_rate(env, params, batch, max(20, args.steps // 4))
                     print(f"   numpy vectorised twin, K={k}, batch {batch}: {np_rate:,.0f} env-steps/s; "
                           f"jax / numpy: {rates[k, batch] / np_rate:.1f}x", flush=True)

@@ -30,11 +30,13 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
+from jaxlidar import los_runs
 from jaxlidar import reward as rw
 from jaxlidar import spaces
 from jaxlidar.actions import N_ACTIONS, Movement, apply_actions
 from jaxlidar.bits import n_words, pack_bits
 from jaxlidar.env_checks import check_actions, check_key, check_params, check_pose, check_state, is_concrete
+from jaxlidar.los_runs import LosRuns
 from jaxlidar.observation import Observation, observation_space, rich_observation, state_index
 from jaxlidar.validation import check_grid, check_int, check_mask
 from jaxlidar.visibility import SensorConfig, check_table_sees_free_cells_only, pose_index, ray_cast_mask, visibility_table
@@ -49,6 +51,12 @@ class EnvConfig:
     height, width: grid shape. n_agents: K >= 1. sensor: the static sensor model.
     episode_len: steps before ``truncated`` (T; paper: 800). use_table: look visible sets up in a
     precomputed table (fixed map) instead of ray casting on the fly (a different map per copy).
+    los_runs (with ``use_table=False``): read each sensor's visible set from its cell's line of
+    sight, kept as runs of cells in sight (:mod:`jaxlidar.los_runs`, built once per map by
+    ``make_params``), instead of casting rays each step: the same sets, for maps past the table's
+    reach (its memory is the runs, 8 bytes each; one map per params, whose arrays are as long as
+    its runs, so each map compiles its own step; a target allowed; one sensor model; exact line of
+    sight).
     obs_kind: "pose" (own pose, for tabular IQL) or "rich" (adds a pooled image, for DQN).
     obs_pool: side of the square pooling window of the rich image, <= max(H, W); where it does not
     divide H or W the last blocks reach past the map (:func:`~jaxlidar.observation.pooled_fraction`).
@@ -68,12 +76,18 @@ class EnvConfig:
     obs_pool: int = 4
     start: str = "random"
     n_models: int = 1
+    los_runs: bool = False
 
     def __post_init__(self):
         if not isinstance(self.sensor, SensorConfig):
             raise ValueError(f"sensor must be a SensorConfig, got {type(self.sensor).__name__}")
         if not isinstance(self.use_table, bool):
             raise ValueError(f"use_table must be True or False, got {self.use_table!r}")
+        if not isinstance(self.los_runs, bool):
+            raise ValueError(f"los_runs must be True or False, got {self.los_runs!r}")
+        if self.los_runs and (self.use_table or self.sensor.beam_step_deg is not None):
+            raise ValueError("los_runs needs use_table=False and the exact line of sight (sensor.beam_step_deg=None), got "
+                             f"use_table={self.use_table}, beam_step_deg={self.sensor.beam_step_deg}")
         check_int(self.height, "height", 1)
         check_int(self.width, "width", 1)
         check_int(self.n_agents, "n_agents", 1, self.height * self.width)
@@ -110,7 +124,8 @@ class EnvParams:
     increasing order (then the rest); n_mount int32 how many; agent_model int32[K]: each sensor's
     model (all 0 with one model); start int32[K, 3] (used when config.start == 'fixed'); reward:
     :class:`~jaxlidar.reward.RewardParams`; table_offset int32: this map's first row in ``table``
-    (non-zero when several maps share one stacked table, see :func:`stack_maps`)."""
+    (non-zero when several maps share one stacked table, see :func:`stack_maps`); los: the map's
+    :class:`~jaxlidar.los_runs.LosRuns` where ``config.los_runs`` (else None)."""
 
     grid: jax.Array
     table: jax.Array
@@ -122,6 +137,7 @@ class EnvParams:
     start: jax.Array
     reward: rw.RewardParams = rw.RewardParams()
     table_offset: jax.Array = 0
+    los: LosRuns | None = None
 
 
 @struct.dataclass
@@ -148,6 +164,8 @@ def visible_masks(config: EnvConfig, pose: jax.Array, params: EnvParams) -> jax.
             model_pose = pose.at[:, 2].add(params.agent_model * n_dirs)
             row = pose_index(model_pose, config.width, config.n_models * n_dirs, height=config.height)
         return params.table[row + params.table_offset]
+    if config.los_runs:
+        return los_runs.visible_masks(params.los, pose, (config.height, config.width))
     masks = jax.vmap(lambda p: ray_cast_mask(params.grid, p, config.sensor))(pose)
     return pack_bits(masks.reshape(config.n_agents, -1))
 
@@ -220,7 +238,7 @@ class LidarEnv:
     def make_params(self, grid, table=None, start=None, reward: rw.RewardParams = rw.RewardParams(), *, mount=None,
                     target=None, agent_model=None) -> EnvParams:
         """Validated params for one map. Builds the visibility table when ``use_table`` and none is
-        given. ``reward`` fields may be arrays (a batch of settings to vmap over, see
+        given, the line-of-sight runs when ``los_runs``. ``reward`` fields may be arrays (a batch of settings to vmap over, see
         :func:`reward_axes`); every value is checked.
 
         A site's rules (:mod:`jaxlidar.placement` builds them): ``mount`` bool[H, W] the cells a
@@ -251,9 +269,11 @@ class LidarEnv:
         if not isinstance(reward, rw.RewardParams):
             raise ValueError(f"reward must be a RewardParams, got {type(reward).__name__}")
         reward.validate()
+        los = None
         if not cfg.use_table:
-            if n_target != n_free:
-                raise ValueError("target needs a table-backed env (use_table=True): rays cast on the fly count every free cell")
+            if n_target != n_free and not cfg.los_runs:
+                raise ValueError("target needs a table-backed env (use_table=True) or los_runs=True: rays cast on the fly "
+                                 "count every free cell")
             table = jnp.zeros((0, cfg.n_words), jnp.uint32)
         elif table is None:
             if cfg.n_models > 1:
@@ -269,11 +289,13 @@ class LidarEnv:
                 raise ValueError("start poses are required when config.start == 'fixed'")
         else:
             check_pose(cfg, start, grid, "start", mount=mount)
+        if cfg.los_runs:  # last: the sweep is the costly part, after every check
+            los = los_runs.build(grid, cfg.sensor, mount=mount, target=target)
         return EnvParams(
             grid=jnp.asarray(grid), table=jnp.asarray(table), n_free=jnp.int32(n_target), mount=jnp.asarray(mount),
             mount_cells=jnp.asarray(np.argsort(~mount.reshape(-1), kind="stable"), jnp.int32), n_mount=jnp.int32(n_mount),
             agent_model=jnp.asarray(agent_model, jnp.int32), start=jnp.asarray(start, jnp.int32), reward=reward,
-            table_offset=jnp.int32(0),
+            table_offset=jnp.int32(0), los=los,
         )
 
     def _check_mask(self, grid, mask, name) -> np.ndarray:
@@ -377,6 +399,8 @@ def stack_maps(params: list[EnvParams]) -> tuple[EnvParams, EnvParams]:
     """
     if not params:
         raise ValueError("params must hold at least one map")
+    if any(p.los is not None for p in params):
+        raise ValueError("maps of a runs-backed env (config.los_runs) cannot be stacked: one map per params")
     rows = params[0].table.shape[0]
     per_map = jax.tree.map(lambda *x: jnp.stack(x), *[p.replace(table=None) for p in params])
     per_map = per_map.replace(table_offset=jnp.arange(len(params), dtype=jnp.int32) * rows)

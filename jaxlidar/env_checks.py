@@ -56,6 +56,9 @@ def check_params(config, params) -> None:
     t_shape = tuple(np.shape(params.table))
     if config.use_table and (len(t_shape) != 2 or t_shape[1] != words or t_shape[0] < rows or t_shape[0] % rows):
         raise ValueError(f"params.table must be uint32[{rows} x n_maps, {words}] for this env, got {t_shape}")
+    if config.los_runs != (params.los is not None) or (config.los_runs and tuple(np.shape(params.los.start)) != (h * w + 1,)):
+        raise ValueError(f"params.los must be the {h} x {w} map's line-of-sight runs where config.los_runs, and None otherwise "
+                         f"(config.los_runs={config.los_runs}): params must come from this env's make_params")
     for field, shape in (("mount", (h, w)), ("agent_model", (config.n_agents,))):
         if tuple(np.shape(getattr(params, field))) != shape:
             raise ValueError(f"params.{field} has shape {tuple(np.shape(getattr(params, field)))}, but this env needs {shape}: "

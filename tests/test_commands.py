@@ -49,9 +49,11 @@ def recompute(out, map_yaml, n_dirs, cell=None):
     return covered.sum() / (~grid).sum(), plan
 
 
-def place(argv, capsys):
+def place(argv, capsys, err=False):
+    """jaxlidar place's standard output (and, with ``err``, its standard error beside it)."""
     commands.main(["place"] + [str(a) for a in argv])
-    return capsys.readouterr().out
+    captured = capsys.readouterr()
+    return (captured.out, captured.err) if err else captured.out
 
 
 def test_place_writes_a_plan_whose_coverage_an_independent_path_recomputes(tmp_path, capsys):
@@ -216,8 +218,10 @@ def test_a_site_whose_table_would_not_fit_is_placed_from_streamed_sets(tmp_path,
     room_yaml = room(tmp_path, shape=(24, 30))
     out, dense_out = tmp_path / "plan", tmp_path / "dense"
     argv = ["--map", room_yaml, "--sensor", "sick-tim571:2", "--n-dirs", "360", "--method", "greedy", "--min-spacing", "1.0"]
-    printed = place(argv + ["--memory-budget-mb", "64", "--out", out], capsys)
+    printed, bar = place(argv + ["--memory-budget-mb", "64", "--out", out], capsys, err=True)
     assert "memory plan: the streamed visible sets (the dense table would not fit" in printed
+    # the progress bar, on standard error: the sweep chunk by chunk, then the solve
+    assert "jaxlidar place:" in bar and re.search(r"visibility: ([\d,]+) of \1 mountable cells swept", bar) and "solving (greedy)" in bar
     assert "the bound's LP" not in printed  # --method greedy: no LP
     place(argv + ["--out", dense_out], capsys)
     saved, dense = (json.loads((o / "plan.json").read_text()) for o in (out, dense_out))

@@ -378,6 +378,30 @@ def test_streamed_sets_are_the_table_s_rows_and_their_search_keeps_the_rules_and
             assert rows is placed
 
 
+def test_the_chunk_of_positions_swept_at_once_changes_no_placement_coverage_or_bound(rng, monkeypatch):
+    """The streamed sets swept a few positions at a time (a chunk of 3, the last one short) and
+    all at once give the same placement, coverage, bound and status, by greedy and by the optimum's
+    path (its LP rounds, the support's search and the steps), with mixed models and a target.
+    (The sets' own runs are compared chunk by chunk in tests/optimum/test_streamed.py.)"""
+    from jaxlidar.optimum import streamed
+
+    for trial in range(2):
+        site = tiny_site(rng, (7, 8))
+        free = ~site.obstacles()
+        mount = free & (rng.random(free.shape) < 0.5)
+        mount[tuple(np.argwhere(free)[0])] = True
+        problem = make_problem(site, [(NARROW, 2), (WIDE, 1)], mount=mount, target=free & (rng.random(free.shape) < 0.8),
+                               n_dirs=N_DIRS)
+        whole = placement.build_sets(problem)
+        with monkeypatch.context() as patch:
+            patch.setattr(streamed, "CHUNK_BYTES", 4 * whole.words * 3)
+            chunked = placement.build_sets(problem)
+        assert len(whole.positions) > 3  # so that the chunks are several
+        for method in ("greedy", "optimum"):
+            a, b = solve(problem, method, sets=whole, time_limit=20), solve(problem, method, sets=chunked, time_limit=20)
+            assert (a.sensors, a.coverage, a.upper_bound, a.proven_optimal) == (b.sensors, b.coverage, b.upper_bound, b.proven_optimal)
+
+
 def keeps_rules_by_hand(problem, rows, search):
     """Counts per model, mount cells, one sensor per cell and the spacing (pre-placed sensors
     included), from the rows' cells, written apart from the search's own check."""

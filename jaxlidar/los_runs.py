@@ -1,0 +1,105 @@
+"""The env's visible sets past the dense table's reach: each mountable cell's line of sight kept
+as runs of consecutive cells, built once per map, and a pose's set read from them each step.
+
+The dense table holds a row per pose, (H W)^2 n_dirs / 8 bytes (0.8 GB at 128 x 128, 12.9 GB at
+256 x 256). Rays cast on the fly (:func:`jaxlidar.visibility.ray_cast_mask`) need no table, but
+each sensor's step gathers every cell's blocking list, H W x (the longest list) indices, and the
+lists' own table is (2H - 1)(2W - 1) x max(H, W) int32s (2.1 GB at 512 x 512). Here the
+line of sight of every mountable cell, cut to the target cells, is swept once by the exact angular
+sweep (:func:`jaxlidar.optimum.streamed.build`, the placement's streamed sets: a cell near a wall
+sees some 2,000 cells in 50-90 runs, whatever the floor's size) and kept as runs (8 bytes each);
+a step turns a sensor's runs into a bit set with a difference array and a prefix sum (H W adds)
+and keeps the cells its heading admits (the same per-offset heading masks as the table's), so its
+sets are the table's rows bit for bit (tests/test_los_runs.py).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+
+from jaxlidar.bits import pack_bits
+from jaxlidar.optimum import streamed
+from jaxlidar.validation import check_grid, check_mask
+from jaxlidar.visibility import SensorConfig, memory_budget_bytes
+
+# copies of the runs beside the host's while the params are made: the device's, and the padded one
+DEVICE_COPIES = 2
+
+
+@struct.dataclass
+class LosRuns:
+    """first, length int32[n_runs + max_runs]: run t covers cells first[t] .. first[t] + length[t]
+    - 1 (cell k = r W + c), the runs of cell k being t = start[k] .. start[k + 1] - 1 (none for a
+    cell no sensor may stand on), then max_runs empty runs (first H W, length 0) so that a window
+    of max_runs from any start stays in the array; start int32[H W + 1]; masks uint32[n_dir_words,
+    2H - 1, 2W - 1]: the per-offset heading masks of the sensor (field of view and range), as the
+    table's; max_runs: the most runs of one cell (static: the window a step reads)."""
+
+    first: jax.Array
+    length: jax.Array
+    start: jax.Array
+    masks: jax.Array
+    max_runs: int = struct.field(pytree_node=False, default=1)
+
+    @property
+    def nbytes(self) -> int:
+        return sum(int(np.prod(x.shape)) * 4 for x in (self.first, self.length, self.start, self.masks))
+
+
+def build(grid, cfg: SensorConfig, mount=None, target=None) -> LosRuns:
+    """The :class:`LosRuns` of every ``mount`` cell (bool[H, W], default every free cell) on
+    ``grid`` for sensor ``cfg`` (exact line of sight, no beam model), cut to ``target`` (bool[H, W],
+    default every free cell). ValueError before the sweep where the memory budget
+    (:func:`~jaxlidar.visibility.memory_budget_bytes`) would not hold the sets (estimated from a
+    sample of the cells), and during it as soon as they outgrow it."""
+    grid = check_grid(grid)
+    mount = ~grid if mount is None else check_mask(mount, "mount", grid.shape) & ~grid
+    positions = np.argwhere(mount)  # row-major: the runs come out in cell order
+    h, w = grid.shape
+    budget = memory_budget_bytes()
+    estimate = streamed.estimate_spans(grid, cfg, positions, target=target)
+    base = streamed.build_bytes(grid.shape, len(positions), 0, 1, cfg.n_dirs)
+    per_run = 8 * (1 + DEVICE_COPIES)  # the host's runs (first, length) and their device copies
+    need = base + per_run * estimate
+    if need > budget:
+        raise ValueError(f"the runs-backed env's line-of-sight sets of {len(positions):,} mountable cells need about "
+                         f"{need / 2**30:,.2f} GiB, over the memory budget of {budget / 2**30:,.2f} GiB "
+                         f"(JAXLIDAR_MEMORY_BUDGET_MB); use a larger budget, a coarser cell or fewer mountable cells")
+    sets = streamed.build(grid, cfg, positions, target=target, capacity=estimate,
+                          max_spans=max(1, (budget - base) // per_run))
+    per_position = np.diff(sets.start)
+    per_cell = np.zeros(h * w, np.int64)
+    per_cell[positions[:, 0] * w + positions[:, 1]] = per_position
+    start = np.concatenate([[0], np.cumsum(per_cell)])
+    max_runs = max(1, int(per_position.max(initial=0)))
+    first = np.concatenate([sets.span_first, np.full(max_runs, h * w, np.int32)])
+    length = np.concatenate([sets.span_len, np.zeros(max_runs, np.int32)])
+    return LosRuns(first=jnp.asarray(first, jnp.int32), length=jnp.asarray(length, jnp.int32),
+                   start=jnp.asarray(start, jnp.int32), masks=jnp.asarray(sets.masks[0]), max_runs=max_runs)
+
+
+def visible_masks(los: LosRuns, pose: jax.Array, shape: tuple[int, int]) -> jax.Array:
+    """uint32[K, n_words]: the bit-packed visible sets of poses int32[K, 3] on a map of ``shape``
+    (pure: the env's step runs it inside jit)."""
+    return jax.vmap(lambda p: _visible(los, p, shape))(pose)
+
+
+def _visible(los: LosRuns, pose: jax.Array, shape) -> jax.Array:
+    h, w = shape
+    r, c, d = pose[0], pose[1], pose[2]
+    cell = r * w + c
+    first = jax.lax.dynamic_slice(los.first, (los.start[cell],), (los.max_runs,))
+    length = jax.lax.dynamic_slice(los.length, (los.start[cell],), (los.max_runs,))
+    mine = jnp.arange(los.max_runs) < los.start[cell + 1] - los.start[cell]
+    # +1 where a run begins, -1 one past its end (cell H W, past the map, takes what is not this
+    # cell's); runs never touch, so the prefix sum is 1 exactly on the cells in sight
+    dump = jnp.int32(h * w)
+    edges = jnp.zeros(h * w + 1, jnp.int32).at[jnp.where(mine, first, dump)].add(1)
+    edges = edges.at[jnp.where(mine, first + length, dump)].add(-1)
+    in_sight = jnp.cumsum(edges[: h * w]) > 0
+    heads = jax.lax.dynamic_slice(los.masks, (d // 32, h - 1 - r, w - 1 - c), (1, h, w))[0]
+    admits = ((heads >> (d % 32).astype(jnp.uint32)) & 1).astype(bool)
+    return pack_bits(in_sight & admits.reshape(-1))

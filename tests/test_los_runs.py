@@ -1,0 +1,115 @@
+"""The runs-backed env (EnvConfig(los_runs=True)): its visible sets are the table's rows and the
+NumPy reference's, bit for bit, and its episodes are the table-backed env's; bad input is refused
+before the sweep."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxlidar import los_runs
+from jaxlidar.bits import np_pack_bits
+from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
+from jaxlidar.reference import visibility as ref_vis
+from jaxlidar.visibility import SensorConfig, memory_budget, visibility_table
+from tests.helpers import random_grid
+
+SENSORS = {
+    "90deg-8dirs": SensorConfig(n_dirs=8, fov_deg=90.0),
+    "270deg-range-min-range": SensorConfig(n_dirs=24, fov_deg=270.0, max_range=4.5, min_range=1.0),
+    "paper": SensorConfig(),
+}
+
+
+def site(rng, shape):
+    """A random map with random mount and target masks (each a non-empty part of the free cells)."""
+    grid = random_grid(rng, shape, 0.25)
+    free = ~grid
+    mount, target = free & (rng.random(shape) < 0.6), free & (rng.random(shape) < 0.7)
+    mount.flat[np.flatnonzero(free)[0]] = target.flat[np.flatnonzero(free)[-1]] = True
+    return grid, mount, target
+
+
+def env_of(shape, cfg, k=1, **config):
+    return LidarEnv(EnvConfig(height=shape[0], width=shape[1], n_agents=k, sensor=cfg, use_table=False, los_runs=True, **config))
+
+
+@pytest.mark.parametrize("name", list(SENSORS))
+def test_every_pose_s_set_is_the_table_s_row_and_the_reference_s(rng, name):
+    cfg = SENSORS[name]
+    for shape in [(9, 7), (5, 12), (1, 6)]:
+        grid, mount, target = site(rng, shape)
+        env = env_of(shape, cfg)
+        params = env.make_params(grid, mount=mount, target=target)
+        poses = np.array([(r, c, d) for r, c in np.argwhere(mount) for d in range(cfg.n_dirs)], np.int32)
+        got = np.asarray(jax.jit(jax.vmap(lambda p: env.visible_masks(p[None], params)[0]))(jnp.asarray(poses)))
+        table = np.asarray(visibility_table(grid, cfg)) & np_pack_bits(target.reshape(-1))
+        rows = (poses[:, 0] * shape[1] + poses[:, 1]) * cfg.n_dirs + poses[:, 2]
+        np.testing.assert_array_equal(got, table[rows])
+        cache = {}
+        for p in poses[rng.choice(len(poses), min(len(poses), 40), replace=False)]:
+            ref = ref_vis.visible_mask(grid, tuple(p), cfg.n_dirs, cfg.fov_deg, cfg.max_range, cache, cfg.min_range) & target
+            np.testing.assert_array_equal(got[(rows == (p[0] * shape[1] + p[1]) * cfg.n_dirs + p[2])][0], np_pack_bits(ref.reshape(-1)))
+        # the runs are maximal, in cell order, and none for a cell no sensor may stand on
+        start = np.asarray(params.los.start)
+        assert np.all(np.diff(start)[~mount.reshape(-1)] == 0)
+        assert params.los.max_runs == max(1, int(np.diff(start).max()))
+
+
+def test_episodes_are_the_table_backed_env_s(rng):
+    cfg, shape, k = SENSORS["270deg-range-min-range"], (10, 9), 3
+    grid, mount, target = site(rng, shape)
+    runs = env_of(shape, cfg, k, obs_kind="rich", obs_pool=3, episode_len=12)
+    table = LidarEnv(EnvConfig(height=shape[0], width=shape[1], n_agents=k, sensor=cfg, obs_kind="rich", obs_pool=3, episode_len=12))
+    p_runs, p_table = runs.make_params(grid, mount=mount, target=target), table.make_params(grid, mount=mount, target=target)
+
+    def rollout(env, params, key):
+        obs, state = env.reset(key, params)
+
+        def body(state, k):
+            obs, state, reward, term, trunc, _ = env.step(k, state, jax.random.randint(k, (env.config.n_agents,), 0, 11), params)
+            return state, (obs, state, reward, term, trunc)
+
+        return obs, jax.lax.scan(body, state, jax.random.split(key, 15))[1]
+
+    for seed in range(2):
+        a = jax.jit(lambda key: rollout(runs, p_runs, key))(jax.random.key(seed))
+        b = jax.jit(lambda key: rollout(table, p_table, key))(jax.random.key(seed))
+        jax.tree.map(np.testing.assert_array_equal, a, b)
+        assert np.all(np.isfinite(np.asarray(a[1][2])))
+
+
+def test_bad_input_is_refused_before_the_sweep(rng):
+    cfg, shape = SENSORS["paper"], (8, 8)
+    grid, mount, target = site(rng, shape)
+    with pytest.raises(ValueError, match="los_runs needs use_table=False"):
+        EnvConfig(height=8, width=8, n_agents=1, sensor=cfg, los_runs=True)
+    with pytest.raises(ValueError, match="los_runs needs use_table=False"):
+        EnvConfig(height=8, width=8, n_agents=1, sensor=SensorConfig(beam_step_deg=5.0), use_table=False, los_runs=True)
+    with pytest.raises(ValueError, match="los_runs must be True or False"):
+        EnvConfig(height=8, width=8, n_agents=1, sensor=cfg, use_table=False, los_runs=1)
+    with pytest.raises(ValueError, match="n_models > 1"):
+        EnvConfig(height=8, width=8, n_agents=1, sensor=cfg, use_table=False, los_runs=True, n_models=2)
+    env = env_of(shape, cfg)
+    with memory_budget(4096), pytest.raises(ValueError, match="over the memory budget"):
+        env.make_params(grid, mount=mount)
+    with pytest.raises(ValueError, match="target must lie within the free cells"):
+        env.make_params(grid, target=grid | target)
+    params = env.make_params(grid, mount=mount, target=target)
+    with pytest.raises(ValueError, match="cannot be stacked"):
+        stack_maps([params, params])
+    rays = LidarEnv(EnvConfig(height=8, width=8, n_agents=1, sensor=cfg, use_table=False))
+    with pytest.raises(ValueError, match="params.los must be"):
+        rays.state_from_pose(np.array([[*np.argwhere(mount)[0], 0]]), params)
+    with pytest.raises(ValueError, match="params.los must be"):
+        env.state_from_pose(np.array([[*np.argwhere(mount)[0], 0]]), rays.make_params(grid))
+    with pytest.raises(ValueError, match="los_runs=True"):
+        rays.make_params(grid, target=target)
+
+
+def test_the_memory_it_holds_is_the_runs(rng):
+    grid, mount, _ = site(rng, (12, 12))
+    built = los_runs.build(grid, SENSORS["paper"], mount=mount)
+    n_runs = int(built.start[-1])
+    assert built.first.shape == built.length.shape == (n_runs + built.max_runs,)
+    assert built.nbytes == 4 * (2 * (n_runs + built.max_runs) + 145 + built.masks.size)
