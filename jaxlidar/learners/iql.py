@@ -34,6 +34,11 @@ from jaxlidar.learners.keys import split_run_key
 from jaxlidar.learners.rollout import Rollout, epsilon_greedy_from, greedy_rollout, keep_best, scan_with_draws
 from jaxlidar.fp import rounded
 from jaxlidar.validation import check_bool, check_int, check_real, check_type
+from jaxlidar.visibility import memory_budget_bytes
+
+# Q-tables a run holds at once: the scan's carry and the TD update's result (XLA updates in place
+# where it can; this is the bound the check below assumes)
+Q_COPIES = 2
 
 
 @dataclasses.dataclass(frozen=True)
@@ -103,13 +108,21 @@ def td_update(q, s, a, r, s2, alpha, gamma):
 
 
 def make_train(env: LidarEnv, config: IQLConfig = IQLConfig()):
-    """Returns pure ``train(key, params) -> IQLResult``."""
+    """Returns pure ``train(key, params) -> IQLResult``; ValueError at once where one run's
+    Q-tables (:data:`Q_COPIES` of them) would not fit the memory budget
+    (:func:`~jaxlidar.visibility.memory_budget_bytes`; seeds vmapped together multiply it)."""
     check_type(env, LidarEnv, "env")
     check_type(config, IQLConfig, "config")
     if config.n_starts > 1 and env.config.start == "fixed":
         raise ValueError(f"n_starts must be 1 with EnvConfig(start='fixed') (every episode starts at params.start), got {config.n_starts}")
     k = env.config.n_agents
     n_states = env.config.height * env.config.width * env.config.sensor.n_dirs
+    q_bytes, budget = 4 * k * n_states * N_ACTIONS, memory_budget_bytes()
+    if Q_COPIES * q_bytes > budget:  # before anything is traced: the Q-tables grow with the map, the budget does not
+        raise ValueError(f"IQL's Q-tables on a {env.config.height} x {env.config.width} map with K = {k} take "
+                         f"{q_bytes / 2**30:,.2f} GiB a run (K x H W n_dirs x {N_ACTIONS} float32), {Q_COPIES} copies over the "
+                         f"memory budget of {budget / 2**30:,.2f} GiB (JAXLIDAR_MEMORY_BUDGET_MB): use a smaller map, fewer "
+                         f"headings or sensors, or greedy / the optimiser")
     horizon = env.config.episode_len
     eval_steps = config.eval_steps or horizon
     eps = epsilon_schedule(config)
