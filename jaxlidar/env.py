@@ -54,9 +54,10 @@ class EnvConfig:
     los_runs (with ``use_table=False``): read each sensor's visible set from its cell's line of
     sight, kept as runs of cells in sight (:mod:`jaxlidar.los_runs`, built once per map by
     ``make_params``), instead of casting rays each step: the same sets, for maps past the table's
-    reach (its memory is the runs, 8 bytes each; one map per params, whose arrays are as long as
-    its runs, so each map compiles its own step; a target allowed; one sensor model; exact line of
-    sight).
+    reach (it holds the runs, 8 bytes each, and a step's scratch is a few arrays of H W cells a
+    sensor; one map per params, whose arrays are as long as its runs, so each map compiles its own
+    step, and :func:`stack_maps` takes only copies of one map's params; a target allowed; one
+    sensor model; exact line of sight).
     obs_kind: "pose" (own pose, for tabular IQL) or "rich" (adds a pooled image, for DQN).
     obs_pool: side of the square pooling window of the rich image, <= max(H, W); where it does not
     divide H or W the last blocks reach past the map (:func:`~jaxlidar.observation.pooled_fraction`).
@@ -394,25 +395,27 @@ def stack_maps(params: list[EnvParams]) -> tuple[EnvParams, EnvParams]:
     """Several maps of one size as (per-map params with a leading map axis, in_axes for vmap).
 
     The tables are concatenated into one shared table (not copied per env copy); each map keeps
-    its rows through ``table_offset``. Vmap over maps with ``jax.vmap(f, in_axes=axes)``, or pick
-    one map inside jit with :func:`select_map`.
+    its rows through ``table_offset``. A runs-backed env's runs (``los``) are shared the same way,
+    so its params stack only with copies of themselves (DQN's training takes a stack). Vmap over
+    maps with ``jax.vmap(f, in_axes=axes)``, or pick one map inside jit with :func:`select_map`.
     """
     if not params:
         raise ValueError("params must hold at least one map")
-    if any(p.los is not None for p in params):
-        raise ValueError("maps of a runs-backed env (config.los_runs) cannot be stacked: one map per params")
+    los = params[0].los
+    if any(p.los is not los for p in params):  # a map's runs are as long as its own: no common shape to stack
+        raise ValueError("maps of a runs-backed env (config.los_runs) cannot be stacked: one map's params, or copies of them")
     rows = params[0].table.shape[0]
-    per_map = jax.tree.map(lambda *x: jnp.stack(x), *[p.replace(table=None) for p in params])
+    per_map = jax.tree.map(lambda *x: jnp.stack(x), *[p.replace(table=None, los=None) for p in params])
     per_map = per_map.replace(table_offset=jnp.arange(len(params), dtype=jnp.int32) * rows)
-    axes = jax.tree.map(lambda _: 0, per_map)  # table stays None: shared, not mapped
-    return per_map.replace(table=jnp.concatenate([p.table for p in params], axis=0)), axes
+    axes = jax.tree.map(lambda _: 0, per_map)  # table and los stay None: shared, not mapped
+    return per_map.replace(table=jnp.concatenate([p.table for p in params], axis=0), los=los), axes
 
 
 def select_map(stacked: EnvParams, index: jax.Array) -> EnvParams:
-    """The params of map ``index`` from :func:`stack_maps` output (the shared table stays whole).
+    """The params of map ``index`` from :func:`stack_maps` output (the shared table and runs stay whole).
     A concrete index is checked; a traced one out of range is wrapped if negative, then clamped
     (JAX's indexing)."""
     if is_concrete(index):
         check_int(np.asarray(index)[()] if np.ndim(index) == 0 else index, "index", 0, int(np.shape(stacked.n_free)[0]) - 1)
-    one = jax.tree.map(lambda x: x[index], stacked.replace(table=None))
-    return one.replace(table=stacked.table)
+    one = jax.tree.map(lambda x: x[index], stacked.replace(table=None, los=None))
+    return one.replace(table=stacked.table, los=stacked.los)

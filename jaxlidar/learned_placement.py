@@ -56,12 +56,12 @@ def site_env(problem, residual: np.ndarray, targets: np.ndarray, *, obs_kind: st
 
 def learner_bytes(problem, method: str, config=None) -> int:
     """About the memory a run takes beyond the problem's table: IQL's Q tables (K x H W n_dirs x
-    11 float32, three live copies in its loops), DQN's replay (two pooled images and vectors per
+    11 float32, :data:`~jaxlidar.learners.iql.Q_COPIES` live copies in its loops), DQN's replay (two pooled images and vectors per
     sensor and stored step) and the table's device copy for both."""
     h, w = problem.grid.shape
     k, table = problem.k, h * w * len(problem.sensors) * problem.n_dirs * (-(-(h * w) // 32)) * 4
     if method == "iql":
-        return table + 3 * k * h * w * problem.n_dirs * 11 * 4
+        return table + iql.Q_COPIES * k * h * w * problem.n_dirs * 11 * 4
     pool = min(OBS_POOL, max(h, w))
     image = -(-h // pool) * -(-w // pool) * 4  # uint8 block counts
     return table + 2 * (config or dqn.DQNConfig()).buffer_size * k * (image + 4 * 6)

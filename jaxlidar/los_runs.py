@@ -8,8 +8,9 @@ lists' own table is (2H - 1)(2W - 1) x max(H, W) int32s (2.1 GB at 512 x 512). H
 line of sight of every mountable cell, cut to the target cells, is swept once by the exact angular
 sweep (:func:`jaxlidar.optimum.streamed.build`, the placement's streamed sets: a cell near a wall
 sees some 2,000 cells in 50-90 runs, whatever the floor's size) and kept as runs (8 bytes each);
-a step turns a sensor's runs into a bit set with a difference array and a prefix sum (H W adds)
-and keeps the cells its heading admits (the same per-offset heading masks as the table's), so its
+a step turns a sensor's runs into a bit set with a difference array and a prefix sum (H W adds;
+its scratch is a few arrays of H W cells a sensor an env copy, 16 MiB an env copy at 512 x 512 with
+K = 8 by XLA's memory analysis) and keeps the cells its heading admits (the same per-offset heading masks as the table's), so its
 sets are the table's rows bit for bit (tests/test_los_runs.py).
 """
 
@@ -75,6 +76,9 @@ def build(grid, cfg: SensorConfig, mount=None, target=None) -> LosRuns:
     per_cell[positions[:, 0] * w + positions[:, 1]] = per_position
     start = np.concatenate([[0], np.cumsum(per_cell)])
     max_runs = max(1, int(per_position.max(initial=0)))
+    if start[-1] + max_runs >= 2**31:  # the step indexes the runs in int32
+        raise ValueError(f"the runs-backed env holds at most 2^31 - 1 runs of cells in sight; these {len(positions):,} mountable "
+                         f"cells have {int(start[-1]):,}: use a coarser cell or fewer mountable cells")
     first = np.concatenate([sets.span_first, np.full(max_runs, h * w, np.int32)])
     length = np.concatenate([sets.span_len, np.zeros(max_runs, np.int32)])
     return LosRuns(first=jnp.asarray(first, jnp.int32), length=jnp.asarray(length, jnp.int32),

@@ -50,10 +50,8 @@ def test_every_pose_s_set_is_the_table_s_row_and_the_reference_s(rng, name):
         for p in poses[rng.choice(len(poses), min(len(poses), 40), replace=False)]:
             ref = ref_vis.visible_mask(grid, tuple(p), cfg.n_dirs, cfg.fov_deg, cfg.max_range, cache, cfg.min_range) & target
             np.testing.assert_array_equal(got[(rows == (p[0] * shape[1] + p[1]) * cfg.n_dirs + p[2])][0], np_pack_bits(ref.reshape(-1)))
-        # the runs are maximal, in cell order, and none for a cell no sensor may stand on
-        start = np.asarray(params.los.start)
-        assert np.all(np.diff(start)[~mount.reshape(-1)] == 0)
-        assert params.los.max_runs == max(1, int(np.diff(start).max()))
+        # no runs for a cell no sensor may stand on
+        assert np.all(np.diff(np.asarray(params.los.start))[~mount.reshape(-1)] == 0)
 
 
 def test_episodes_are_the_table_backed_env_s(rng):
@@ -97,7 +95,7 @@ def test_bad_input_is_refused_before_the_sweep(rng):
         env.make_params(grid, target=grid | target)
     params = env.make_params(grid, mount=mount, target=target)
     with pytest.raises(ValueError, match="cannot be stacked"):
-        stack_maps([params, params])
+        stack_maps([params, env.make_params(grid, mount=mount, target=target)])  # the same map, built twice
     rays = LidarEnv(EnvConfig(height=8, width=8, n_agents=1, sensor=cfg, use_table=False))
     with pytest.raises(ValueError, match="params.los must be"):
         rays.state_from_pose(np.array([[*np.argwhere(mount)[0], 0]]), params)
@@ -107,9 +105,39 @@ def test_bad_input_is_refused_before_the_sweep(rng):
         rays.make_params(grid, target=target)
 
 
-def test_the_memory_it_holds_is_the_runs(rng):
+def test_the_budget_counts_the_runs_three_times_over(rng):
+    """The plan: the sweep's own memory (streamed.build_bytes without runs) plus 24 bytes a run
+    (the host's runs, their padded copy, the device's) for the estimated runs (every cell is
+    sampled on a small map, so the estimate is the count and the streamed margin, 125%): a budget
+    holding 16 bytes a run is refused before the sweep, one holding 30 (24 x 1.25) is enough."""
+    from jaxlidar.optimum import streamed
+
+    cfg = SENSORS["paper"]
     grid, mount, _ = site(rng, (12, 12))
-    built = los_runs.build(grid, SENSORS["paper"], mount=mount)
+    built = los_runs.build(grid, cfg, mount=mount)
     n_runs = int(built.start[-1])
-    assert built.first.shape == built.length.shape == (n_runs + built.max_runs,)
-    assert built.nbytes == 4 * (2 * (n_runs + built.max_runs) + 145 + built.masks.size)
+    base = streamed.build_bytes(grid.shape, int(mount.sum()), 0, 1, cfg.n_dirs)
+    with memory_budget(base + 16 * n_runs), pytest.raises(ValueError, match="runs-backed env's line-of-sight sets"):
+        los_runs.build(grid, cfg, mount=mount)
+    with memory_budget(base + 30 * n_runs + 24):
+        again = los_runs.build(grid, cfg, mount=mount)
+    np.testing.assert_array_equal(np.asarray(again.first), np.asarray(built.first))
+
+
+def test_copies_of_one_map_s_params_stack_and_step_as_the_map_itself(rng):
+    """DQN's training takes a stack of maps: a runs-backed env's params stack with copies of
+    themselves, their runs shared (not mapped), and select_map gives the same steps back."""
+    from jaxlidar.env import select_map
+
+    cfg, shape = SENSORS["270deg-range-min-range"], (9, 9)
+    grid, mount, target = site(rng, shape)
+    env = env_of(shape, cfg, 2)
+    params = env.make_params(grid, mount=mount, target=target)
+    stacked, axes = stack_maps([params, params])
+    assert stacked.los is params.los and axes.los is None
+    key = jax.random.key(3)
+    a = jax.jit(lambda p: env.reset(key, p))(params)
+    b = jax.jit(lambda p: env.reset(key, select_map(p, 1)))(stacked)
+    jax.tree.map(np.testing.assert_array_equal, a, b)
+    both = jax.jit(jax.vmap(lambda p: env.reset(key, p)[1].coverage, in_axes=(axes,)))(stacked)
+    np.testing.assert_array_equal(np.asarray(both), [a[1].coverage] * 2)

@@ -36,9 +36,10 @@ from jaxlidar.fp import rounded
 from jaxlidar.validation import check_bool, check_int, check_real, check_type
 from jaxlidar.visibility import memory_budget_bytes
 
-# Q-tables a run holds at once: the scan's carry and the TD update's result (XLA updates in place
-# where it can; this is the bound the check below assumes)
-Q_COPIES = 2
+# Q-tables a run holds at once in its loops (the episode scan's carry, the step scan's, the TD
+# update's result; XLA updates in place where it can): the bound the check below and
+# learned_placement's memory plan assume
+Q_COPIES = 3
 
 
 @dataclasses.dataclass(frozen=True)
@@ -120,8 +121,8 @@ def make_train(env: LidarEnv, config: IQLConfig = IQLConfig()):
     q_bytes, budget = 4 * k * n_states * N_ACTIONS, memory_budget_bytes()
     if Q_COPIES * q_bytes > budget:  # before anything is traced: the Q-tables grow with the map, the budget does not
         raise ValueError(f"IQL's Q-tables on a {env.config.height} x {env.config.width} map with K = {k} take "
-                         f"{q_bytes / 2**30:,.2f} GiB a run (K x H W n_dirs x {N_ACTIONS} float32), {Q_COPIES} copies over the "
-                         f"memory budget of {budget / 2**30:,.2f} GiB (JAXLIDAR_MEMORY_BUDGET_MB): use a smaller map, fewer "
+                         f"{q_bytes / 2**30:,.2f} GiB a copy (K x H W n_dirs x {N_ACTIONS} float32), {Q_COPIES} copies a run, over "
+                         f"the memory budget of {budget / 2**30:,.2f} GiB (JAXLIDAR_MEMORY_BUDGET_MB): use a smaller map, fewer "
                          f"headings or sensors, or greedy / the optimiser")
     horizon = env.config.episode_len
     eval_steps = config.eval_steps or horizon

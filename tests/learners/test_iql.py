@@ -95,17 +95,17 @@ def test_bad_config():
 
 def test_q_tables_over_the_memory_budget_are_refused_before_anything_is_traced():
     """A 1000 x 1000 runs-backed env (only its config: nothing is built) with K = 8: 7.87 GiB of
-    Q-tables a run, twice over an 8 GiB budget; the paper map's 4 sensors (14.5 MiB a copy: 4 x
-    86,400 states x 11 actions x 4 bytes) fit 30 MiB, not 29."""
+    Q-tables a copy, three copies a run, over an 8 GiB budget; the paper map's 4 sensors (14.5 MiB
+    a copy: 4 x 86,400 states x 11 actions x 4 bytes) fit 44 MiB, not 43."""
     from jaxlidar.visibility import memory_budget
 
     big = LidarEnv(EnvConfig(height=1000, width=1000, n_agents=8, use_table=False, los_runs=True))
-    with memory_budget(8 * 2**30), pytest.raises(ValueError, match=r"7\.87 GiB a run .* over the memory budget of 8\.00 GiB"):
+    with memory_budget(8 * 2**30), pytest.raises(ValueError, match=r"7\.87 GiB a copy .* 3 copies a run, over the memory budget of 8\.00 GiB"):
         make_train(big)
     paper = LidarEnv(EnvConfig(n_agents=4))
-    with memory_budget(29 * 2**20), pytest.raises(ValueError, match="2 copies over the memory budget"):
+    with memory_budget(43 * 2**20), pytest.raises(ValueError, match="3 copies a run, over the memory budget"):
         make_train(paper)
-    with memory_budget(30 * 2**20):
+    with memory_budget(44 * 2**20):
         assert callable(make_train(paper))
 
 
