@@ -147,6 +147,11 @@ def main() -> None:
             rates[k, batch] = batch * args.steps / best
             print(f"{k:>2} {batch:>7} {first:>16.2f} {best:>8.3f} {rates[k, batch]:>12,.0f} "
                   f"{row_bytes:>10,} {limit:>11,.0f} {rates[k, batch] / limit:>8.0%}", flush=True)
+            if args.visibility != "table":  # the step's scratch grows with the map's cells (a table-backed step reads rows)
+                memory = rollout.lower(state, actions, params).compile().memory_analysis()
+                if memory is not None:
+                    print(f"   XLA's scratch for the rollout: {memory.temp_size_in_bytes / 2**20:,.0f} MiB "
+                          f"({memory.temp_size_in_bytes / batch / 2**20:,.1f} MiB an env copy)", flush=True)
             if (k, batch) == (REF_K, REF_BATCH):
                 first, best, _ = time_call(make_drawing_rollout(env, batch, args.steps), state, jax.random.key(1), params,
                                            repeats=REPEATS)
