@@ -239,8 +239,8 @@ class LidarEnv:
     def make_params(self, grid, table=None, start=None, reward: rw.RewardParams = rw.RewardParams(), *, mount=None,
                     target=None, agent_model=None) -> EnvParams:
         """Validated params for one map. Builds the visibility table when ``use_table`` and none is
-        given, the line-of-sight runs when ``los_runs``. ``reward`` fields may be arrays (a batch of settings to vmap over, see
-        :func:`reward_axes`); every value is checked.
+        given, the line-of-sight runs when ``los_runs``. ``reward`` fields may be arrays (a batch
+        of settings to vmap over, see :func:`reward_axes`); every value is checked.
 
         A site's rules (:mod:`jaxlidar.placement` builds them): ``mount`` bool[H, W] the cells a
         sensor may stand on (within the free cells; default all of them), ``target`` bool[H, W]

@@ -56,8 +56,9 @@ def site_env(problem, residual: np.ndarray, targets: np.ndarray, *, obs_kind: st
 
 def learner_bytes(problem, method: str, config=None) -> int:
     """About the memory a run takes beyond the problem's table: IQL's Q tables (K x H W n_dirs x
-    11 float32, :data:`~jaxlidar.learners.iql.Q_COPIES` live copies in its loops), DQN's replay (two pooled images and vectors per
-    sensor and stored step) and the table's device copy for both."""
+    11 float32, :data:`~jaxlidar.learners.iql.Q_COPIES` live copies in its loops), DQN's replay
+    (two pooled images and vectors per sensor and stored step) and the table's device copy for
+    both."""
     h, w = problem.grid.shape
     k, table = problem.k, h * w * len(problem.sensors) * problem.n_dirs * (-(-(h * w) // 32)) * 4
     if method == "iql":

@@ -9,9 +9,10 @@ line of sight of every mountable cell, cut to the target cells, is swept once by
 sweep (:func:`jaxlidar.optimum.streamed.build`, the placement's streamed sets: a cell near a wall
 sees some 2,000 cells in 50-90 runs, whatever the floor's size) and kept as runs (8 bytes each);
 a step turns a sensor's runs into a bit set with a difference array and a prefix sum (H W adds;
-its scratch is a few arrays of H W cells a sensor an env copy, 16 MiB an env copy at 512 x 512 with
-K = 8 by XLA's memory analysis) and keeps the cells its heading admits (the same per-offset heading masks as the table's), so its
-sets are the table's rows bit for bit (tests/test_los_runs.py).
+its scratch is a few arrays of H W cells a sensor an env copy: 16 MiB an env copy at 512 x 512
+with K = 8, by XLA's memory analysis, which ``experiments.bench_env --visibility runs`` prints)
+and keeps the cells its heading admits (the same per-offset heading masks as the table's), so
+its sets are the table's rows bit for bit (tests/test_los_runs.py).
 """
 
 from __future__ import annotations
@@ -65,6 +66,7 @@ def build(grid, cfg: SensorConfig, mount=None, target=None) -> LosRuns:
     base = streamed.build_bytes(grid.shape, len(positions), 0, 1, cfg.n_dirs)
     per_run = 8 * (1 + DEVICE_COPIES)  # the host's runs (first, length) and their device copies
     need = base + per_run * estimate
+    _check_int32(estimate, len(positions), "about ")
     if need > budget:
         raise ValueError(f"the runs-backed env's line-of-sight sets of {len(positions):,} mountable cells need about "
                          f"{need / 2**30:,.2f} GiB, over the memory budget of {budget / 2**30:,.2f} GiB "
@@ -76,13 +78,18 @@ def build(grid, cfg: SensorConfig, mount=None, target=None) -> LosRuns:
     per_cell[positions[:, 0] * w + positions[:, 1]] = per_position
     start = np.concatenate([[0], np.cumsum(per_cell)])
     max_runs = max(1, int(per_position.max(initial=0)))
-    if start[-1] + max_runs >= 2**31:  # the step indexes the runs in int32
-        raise ValueError(f"the runs-backed env holds at most 2^31 - 1 runs of cells in sight; these {len(positions):,} mountable "
-                         f"cells have {int(start[-1]):,}: use a coarser cell or fewer mountable cells")
+    _check_int32(int(start[-1]) + max_runs, len(positions))
     first = np.concatenate([sets.span_first, np.full(max_runs, h * w, np.int32)])
     length = np.concatenate([sets.span_len, np.zeros(max_runs, np.int32)])
     return LosRuns(first=jnp.asarray(first, jnp.int32), length=jnp.asarray(length, jnp.int32),
                    start=jnp.asarray(start, jnp.int32), masks=jnp.asarray(sets.masks[0]), max_runs=max_runs)
+
+
+def _check_int32(n_runs: int, n_positions: int, about: str = "") -> None:
+    """The step indexes the runs (and their padding) in int32."""
+    if n_runs >= 2**31:
+        raise ValueError(f"the runs-backed env holds at most 2^31 - 1 runs of cells in sight; these {n_positions:,} mountable "
+                         f"cells have {about}{n_runs:,}: use a coarser cell or fewer mountable cells")
 
 
 def visible_masks(los: LosRuns, pose: jax.Array, shape: tuple[int, int]) -> jax.Array:
