@@ -54,8 +54,8 @@ class EnvConfig:
     los_runs (with ``use_table=False``): read each sensor's visible set from its cell's line of
     sight, kept as runs of cells in sight (:mod:`jaxlidar.los_runs`, built once per map by
     ``make_params``), instead of casting rays each step: the same sets, for maps past the table's
-    reach (it holds the runs, 8 bytes each, and a step's scratch is a few arrays of H W cells a
-    sensor; one map per params, whose arrays are as long as its runs, so each map compiles its own
+    reach (it holds the runs, 8 bytes each, and builds each set a word of cells at a time; one map
+    per params, whose arrays are as long as its runs, so each map compiles its own
     step, and :func:`stack_maps` takes only copies of one map's params; a target allowed; one
     sensor model; exact line of sight).
     obs_kind: "pose" (own pose, for tabular IQL) or "rich" (adds a pooled image, for DQN).

@@ -8,11 +8,13 @@ lists' own table is (2H - 1)(2W - 1) x max(H, W) int32s (2.1 GB at 512 x 512). H
 line of sight of every mountable cell, cut to the target cells, is swept once by the exact angular
 sweep (:func:`jaxlidar.optimum.streamed.build`, the placement's streamed sets: a cell near a wall
 sees some 2,000 cells in 50-90 runs, whatever the floor's size) and kept as runs (8 bytes each);
-a step turns a sensor's runs into a bit set with a difference array and a prefix sum (H W adds;
-its scratch is a few arrays of H W cells a sensor an env copy: 16 MiB an env copy at 512 x 512
-with K = 8, by XLA's memory analysis, which ``experiments.bench_env --visibility runs`` prints)
-and keeps the cells its heading admits (the same per-offset heading masks as the table's), so
-its sets are the table's rows bit for bit (tests/test_los_runs.py).
+a step builds a sensor's set a word of 32 cells at a time: its runs' ends as toggled bits, a
+prefix XOR (within each word by five shifts, across words by the words' parities) for the cells
+in sight, ANDed with its heading's admission, the W bits of each row cut from the table's own
+per-offset heading masks kept as packed rows (a funnel shift a word). So its sets are the
+table's rows bit for bit (tests/test_los_runs.py), at about 0.3 ns a cell a sensor where a cell
+at a time took 2.6-4.8 (``experiments.bench_env --visibility runs`` prints the throughput and
+XLA's scratch).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from jaxlidar.bits import pack_bits
+from jaxlidar.bits import n_words, np_pack_bits
 from jaxlidar.optimum import streamed
 from jaxlidar.validation import check_grid, check_mask
 from jaxlidar.visibility import SensorConfig, memory_budget_bytes
@@ -36,19 +38,21 @@ class LosRuns:
     """first, length int32[n_runs + max_runs]: run t covers cells first[t] .. first[t] + length[t]
     - 1 (cell k = r W + c), the runs of cell k being t = start[k] .. start[k + 1] - 1 (none for a
     cell no sensor may stand on), then max_runs empty runs (first H W, length 0) so that a window
-    of max_runs from any start stays in the array; start int32[H W + 1]; masks uint32[n_dir_words,
-    2H - 1, 2W - 1]: the per-offset heading masks of the sensor (field of view and range), as the
-    table's; max_runs: the most runs of one cell (static: the window a step reads)."""
+    of max_runs from any start stays in the array; start int32[H W + 1]; heading_rows
+    uint32[n_dirs, 2H - 1, words(2W - 1) + 1]: bit x of row a for heading d says whether d admits
+    the offset (a - (H - 1), x - (W - 1)) (field of view and range: the table's per-offset heading
+    masks), a spare zero word at each row's end; max_runs: the most runs of one cell (static: the
+    window a step reads)."""
 
     first: jax.Array
     length: jax.Array
     start: jax.Array
-    masks: jax.Array
+    heading_rows: jax.Array
     max_runs: int = struct.field(pytree_node=False, default=1)
 
     @property
     def nbytes(self) -> int:
-        return sum(int(np.prod(x.shape)) * 4 for x in (self.first, self.length, self.start, self.masks))
+        return sum(int(np.prod(x.shape)) * 4 for x in (self.first, self.length, self.start, self.heading_rows))
 
 
 def build(grid, cfg: SensorConfig, mount=None, target=None) -> LosRuns:
@@ -82,7 +86,17 @@ def build(grid, cfg: SensorConfig, mount=None, target=None) -> LosRuns:
     first = np.concatenate([sets.span_first, np.full(max_runs, h * w, np.int32)])
     length = np.concatenate([sets.span_len, np.zeros(max_runs, np.int32)])
     return LosRuns(first=jnp.asarray(first, jnp.int32), length=jnp.asarray(length, jnp.int32),
-                   start=jnp.asarray(start, jnp.int32), masks=jnp.asarray(sets.masks[0]), max_runs=max_runs)
+                   start=jnp.asarray(start, jnp.int32), heading_rows=jnp.asarray(_heading_rows(sets.masks[0], cfg.n_dirs)),
+                   max_runs=max_runs)
+
+
+def _heading_rows(masks: np.ndarray, n_dirs: int) -> np.ndarray:
+    """:attr:`LosRuns.heading_rows` of per-offset heading masks uint32[n_dir_words, 2H - 1, 2W - 1]."""
+    _, a, b = masks.shape
+    rows = np.zeros((n_dirs, a, n_words(b) + 1), np.uint32)  # the spare word: a funnel shift reads one past
+    for d in range(n_dirs):
+        rows[d, :, :-1] = np_pack_bits(((masks[d // 32] >> np.uint32(d % 32)) & 1).astype(bool))
+    return rows
 
 
 def _check_int32(n_runs: int, n_positions: int, about: str = "") -> None:
@@ -100,17 +114,39 @@ def visible_masks(los: LosRuns, pose: jax.Array, shape: tuple[int, int]) -> jax.
 
 def _visible(los: LosRuns, pose: jax.Array, shape) -> jax.Array:
     h, w = shape
+    n_cells_words = n_words(h * w)
     r, c, d = pose[0], pose[1], pose[2]
     cell = r * w + c
     first = jax.lax.dynamic_slice(los.first, (los.start[cell],), (los.max_runs,))
     length = jax.lax.dynamic_slice(los.length, (los.start[cell],), (los.max_runs,))
     mine = jnp.arange(los.max_runs) < los.start[cell + 1] - los.start[cell]
-    # +1 where a run begins, -1 one past its end (cell H W, past the map, takes what is not this
-    # cell's); runs never touch, so the prefix sum is 1 exactly on the cells in sight
-    dump = jnp.int32(h * w)
-    edges = jnp.zeros(h * w + 1, jnp.int32).at[jnp.where(mine, first, dump)].add(1)
-    edges = edges.at[jnp.where(mine, first + length, dump)].add(-1)
-    in_sight = jnp.cumsum(edges[: h * w]) > 0
-    heads = jax.lax.dynamic_slice(los.masks, (d // 32, h - 1 - r, w - 1 - c), (1, h, w))[0]
-    admits = ((heads >> (d % 32).astype(jnp.uint32)) & 1).astype(bool)
-    return pack_bits(in_sight & admits.reshape(-1))
+    # in sight: a bit toggled where each run begins and one past its end (runs never touch, so no
+    # bit is toggled twice and adding is OR), then the prefix XOR of the toggles
+    ends = jnp.concatenate([first, first + length])
+    ok = jnp.concatenate([mine, mine])
+    toggles = jnp.zeros(n_cells_words + 1, jnp.uint32).at[jnp.where(ok, ends >> 5, n_cells_words)].add(
+        jnp.where(ok, jnp.uint32(1) << (ends & 31).astype(jnp.uint32), jnp.uint32(0)))[:n_cells_words]
+    in_word = toggles
+    for shift in (1, 2, 4, 8, 16):  # bit i: the XOR of the word's bits 0..i
+        in_word = in_word ^ (in_word << shift)
+    parity = (jax.lax.population_count(toggles) & 1).astype(jnp.int32)
+    odd_before = ((jnp.cumsum(parity) - parity) & 1) == 1  # an odd number of toggles in the words before
+    in_sight = jnp.where(odd_before, ~in_word, in_word)  # the padding bits past H W are cleared below
+    # admitted: row y's W bits from bit W - 1 - c of heading row y - r + H - 1, placed at bit y W
+    row_words = n_words(w)
+    q = jnp.arange(row_words)[None, :]
+    y = jnp.arange(h)[:, None]
+    at = (w - 1 - c) + 32 * q
+    word, shift = at >> 5, (at & 31).astype(jnp.uint32)
+    heading = los.heading_rows[d, jnp.arange(h) - r + h - 1]  # (H, words(2W - 1) + 1)
+    lo = jnp.take_along_axis(heading, jnp.broadcast_to(word, (h, row_words)), axis=1)
+    hi = jnp.take_along_axis(heading, jnp.broadcast_to(word + 1, (h, row_words)), axis=1)
+    bits = jnp.where(shift == 0, lo, (lo >> shift) | (hi << ((32 - shift) & 31)))
+    tail = w - 32 * (row_words - 1)  # the row's bits in its last word
+    bits = bits & jnp.where(q == row_words - 1, jnp.uint32((1 << tail) - 1 if tail < 32 else 0xFFFFFFFF), jnp.uint32(0xFFFFFFFF))
+    flat = y * w + 32 * q  # the cell of each piece's first bit
+    word, shift = (flat >> 5).reshape(-1), (flat & 31).astype(jnp.uint32).reshape(-1)
+    bits = bits.reshape(-1)
+    admitted = jnp.zeros(n_cells_words + 1, jnp.uint32).at[word].add(bits << shift)  # pieces' bits never overlap
+    admitted = admitted.at[word + 1].add(jnp.where(shift == 0, jnp.uint32(0), bits >> ((32 - shift) & 31)))
+    return in_sight & admitted[:n_cells_words]

@@ -45,7 +45,7 @@ def test_env_conforms_to_its_spaces(rng, variant):
     assert isinstance(act_space, spaces.Discrete) and act_space.shape == (3,) and act_space.n == 11
 
     @jax.jit
-    @chex.assert_max_traces(n=2 if env.config.los_runs else 1)  # a runs-backed env's arrays are as long as its map's runs
+    @chex.assert_max_traces(n=1)
     def rollout(keys, params):  # vmap over copies; 5 steps of random actions from the action space
         obs0, state = jax.vmap(env.reset, (0, None))(keys, params)
 
@@ -57,7 +57,9 @@ def test_env_conforms_to_its_spaces(rng, variant):
         _, outs = jax.lax.scan(body, state, jax.random.split(keys[0], 5))
         return obs0, state, outs
 
-    for m in range(2):  # a new map: same trace (a runs-backed env: one trace per map)
+    # a new map: same trace (not for a runs-backed env, whose arrays are as long as its map's runs:
+    # one map, so its compile is paid once)
+    for m in range(1 if env.config.los_runs else 2):
         params = env.make_params(random_grid(rng, (8, 8), 0.2))
         keys = jax.random.split(jax.random.key(m), 4)
         obs0, state0, (obs, state, reward, term, trunc, info) = rollout(keys, params)

@@ -34,10 +34,15 @@ def env_of(shape, cfg, k=1, **config):
     return LidarEnv(EnvConfig(height=shape[0], width=shape[1], n_agents=k, sensor=cfg, use_table=False, los_runs=True, **config))
 
 
+# rows shorter than a word, one row, rows of 33 cells (words across rows) and of 64 (whole words),
+# shared out among the sensors (each shape is a compile)
+SHAPES = {"90deg-8dirs": [(9, 7), (1, 6), (3, 33)], "270deg-range-min-range": [(5, 12), (3, 33)], "paper": [(9, 7), (2, 64)]}
+
+
 @pytest.mark.parametrize("name", list(SENSORS))
 def test_every_pose_s_set_is_the_table_s_row_and_the_reference_s(rng, name):
     cfg = SENSORS[name]
-    for shape in [(9, 7), (5, 12), (1, 6)]:
+    for shape in SHAPES[name]:
         grid, mount, target = site(rng, shape)
         env = env_of(shape, cfg)
         params = env.make_params(grid, mount=mount, target=target)
