@@ -15,8 +15,8 @@ IQL ever visits falls as 1 / (H W): the question is where that starts to cost co
 ``--visibility runs``: no table; IQL trains on the runs-backed env (``EnvConfig(use_table=False,
 los_runs=True)``, the same visible sets, so the same numbers where both run) with the same run
 keys as :func:`jaxlidar.protocol.run_iql`, and greedy + 1-swap runs on the streamed sets
-(:mod:`jaxlidar.optimum.streamed`: static greedy, then the best single swap until none helps,
-as :func:`~jaxlidar.optimum.heuristics.greedy_then_swap`, ties to the lowest slot then pose).
+(:func:`jaxlidar.optimum.streamed.greedy_and_swap`: the cells the table's
+:func:`~jaxlidar.optimum.heuristics.greedy_then_swap` covers, where no table fits).
 """
 
 from __future__ import annotations
@@ -31,7 +31,6 @@ import numpy as np
 from experiments.bench_visibility import room
 from experiments.common import print_header
 from jaxlidar import cli, protocol
-from jaxlidar.bits import np_popcount
 from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.learners import iql
 from jaxlidar.optimum import streamed
@@ -40,33 +39,6 @@ from jaxlidar.validation import check_int
 from jaxlidar.visibility import SensorConfig, visibility_table
 
 MAX_SIDE = {"table": 200, "runs": 512}  # the table's memory; the streamed greedy's gain passes over a room's cells in sight
-
-
-def streamed_greedy_swap(sets: streamed.LosSets, k: int, max_swaps: int = 1_000) -> int:
-    """The cells greedy + 1-swap covers on streamed ``sets``: static greedy, then the best single
-    swap (over every slot and pose, ties to the lowest slot then pose) while it covers more."""
-    per = sets.poses_per_position
-    picks = [int(i) * per + int(j) for i, j in streamed.greedy(sets, k).poses]
-
-    def union(poses):
-        out = np.zeros(sets.words, np.uint32)
-        for p in poses:
-            out |= streamed.pose_set(sets, p // per, p % per)
-        return out
-
-    covered = int(np_popcount(union(picks)).sum())
-    for _ in range(max_swaps):
-        best, slot, pose = covered, None, None
-        for s in range(k):
-            rest = union(picks[:s] + picks[s + 1:])
-            total = int(np_popcount(rest).sum()) + streamed.gains(sets, rest).reshape(-1)
-            p = int(np.argmax(total))
-            if total[p] > best:  # strictly: the lowest slot on ties
-                best, slot, pose = int(total[p]), s, p
-        if slot is None:
-            return covered
-        covered, picks[slot] = best, pose
-    return covered
 
 
 def runs_row(grid, k: int, n_seeds: int) -> tuple[list[dict], int, float]:
@@ -84,7 +56,7 @@ def runs_row(grid, k: int, n_seeds: int) -> tuple[list[dict], int, float]:
                  compile_s=t1 - t0, run_s=t2 - t1) for s in range(n_seeds)]
     t3 = time.perf_counter()
     sets = streamed.build(grid, SensorConfig(), np.argwhere(~grid))
-    return recs, streamed_greedy_swap(sets, k), time.perf_counter() - t3
+    return recs, streamed.greedy_and_swap(sets, k), time.perf_counter() - t3
 
 
 def main(argv=None) -> None:

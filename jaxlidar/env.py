@@ -36,7 +36,6 @@ from jaxlidar import spaces
 from jaxlidar.actions import N_ACTIONS, Movement, apply_actions
 from jaxlidar.bits import n_words, pack_bits
 from jaxlidar.env_checks import check_actions, check_key, check_params, check_pose, check_state, is_concrete
-from jaxlidar.los_runs import LosRuns
 from jaxlidar.observation import Observation, observation_space, rich_observation, state_index
 from jaxlidar.validation import check_grid, check_int, check_mask
 from jaxlidar.visibility import SensorConfig, check_table_sees_free_cells_only, pose_index, ray_cast_mask, visibility_table
@@ -138,7 +137,7 @@ class EnvParams:
     start: jax.Array
     reward: rw.RewardParams = rw.RewardParams()
     table_offset: jax.Array = 0
-    los: LosRuns | None = None
+    los: los_runs.LosRuns | None = None
 
 
 @struct.dataclass

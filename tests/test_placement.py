@@ -380,7 +380,7 @@ def test_streamed_sets_are_the_table_s_rows_and_their_search_keeps_the_rules_and
 
 def test_the_chunk_of_positions_swept_at_once_changes_no_placement_coverage_or_bound(rng, monkeypatch):
     """The streamed sets swept a few positions at a time (a chunk of 3, the last one short) and
-    all at once give the same placement, coverage, bound and status, by greedy and by the optimum's
+    all at once give the same placement, coverage, bound and proof, by greedy and by the optimum's
     path (its LP rounds, the support's search and the steps), with mixed models and a target.
     (The sets' own runs are compared chunk by chunk in tests/optimum/test_streamed.py.)"""
     from jaxlidar.optimum import streamed

@@ -20,6 +20,9 @@ order i M n_dirs + m n_dirs + d of a site's table (:mod:`jaxlidar.placement`).
   picks, lowest index on ties), and the data-dependent submodular bound f(OPT) <= f(A) + the sum
   of the K largest marginal gains given A, minimised over the greedy's prefixes A (the empty one
   included): every gain is fresh each round, so the bound comes with the pick.
+* :func:`greedy_and_swap` - static greedy, then the best single swap while it covers more: the
+  cells :func:`jaxlidar.optimum.heuristics.greedy_then_swap` covers on the table (the same
+  ties), where no table fits.
 """
 
 from __future__ import annotations
@@ -398,3 +401,26 @@ def greedy(sets: LosSets, k: int) -> StreamedGreedy:
         picks.append((p // per, p % per))
         covered |= pose_set(sets, *picks[-1])
     return StreamedGreedy(poses=np.array(picks, np.int64), covered=int(np_popcount(covered).sum()), bound=best, bound_at=at)
+
+
+def greedy_and_swap(sets: LosSets, k: int, max_swaps: int = 1_000) -> int:
+    """The target cells :func:`greedy`'s K poses cover after 1-swap: each round the best single
+    swap over every slot and pose (ties to the lowest slot, then the lowest pose), while it covers
+    more, at most ``max_swaps`` of them; one pass of :func:`gains` a slot a round."""
+    check_int(max_swaps, "max_swaps", 0)
+    per = sets.poses_per_position
+    picks = [int(i) * per + int(j) for i, j in greedy(sets, k).poses]
+    own = [pose_set(sets, p // per, p % per) for p in picks]
+    covered = int(np_popcount(np.bitwise_or.reduce(own, axis=0)).sum())
+    for _ in range(max_swaps):
+        best, slot, pose = covered, None, None
+        for s in range(k):
+            rest = np.bitwise_or.reduce(own[:s] + own[s + 1:], axis=0) if k > 1 else np.zeros(sets.words, np.uint32)
+            total = int(np_popcount(rest).sum()) + gains(sets, rest).reshape(-1)
+            p = int(np.argmax(total))
+            if total[p] > best:  # strictly: the lowest slot on ties
+                best, slot, pose = int(total[p]), s, p
+        if slot is None:
+            break
+        covered, picks[slot], own[slot] = best, pose, pose_set(sets, pose // per, pose % per)
+    return covered

@@ -8,7 +8,7 @@ import pytest
 
 from jaxlidar.bits import np_pack_bits, np_popcount
 from jaxlidar.optimum import streamed
-from jaxlidar.optimum.heuristics import lazy_greedy
+from jaxlidar.optimum.heuristics import greedy_then_swap, lazy_greedy
 from jaxlidar.visibility import SensorConfig, visibility_table
 from tests.helpers import random_grid
 
@@ -148,3 +148,15 @@ def test_a_run_of_cells_in_sight_that_wraps_to_the_next_row_counts_each_cell_at_
         rows = table[(r * 5 + c) * 8 + np.arange(8)]
         bits = np.unpackbits(rows.view(np.uint8), axis=1, bitorder="little")[:, :20]
         np.testing.assert_array_equal(streamed.weighted_gains(sets, weight, [i])[0], bits @ weight)
+
+
+def test_greedy_and_swap_covers_what_the_table_s_greedy_then_swap_does(rng):
+    """The same picks, ties and swaps as the table's (K 1-4 on random maps), and max_swaps=0 is
+    greedy alone."""
+    cfg = SensorConfig(n_dirs=8, fov_deg=90.0)
+    for trial, k in enumerate([1, 2, 3, 4, 2, 3]):  # one shape: one compile of the table's search
+        grid = random_grid(rng, (8, 9), 0.2)
+        table = np.asarray(visibility_table(grid, cfg))
+        sets = streamed.build(grid, cfg, np.argwhere(~grid))
+        assert streamed.greedy_and_swap(sets, k) == int(greedy_then_swap(table, k).swap.covered), (trial, k)
+        assert streamed.greedy_and_swap(sets, k, max_swaps=0) == int(lazy_greedy(table, k)[1]), (trial, k)
