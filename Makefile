@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: test bench bench-algorithms reproduce learned examples clean
+.PHONY: test check lint format bench bench-algorithms reproduce learned examples clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -15,8 +15,24 @@ $(STAMP): pyproject.toml
 # one pytest worker per core (at most 4; 2 on CI): compiling is most of the suite's time and XLA
 # compiles one program mostly on one core. Tests sharing an expensive fixture run on one worker
 # (tests/conftest.py groups them), so it is computed once.
+PYTEST = $(BIN)/python -m pytest -q -n auto --maxprocesses 4 --dist loadgroup
+
+# the whole suite, what CI and the README run: the lint and format check, then every test
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n auto --maxprocesses 4 --dist loadgroup
+	$(PYTEST)
+
+# the inner loop: every unit, reference and brute-force check, without the end-to-end tests
+# (scripts, notebooks, sweeps, several processes: the e2e marker)
+check: $(STAMP)
+	$(PYTEST) -m "not e2e"
+
+lint: $(STAMP)
+	$(BIN)/ruff check jaxlidar experiments tests examples
+	$(BIN)/ruff format --check jaxlidar experiments tests examples
+
+format: $(STAMP)
+	$(BIN)/ruff check --fix jaxlidar experiments tests examples
+	$(BIN)/ruff format jaxlidar experiments tests examples
 
 # The experiment targets run with glibc's malloc mapping large buffers in transparent huge pages
 # (experiments/common.py: HUGE_PAGES says why; the same numbers, fewer TLB misses), added to any

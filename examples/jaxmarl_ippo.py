@@ -7,7 +7,7 @@ JaxMARL's baselines (``baselines/IPPO/ippo_ff_mpe.py`` and the others) are scrip
 repository, not part of the ``jaxmarl`` wheel. Any of them runs on jaxlidar by replacing its env
 construction, ``env = jaxmarl.make(config["ENV_NAME"], **config["ENV_KWARGS"])``, with
 
-    from jaxlidar.jaxmarl_env import make
+    from jaxlidar.wrappers.jaxmarl_env import make
     env = make("LidarPlacement-Paper4obs-K4-v0", episode_len=800)   # any jaxlidar.make id and overrides
 
 since the adapter is a ``MultiAgentEnv`` with dict observations and ``Discrete`` actions, as
@@ -33,7 +33,7 @@ from flax.training.train_state import TrainState
 from jaxmarl.wrappers.baselines import LogWrapper
 
 from jaxlidar import cli
-from jaxlidar.jaxmarl_env import make
+from jaxlidar.wrappers.jaxmarl_env import make
 
 CONFIG = dict(LR=2.5e-4, NUM_ENVS=16, NUM_STEPS=128, TOTAL_TIMESTEPS=200_000, UPDATE_EPOCHS=4, NUM_MINIBATCHES=4,
               GAMMA=0.99, GAE_LAMBDA=0.95, CLIP_EPS=0.2, ENT_COEF=0.01, VF_COEF=0.5, MAX_GRAD_NORM=0.5,

@@ -6,7 +6,7 @@
 
     python -m examples.make_examples     # from the repository root; rewrites the files
 
-The sites are drawn by :mod:`jaxlidar.example_sites` from rectangles in metres (no third-party
+The sites are drawn by :mod:`jaxlidar.sites.example_sites` from rectangles in metres (no third-party
 map data); the images follow map_saver's values (free 254, occupied 0).
 """
 
@@ -15,7 +15,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from jaxlidar.example_sites import EXAMPLES
+from jaxlidar.sites.example_sites import EXAMPLES
 from jaxlidar.sites import save_ros_map
 
 HERE = Path(__file__).resolve().parent

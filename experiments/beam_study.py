@@ -18,8 +18,9 @@ import time
 import numpy as np
 
 from experiments.common import print_header
-from jaxlidar import cli, paper
-from jaxlidar.bits import np_popcount
+from jaxlidar import cli
+from jaxlidar.paper import reported
+from jaxlidar.visibility.bits import np_popcount
 from jaxlidar.maps import PAPER_OBSTACLE_COUNTS, paper_map
 from jaxlidar.optimum.certified import best_pairs
 from jaxlidar.optimum.heuristics import lazy_greedy
@@ -72,7 +73,7 @@ def main(argv=None) -> None:
         print(f"| {name} | {res['build_s']:.1f} | " + " | ".join(cells) + " |")
     cells = []
     for k in args.ks:
-        cells += [f"IQL {paper.TABLE_II['iql'][k][0]:.1f}", f"{paper.TABLE_II['greedy'][k][0]:.1f}"]
+        cells += [f"IQL {reported.TABLE_II['iql'][k][0]:.1f}", f"{reported.TABLE_II['greedy'][k][0]:.1f}"]
     print("| paper, Table II (IQL; Greedy) | | " + " | ".join(cells) + " |")
 
 

@@ -17,7 +17,9 @@ import time
 import numpy as np
 
 from experiments.common import print_header
-from jaxlidar import paper, protocol, report
+from jaxlidar.paper import reported
+from jaxlidar.paper import protocol
+from jaxlidar.paper import report
 
 HEADLINE = report.HEADLINE  # the metric each method's tables use (see README, "Which coverage is reported")
 ALSO = {**report.GREEDY_POLICY, "dqn_zero_shot": "test_best_coverage_mean"}
@@ -32,7 +34,7 @@ RUNNERS = {
 
 def summarise(method, records):
     print(f"\n## {method}: {HEADLINE[method]}" + (f" (and {ALSO[method]})" if method in ALSO else "") + " in %, mean +- std over maps x seeds")
-    ref = paper.TABLE_III.get(method) or paper.TABLE_II.get(method)
+    ref = reported.TABLE_III.get(method) or reported.TABLE_II.get(method)
     for k in sorted({r["K"] for r in records}):
         rows = [r for r in records if r["K"] == k]
         head = 100 * np.array([r[HEADLINE[method]] for r in rows])

@@ -24,7 +24,7 @@ import jax.numpy as jnp
 
 from jaxlidar import cli
 from experiments.common import print_header
-from jaxlidar import protocol
+from jaxlidar.paper import protocol
 from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
 from jaxlidar.learners import dqn, greedy, iql
 

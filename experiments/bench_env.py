@@ -18,7 +18,7 @@ The memory-bandwidth limit: a step must read its K visible sets, K rows of the t
 best of 5, bytes read + bytes written per second), and the limit is that bandwidth over the bytes a
 step reads. With ``--side`` other than 60 the map is ``experiments.bench_visibility.room(side)``
 (``--map room``, a room with boxes) or a floor plan of rooms at 10 cm (``--map rooms``:
-:func:`jaxlidar.floor_plans.random_rooms`, seed 0, rooms of at least 3 m, 0.9 m doors), and the
+:func:`jaxlidar.maps.floor_plans.random_rooms`, seed 0, rooms of at least 3 m, 0.9 m doors), and the
 NumPy twin is skipped. ``--visibility``: the env's visible sets from the table (``table``), from
 rays cast each step (``rays``, ``EnvConfig(use_table=False)``) or from each cell's line of sight
 kept as runs (``runs``, ``EnvConfig(use_table=False, los_runs=True)``); the bandwidth limit is the
@@ -37,9 +37,9 @@ import numpy as np
 
 from experiments.bench_visibility import room
 from experiments.common import print_header, time_call
-from jaxlidar.actions import N_ACTIONS
+from jaxlidar.env.actions import N_ACTIONS
 from jaxlidar.env import EnvConfig, LidarEnv
-from jaxlidar.floor_plans import random_rooms
+from jaxlidar.maps.floor_plans import random_rooms
 from jaxlidar.maps import paper_map
 from jaxlidar.reference.vector_env import NumpyVectorEnv
 

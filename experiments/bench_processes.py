@@ -7,7 +7,7 @@ command into an empty file: one process with one CPU device, one process with a 
 core (what ``sweep`` does by default), and ``experiments.launch`` with one process per core and
 one device each. Per row: the run time (the sum of the sweep's per-chunk walls, compile and
 start-up excluded), runs/s over it, and the command's whole wall time (start-up, table, compile
-and run). Every way writes the same records (checked here; ``tests/test_launch.py`` pins it).
+and run). Every way writes the same records (checked here; ``tests/experiments/test_launch.py`` pins it).
 """
 
 from __future__ import annotations

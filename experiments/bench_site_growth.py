@@ -2,9 +2,9 @@
 
     python -m experiments.bench_site_growth [--sides 64 128 256 512 1024] [--k 8] [--out docs]
 
-Each side is a square random floor plan (:func:`jaxlidar.floor_plans.random_rooms`, seed 0, rooms
+Each side is a square random floor plan (:func:`jaxlidar.maps.floor_plans.random_rooms`, seed 0, rooms
 of 3 m or more, 0.9 m doors, 10 cm walls, at 10 cm a cell), K Livox Mid-70 mounted within 0.2 m
-of a wall, 24 headings, solved on the streamed path (:func:`jaxlidar.placement.build_sets`, then
+of a wall, 24 headings, solved on the streamed path (:func:`jaxlidar.sites.placement.build_sets`, then
 ``solve(method="greedy")``: greedy under the rules and the submodular bound; no time-limited
 descent, so the time is the work's, not a limit's). Each side runs in a fresh process, so its peak
 RSS is its own; a side whose sets would not fit ``--memory-budget-mb`` (default 4 GiB) is refused
@@ -35,8 +35,8 @@ def one(side: int, k: int, budget_mb: int) -> dict:
     """The measurements of one side, in this process; where the streamed sets would not fit the
     memory budget, the bytes they would need instead (the build is refused before it allocates)."""
     from experiments.bench_sites import floor_problem
-    from jaxlidar import placement
-    from jaxlidar.floor_plans import random_rooms
+    from jaxlidar.sites import placement
+    from jaxlidar.maps.floor_plans import random_rooms
     from jaxlidar.visibility import memory_budget
 
     def problem_of(grid, k):

@@ -1,18 +1,18 @@
 """Benchmark: placement with a proven bound on sites too large for the dense table, through
-``jaxlidar.placement.solve`` on its streamed path (one line-of-sight set per mountable cell,
+``jaxlidar.sites.placement.solve`` on its streamed path (one line-of-sight set per mountable cell,
 :mod:`jaxlidar.optimum.streamed`).
 
     python -m experiments.bench_sites [--sites office 256 512] [--time-limit S]
     python -m experiments.bench_sites --via-place FOLDER [--sites ...]   # the same rows through `jaxlidar place`
 
-Each site is a random floor plan (:mod:`jaxlidar.floor_plans`, seed 0) at 10 cm:
+Each site is a random floor plan (:mod:`jaxlidar.maps.floor_plans`, seed 0) at 10 cm:
 
 * ``office`` - 30 m x 20 m (200 x 300 cells), rooms of 3 m or more, 0.9 m doors, 10 cm walls;
   4 mixed sensors (2 Livox Mid-70, 1 Velodyne VLP-16, 1 SICK TiM571), mounted within 0.3 m of
   a wall, 1.5 m apart (the real-sites benchmark: a certificate within 60 s);
 * ``256`` - 256 x 256 cells, every free cell may hold a sensor, 8 Livox Mid-70;
 * ``512`` - 512 x 512 cells, 20 cm walls, mounted within 2 cells of a wall, 12 Livox Mid-70;
-* ``warehouse`` - 100 m x 50 m (500 x 1000 cells, :func:`jaxlidar.floor_plans.warehouse_racks`):
+* ``warehouse`` - 100 m x 50 m (500 x 1000 cells, :func:`jaxlidar.maps.floor_plans.warehouse_racks`):
   rack rows 1 m deep, 3 m aisles, cross aisles; 16 Hokuyo UTM-30LX (270 degrees, 30 m),
   mounted within 0.2 m of a rack or wall.
 
@@ -39,9 +39,11 @@ from pathlib import Path
 import numpy as np
 
 from experiments.common import print_header
-from jaxlidar import commands, placement, sites
-from jaxlidar.floor_plans import random_rooms, warehouse_racks
-from jaxlidar.sensors import preset
+from jaxlidar.cli import commands
+from jaxlidar.sites import placement
+from jaxlidar import sites
+from jaxlidar.maps.floor_plans import random_rooms, warehouse_racks
+from jaxlidar.sites.sensors import preset
 from jaxlidar.sites import FREE, OCCUPIED, MapFrame, Site
 
 RESOLUTION = 0.1

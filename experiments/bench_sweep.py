@@ -20,7 +20,7 @@ import jax
 import numpy as np
 
 from experiments.common import print_header
-from jaxlidar import sharding
+from jaxlidar.paper import sharding
 from jaxlidar.learners import iql
 from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.maps import paper_map

@@ -10,7 +10,7 @@ call, the build after compilation, the table's size, the builder's memory estima
 memory check compares with the budget) and the peak RSS of the process so far.
 
 Then the rows of chosen positions (``visibility_rows``, what ``jaxlidar place`` builds for the
-mountable cells) by the exact angular sweep of :mod:`jaxlidar.line_of_sight`: milliseconds per
+mountable cells) by the exact angular sweep of :mod:`jaxlidar.visibility.line_of_sight`: milliseconds per
 position (every heading) in rooms of each ``--sweep-sides``, on 200 random free cells, after the
 first call (Numba's compile, cached on disk), beside the dense table's build time per position
 where the table is built above (the same rows, all of them at once).
@@ -25,15 +25,15 @@ import time
 import numpy as np
 
 from experiments.common import print_header, time_call
-from jaxlidar import _geometry
+from jaxlidar.visibility import geometry
 from jaxlidar.maps import PAPER_OBSTACLE_COUNTS, paper_map
 from jaxlidar.visibility import SensorConfig, table_build_bytes, table_rows_per_chunk, visibility_rows, visibility_table
 
 
 def _geometry_seconds(side: int, cfg: SensorConfig) -> float:
     t0 = time.perf_counter()
-    _geometry.offset_geometry(side, side)
-    _geometry.heading_masks(side, side, cfg.n_dirs, cfg.fov_deg, cfg.max_range)
+    geometry.offset_geometry(side, side)
+    geometry.heading_masks(side, side, cfg.n_dirs, cfg.fov_deg, cfg.max_range)
     return time.perf_counter() - t0
 
 

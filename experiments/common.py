@@ -109,9 +109,9 @@ def check_placement_args(args, max_k: int, quick_out: str, out: str) -> None:
 
 
 def score_intervals(scores, reps: int, name: str):
-    """(mean, IQM) of float[runs, K] scores, each a :class:`jaxlidar.statistics.Interval` with its
+    """(mean, IQM) of float[runs, K] scores, each a :class:`jaxlidar.paper.statistics.Interval` with its
     95% stratified-bootstrap interval (runs resampled within each K column)."""
-    from jaxlidar import statistics
+    from jaxlidar.paper import statistics
 
     return (statistics.interval(scores, statistics.mean, reps=reps, name=f"{name}/mean"),
             statistics.interval(scores, statistics.iqm, reps=reps, name=f"{name}/iqm"))

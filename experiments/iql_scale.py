@@ -14,7 +14,7 @@ IQL ever visits falls as 1 / (H W): the question is where that starts to cost co
 
 ``--visibility runs``: no table; IQL trains on the runs-backed env (``EnvConfig(use_table=False,
 los_runs=True)``, the same visible sets, so the same numbers where both run) with the same run
-keys as :func:`jaxlidar.protocol.run_iql`, and greedy + 1-swap runs on the streamed sets
+keys as :func:`jaxlidar.paper.protocol.run_iql`, and greedy + 1-swap runs on the streamed sets
 (:func:`jaxlidar.optimum.streamed.greedy_and_swap`: the cells the table's
 :func:`~jaxlidar.optimum.heuristics.greedy_then_swap` covers, where no table fits).
 """
@@ -30,10 +30,12 @@ import numpy as np
 
 from experiments.bench_visibility import room
 from experiments.common import print_header
-from jaxlidar import cli, protocol
+from jaxlidar import cli
+from jaxlidar.paper import protocol
 from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.learners import iql
 from jaxlidar.optimum import streamed
+from jaxlidar.visibility import los_sets
 from jaxlidar.optimum.heuristics import greedy_then_swap
 from jaxlidar.validation import check_int
 from jaxlidar.visibility import SensorConfig, visibility_table
@@ -55,7 +57,7 @@ def runs_row(grid, k: int, n_seeds: int) -> tuple[list[dict], int, float]:
     recs = [dict(train_best_coverage=float(res.train_best_coverage[s]), final_coverage=float(res.final_coverage[s]),
                  compile_s=t1 - t0, run_s=t2 - t1) for s in range(n_seeds)]
     t3 = time.perf_counter()
-    sets = streamed.build(grid, SensorConfig(), np.argwhere(~grid))
+    sets = los_sets.build(grid, SensorConfig(), np.argwhere(~grid))
     return recs, streamed.greedy_and_swap(sets, k), time.perf_counter() - t3
 
 

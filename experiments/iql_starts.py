@@ -22,7 +22,8 @@ import time
 import numpy as np
 
 from experiments.common import print_header
-from jaxlidar import paper, protocol
+from jaxlidar.paper import reported
+from jaxlidar.paper import protocol
 from jaxlidar.learners import iql
 from jaxlidar.maps import PAPER_OBSTACLE_COUNTS
 
@@ -43,7 +44,7 @@ def main() -> None:
         ap.error("--seeds must be >= 1")
     print_header("IQL: where do episodes start?")
     tables = protocol.paper_tables()
-    print(f"paper IQL Table II average: {paper.TABLE_II['iql']['average'][0]:.1f}")
+    print(f"paper IQL Table II average: {reported.TABLE_II['iql']['average'][0]:.1f}")
     for name in args.readings:
         t0 = time.perf_counter()
         recs = protocol.run_iql(tables, n_seeds=args.seeds, config=READINGS[name])

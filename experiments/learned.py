@@ -6,22 +6,22 @@ placing sensors on maps it never saw, scored against the certified optimum of ea
                                   [--package FILE.npz] [--train-only]
 
 ``--package FILE`` also writes seed 0's network in the format ``jaxlidar place --method learned``
-loads (:func:`jaxlidar.learners.gain_place.load_network`; the network in the repository,
+loads (:func:`jaxlidar.gain.construct.load_network`; the network in the repository,
 ``jaxlidar/data/gain_net.npz``, is this command's with its default settings:
 ``python -m experiments.learned --train-only --package jaxlidar/data/gain_net.npz``);
 ``--train-only`` stops after training.
 
 1. **Train** (skipped when ``<out>/gain_net.npz`` holds networks trained with the same settings):
    states of greedy placements on ``--train-maps`` maps of the paper's zero-shot *training*
-   distribution and random floor plans (:mod:`jaxlidar.learners.gain_data`), then ``--seeds``
-   networks in one ``jax.jit(jax.vmap(train))`` program (:mod:`jaxlidar.learners.gain_net`).
+   distribution and random floor plans (:mod:`jaxlidar.gain.data`), then ``--seeds``
+   networks in one ``jax.jit(jax.vmap(train))`` program (:mod:`jaxlidar.gain.network`).
 2. **Evaluate**, per test map (records in ``<out>/records.json``, rewritten atomically after each
    map; a rerun skips the maps already there): (a) ``--test-maps`` maps of each obstacle count
    1, 2, 4 of the paper's zero-shot *test* distribution, disjoint by seed from every training
    map; (b) the three paper maps. For each K: the certified optimum and its proven bound
    (:func:`jaxlidar.optimum.records.run_optimum`, ``--time-limit`` seconds for K = 3's branch and
    bound), static greedy and greedy + 1-swap on the table, and each network's placement
-   (:mod:`jaxlidar.learners.gain_place`), alone and with its 32 best positions checked exactly a
+   (:mod:`jaxlidar.gain.construct`), alone and with its 32 best positions checked exactly a
    step, and the ablation that checks 32 random positions a step instead (what the network adds).
    Placement times include everything a method needs on a new map: greedy's table build, the
    network's forward passes and line of sight (compilation excluded for both: done once per shape).
@@ -53,10 +53,14 @@ import jax
 import numpy as np
 
 from experiments.common import check_placement_args, csv_fields, load_records, percent, print_header, score_intervals, timed_table
-from jaxlidar import checkpoint, cli, maps, protocol, statistics
-from jaxlidar.floor_plans import random_rooms
+from jaxlidar import checkpoint
+from jaxlidar import cli
+from jaxlidar import maps
+from jaxlidar.paper import protocol
+from jaxlidar.paper import statistics
+from jaxlidar.maps.floor_plans import random_rooms
 from jaxlidar.io import atomic_write_text
-from jaxlidar.learners import gain_net, gain_place
+from jaxlidar import gain
 from jaxlidar.optimum.heuristics import greedy_then_swap, lazy_greedy, swap_search
 from jaxlidar.optimum.records import run_optimum
 from jaxlidar.validation import check_int
@@ -108,10 +112,10 @@ def parse_args(argv=None):
     return args
 
 
-def net_config(args) -> gain_net.GainNetConfig:
+def net_config(args) -> gain.GainNetConfig:
     if args.quick:
-        return gain_net.GainNetConfig(widths=(8, 8), batch=2, steps=args.steps, log_every=args.steps)
-    return gain_net.trained_for(args.steps)
+        return gain.GainNetConfig(widths=(8, 8), batch=2, steps=args.steps, log_every=args.steps)
+    return gain.trained_for(args.steps)
 
 
 def train_settings(args) -> dict:
@@ -124,7 +128,7 @@ def trained_networks(args, config):
     path = args.out / "gain_net.npz"
     meta = json.loads(json.dumps(train_settings(args)))
     if path.exists():
-        like = jax.jit(jax.vmap(lambda k: gain_net.init_net(k, config)))(jax.random.split(jax.random.key(0), args.seeds))
+        like = jax.jit(jax.vmap(lambda k: gain.init_net(k, config)))(jax.random.split(jax.random.key(0), args.seeds))
         try:
             params, stored = checkpoint.load(path, like)
         except ValueError:
@@ -171,11 +175,11 @@ def evaluate_map(args, config, nets, grid) -> list[dict]:
                    greedy_s=[greedy_s], net=[], net_s=[], net_verified=[], net_verified_s=[], net_poses=[], net_verified_poses=[])
         for params in seeds:
             for name, verify in (("net", 0), ("net_verified", VERIFY)):
-                placed = gain_place.place(params, config, grid, k, cfg, verify=verify)
+                placed = gain.place(params, config, grid, k, cfg, verify=verify)
                 rec[name].append(placed.covered)
                 rec[f"{name}_s"].append(placed.seconds)
                 rec[f"{name}_poses"].append(placed.poses.tolist())
-        placed = gain_place.place_random(grid, k, cfg, verify=VERIFY, seed=k)
+        placed = gain.place_random(grid, k, cfg, verify=VERIFY, seed=k)
         rec.update(random_verified=[placed.covered], random_verified_s=[placed.seconds])
         records.append(rec)
     return records
@@ -188,8 +192,8 @@ def size_timings(args, config, nets) -> list[str]:
     rows = ["| Map | Gain network (s) | Gain network + 32 checked (s) |", "|---|---|---|"]
     for side in TIMING_SIDES[:1] if args.quick else TIMING_SIDES:
         grid = random_rooms((side, side), TIMING_SEED + side)
-        gain_place.score_map(params, config, grid, grid)
-        best = [min(gain_place.place(params, config, grid, 8, verify=v).seconds for _ in range(3)) for v in (0, VERIFY)]
+        gain.score_map(params, config, grid, grid)
+        best = [min(gain.place(params, config, grid, 8, verify=v).seconds for _ in range(3)) for v in (0, VERIFY)]
         rows.append(f"| {side} x {side} random rooms, K = 8 | {best[0]:.3f} | {best[1]:.3f} |")
     return rows
 
@@ -233,7 +237,7 @@ def timings_by_k(args, config, nets) -> tuple[list[str], int, dict]:
     rows = ["| Method | " + " | ".join(f"K={k}" for k in args.ks) + " |", "|---|" + "---|" * len(args.ks)]
     timed = {}
     for name, verify in (("net", 0), ("net_verified", VERIFY)):
-        timed[name] = [1000 * float(np.median([gain_place.place(params, config, g, k, verify=verify).seconds for g in grids]))
+        timed[name] = [1000 * float(np.median([gain.place(params, config, g, k, verify=verify).seconds for g in grids]))
                        for k in args.ks]
     for name, seconds in exact_seconds(args, grids).items():
         timed[name] = [1000 * float(np.median(s)) for s in seconds]
@@ -248,7 +252,7 @@ def warm_up(config, nets, shape) -> None:
     grid = np.zeros(shape, bool)
     jax.block_until_ready(visibility_table(grid, SensorConfig()))
     visibility_rows(grid, SensorConfig(), np.zeros((1, 2), int))  # the line-of-sight kernel (Numba)
-    gain_place.score_map(network(nets, 0), config, grid, grid)
+    gain.score_map(network(nets, 0), config, grid, grid)
 
 
 def scores_of(records, method: str, ks) -> np.ndarray:
@@ -353,7 +357,7 @@ def main(argv=None) -> None:
     records = load_records(path, settings)  # before any compute: records of other settings are refused
     nets, loss = trained_networks(args, config)
     if args.package is not None:
-        gain_place.save_network(args.package, network(nets, 0), config, SensorConfig(),
+        gain.save_network(args.package, network(nets, 0), config, SensorConfig(),
                                 dict(trained_by="python -m experiments.learned", settings=train_settings(args),
                                      final_loss=float(np.asarray(loss)[0, -1])))
         print(f"wrote {args.package} (seed 0's network, for jaxlidar place --method learned)")

@@ -33,7 +33,8 @@ import numpy as np
 
 from experiments import learned, learned_baselines, learned_large
 from experiments.common import csv_fields, percent, print_header, score_intervals
-from jaxlidar import cli, statistics
+from jaxlidar import cli
+from jaxlidar.paper import statistics
 from jaxlidar.io import atomic_write_text
 
 SETS = learned.SETS  # (a) and (b)

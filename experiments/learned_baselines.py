@@ -42,7 +42,9 @@ import numpy as np
 from experiments import learned
 from experiments.common import load_records, percent, print_header, score_intervals, timed_table
 from experiments.reproduce import settings as reproduce_settings
-from jaxlidar import cli, protocol, statistics
+from jaxlidar import cli
+from jaxlidar.paper import protocol
+from jaxlidar.paper import statistics
 from jaxlidar.io import atomic_write_text
 from jaxlidar.learners import dqn
 from jaxlidar.validation import check_int

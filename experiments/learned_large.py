@@ -6,10 +6,10 @@ the paper: learned placement that transfers"; (a) and (b) are ``experiments.lear
                                         [--time-limit 20] [--out results/learned]
 
 * (c) ``--maps`` random floor plans of 120 x 120 cells of 10 cm (12 m x 12 m:
-  :func:`jaxlidar.floor_plans.random_rooms` with its defaults, seeds ``LARGE_SEED + i``, disjoint
+  :func:`jaxlidar.maps.floor_plans.random_rooms` with its defaults, seeds ``LARGE_SEED + i``, disjoint
   from the training plans' ``gain_data.ROOMS_SEED + i``), every free cell mountable and a target,
   Livox Mid-70 sensors (the paper's sensor: 70.4 degrees, 90 m; it does not see its own cell);
-* (d) the three example sites (:mod:`jaxlidar.example_sites`) with their mount rule, cell size and
+* (d) the three example sites (:mod:`jaxlidar.sites.example_sites`) with their mount rule, cell size and
   spacing, and the network's sensor in place of theirs: livox-mid70 (office, warehouse),
   livox-avia (intersection).
 
@@ -39,11 +39,15 @@ from pathlib import Path
 import numpy as np
 
 from experiments.common import check_placement_args, csv_fields, load_records, percent, print_header, score_intervals
-from jaxlidar import cli, example_sites, placement, sites, statistics
-from jaxlidar.floor_plans import random_rooms
+from jaxlidar import cli
+from jaxlidar.sites import example_sites
+from jaxlidar.sites import placement
+from jaxlidar import sites
+from jaxlidar.paper import statistics
+from jaxlidar.maps.floor_plans import random_rooms
 from jaxlidar.io import atomic_write_text
-from jaxlidar.learners import gain_place
-from jaxlidar.sensors import preset
+from jaxlidar import gain
+from jaxlidar.sites.sensors import preset
 from jaxlidar.validation import check_int
 
 LARGE_SEED = 40_000  # random floor plan i of (c) is random_rooms(shape, LARGE_SEED + i)
@@ -153,10 +157,10 @@ def report(args, records) -> str:
 def main(argv=None) -> None:
     args = parse_args(argv)
     print_header("learned placement on larger maps and sites: the gain network against the proven bound")
-    network = gain_place.load_network(args.network)
+    network = gain.load_network(args.network)
     # not --maps: a map's records do not depend on how many there are (a rerun with more adds maps);
     # the network by its weights, not its file: the same network from another file resumes
-    settings = dict(network=gain_place.digest(network), ks=args.ks, time_limit=args.time_limit, quick=args.quick, verify=VERIFY)
+    settings = dict(network=gain.digest(network), ks=args.ks, time_limit=args.time_limit, quick=args.quick, verify=VERIFY)
     path = args.out / "records_large.json"
     records = load_records(path, settings)  # before any compute
     done = {(r["set"], r["map"]) for r in records}

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from jaxlidar import cli
 from experiments.common import print_header
-from jaxlidar import protocol
+from jaxlidar.paper import protocol
 from jaxlidar.io import atomic_write_text
 from jaxlidar.maps import PAPER_OBSTACLE_COUNTS, paper_map
 from jaxlidar.optimum.records import run_optimum

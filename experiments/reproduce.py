@@ -30,7 +30,14 @@ from tqdm import tqdm
 from jaxlidar import cli
 from experiments.common import cpu_name, method_settings
 from experiments import stats
-from jaxlidar import compile_cache, paper, plotting, protocol, report, scores, statistics
+from jaxlidar.env.render import draw_placement
+from jaxlidar.paper import figures
+from jaxlidar.cli import compile_cache
+from jaxlidar.paper import reported
+from jaxlidar.paper import protocol
+from jaxlidar.paper import report
+from jaxlidar.paper import scores
+from jaxlidar.paper import statistics
 from jaxlidar.io import atomic_write_text
 from jaxlidar.learners import dqn, greedy, iql
 from jaxlidar.optimum.records import run_optimum
@@ -114,7 +121,7 @@ def learning_curve_series(records, st) -> dict:
     return curves
 
 
-def figures(out: Path, records, tables, st):
+def write_figures(out: Path, records, tables, st):
     import matplotlib.pyplot as plt
 
     figs = {}
@@ -127,7 +134,7 @@ def figures(out: Path, records, tables, st):
         poses = np.array(best["train_best_pose"])
         masks = pose_masks(table, poses, grid.shape)
         fig, ax = plt.subplots(figsize=(5, 5))
-        plotting.placement(grid, poses, masks, title=f"IQL, {n_obs} obstacle(s), {k} LiDAR(s): coverage {100 * best['train_best_coverage']:.2f}%", ax=ax)
+        draw_placement(grid, poses, masks, title=f"IQL, {n_obs} obstacle(s), {k} LiDAR(s): coverage {100 * best['train_best_coverage']:.2f}%", ax=ax)
         figs[name] = fig
     summary = {}
     for m in LEARNERS:
@@ -136,10 +143,10 @@ def figures(out: Path, records, tables, st):
             if all(v is not None for v in by_k.values()):
                 summary[(m, n)] = by_k
     optimum = {key: 100 * v for key, v in report.best_known(records).items()}
-    figs["fig3_coverage_by_k"] = plotting.coverage_by_k(summary, optimum)
+    figs["fig3_coverage_by_k"] = figures.coverage_by_k(summary, optimum)
     curves = learning_curve_series(records, st)
     if curves:
-        figs["learning_curves"] = plotting.learning_curves(curves)
+        figs["learning_curves"] = figures.learning_curves(curves)
     for name, fig in figs.items():
         fig.tight_layout()
         fig.savefig(out / f"{name}.png", dpi=110)
@@ -213,9 +220,9 @@ def main(argv=None) -> None:
     transfer = [m for m in ("iql", "dqn_map", "dqn_zero_shot") if m in args.methods]
     outputs = {
         "table1_by_obstacles": report.table_by_obstacles(records, [m for m in LEARNERS if m in args.methods]),
-        "table2_by_lidars": report.table_by_k(records, learners, paper.TABLE_II, st["ks"]),
+        "table2_by_lidars": report.table_by_k(records, learners, reported.TABLE_II, st["ks"]),
         "table2_vs_optimum": report.table_by_k_vs_optimum(records, learners, st["ks"]),
-        "table3_transfer": report.table_by_k(records, transfer, paper.TABLE_III, st["ks"]),
+        "table3_transfer": report.table_by_k(records, transfer, reported.TABLE_III, st["ks"]),
         "table3_vs_optimum": report.table_by_k_vs_optimum(records, transfer, st["ks"]),
     }
     beyond = [m for m in BEYOND if m in args.methods]
@@ -235,7 +242,7 @@ def main(argv=None) -> None:
         stat_report = stats.build(records, scores.optima(records), sources, reps=QUICK_STATS_REPS if args.quick else statistics.DEFAULT_REPS)
         stat_figs = stats.write(out, stat_report)
         statistics_md = stat_report.markdown()
-    fig_names = figures(out, records, tables, st) + stat_figs
+    fig_names = write_figures(out, records, tables, st) + stat_figs
     try:
         rev = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
         dirty = bool(subprocess.run(["git", "status", "--porcelain"], capture_output=True, text=True).stdout.strip())

@@ -25,10 +25,13 @@ import time
 from pathlib import Path
 
 from experiments.common import method_settings
-from jaxlidar import claims as paper_claims
-from jaxlidar import cli, plotting, scores, statistics
+from jaxlidar.paper import claims as paper_claims
+from jaxlidar.paper import figures
+from jaxlidar import cli
+from jaxlidar.paper import scores
+from jaxlidar.paper import statistics
 from jaxlidar.io import atomic_write_text
-from jaxlidar.report import to_markdown
+from jaxlidar.paper.report import to_markdown
 from jaxlidar.validation import check_int, check_real
 
 MAX_TIME_LIMIT = 3600.0
@@ -254,8 +257,8 @@ def write(out: Path, report: StatsReport) -> list[str]:
 
     atomic_write_text(out / "stats.md", "# Statistics\n\n" + report.markdown())
     atomic_write_text(out / "stats.json", json.dumps(report.summary, indent=1))
-    figs = {"aggregate_metrics": plotting.aggregate_metrics(report.intervals),
-            "performance_profile": plotting.performance_profiles(statistics.PROFILE_TAUS, report.profiles)}
+    figs = {"aggregate_metrics": figures.aggregate_metrics(report.intervals),
+            "performance_profile": figures.performance_profiles(statistics.PROFILE_TAUS, report.profiles)}
     for name, fig in figs.items():
         fig.savefig(out / f"{name}.png", dpi=110)
         plt.close(fig)

@@ -10,7 +10,7 @@ the networks are kept beside the records and reused; ``--train-maps``, ``--train
 Maps: ``paper:N`` (N in 1, 2, 4), ``random-train:N_OBS:I`` / ``random-test:N_OBS:I`` (map I of the
 paper's zero-shot distributions, the same map the protocol trains or tests on:
 ``jaxlidar.maps.zero_shot_map``), ``file:PATH`` (.txt, .map or .npy). Runs are batched under vmap in
-chunks of at most ``--chunk`` seeds, sharded over every JAX device (``jaxlidar.sharding``; several
+chunks of at most ``--chunk`` seeds, sharded over every JAX device (``jaxlidar.paper.sharding``; several
 processes or hosts through ``experiments.launch``, see README "Scaling out"), and halved until XLA's
 compiled memory fits ``--memory-budget-mb`` per device. Every finished chunk is appended to the
 JSONL file (by process 0), one line per run, and fsynced; a rerun (after an interruption, even
@@ -51,12 +51,12 @@ import numpy as np
 from tqdm import tqdm
 
 from jaxlidar import cli
-from jaxlidar import sharding
+from jaxlidar.paper import sharding
 from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
 from jaxlidar.learners import dqn, greedy, iql, vdn
 from jaxlidar.maps import PAPER_OBSTACLE_COUNTS, load_map, paper_map, zero_shot_map
 from jaxlidar.optimum.table import digest
-from jaxlidar.reward import RewardParams
+from jaxlidar.env.reward import RewardParams
 from jaxlidar.validation import check_int
 from jaxlidar.visibility import SensorConfig, table_bytes
 from experiments import sweep_gain_net

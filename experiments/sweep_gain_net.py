@@ -1,6 +1,6 @@
 """``experiments.sweep --method gain_net``: the gain network (beyond the paper) as a seed sweep.
 
-Run (map, K, seed) is network ``seed`` (trained on random maps only, :func:`jaxlidar.protocol.
+Run (map, K, seed) is network ``seed`` (trained on random maps only, :func:`jaxlidar.paper.protocol.
 train_gain_nets`, so the same network serves every map and K) placing K sensors on the map,
 frozen: alone (``coverage``) and with its ``--verify`` best positions a step checked exactly
 (``checked_coverage``), both over the map's free cells; ``wall_s`` is the two placements' time.
@@ -9,7 +9,7 @@ The networks are kept beside the records, ``<out>.nets/seed-S.npz`` in the packa
 chunk of seeds (``--chunk``, one vmapped training program) is trained, and reused by a rerun with
 the same settings, so an interrupted sweep never trains a finished network again. A network's
 random draws do not depend on the chunk; its weights may in the last bits (see
-:func:`jaxlidar.protocol.train_gain_nets`), and so, rarely, a placement that ties. Training is
+:func:`jaxlidar.paper.protocol.train_gain_nets`), and so, rarely, a placement that ties. Training is
 host-driven, in this process: one process only (not under ``experiments.launch``).
 """
 
@@ -22,15 +22,15 @@ from pathlib import Path
 import jax
 from tqdm import tqdm
 
-from jaxlidar import protocol
-from jaxlidar.learners import gain_net, gain_place
+from jaxlidar.paper import protocol
+from jaxlidar import gain
 from jaxlidar.validation import check_int
 from jaxlidar.visibility import SensorConfig
 
 
-def net_config(args) -> gain_net.GainNetConfig:
-    """The network and training of ``--train-steps`` (:func:`jaxlidar.learners.gain_net.trained_for`)."""
-    return gain_net.trained_for(check_int(args.train_steps, "--train-steps", 1))
+def net_config(args) -> gain.GainNetConfig:
+    """The network and training of ``--train-steps`` (:func:`jaxlidar.gain.network.trained_for`)."""
+    return gain.trained_for(check_int(args.train_steps, "--train-steps", 1))
 
 
 def learner_settings(args) -> dict:
@@ -53,7 +53,7 @@ def networks(args, out: Path, learner: dict, seeds, writer: bool) -> dict:
     for s in seeds:
         path = folder / f"seed-{s}.npz"
         try:
-            net = gain_place.load_network(path) if path.is_file() else None
+            net = gain.load_network(path) if path.is_file() else None
         except ValueError as exc:  # cut off or foreign: trained again and rewritten
             tqdm.write(f"{path}: {' '.join(str(exc).split())[:200]}; training it again")
             net = None
@@ -70,7 +70,7 @@ def networks(args, out: Path, learner: dict, seeds, writer: bool) -> dict:
         for j, s in enumerate(chunk):
             found[s] = jax.tree.map(lambda x, j=j: x[j], nets)
             if writer:
-                gain_place.save_network(folder / f"seed-{s}.npz", found[s], config, SensorConfig(), dict(
+                gain.save_network(folder / f"seed-{s}.npz", found[s], config, SensorConfig(), dict(
                     settings=learner, seed=s, base_seed=args.base_seed, trained_by="python -m experiments.sweep --method gain_net",
                     final_loss=float(loss[j, -1]), train_s=info["train_s"] / len(chunk), data_s=info["data_s"]))
     return found

@@ -6,7 +6,7 @@
 
 An id names a map and a setting; its version changes whenever either would (a new map, other
 defaults), so a published id always means the same env. Overrides are :class:`EnvConfig` fields
-(not the map's height and width) and ``reward`` (a :class:`~jaxlidar.reward.RewardParams`);
+(not the map's height and width) and ``reward`` (a :class:`~jaxlidar.env.reward.RewardParams`);
 random-map ids also take ``map_index``. Anything else, and any id not registered, is a
 ValueError that lists what exists.
 
@@ -16,7 +16,7 @@ Registered here: the paper's three evaluation maps for K = 1..5
 :func:`jaxlidar.maps.zero_shot_map`, the same map the protocol and ``random-test:N:I`` use), and
 the three example sites with the sensors and mount rule of the README's plans
 (``LidarPlacement-SiteOffice-K3-v0``, ``-SiteWarehouse-K4-v0``, ``-SiteIntersection-K3-v0``,
-:mod:`jaxlidar.example_sites`): mixed sensor models, sensors only on mountable cells (the env has
+:mod:`jaxlidar.sites.example_sites`): mixed sensor models, sensors only on mountable cells (the env has
 no spacing rule). Their table is built by ``make`` (seconds); site ids take the overrides
 ``episode_len``, ``obs_kind``, ``obs_pool``, ``start`` and ``reward``.
 """
@@ -29,7 +29,7 @@ from typing import Callable
 
 import numpy as np
 
-from jaxlidar import reward as rw
+from jaxlidar.env import reward as rw
 from jaxlidar.env import EnvConfig, EnvParams, LidarEnv
 from jaxlidar.maps import PAPER_SIZE, paper_map, zero_shot_map
 from jaxlidar.validation import check_grid, check_int
@@ -48,7 +48,7 @@ class EnvSpec:
     config: EnvConfig
     description: str = ""
     random_maps: bool = False
-    site: Callable[[], object] | None = None  # a site id: its placement problem (jaxlidar.placement.SiteProblem)
+    site: Callable[[], object] | None = None  # a site id: its placement problem (jaxlidar.sites.placement.SiteProblem)
 
 
 SITE_OVERRIDES = ("episode_len", "obs_kind", "obs_pool", "start", "reward")
@@ -109,7 +109,8 @@ def make(env_id: str, **overrides) -> tuple[LidarEnv, EnvParams]:
 
 
 def _make_site(s: EnvSpec, overrides: dict) -> tuple[LidarEnv, EnvParams]:
-    from jaxlidar import learned_placement, placement
+    from jaxlidar.sites import learners
+    from jaxlidar.sites import placement
 
     unknown = sorted(set(overrides) - set(SITE_OVERRIDES))
     if unknown:
@@ -119,7 +120,7 @@ def _make_site(s: EnvSpec, overrides: dict) -> tuple[LidarEnv, EnvParams]:
     reward = overrides.get("reward", rw.RewardParams())
     problem = s.site()
     residual, targets = placement.residual_table(problem, placement.build_table(problem))
-    return learned_placement.site_env(problem, residual, targets, obs_kind=config.obs_kind, episode_len=config.episode_len,
+    return learners.site_env(problem, residual, targets, obs_kind=config.obs_kind, episode_len=config.episode_len,
                                       reward=reward, obs_pool=config.obs_pool, start=config.start)
 
 
@@ -140,7 +141,8 @@ def _register_defaults():
 
 
 def _register_sites():
-    from jaxlidar import example_sites, sites
+    from jaxlidar.sites import example_sites
+    from jaxlidar import sites
 
     for name, rules in example_sites.RULES.items():
         k = sum(n for _, n in rules.sensors)

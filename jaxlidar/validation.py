@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numbers
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 
 
@@ -113,3 +115,21 @@ def check_real_array(value, name: str, low: float, high: float, low_open: bool =
         interval = f"{'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
         raise ValueError(f"{name} must be in {interval}, got {value!r}")
     return arr
+
+
+def is_concrete(x) -> bool:
+    """True for values that can be read on the host (NumPy, Python, committed JAX arrays)."""
+    return not any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree.leaves(x))
+
+
+def check_key(key, name: str = "key") -> None:
+    """A JAX PRNG key: a typed key (``jax.random.key(seed)``) or raw uint32[2] key data."""
+    if isinstance(key, jax.Array) and jnp.issubdtype(key.dtype, jax.dtypes.prng_key):
+        if key.shape != ():
+            raise ValueError(f"{name} must be a single PRNG key (shape ()), got a key array of shape {key.shape}; "
+                             f"vmap over keys instead")
+        return
+    if isinstance(key, (jax.Array, np.ndarray)) and key.dtype == np.uint32 and key.shape in ((2,), (4,)):
+        return  # raw key data (threefry: 2 words, rbg: 4)
+    raise ValueError(f"{name} must be a JAX PRNG key (jax.random.key(seed)), got {type(key).__name__} "
+                     f"{getattr(key, 'dtype', '')}{tuple(getattr(key, 'shape', ()))}")

@@ -37,7 +37,7 @@ if os.environ["JAXLIDAR_TEST_XLA_CACHE"] != "off":
     # again faster than they are worth storing (a threshold of 0 measured no faster)
     os.environ["JAX_COMPILATION_CACHE_DIR"] = os.environ["JAXLIDAR_TEST_XLA_CACHE"]
     os.environ.setdefault("JAX_COMPILATION_CACHE_MAX_SIZE", str(CACHE_MAX_BYTES))
-# the scripts' and notebooks' own cache (jaxlidar.compile_cache) is this run's, or off: never the
+# the scripts' and notebooks' own cache (jaxlidar.cli.compile_cache) is this run's, or off: never the
 # user's folder
 os.environ["JAXLIDAR_CACHE"] = "0" if os.environ["JAXLIDAR_TEST_XLA_CACHE"] == "off" else os.environ["JAXLIDAR_TEST_XLA_CACHE"]
 
@@ -88,8 +88,18 @@ SHARED_FIXTURES = {"quick_results": "quick_reproduction", "golden": "golden_runs
                    "iql_sweep": "sweeps", "finished_greedy": "sweeps"}
 
 
+# the folders whose tests run a script, a notebook or several processes end to end: the e2e tier,
+# left out of `make check` (other e2e tests carry the mark themselves)
+E2E_FOLDERS = ("experiments", "notebooks")
+TESTS = Path(__file__).resolve().parent
+SHARED_SCRIPT_RUNS = ("quick_results", "iql_sweep", "finished_greedy")  # fixtures that run a script
+
+
 def pytest_collection_modifyitems(config, items):
     for item in items:
+        in_e2e_folder = Path(item.fspath).resolve().relative_to(TESTS).parts[0] in E2E_FOLDERS
+        if in_e2e_folder or set(getattr(item, "fixturenames", ())) & set(SHARED_SCRIPT_RUNS):
+            item.add_marker(pytest.mark.e2e)
         groups = {SHARED_FIXTURES[f] for f in getattr(item, "fixturenames", ()) if f in SHARED_FIXTURES}
         if len(groups) > 1:
             raise pytest.UsageError(f"{item.nodeid} uses fixtures of two xdist groups {sorted(groups)}: merge them")

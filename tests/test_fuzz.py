@@ -17,7 +17,7 @@ from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.learners.dqn import DQNConfig
 from jaxlidar.learners.iql import IQLConfig
 from jaxlidar.maps import RandomMapSpec, load_map, map_from_text
-from jaxlidar.reward import RewardParams
+from jaxlidar.env.reward import RewardParams
 from jaxlidar.validation import check_int, check_real
 from jaxlidar.visibility import SensorConfig
 

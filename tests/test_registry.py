@@ -9,7 +9,7 @@ import jaxlidar
 from jaxlidar import registry
 from jaxlidar.env import EnvConfig
 from jaxlidar.maps import paper_map, zero_shot_maps
-from jaxlidar.reward import RewardParams
+from jaxlidar.env.reward import RewardParams
 from jaxlidar.visibility import SensorConfig, visibility_table
 
 
@@ -96,7 +96,9 @@ def test_an_unknown_attribute_of_the_package_is_an_attribute_error():
 
 
 def test_the_example_sites_are_registered_with_the_readme_s_sensors_and_mount_rule():
-    from jaxlidar import example_sites, placement, sites
+    from jaxlidar.sites import example_sites
+    from jaxlidar.sites import placement
+    from jaxlidar import sites
 
     ids = {"office": "LidarPlacement-SiteOffice-K3-v0", "warehouse": "LidarPlacement-SiteWarehouse-K4-v0",
            "intersection": "LidarPlacement-SiteIntersection-K3-v0"}

@@ -8,7 +8,7 @@
 * :mod:`~jaxlidar.learners.replay`: the ring replay buffer DQN uses.
 * :mod:`~jaxlidar.learners.rollout`: epsilon-greedy, best-state tracking, the greedy evaluation rollout.
 * :mod:`~jaxlidar.learners.keys`: how a run's key splits into start, training and evaluation streams.
-* :mod:`~jaxlidar.learners.gain_net`, :mod:`~jaxlidar.learners.gain_data`, :mod:`~jaxlidar.learners.gain_place`:
+* :mod:`~jaxlidar.gain.network`, :mod:`~jaxlidar.gain.data`, :mod:`~jaxlidar.gain.construct`:
   beyond the paper, a learned constructive placement that transfers: a convolutional network
   trained on random maps (``make_train(config) -> train(key, data)``) to score every pose of an
   unseen map by its marginal gain, and placement by it (``experiments.learned``).

@@ -15,9 +15,9 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-from jaxlidar import reward as rw
-from jaxlidar.actions import N_ACTIONS, STAY
-from jaxlidar.bits import popcount
+from jaxlidar.env import reward as rw
+from jaxlidar.env.actions import N_ACTIONS, STAY
+from jaxlidar.visibility.bits import popcount
 from jaxlidar.env import EnvParams, LidarEnv, transition
 from jaxlidar.fp import rounded
 from jaxlidar.learners.keys import split_run_key

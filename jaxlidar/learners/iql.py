@@ -27,8 +27,8 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-from jaxlidar.actions import N_ACTIONS
-from jaxlidar.reward import nan_unless_finite
+from jaxlidar.env.actions import N_ACTIONS
+from jaxlidar.env.reward import nan_unless_finite
 from jaxlidar.env import EnvParams, LidarEnv
 from jaxlidar.learners.keys import split_run_key
 from jaxlidar.learners.rollout import Rollout, epsilon_greedy_from, greedy_rollout, keep_best, scan_with_draws
@@ -38,7 +38,7 @@ from jaxlidar.visibility import memory_budget_bytes
 
 # Q-tables a run holds at once in its loops (the episode scan's carry, the step scan's, the TD
 # update's result; XLA updates in place where it can): the bound the check below and
-# learned_placement's memory plan assume
+# jaxlidar.sites.learners' memory plan assume
 Q_COPIES = 3
 
 

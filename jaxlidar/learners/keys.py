@@ -1,6 +1,6 @@
 """The one place where a run's PRNG key is split, so that every method reads it the same way.
 
-A run (one map, K and seed) gets one key (:func:`jaxlidar.protocol.run_keys`). Every method splits
+A run (one map, K and seed) gets one key (:func:`jaxlidar.paper.protocol.run_keys`). Every method splits
 it with :func:`split_run_key` into three independent streams, each used once:
 
 * ``start``: the run's start poses (``env.sample_start``). Greedy, IQL and DQN draw them from the

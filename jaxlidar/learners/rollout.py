@@ -10,7 +10,7 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-from jaxlidar.actions import N_ACTIONS
+from jaxlidar.env.actions import N_ACTIONS
 from jaxlidar.env import EnvParams, LidarEnv
 
 

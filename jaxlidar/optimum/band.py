@@ -28,7 +28,7 @@ import time
 
 import numpy as np
 
-from jaxlidar.bits import np_as_u64, np_popcount
+from jaxlidar.visibility.bits import np_as_u64, np_popcount
 from jaxlidar.optimum.certified import OptimumResult
 from jaxlidar.optimum.heuristics import lazy_greedy
 from jaxlidar.optimum.table import check_source, check_table, source_of

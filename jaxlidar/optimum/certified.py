@@ -32,7 +32,7 @@ import numpy as np
 import scipy.optimize as so
 import scipy.sparse as sp
 
-from jaxlidar.bits import np_as_u64, np_popcount
+from jaxlidar.visibility.bits import np_as_u64, np_popcount
 from jaxlidar.optimum.heuristics import GreedySwap, greedy_completion, greedy_then_swap, swap_search
 from jaxlidar.optimum.instance import CoverInstance
 from jaxlidar.optimum.table import check_source, check_table, coverage_overlap, covered_cells, digest, distinct_rows, source_of, source_of_digests

@@ -24,7 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from jaxlidar.bits import popcount
+from jaxlidar.visibility.bits import popcount
 from jaxlidar.optimum.table import check_rows, digest
 from jaxlidar.validation import check_int
 

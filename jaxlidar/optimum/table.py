@@ -11,7 +11,7 @@ import hashlib
 
 import numpy as np
 
-from jaxlidar.bits import np_popcount, np_unpack_bits
+from jaxlidar.visibility.bits import np_popcount, np_unpack_bits
 from jaxlidar.validation import check_grid, check_int
 from jaxlidar.visibility import check_table_sees_free_cells_only, table_n_dirs
 

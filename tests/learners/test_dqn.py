@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from jaxlidar.learners.dqn import DQNConfig, evaluate, init_net_params, make_train
-from jaxlidar.actions import N_ACTIONS
+from jaxlidar.env.actions import N_ACTIONS
 from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
 from jaxlidar.visibility import SensorConfig
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from jaxlidar.learners.greedy import LocalSearchConfig, make_solve, make_sweep, one_step_scores, static_greedy
-from jaxlidar.reward import band_reward, colliding_pairs
-from jaxlidar.bits import np_unpack_bits
+from jaxlidar.env.reward import band_reward, colliding_pairs
+from jaxlidar.visibility.bits import np_unpack_bits
 from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.maps import paper_map
 from jaxlidar.reference import greedy as ref

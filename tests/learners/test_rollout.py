@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxlidar.actions import N_ACTIONS
+from jaxlidar.env.actions import N_ACTIONS
 from jaxlidar.learners.rollout import action_draws, epsilon_greedy, epsilon_greedy_from, scan_with_draws
 
 

@@ -6,7 +6,7 @@ import pytest
 from jaxlidar.optimum.band import band_max_coverage, band_swap_search, in_band
 from jaxlidar.optimum.instance import reduce_instance
 from jaxlidar.optimum.certified import max_coverage
-from jaxlidar.bits import np_as_u64, np_unpack_bits
+from jaxlidar.visibility.bits import np_as_u64, np_unpack_bits
 from jaxlidar.visibility import SensorConfig
 from tests.helpers import grid_and_table
 

@@ -7,7 +7,7 @@ import pytest
 from jaxlidar.optimum.instance import reduce_instance, strictly_dominated
 from jaxlidar.optimum.heuristics import lazy_greedy
 from jaxlidar.optimum.certified import max_coverage
-from jaxlidar.bits import np_unpack_bits
+from jaxlidar.visibility.bits import np_unpack_bits
 from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.visibility import SensorConfig
 from tests.helpers import grid_and_table, random_grid

@@ -6,7 +6,7 @@ import pytest
 
 from jaxlidar.learners.greedy import static_greedy
 from jaxlidar.optimum.heuristics import greedy_completion, lazy_greedy, swap_search
-from jaxlidar.bits import np_unpack_bits
+from jaxlidar.visibility.bits import np_unpack_bits
 from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.maps import paper_map
 from jaxlidar.reference import greedy as ref

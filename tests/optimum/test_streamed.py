@@ -6,8 +6,9 @@ import itertools
 import numpy as np
 import pytest
 
-from jaxlidar.bits import np_pack_bits, np_popcount
+from jaxlidar.visibility.bits import np_pack_bits, np_popcount
 from jaxlidar.optimum import streamed
+from jaxlidar.visibility import los_sets
 from jaxlidar.optimum.heuristics import greedy_then_swap, lazy_greedy
 from jaxlidar.visibility import SensorConfig, visibility_table
 from tests.helpers import random_grid
@@ -24,7 +25,7 @@ def test_gains_and_greedy_are_the_dense_table_s(rng, cfg):
         free = np.argwhere(~grid)
         target = ~grid & (rng.random(shape) < 0.8)
         chosen = free[np.sort(rng.permutation(len(free))[: max(3, len(free) // 2)])]  # a "mount mask", row-major
-        sets = streamed.build(grid, cfg, chosen, target=target)
+        sets = los_sets.build(grid, cfg, chosen, target=target)
         rows = (chosen[:, 0] * shape[1] + chosen[:, 1])[:, None] * cfg.n_dirs + np.arange(cfg.n_dirs)  # their table rows
         dense = table[rows.reshape(-1)] & np_pack_bits(target.reshape(-1))
         covered = np.bitwise_or.reduce(dense[rng.integers(0, len(dense), 2)], axis=0)
@@ -48,7 +49,7 @@ def test_the_bound_holds_against_brute_force(rng):
     for _ in range(4):
         grid = random_grid(rng, (5, 6), 0.2)
         free = np.argwhere(~grid)
-        sets = streamed.build(grid, cfg, free)
+        sets = los_sets.build(grid, cfg, free)
         poses = [pose for pose in itertools.product(range(len(free)), range(4))]
         best = max(int(np_popcount(np.bitwise_or.reduce([streamed.pose_set(sets, *p) for p in combo], axis=0)).sum())
                    for combo in itertools.combinations(poses, 2))
@@ -59,16 +60,16 @@ def test_the_bound_holds_against_brute_force(rng):
 def test_bad_input_is_refused():
     grid = np.zeros((4, 4), bool)
     with pytest.raises(ValueError, match="exact line of sight"):
-        streamed.build(grid, SensorConfig(n_dirs=8, fov_deg=90.0, beam_step_deg=5.0), [[0, 0]])
+        los_sets.build(grid, SensorConfig(n_dirs=8, fov_deg=90.0, beam_step_deg=5.0), [[0, 0]])
     with pytest.raises(ValueError, match="positions must lie on the 4 x 4 grid"):
-        streamed.build(grid, SensorConfig(), [[4, 0]])
+        los_sets.build(grid, SensorConfig(), [[4, 0]])
     with pytest.raises(ValueError, match=r"target must be bool\[4, 4\]"):
-        streamed.build(grid, SensorConfig(), [[0, 0]], target=np.ones((4, 5), bool))
+        los_sets.build(grid, SensorConfig(), [[0, 0]], target=np.ones((4, 5), bool))
     with pytest.raises(ValueError, match="sets has no position"):
-        streamed.greedy(streamed.build(grid, SensorConfig(), np.zeros((0, 2), int)), 1)
+        streamed.greedy(los_sets.build(grid, SensorConfig(), np.zeros((0, 2), int)), 1)
     with pytest.raises(ValueError, match=r"k must be in \[1, 24\]"):
-        streamed.greedy(streamed.build(grid, SensorConfig(), [[0, 0]]), 25)
-    sets = streamed.build(grid, SensorConfig(), [[0, 0], [1, 2]])
+        streamed.greedy(los_sets.build(grid, SensorConfig(), [[0, 0]]), 25)
+    sets = los_sets.build(grid, SensorConfig(), [[0, 0], [1, 2]])
     zero = np.zeros(1, np.uint32)
     for covered in (np.zeros(2, np.uint32), np.zeros(1, np.int64), np.zeros((1, 1), np.uint32)):  # read unchecked by Numba
         with pytest.raises(ValueError, match=r"covered must be uint32\[1\]"):
@@ -79,7 +80,7 @@ def test_bad_input_is_refused():
     with pytest.raises(ValueError, match=r"weight must be float64\[16\]"):
         streamed.weighted_gains(sets, np.ones(15))
     with pytest.raises(ValueError, match="the models must share n_dirs"):
-        streamed.build(grid, [SensorConfig(), SensorConfig(n_dirs=8)], [[0, 0]])
+        los_sets.build(grid, [SensorConfig(), SensorConfig(n_dirs=8)], [[0, 0]])
 
 
 def test_several_models_share_a_position_s_set_and_count_as_their_own_tables():
@@ -88,7 +89,7 @@ def test_several_models_share_a_position_s_set_and_count_as_their_own_tables():
     cfgs = [SensorConfig(n_dirs=40, fov_deg=70.4, max_range=3.5), SensorConfig(n_dirs=40, fov_deg=360.0, min_range=1.5),
             SensorConfig(n_dirs=40, fov_deg=10.0)]
     free = np.argwhere(~grid)
-    sets = streamed.build(grid, cfgs, free)
+    sets = los_sets.build(grid, cfgs, free)
     covered = np_pack_bits(rng.random(grid.size) < 0.3)
     gains = streamed.gains(sets, covered)  # [positions, 3 x 40]
     lam = np.floor(rng.random(grid.size) * 1024) / 1024
@@ -110,7 +111,7 @@ def test_the_runs_do_not_depend_on_the_chunks_or_the_reservation_and_the_budget_
     cfg = SensorConfig(n_dirs=8, fov_deg=90.0)
     grid = random_grid(rng, (13, 11), 0.25)
     positions = np.argwhere(~grid)
-    whole = streamed.build(grid, cfg, positions)
+    whole = los_sets.build(grid, cfg, positions)
     for i in range(len(positions)):
         # the headings' sets together (90 degrees x 8 cover the circle) are the line of sight
         union = np.bitwise_or.reduce([streamed.pose_set(whole, i, d) for d in range(8)])
@@ -121,17 +122,17 @@ def test_the_runs_do_not_depend_on_the_chunks_or_the_reservation_and_the_budget_
         assert whole.span_first[t].tolist() == [int(r[0]) for r in runs] and whole.span_len[t].tolist() == [len(r) for r in runs]
         assert whole.in_sight()[i] == len(cells) and not grid.reshape(-1)[cells].any()
     n_spans = int(whole.start[-1])
-    monkeypatch.setattr(streamed, "CHUNK_BYTES", 4 * whole.words * 5)  # 5 positions a chunk, the last one short
+    monkeypatch.setattr(los_sets, "CHUNK_BYTES", 4 * whole.words * 5)  # 5 positions a chunk, the last one short
     for capacity in (None, 1, n_spans):  # grown from one run, or reserved exactly
         swept = []
-        other = streamed.build(grid, cfg, positions, capacity=capacity, max_spans=n_spans, on_swept=swept.append)
+        other = los_sets.build(grid, cfg, positions, capacity=capacity, max_spans=n_spans, on_swept=swept.append)
         assert swept == list(range(5, len(positions), 5)) + [len(positions)]  # the progress hook, chunk by chunk
         for field in ("span_first", "span_len", "start"):
             np.testing.assert_array_equal(getattr(other, field), getattr(whole, field))
     with pytest.raises(ValueError, match="outgrow the memory budget"):
-        streamed.build(grid, cfg, positions, max_spans=n_spans - 1)
-    monkeypatch.setattr(streamed, "SAMPLE", len(positions))
-    assert streamed.estimate_spans(grid, cfg, positions) == -(-streamed.MARGIN_PERCENT * n_spans // 100)
+        los_sets.build(grid, cfg, positions, max_spans=n_spans - 1)
+    monkeypatch.setattr(los_sets, "SAMPLE", len(positions))
+    assert los_sets.estimate_spans(grid, cfg, positions) == -(-los_sets.MARGIN_PERCENT * n_spans // 100)
 
 
 def test_a_run_of_cells_in_sight_that_wraps_to_the_next_row_counts_each_cell_at_its_own_offset():
@@ -140,7 +141,7 @@ def test_a_run_of_cells_in_sight_that_wraps_to_the_next_row_counts_each_cell_at_
     and compare each heading's sum with the dense table's row."""
     grid = np.zeros((4, 5), bool)
     cfg = SensorConfig(n_dirs=8, fov_deg=90.0)
-    sets = streamed.build(grid, cfg, np.array([[0, 0], [2, 3]]))
+    sets = los_sets.build(grid, cfg, np.array([[0, 0], [2, 3]]))
     assert sets.start[1] - sets.start[0] == 1 and sets.span_len[0] == 20  # one run, 20 cells, through 3 row ends
     table = np.asarray(visibility_table(grid, cfg))
     weight = 2.0 ** np.arange(20)  # a sum says which cells it took
@@ -157,6 +158,6 @@ def test_greedy_and_swap_covers_what_the_table_s_greedy_then_swap_does(rng):
     for trial, k in enumerate([1, 2, 3, 4, 2, 3]):  # one shape: one compile of the table's search
         grid = random_grid(rng, (8, 9), 0.2)
         table = np.asarray(visibility_table(grid, cfg))
-        sets = streamed.build(grid, cfg, np.argwhere(~grid))
+        sets = los_sets.build(grid, cfg, np.argwhere(~grid))
         assert streamed.greedy_and_swap(sets, k) == int(greedy_then_swap(table, k).swap.covered), (trial, k)
         assert streamed.greedy_and_swap(sets, k, max_swaps=0) == int(lazy_greedy(table, k)[1]), (trial, k)

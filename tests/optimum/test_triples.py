@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from jaxlidar.optimum.triples import best_triple, pair_intersections
-from jaxlidar.bits import np_pack_bits
+from jaxlidar.visibility.bits import np_pack_bits
 
 
 def random_rows(rng, n_rows, n_bits, p_on):

@@ -1,0 +1,333 @@
+"""The ``jaxlidar`` command: ``jaxlidar place`` plans sensors on a site map, ``jaxlidar sensors``
+lists the LiDAR presets.
+
+    jaxlidar place --map site.yaml --sensor livox-mid70:2 --sensor vlp16:1 --cell 0.10 \\
+        --mount near-walls:0.3 --min-spacing 1.5 --out plans/site
+
+Every input is checked before any compute; a bad one is one line on stderr and exit status 2
+(:mod:`jaxlidar.cli`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+from pathlib import Path
+
+from jaxlidar.cli import contract
+from jaxlidar.io import check_output_dir
+
+DEFAULT_MEMORY_BUDGET_MB = 4096  # jaxlidar place's, where neither --memory-budget-mb nor JAXLIDAR_MEMORY_BUDGET_MB says
+
+PLACE_HELP = """\
+Place LiDARs on a site map with a proven bound on what any placement could cover.
+
+The map is a ROS map_server YAML (with its PGM/PNG image), or a plain floor-plan image with
+--resolution. Cells are resampled to --cell metres (coarser only: a cell is a wall if any wall
+pixel falls in it). Unknown cells are walls by default (--unknown free to treat them as floor).
+Coverage counts the --target cells (default every free cell; "mask:IMAGE" for the cells an image
+marks). Sensors stand on --mount cells: "all" free cells, "near-walls:D", the cells whose centre is
+within D metres of a wall cell's centre, or "mask:IMAGE". A mask image has the map image's size;
+its dark pixels mark cells (a cell is marked if any of its pixels is).
+
+The default method "optimum" is the certified optimiser (one sensor model, no spacing: the best
+placement with a proven bound, often proven optimal); with mixed models or --min-spacing it is
+greedy + 1-swap under the rules with a submodular bound. "greedy" is the greedy placement alone.
+"learned" is the gain network trained on random maps, placing one sensor after another under the
+rules (one sensor model with the network's 24 headings and 70.4 degree field of view: livox-mid70
+or livox-avia), with the submodular bound. "iql" and "dqn" train the paper's learner (its budget and hyperparameters, one run from --seed)
+on the site itself and place where it found the most coverage; sensors that share a cell or
+break --min-spacing are placed again by greedy (the plan's status says how many). Greedy and
+the learners report the submodular bound.
+--objective worst-failure then swaps sensors for the best coverage left when any one fails, with a
+proven bound on that too (one sensor fewer cannot do better than the best placement of K - 1).
+
+Writes plan.yaml (each sensor's model, x, y in metres and yaw in degrees in the map frame, and its
+cell pose), plan.json (the same with coverage, overlap, the bound and gap, the coverage left when
+one sensor fails, the solver's status and time) and plan.png into --out.
+"""
+
+
+def _sensor(text: str):
+    from jaxlidar.sites.sensors import preset
+
+    name, colon, count = text.partition(":")
+    model = preset(name)
+    if not colon:
+        return model, 1
+    if not (count.isascii() and count.isdigit()) or int(count) < 1:
+        raise ValueError(f"--sensor {text!r}: the count after ':' must be a whole number >= 1")
+    return model, int(count)
+
+
+def _fixed(text: str):
+    from jaxlidar.sites.sensors import preset
+
+    name, at, rest = text.partition("@")
+    parts = rest.split(",")
+    if not at or len(parts) != 3:
+        raise ValueError(f"--fixed {text!r} must be MODEL@X,Y,YAW (metres, metres, degrees in the map frame)")
+    try:
+        x, y, yaw = (float(p) for p in parts)
+    except ValueError:
+        raise ValueError(f"--fixed {text!r}: X, Y and YAW must be numbers") from None
+    if not all(math.isfinite(v) for v in (x, y, yaw)):
+        raise ValueError(f"--fixed {text!r}: X, Y and YAW must be finite")
+    return preset(name), x, y, yaw
+
+
+def _mask_rule(text: str, flag: str, near_walls: bool):
+    """("all", None) | ("near-walls", metres) | ("mask", Path) from the text of --mount / --target."""
+    if text == "all":
+        return "all", None
+    kind, _, arg = text.partition(":")
+    if kind == "near-walls" and near_walls:
+        try:
+            d = float(arg)
+        except ValueError:
+            d = math.nan
+        if not math.isfinite(d) or d < 0:
+            raise ValueError(f"{flag} {text!r}: near-walls takes a distance in metres >= 0, e.g. near-walls:0.3")
+        return "near-walls", d
+    if kind == "mask" and arg:
+        return "mask", Path(arg)
+    kinds = "'all', 'near-walls:D' (metres) or 'mask:IMAGE'" if near_walls else "'all' or 'mask:IMAGE'"
+    raise ValueError(f"{flag} must be {kinds}, got {text!r}")
+
+
+def _mask(rule, flag: str, site, grid, map_image, cell):
+    """bool[H, W] of a --mount / --target rule on the (resampled) site, or None for "all". A mask
+    image has the map image's pixels; its dark pixels (darkness > 0.5) mark cells, and a cell is
+    marked if any of its pixels is (the resampling rule for walls)."""
+    from jaxlidar.sites import placement
+    from jaxlidar import sites
+
+    kind, arg = rule
+    if kind == "all":
+        return None
+    if kind == "near-walls":
+        return placement.mount_near_walls(grid, arg / site.frame.resolution)
+    base, (h, w) = map_image
+    painted = sites.load_image_map(arg, base.frame.resolution, origin=base.frame.origin)
+    if painted.shape != (h, w):
+        raise ValueError(f"{flag} {arg}: the mask image is {painted.shape[1]} x {painted.shape[0]} pixels, the map's "
+                         f"{w} x {h}; draw the mask on a copy of the map image")
+    if cell is not None:
+        painted = sites.resample(painted, cell)
+    return painted.cells == sites.OCCUPIED
+
+
+def _parser() -> contract.Parser:
+    ap = contract.Parser(prog="jaxlidar", description="Cooperative multi-LiDAR placement.")
+    sub = ap.add_subparsers(dest="command", required=True, parser_class=contract.Parser)
+    p = sub.add_parser("place", help="place sensors on a site map", description=PLACE_HELP,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--map", required=True, help="ROS map YAML (map_server format), or a PNG/JPG/PGM floor plan with --resolution")
+    p.add_argument("--resolution", type=contract.finite_float, help="metres per pixel of a plain image map (not with a YAML)")
+    p.add_argument("--threshold", type=contract.finite_float, help="darkness above which a plain image's pixel is a wall (default 0.5)")
+    p.add_argument("--sensor", action="append", required=True, metavar="NAME[:COUNT]",
+                   help="a preset and how many (repeat for mixed sensors; `jaxlidar sensors` lists them)")
+    p.add_argument("--cell", type=contract.finite_float, help="cell size in metres (default: the map's resolution)")
+    p.add_argument("--mount", default="all", help="where sensors may stand: all (default), near-walls:D (metres), or mask:IMAGE "
+                   "(an image the size of the map's, dark pixels mark mountable places)")
+    p.add_argument("--target", default="all", help="what must be seen: all free cells (default) or mask:IMAGE (dark pixels mark "
+                   "the area that counts)")
+    p.add_argument("--min-spacing", type=contract.finite_float, default=0.0, help="least distance between sensors, metres (default 0)")
+    p.add_argument("--fixed", action="append", default=[], metavar="NAME@X,Y,YAW",
+                   help="a pre-placed sensor (metres, degrees); counts toward coverage, never moved")
+    p.add_argument("--unknown", choices=("opaque", "free"), default="opaque", help="unknown cells: walls (default) or floor")
+    p.add_argument("--n-dirs", type=int, default=24, help="headings per sensor (default 24, 15 degrees apart)")
+    p.add_argument("--method", choices=("optimum", "greedy", "iql", "dqn", "learned"), default="optimum",
+                   help="default: optimum (certified); iql / dqn: the paper's learners trained on this site; learned: the "
+                        "gain network trained on random maps (no training here, milliseconds to place)")
+    p.add_argument("--network", default=None, help="--method learned: a network written by python -m experiments.learned "
+                   "--package (default: the one in the package, jaxlidar/data/gain_net.npz)")
+    p.add_argument("--verify", type=int, default=None, help="--method learned: positions a step whose exact line of sight "
+                   "decides among the network's best (default 32; 0: the network alone)")
+    p.add_argument("--seed", type=int, default=0, help="the learners' run (--method iql / dqn; default 0)")
+    p.add_argument("--objective", choices=("coverage", "worst-failure"), default="coverage",
+                   help="maximise coverage (default), or the coverage left when the worst single sensor fails")
+    p.add_argument("--memory-budget-mb", type=int, default=None,
+                   help="memory the tables and the solvers may take, in MiB (default: JAXLIDAR_MEMORY_BUDGET_MB if set, "
+                        "else 4096); a site that would need more is refused before any compute")
+    p.add_argument("--time-limit", type=contract.finite_float, default=60.0, help="seconds for the exact search, and again for refining the bound (default 60); on streamed sets "
+                        "(a site whose table does not fit the memory budget) the whole solve's, the bound's descent taking "
+                        "what greedy and 1-swap leave")
+    p.add_argument("--out", required=True, help="output folder for plan.yaml, plan.json, plan.png")
+    sub.add_parser("sensors", help="list the LiDAR presets", description="List the LiDAR presets (FOV, range, source).")
+    return ap
+
+
+def _load_site(args):
+    """(the site on --cell cells, (the site as read, its pixel shape))."""
+    from jaxlidar import sites
+
+    path = Path(args.map)
+    if path.suffix.lower() in (".yaml", ".yml"):
+        for flag, value in (("--resolution", args.resolution), ("--threshold", args.threshold)):
+            if value is not None:
+                raise ValueError(f"{flag} is for plain image maps; a map YAML gives its own resolution and thresholds")
+        site = sites.load_ros_map(path)
+    else:
+        if args.resolution is None:
+            raise ValueError(f"--map {path} is an image: give its --resolution (metres per pixel), or a map YAML")
+        site = sites.load_image_map(path, args.resolution, threshold=0.5 if args.threshold is None else args.threshold)
+    read = (site, site.shape)
+    if args.cell is not None:
+        if args.cell < site.frame.resolution * (1 - 1e-9):
+            raise ValueError(f"--cell {args.cell} m is smaller than the map's resolution {site.frame.resolution} m; "
+                             f"cells can only be as fine as the map")
+        site = sites.resample(site, args.cell)
+    return site, read
+
+
+def _network(args, problem):
+    """The gain network of --method learned, loaded and checked against the problem (None for the
+    other methods, which take neither --network nor --verify)."""
+    if args.method != "learned":
+        for flag, value in (("--network", args.network), ("--verify", args.verify)):
+            if value is not None:
+                raise ValueError(f"{flag} is for --method learned, not --method {args.method}")
+        return None
+    from jaxlidar.sites import placement
+    from jaxlidar import gain
+
+    if args.objective != "coverage":
+        raise ValueError(f"--method learned places for coverage; --objective {args.objective} needs --method optimum or greedy")
+    if args.verify is not None and not 0 <= args.verify <= int(problem.mount.sum()):
+        raise ValueError(f"--verify must be in [0, {int(problem.mount.sum())}] (the mountable cells), got {args.verify}")
+    network = gain.load_network(args.network)
+    placement.check_network(problem, network)
+    return network
+
+
+def place(args) -> None:
+    from jaxlidar.sites import placement
+    from jaxlidar.visibility import memory_budget, memory_budget_bytes
+
+    site, res, problem = _problem_of(args)  # everything is read and checked before the work starts
+    args.network_loaded = _network(args, problem)
+    if args.memory_budget_mb is not None:
+        budget = args.memory_budget_mb * 2**20
+    else:
+        budget = memory_budget_bytes() if "JAXLIDAR_MEMORY_BUDGET_MB" in os.environ else DEFAULT_MEMORY_BUDGET_MB * 2**20
+    with memory_budget(budget):
+        kind, need = placement.visibility_plan(problem, args.method, args.objective)
+        if args.method in placement.LEARNED:
+            from jaxlidar.sites import learners
+
+            learners.check_memory(problem, args.method)
+        out = Path(args.out)
+        check_output_dir(out)
+        what = ("the table and the solvers' copies" if kind == "table" else
+                "the streamed visible sets (the dense table would not fit: one line-of-sight set per mountable cell)")
+        lp = (f"; the bound's LP may then take the rest of the budget, less {placement.CG_RESERVE_BYTES / 2**30:.0f} GiB kept "
+              f"for the process" if kind == "streamed" and args.method == "optimum" else "")
+        print(f"memory plan: {what}, about {need / 2**30:.2f} GiB of a {budget / 2**30:.2f} GiB budget (--memory-budget-mb){lp}")
+        _solve_and_write(args, site, res, problem, out, kind)
+
+
+def place_problem(argv: list[str]):
+    """The :class:`~jaxlidar.sites.placement.SiteProblem` that ``jaxlidar place ARGV`` would solve (the
+    map read and every flag checked, nothing computed): what a benchmark or a test compares with
+    the problem it builds itself."""
+    return _problem_of(_parser().parse_args(["place", *argv]))[2]
+
+
+def _problem_of(args):
+    """(site, metres per cell, :class:`~jaxlidar.sites.placement.SiteProblem`) of ``jaxlidar place``'s
+    parsed arguments: the map read and every flag checked, nothing computed yet."""
+    import numpy as np
+
+    from jaxlidar.sites import placement
+
+    if args.min_spacing < 0:
+        raise ValueError(f"--min-spacing must be >= 0 metres, got {args.min_spacing}")
+    if not args.out.strip():
+        raise ValueError("--out must be a folder path, got an empty one")
+    if not 1 <= args.n_dirs <= placement.MAX_N_DIRS:
+        raise ValueError(f"--n-dirs must be in [1, {placement.MAX_N_DIRS}], got {args.n_dirs}")
+    if args.time_limit <= 0:
+        raise ValueError(f"--time-limit must be > 0 seconds, got {args.time_limit}")
+    if not 0 <= args.seed <= 2**31 - 1:
+        raise ValueError(f"--seed must be in [0, {2**31 - 1}], got {args.seed}")
+    if args.memory_budget_mb is not None and args.memory_budget_mb < 1:
+        raise ValueError(f"--memory-budget-mb must be >= 1 MiB, got {args.memory_budget_mb}")
+    sensors = [_sensor(s) for s in args.sensor]
+    contract.check_unique([m.name for m, _ in sensors], "--sensor")
+    fixed_specs = [_fixed(f) for f in args.fixed]
+    mount_rule = _mask_rule(args.mount, "--mount", near_walls=True)
+    target_rule = _mask_rule(args.target, "--target", near_walls=False)
+    site, read = _load_site(args)
+    grid = site.obstacles(args.unknown)
+    res = site.frame.resolution
+    mount = _mask(mount_rule, "--mount", site, grid, read, args.cell)
+    target = _mask(target_rule, "--target", site, grid, read, args.cell)
+    fixed = []
+    for text, (model, x, y, yaw) in zip(args.fixed, fixed_specs):
+        try:
+            r, c = (int(v) for v in site.cell_of(x, y))
+        except ValueError as exc:
+            raise ValueError(f"--fixed {text}: {exc}") from None
+        if grid[r, c]:
+            raise ValueError(f"--fixed {text}: ({x:g}, {y:g}) m is on a wall or unknown cell")
+        d = int(np.round(float(site.frame.heading_deg(yaw)) * args.n_dirs / 360.0)) % args.n_dirs
+        fixed.append(placement.FixedSensor(model, (r, c, d)))
+    diagonal = math.hypot(*site.shape) * res
+    if args.min_spacing > diagonal:
+        raise ValueError(f"--min-spacing {args.min_spacing:g} m is longer than the map's diagonal ({diagonal:.2f} m)")
+    problem = placement.make_problem(site, sensors, mount=mount, target=target, fixed=fixed, min_spacing=args.min_spacing / res,
+                                     n_dirs=args.n_dirs, unknown=args.unknown)
+    return site, res, problem
+
+
+def _solve_and_write(args, site, res, problem, out, kind) -> None:
+    from tqdm import tqdm
+
+    from jaxlidar.sites import placement
+    from jaxlidar.sites import plan_files
+
+    with tqdm(total=3, desc="jaxlidar place", unit="step", leave=False, file=sys.stderr) as bar:
+        n_mount = int(problem.mount.sum())
+        bar.set_postfix_str(f"visibility of {n_mount:,} mountable cells")
+
+        def swept(done):  # the streamed sets: a chunk of positions at a time
+            bar.set_postfix_str(f"visibility: {done:,} of {n_mount:,} mountable cells swept")
+
+        built = dict(table=placement.build_table(problem)) if kind == "table" else dict(sets=placement.build_sets(problem, swept))
+        bar.update(1)
+        bar.set_postfix_str(f"solving ({args.method})")
+        learned = {} if args.method != "learned" else dict(network=args.network_loaded,
+                                                             verify=placement.VERIFY if args.verify is None else args.verify)
+        plan = placement.solve(problem, args.method, time_limit=args.time_limit, objective=args.objective, seed=args.seed,
+                               **built, **learned)
+        bar.update(1)
+        bar.set_postfix_str("writing the plan")
+        paths = plan_files.write_plan(out, problem, plan)
+        bar.update(1)
+    print(f"placed {problem.k} sensor(s) on {site.shape[0]} x {site.shape[1]} cells of {res:g} m: coverage "
+          f"{100 * plan.coverage:.2f}% (proven bound {100 * plan.upper_bound:.2f}%, gap {100 * plan.gap:.2f}%"
+          f"{', optimal' if plan.proven_optimal else ''}), overlap {100 * plan.overlap:.2f}%, "
+          f"one sensor failed: >= {100 * plan.robustness_min:.2f}%"
+          + (f" (proven bound {100 * plan.robust_upper_bound:.2f}%)" if plan.robust_upper_bound is not None else "")
+          + f"; {plan.status}")
+    print("wrote " + ", ".join(str(p) for p in paths))
+
+
+def main(argv=None) -> None:
+    args = _parser().parse_args(argv)
+    if args.command == "sensors":
+        from jaxlidar.sites.sensors import PRESETS, describe_presets
+
+        print(describe_presets())
+        print("\nsources:")
+        for m in PRESETS.values():
+            print(f"  {m.name}: {m.source}")
+        return
+    contract.run(lambda: place(args), "jaxlidar place")
+
+
+if __name__ == "__main__":
+    main()
