@@ -15,8 +15,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from jaxlidar.sites.example_sites import EXAMPLES
 from jaxlidar.sites import save_ros_map
+from jaxlidar.sites.example_sites import EXAMPLES
 
 HERE = Path(__file__).resolve().parent
 

@@ -19,13 +19,13 @@ import numpy as np
 
 from experiments.common import print_header
 from jaxlidar import cli
-from jaxlidar.paper import reported
-from jaxlidar.visibility.bits import np_popcount
 from jaxlidar.maps import PAPER_OBSTACLE_COUNTS, paper_map
 from jaxlidar.optimum.certified import best_pairs
 from jaxlidar.optimum.heuristics import lazy_greedy
 from jaxlidar.optimum.instance import reduce_instance
+from jaxlidar.paper import reported
 from jaxlidar.visibility import SensorConfig, visibility_table
+from jaxlidar.visibility.bits import np_popcount
 
 
 def measure(cfg: SensorConfig, ks) -> dict:

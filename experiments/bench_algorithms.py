@@ -9,17 +9,14 @@ DQN (map-specific + zero-shot pre-training) <= 6 min on a 2-core CPU, including 
 
 from __future__ import annotations
 
-import experiments.cpu_devices  # noqa: F401  (must precede jax: one XLA device per core)
-
 import argparse
 import time
 
 import numpy as np
 
+import experiments.cpu_devices  # noqa: F401  (must precede jax: one XLA device per core)
 from experiments.common import print_header
-from jaxlidar.paper import reported
-from jaxlidar.paper import protocol
-from jaxlidar.paper import report
+from jaxlidar.paper import protocol, report, reported
 
 HEADLINE = report.HEADLINE  # the metric each method's tables use (see README, "Which coverage is reported")
 ALSO = {**report.GREEDY_POLICY, "dqn_zero_shot": "test_best_coverage_mean"}

@@ -13,8 +13,6 @@ inside the training scan.
 
 from __future__ import annotations
 
-import experiments.xla_flags  # noqa: F401  (must precede jax)
-
 import argparse
 import dataclasses
 import time
@@ -22,11 +20,12 @@ import time
 import jax
 import jax.numpy as jnp
 
-from jaxlidar import cli
+import experiments.xla_flags  # noqa: F401  (must precede jax)
 from experiments.common import print_header
-from jaxlidar.paper import protocol
+from jaxlidar import cli
 from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
 from jaxlidar.learners import dqn, greedy, iql
+from jaxlidar.paper import protocol
 
 
 def best_compile(fn, args, repeats: int) -> float:

@@ -37,10 +37,10 @@ import numpy as np
 
 from experiments.bench_visibility import room
 from experiments.common import print_header, time_call
-from jaxlidar.env.actions import N_ACTIONS
 from jaxlidar.env import EnvConfig, LidarEnv
-from jaxlidar.maps.floor_plans import random_rooms
+from jaxlidar.env.actions import N_ACTIONS
 from jaxlidar.maps import paper_map
+from jaxlidar.maps.floor_plans import random_rooms
 from jaxlidar.reference.vector_env import NumpyVectorEnv
 
 COPY_BYTES = 256 * 2**20

@@ -4,7 +4,7 @@
 
 Each side is a square random floor plan (:func:`jaxlidar.maps.floor_plans.random_rooms`, seed 0, rooms
 of 3 m or more, 0.9 m doors, 10 cm walls, at 10 cm a cell), K Livox Mid-70 mounted within 0.2 m
-of a wall, 24 headings, solved on the streamed path (:func:`jaxlidar.sites.placement.build_sets`, then
+of a wall, 24 headings, solved on the streamed path (:func:`jaxlidar.sites.build_sets`, then
 ``solve(method="greedy")``: greedy under the rules and the submodular bound; no time-limited
 descent, so the time is the work's, not a limit's). Each side runs in a fresh process, so its peak
 RSS is its own; a side whose sets would not fit ``--memory-budget-mb`` (default 4 GiB) is refused
@@ -35,7 +35,7 @@ def one(side: int, k: int, budget_mb: int) -> dict:
     """The measurements of one side, in this process; where the streamed sets would not fit the
     memory budget, the bytes they would need instead (the build is refused before it allocates)."""
     from experiments.bench_sites import floor_problem
-    from jaxlidar.sites import placement
+    from jaxlidar import sites
     from jaxlidar.maps.floor_plans import random_rooms
     from jaxlidar.visibility import memory_budget
 
@@ -43,25 +43,25 @@ def one(side: int, k: int, budget_mb: int) -> dict:
         return floor_problem(grid, [(SENSOR, k)], NEAR_WALLS)
 
     warm = problem_of(random_rooms(shape=(32, 32), min_room=30, door=9, wall=1, seed=0), 2)  # Numba's first calls, not timed
-    placement.solve(warm, "greedy", sets=placement.build_sets(warm))
+    sites.solve(warm, "greedy", sets=sites.build_sets(warm))
     grid = random_rooms(shape=(side, side), min_room=30, door=9, wall=1, seed=0)
     problem = problem_of(grid, k)
-    need = placement.sets_bytes(problem)
+    need = sites.sets_bytes(problem)
     if need > budget_mb * 2**20:
         return dict(side=side, k=k, positions=int(problem.mount.sum()), need_bytes=int(need),
-                    dense_bytes=int(placement.table_bytes(problem)))
+                    dense_bytes=int(sites.table_bytes(problem)))
     t0 = time.perf_counter()
     with memory_budget(budget_mb * 2**20):
-        sets = placement.build_sets(problem)
+        sets = sites.build_sets(problem)
     t1 = time.perf_counter()
-    plan = placement.solve(problem, "greedy", sets=sets)
+    plan = sites.solve(problem, "greedy", sets=sets)
     t2 = time.perf_counter()
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     in_sight = sets.in_sight()  # the cells each position's line of sight holds
     return dict(side=side, k=k, positions=int(problem.mount.sum()), need_bytes=int(need), sets_s=t1 - t0, solve_s=t2 - t1, coverage=plan.coverage,
                 bound=plan.upper_bound, gap=plan.gap, mean_in_sight=float(in_sight.mean()),
                 p95_in_sight=float(np.percentile(in_sight, 95)),
-                mean_runs=float(sets.start[-1] / len(sets.positions)), sets_bytes=int(sets.nbytes), dense_bytes=int(placement.table_bytes(problem)),
+                mean_runs=float(sets.start[-1] / len(sets.positions)), sets_bytes=int(sets.nbytes), dense_bytes=int(sites.table_bytes(problem)),
                 peak_rss_bytes=peak)
 
 

@@ -1,5 +1,5 @@
 """Benchmark: placement with a proven bound on sites too large for the dense table, through
-``jaxlidar.sites.placement.solve`` on its streamed path (one line-of-sight set per mountable cell,
+``jaxlidar.sites.solver`` on its streamed path (one line-of-sight set per mountable cell,
 :mod:`jaxlidar.optimum.streamed`).
 
     python -m experiments.bench_sites [--sites office 256 512] [--time-limit S]
@@ -39,12 +39,11 @@ from pathlib import Path
 import numpy as np
 
 from experiments.common import print_header
-from jaxlidar.cli import commands
-from jaxlidar.sites import placement
 from jaxlidar import sites
+from jaxlidar.cli import commands
 from jaxlidar.maps.floor_plans import random_rooms, warehouse_racks
-from jaxlidar.sites.sensors import preset
 from jaxlidar.sites import FREE, OCCUPIED, MapFrame, Site
+from jaxlidar.sites.sensors import preset
 
 RESOLUTION = 0.1
 # name: (floor plan, its arguments, sensors, mount within metres of a wall (None: every free cell), spacing m, time limit s)
@@ -57,7 +56,7 @@ SITES = {
 }
 
 
-def site_problem(name: str) -> placement.SiteProblem:
+def site_problem(name: str) -> sites.SiteProblem:
     draw, args, sensors, near_walls, spacing, _ = SITES[name]
     return floor_problem(draw(seed=0, **args), sensors, near_walls, spacing)
 
@@ -82,13 +81,13 @@ def _site(grid) -> Site:
     return Site(np.where(grid, OCCUPIED, FREE).astype(np.uint8), MapFrame(RESOLUTION))
 
 
-def floor_problem(grid, sensors, near_walls: float | None, spacing: float = 0.0) -> placement.SiteProblem:
+def floor_problem(grid, sensors, near_walls: float | None, spacing: float = 0.0) -> sites.SiteProblem:
     """The placement problem of floor plan ``grid`` at :data:`RESOLUTION`: ``sensors`` (preset
     name, count) pairs mounted within ``near_walls`` metres of a wall (None: every free cell),
     ``spacing`` metres apart."""
     site = _site(grid)
-    mount = None if near_walls is None else placement.mount_near_walls(grid, near_walls / RESOLUTION)
-    return placement.make_problem(site, [(preset(s), n) for s, n in sensors], mount=mount, min_spacing=spacing / RESOLUTION)
+    mount = None if near_walls is None else sites.mount_near_walls(grid, near_walls / RESOLUTION)
+    return sites.make_problem(site, [(preset(s), n) for s, n in sensors], mount=mount, min_spacing=spacing / RESOLUTION)
 
 
 def main(argv=None) -> None:
@@ -105,24 +104,24 @@ def main(argv=None) -> None:
     print_header("placement on streamed visible sets (24 headings, random rooms at 10 cm)")
     t0 = time.perf_counter()
     warm = site_problem("office")
-    tiny = placement.make_problem(Site(warm.site.cells[:20, :20].copy(), warm.site.frame), [(preset("livox-mid70"), 1)])
-    placement.solve(tiny, "optimum", time_limit=1.0, sets=placement.build_sets(tiny))
+    tiny = sites.make_problem(Site(warm.site.cells[:20, :20].copy(), warm.site.frame), [(preset("livox-mid70"), 1)])
+    sites.solve(tiny, "optimum", time_limit=1.0, sets=sites.build_sets(tiny))
     print(f"Numba first calls (compile or cache load): {time.perf_counter() - t0:.1f} s")
     print(f"{'site':>7} {'cells':>9} {'positions':>9} {'poses':>10} {'K':>3} {'sets s':>7} {'solve s':>8} {'coverage':>9} "
           f"{'bound':>7} {'gap':>6} {'sets MiB':>9} {'dense GiB':>10} {'peak RSS MiB':>13}")
     for name in args.sites:
         problem = site_problem(name)
         t0 = time.perf_counter()
-        sets = placement.build_sets(problem)
+        sets = sites.build_sets(problem)
         t1 = time.perf_counter()
-        plan = placement.solve(problem, "optimum", time_limit=args.time_limit or SITES[name][-1], sets=sets)
+        plan = sites.solve(problem, "optimum", time_limit=args.time_limit or SITES[name][-1], sets=sets)
         t2 = time.perf_counter()
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         h, w = problem.grid.shape
         n_pos = int(problem.mount.sum())
         print(f"{name:>7} {f'{h}x{w}':>9} {n_pos:>9} {n_pos * sets.poses_per_position:>10} {problem.k:>3} {t1 - t0:>7.1f} "
               f"{t2 - t1:>8.1f} {100 * plan.coverage:>8.2f}% {100 * plan.upper_bound:>6.2f}% {100 * plan.gap:>5.2f}% "
-              f"{sets.nbytes / 2**20:>9.0f} {placement.table_bytes(problem) / 2**30:>10.1f} {peak:>13.0f}", flush=True)
+              f"{sets.nbytes / 2**20:>9.0f} {sites.table_bytes(problem) / 2**30:>10.1f} {peak:>13.0f}", flush=True)
         print(f"        {plan.status}", flush=True)
 
 

@@ -10,8 +10,6 @@ the memory planner chose, XLA's bytes per device for one chunk, compile and run 
 
 from __future__ import annotations
 
-import experiments.xla_flags  # noqa: F401  (must precede jax)
-
 import argparse
 import resource
 import time
@@ -19,11 +17,12 @@ import time
 import jax
 import numpy as np
 
+import experiments.xla_flags  # noqa: F401  (must precede jax)
 from experiments.common import print_header
-from jaxlidar.paper import sharding
-from jaxlidar.learners import iql
 from jaxlidar.env import EnvConfig, LidarEnv
+from jaxlidar.learners import iql
 from jaxlidar.maps import paper_map
+from jaxlidar.paper import sharding
 
 
 def main() -> None:

@@ -25,9 +25,15 @@ import time
 import numpy as np
 
 from experiments.common import print_header, time_call
-from jaxlidar.visibility import geometry
 from jaxlidar.maps import PAPER_OBSTACLE_COUNTS, paper_map
-from jaxlidar.visibility import SensorConfig, table_build_bytes, table_rows_per_chunk, visibility_rows, visibility_table
+from jaxlidar.visibility import (
+    SensorConfig,
+    geometry,
+    table_build_bytes,
+    table_rows_per_chunk,
+    visibility_rows,
+    visibility_table,
+)
 
 
 def _geometry_seconds(side: int, cfg: SensorConfig) -> float:

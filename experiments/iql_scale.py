@@ -21,24 +21,22 @@ keys as :func:`jaxlidar.paper.protocol.run_iql`, and greedy + 1-swap runs on the
 
 from __future__ import annotations
 
-import experiments.cpu_devices  # noqa: F401  (must precede jax: one XLA device per core)
-
 import time
 
 import jax
 import numpy as np
 
+import experiments.cpu_devices  # noqa: F401  (must precede jax: one XLA device per core)
 from experiments.bench_visibility import room
 from experiments.common import print_header
 from jaxlidar import cli
-from jaxlidar.paper import protocol
 from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.learners import iql
 from jaxlidar.optimum import streamed
-from jaxlidar.visibility import los_sets
 from jaxlidar.optimum.heuristics import greedy_then_swap
+from jaxlidar.paper import protocol
 from jaxlidar.validation import check_int
-from jaxlidar.visibility import SensorConfig, visibility_table
+from jaxlidar.visibility import SensorConfig, los_sets, visibility_table
 
 MAX_SIDE = {"table": 200, "runs": 512}  # the table's memory; the streamed greedy's gain passes over a room's cells in sight
 

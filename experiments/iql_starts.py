@@ -14,18 +14,16 @@ per map and K and the overall average (compare with the proven optima, README "H
 
 from __future__ import annotations
 
-import experiments.cpu_devices  # noqa: F401  (must precede jax: one XLA device per core)
-
 import argparse
 import time
 
 import numpy as np
 
+import experiments.cpu_devices  # noqa: F401  (must precede jax: one XLA device per core)
 from experiments.common import print_header
-from jaxlidar.paper import reported
-from jaxlidar.paper import protocol
 from jaxlidar.learners import iql
 from jaxlidar.maps import PAPER_OBSTACLE_COUNTS
+from jaxlidar.paper import protocol, reported
 
 READINGS = {
     "fixed": iql.IQLConfig(),

@@ -41,8 +41,6 @@ before any compute: one line on stderr, exit status 2.
 
 from __future__ import annotations
 
-import experiments.xla_flags  # noqa: F401  (must precede jax)
-
 import argparse
 import dataclasses
 import json
@@ -52,17 +50,22 @@ from pathlib import Path
 import jax
 import numpy as np
 
-from experiments.common import check_placement_args, csv_fields, load_records, percent, print_header, score_intervals, timed_table
-from jaxlidar import checkpoint
-from jaxlidar import cli
-from jaxlidar import maps
-from jaxlidar.paper import protocol
-from jaxlidar.paper import statistics
-from jaxlidar.maps.floor_plans import random_rooms
+import experiments.xla_flags  # noqa: F401  (must precede jax)
+from experiments.common import (
+    check_placement_args,
+    csv_fields,
+    load_records,
+    percent,
+    print_header,
+    score_intervals,
+    timed_table,
+)
+from jaxlidar import checkpoint, cli, gain, maps
 from jaxlidar.io import atomic_write_text
-from jaxlidar import gain
+from jaxlidar.maps.floor_plans import random_rooms
 from jaxlidar.optimum.heuristics import greedy_then_swap, lazy_greedy, swap_search
 from jaxlidar.optimum.records import run_optimum
+from jaxlidar.paper import protocol, statistics
 from jaxlidar.validation import check_int
 from jaxlidar.visibility import SensorConfig, visibility_rows, visibility_table
 

@@ -22,20 +22,19 @@ each step refuses them. Bad arguments: one line on stderr, exit status 2.
 
 from __future__ import annotations
 
-import experiments.cpu_devices  # noqa: F401  (must precede jax: one XLA device per core)
-import experiments.xla_flags  # noqa: F401
-
 import argparse
 import json
 from pathlib import Path
 
 import numpy as np
 
+import experiments.cpu_devices  # noqa: F401  (must precede jax: one XLA device per core)
+import experiments.xla_flags  # noqa: F401
 from experiments import learned, learned_baselines, learned_large
 from experiments.common import csv_fields, percent, print_header, score_intervals
 from jaxlidar import cli
-from jaxlidar.paper import statistics
 from jaxlidar.io import atomic_write_text
+from jaxlidar.paper import statistics
 
 SETS = learned.SETS  # (a) and (b)
 

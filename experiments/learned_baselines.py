@@ -27,9 +27,6 @@ reuses them. Writes ``<out>/learned_baselines.md``. ``--quick``: the protocol's 
 
 from __future__ import annotations
 
-import experiments.cpu_devices  # noqa: F401  (must precede jax: one XLA device per core)
-import experiments.xla_flags  # noqa: F401
-
 import argparse
 import dataclasses
 import json
@@ -39,14 +36,15 @@ from pathlib import Path
 import jax
 import numpy as np
 
+import experiments.cpu_devices  # noqa: F401  (must precede jax: one XLA device per core)
+import experiments.xla_flags  # noqa: F401
 from experiments import learned
 from experiments.common import load_records, percent, print_header, score_intervals, timed_table
 from experiments.reproduce import settings as reproduce_settings
 from jaxlidar import cli
-from jaxlidar.paper import protocol
-from jaxlidar.paper import statistics
 from jaxlidar.io import atomic_write_text
 from jaxlidar.learners import dqn
+from jaxlidar.paper import protocol, statistics
 from jaxlidar.validation import check_int
 from jaxlidar.visibility import SensorConfig, visibility_table
 

@@ -13,11 +13,11 @@ the paper: learned placement that transfers"; (a) and (b) are ``experiments.lear
   spacing, and the network's sensor in place of theirs: livox-mid70 (office, warehouse),
   livox-avia (intersection).
 
-For each map and K: the site solver on the streamed visible sets (``placement.solve(method=
+For each map and K: the site solver on the streamed visible sets (``sites.solve(method=
 "optimum", sets=...)``: greedy + 1-swap under the rules, then the Lagrangian bound over every
 mountable pose in what is left of ``--time-limit`` s; the dense table's certified optimiser is
 too slow at 120 x 120: 130-280 s a K for a trivial bound), greedy under the rules, and the
-network (``placement.place_by_network``) alone and with its 32 best positions checked a step.
+network (``sites.place_by_network``) alone and with its 32 best positions checked a step.
 Score: coverage over the least proven bound of the (map, K) (the optimum where it is proven).
 Times: the placement on the map, the visible sets' build included for greedy and the solver
 (compilation excluded).
@@ -29,8 +29,6 @@ stderr, exit status 2.
 
 from __future__ import annotations
 
-import experiments.xla_flags  # noqa: F401  (must precede jax)
-
 import argparse
 import json
 import time
@@ -38,21 +36,19 @@ from pathlib import Path
 
 import numpy as np
 
+import experiments.xla_flags  # noqa: F401  (must precede jax)
 from experiments.common import check_placement_args, csv_fields, load_records, percent, print_header, score_intervals
-from jaxlidar import cli
-from jaxlidar.sites import example_sites
-from jaxlidar.sites import placement
-from jaxlidar import sites
-from jaxlidar.paper import statistics
-from jaxlidar.maps.floor_plans import random_rooms
+from jaxlidar import cli, gain, sites
 from jaxlidar.io import atomic_write_text
-from jaxlidar import gain
+from jaxlidar.maps.floor_plans import random_rooms
+from jaxlidar.paper import statistics
+from jaxlidar.sites import example_sites
 from jaxlidar.sites.sensors import preset
 from jaxlidar.validation import check_int
 
 LARGE_SEED = 40_000  # random floor plan i of (c) is random_rooms(shape, LARGE_SEED + i)
 SITE_SENSORS = {"office": "livox-mid70", "warehouse": "livox-mid70", "intersection": "livox-avia"}
-VERIFY = placement.VERIFY
+VERIFY = sites.VERIFY
 METHODS = ("optimum", "greedy", "net", "net_verified")
 LABELS = {"optimum": "Site solver (greedy + 1-swap, Lagrangian bound)", "greedy": "Greedy under the rules",
           "net": "Gain network", "net_verified": f"Gain network + its {VERIFY} best positions checked"}
@@ -85,13 +81,13 @@ def test_sites(args):
         grid = random_rooms((side, side), LARGE_SEED + i)
         site = sites.Site(np.where(grid, sites.OCCUPIED, sites.FREE).astype(np.uint8), sites.MapFrame(0.10))
         out.append(("(c) 120 x 120 random rooms" if not args.quick else "(c) random rooms", f"rooms-{i}",
-                    lambda k, site=site: placement.make_problem(site, [(preset("livox-mid70"), k)])))
+                    lambda k, site=site: sites.make_problem(site, [(preset("livox-mid70"), k)])))
     for name in ("office",) if args.quick else tuple(SITE_SENSORS):
         rules = example_sites.RULES[name]
         site = example_sites.EXAMPLES[name]()
         site = sites.resample(site, cell if args.quick else rules.cell) if (args.quick or rules.cell) else site
-        mount = placement.mount_near_walls(site.obstacles(), rules.near_walls / site.frame.resolution)
-        out.append(("(d) example sites", name, lambda k, site=site, mount=mount, rules=rules, name=name: placement.make_problem(
+        mount = sites.mount_near_walls(site.obstacles(), rules.near_walls / site.frame.resolution)
+        out.append(("(d) example sites", name, lambda k, site=site, mount=mount, rules=rules, name=name: sites.make_problem(
             site, [(preset(SITE_SENSORS[name]), k)], mount=mount, min_spacing=rules.min_spacing / site.frame.resolution)))
     return out
 
@@ -99,7 +95,7 @@ def test_sites(args):
 def evaluate(args, network, make) -> list[dict]:
     """One record per K on one site (see the module docstring)."""
     t0 = time.perf_counter()
-    sets = placement.build_sets(make(args.ks[0]))  # the same for every K: the counts are not in them
+    sets = sites.build_sets(make(args.ks[0]))  # the same for every K: the counts are not in them
     sets_s = time.perf_counter() - t0
     records = []
     for k in args.ks:
@@ -107,12 +103,12 @@ def evaluate(args, network, make) -> list[dict]:
         rec = dict(K=k, n_target=int(problem.target.sum()))
         bounds = []
         for method in ("optimum", "greedy"):
-            plan = placement.solve(problem, method, time_limit=args.time_limit, sets=sets)
+            plan = sites.solve(problem, method, time_limit=args.time_limit, sets=sets)
             rec[method], rec[f"{method}_s"] = plan.covered, sets_s + plan.seconds
             rec[f"{method}_status"] = plan.status
             bounds.append(round(plan.upper_bound * plan.n_target))
         for name, verify in (("net", 0), ("net_verified", VERIFY)):
-            placed = placement.place_by_network(problem, network, verify)
+            placed = sites.place_by_network(problem, network, verify)
             rec[name], rec[f"{name}_s"] = placed.covered, placed.seconds
         rec["bound"] = min(bounds)
         rec["proven_optimal"] = rec["optimum"] == rec["bound"]

@@ -15,21 +15,19 @@ records into its Tables I-II (``<out>/records/optimum.json``).
 
 from __future__ import annotations
 
-import experiments.xla_flags  # noqa: F401  (must precede jax)
-
 import argparse
 import json
 from pathlib import Path
 
-from jaxlidar import cli
+import experiments.xla_flags  # noqa: F401  (must precede jax)
 from experiments.common import print_header
-from jaxlidar.paper import protocol
+from jaxlidar import cli
 from jaxlidar.io import atomic_write_text
 from jaxlidar.maps import PAPER_OBSTACLE_COUNTS, paper_map
 from jaxlidar.optimum.records import run_optimum
+from jaxlidar.paper import protocol
 from jaxlidar.validation import check_int, check_real
 from jaxlidar.visibility import SensorConfig
-
 
 RECORD_FIELDS = {"n_obstacles", "K", "greedy", "greedy_swap", "coverage", "upper_bound", "gap", "proven_optimal", "solve_s",
                  "reduce_s", "reduction"}

@@ -18,8 +18,6 @@ import os
 
 os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_enable_xprof_traceme=true").strip()
 
-import experiments.xla_flags  # noqa: E402,F401  (must precede jax)
-
 import argparse  # noqa: E402
 import collections  # noqa: E402
 import gzip  # noqa: E402
@@ -30,10 +28,11 @@ from pathlib import Path  # noqa: E402
 
 import jax  # noqa: E402
 
+import experiments.xla_flags  # noqa: E402,F401  (must precede jax)
 from experiments.common import print_header  # noqa: E402
+from jaxlidar import cli  # noqa: E402
 from jaxlidar.env import EnvConfig, LidarEnv  # noqa: E402
 from jaxlidar.learners import iql  # noqa: E402
-from jaxlidar import cli  # noqa: E402
 from jaxlidar.maps import paper_map  # noqa: E402
 from jaxlidar.validation import check_int  # noqa: E402
 

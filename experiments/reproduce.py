@@ -13,8 +13,6 @@ rather than overwrite finished work. Bad arguments: one line on stderr, exit sta
 
 from __future__ import annotations
 
-import experiments.cpu_devices  # noqa: F401  (must precede jax: one XLA device per core)
-
 import argparse
 import dataclasses
 import json
@@ -27,20 +25,16 @@ import jax
 import numpy as np
 from tqdm import tqdm
 
-from jaxlidar import cli
-from experiments.common import cpu_name, method_settings
+import experiments.cpu_devices  # noqa: F401  (must precede jax: one XLA device per core)
 from experiments import stats
-from jaxlidar.env.render import draw_placement
-from jaxlidar.paper import figures
+from experiments.common import cpu_name, method_settings
+from jaxlidar import cli
 from jaxlidar.cli import compile_cache
-from jaxlidar.paper import reported
-from jaxlidar.paper import protocol
-from jaxlidar.paper import report
-from jaxlidar.paper import scores
-from jaxlidar.paper import statistics
+from jaxlidar.env.render import draw_placement
 from jaxlidar.io import atomic_write_text
 from jaxlidar.learners import dqn, greedy, iql
 from jaxlidar.optimum.records import run_optimum
+from jaxlidar.paper import figures, protocol, report, reported, scores, statistics
 from jaxlidar.validation import check_int
 from jaxlidar.visibility import pose_masks
 

@@ -25,12 +25,10 @@ import time
 from pathlib import Path
 
 from experiments.common import method_settings
-from jaxlidar.paper import claims as paper_claims
-from jaxlidar.paper import figures
 from jaxlidar import cli
-from jaxlidar.paper import scores
-from jaxlidar.paper import statistics
 from jaxlidar.io import atomic_write_text
+from jaxlidar.paper import claims as paper_claims
+from jaxlidar.paper import figures, scores, statistics
 from jaxlidar.paper.report import to_markdown
 from jaxlidar.validation import check_int, check_real
 
@@ -164,10 +162,10 @@ def _check_record(r, path):
 
 def certify_missing(records, best, time_limit: float, sources) -> list:
     """Optimum records (with ``map``) for every task in ``records`` that ``best`` lacks."""
+    from experiments.sweep import recorded_sensor, resolve_map
     from jaxlidar.optimum.records import run_optimum
     from jaxlidar.optimum.table import digest
     from jaxlidar.visibility import SensorConfig, visibility_table
-    from experiments.sweep import recorded_sensor, resolve_map
 
     tasks = sorted({scores.task_of(r) for r in records if r["method"] != "optimum"} - set(best))
     if not tasks:

@@ -34,8 +34,6 @@ count (bit for bit for greedy and IQL, tested; DQN's matmuls may round different
 
 from __future__ import annotations
 
-import experiments.cpu_devices  # noqa: F401  (must precede jax: one XLA device per core)
-
 import argparse
 import dataclasses
 import fcntl
@@ -50,16 +48,17 @@ import jax
 import numpy as np
 from tqdm import tqdm
 
+import experiments.cpu_devices  # noqa: F401  (must precede jax: one XLA device per core)
+from experiments import sweep_gain_net
 from jaxlidar import cli
-from jaxlidar.paper import sharding
 from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
+from jaxlidar.env.reward import RewardParams
 from jaxlidar.learners import dqn, greedy, iql, vdn
 from jaxlidar.maps import PAPER_OBSTACLE_COUNTS, load_map, paper_map, zero_shot_map
 from jaxlidar.optimum.table import digest
-from jaxlidar.env.reward import RewardParams
+from jaxlidar.paper import sharding
 from jaxlidar.validation import check_int
 from jaxlidar.visibility import SensorConfig, table_bytes
-from experiments import sweep_gain_net
 
 METHODS = ("greedy", "iql", "dqn_map", "vdn", "gain_net")
 Q_NETWORKS = {"dqn_map": dqn, "vdn": vdn}  # the learners on DQN's loop and env

@@ -22,8 +22,8 @@ from pathlib import Path
 import jax
 from tqdm import tqdm
 
-from jaxlidar.paper import protocol
 from jaxlidar import gain
+from jaxlidar.paper import protocol
 from jaxlidar.validation import check_int
 from jaxlidar.visibility import SensorConfig
 

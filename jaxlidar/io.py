@@ -9,7 +9,6 @@ import tempfile
 from pathlib import Path
 
 
-
 def _umask() -> int:
     """The process's umask, read without changing it where Linux tells (/proc), else by setting and restoring it."""
     try:

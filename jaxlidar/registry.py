@@ -29,8 +29,8 @@ from typing import Callable
 
 import numpy as np
 
-from jaxlidar.env import reward as rw
 from jaxlidar.env import EnvConfig, EnvParams, LidarEnv
+from jaxlidar.env import reward as rw
 from jaxlidar.maps import PAPER_SIZE, paper_map, zero_shot_map
 from jaxlidar.validation import check_grid, check_int
 
@@ -48,7 +48,7 @@ class EnvSpec:
     config: EnvConfig
     description: str = ""
     random_maps: bool = False
-    site: Callable[[], object] | None = None  # a site id: its placement problem (jaxlidar.sites.placement.SiteProblem)
+    site: Callable[[], object] | None = None  # a site id: its placement problem (jaxlidar.sites.SiteProblem)
 
 
 SITE_OVERRIDES = ("episode_len", "obs_kind", "obs_pool", "start", "reward")
@@ -109,8 +109,8 @@ def make(env_id: str, **overrides) -> tuple[LidarEnv, EnvParams]:
 
 
 def _make_site(s: EnvSpec, overrides: dict) -> tuple[LidarEnv, EnvParams]:
+    from jaxlidar import sites
     from jaxlidar.sites import learners
-    from jaxlidar.sites import placement
 
     unknown = sorted(set(overrides) - set(SITE_OVERRIDES))
     if unknown:
@@ -119,7 +119,7 @@ def _make_site(s: EnvSpec, overrides: dict) -> tuple[LidarEnv, EnvParams]:
     config = dataclasses.replace(s.config, **{k: v for k, v in overrides.items() if k != "reward"})  # checks the fields
     reward = overrides.get("reward", rw.RewardParams())
     problem = s.site()
-    residual, targets = placement.residual_table(problem, placement.build_table(problem))
+    residual, targets = sites.residual_table(problem, sites.build_table(problem))
     return learners.site_env(problem, residual, targets, obs_kind=config.obs_kind, episode_len=config.episode_len,
                                       reward=reward, obs_pool=config.obs_pool, start=config.start)
 
@@ -141,8 +141,8 @@ def _register_defaults():
 
 
 def _register_sites():
-    from jaxlidar.sites import example_sites
     from jaxlidar import sites
+    from jaxlidar.sites import example_sites
 
     for name, rules in example_sites.RULES.items():
         k = sum(n for _, n in rules.sensors)

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from jaxlidar import checkpoint
-from jaxlidar.learners.dqn import DQNConfig, init_net_params
 from jaxlidar.env import EnvConfig, LidarEnv
+from jaxlidar.learners.dqn import DQNConfig, init_net_params
 
 
 def test_round_trip_q_table_and_network(tmp_path):

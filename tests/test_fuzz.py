@@ -14,10 +14,10 @@ from hypothesis import HealthCheck, given, settings
 from experiments import sweep
 from jaxlidar import checkpoint
 from jaxlidar.env import EnvConfig, LidarEnv
+from jaxlidar.env.reward import RewardParams
 from jaxlidar.learners.dqn import DQNConfig
 from jaxlidar.learners.iql import IQLConfig
 from jaxlidar.maps import RandomMapSpec, load_map, map_from_text
-from jaxlidar.env.reward import RewardParams
 from jaxlidar.validation import check_int, check_real
 from jaxlidar.visibility import SensorConfig
 

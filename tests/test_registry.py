@@ -8,8 +8,8 @@ import pytest
 import jaxlidar
 from jaxlidar import registry
 from jaxlidar.env import EnvConfig
-from jaxlidar.maps import paper_map, zero_shot_maps
 from jaxlidar.env.reward import RewardParams
+from jaxlidar.maps import paper_map, zero_shot_maps
 from jaxlidar.visibility import SensorConfig, visibility_table
 
 
@@ -96,9 +96,8 @@ def test_an_unknown_attribute_of_the_package_is_an_attribute_error():
 
 
 def test_the_example_sites_are_registered_with_the_readme_s_sensors_and_mount_rule():
-    from jaxlidar.sites import example_sites
-    from jaxlidar.sites import placement
     from jaxlidar import sites
+    from jaxlidar.sites import example_sites
 
     ids = {"office": "LidarPlacement-SiteOffice-K3-v0", "warehouse": "LidarPlacement-SiteWarehouse-K4-v0",
            "intersection": "LidarPlacement-SiteIntersection-K3-v0"}
@@ -124,4 +123,4 @@ def test_the_example_sites_are_registered_with_the_readme_s_sensors_and_mount_ru
     assert int(params.n_free) == int((~grid).sum())  # every free cell is a target
     obs, state = env.reset(jax.random.key(0), params)
     assert obs.image.shape == (3, 14, 14, 4) and near[np.asarray(state.pose)[:, 0], np.asarray(state.pose)[:, 1]].all()
-    assert placement.table_bytes(example_sites.problem("intersection")) == params.table.size * 4
+    assert sites.table_bytes(example_sites.problem("intersection")) == params.table.size * 4

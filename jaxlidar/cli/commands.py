@@ -16,8 +16,10 @@ import os
 import sys
 from pathlib import Path
 
+from jaxlidar import sites
 from jaxlidar.cli import contract
 from jaxlidar.io import check_output_dir
+from jaxlidar.sites.bounds import CG_RESERVE_BYTES
 
 DEFAULT_MEMORY_BUDGET_MB = 4096  # jaxlidar place's, where neither --memory-budget-mb nor JAXLIDAR_MEMORY_BUDGET_MB says
 
@@ -101,14 +103,12 @@ def _mask(rule, flag: str, site, grid, map_image, cell):
     """bool[H, W] of a --mount / --target rule on the (resampled) site, or None for "all". A mask
     image has the map image's pixels; its dark pixels (darkness > 0.5) mark cells, and a cell is
     marked if any of its pixels is (the resampling rule for walls)."""
-    from jaxlidar.sites import placement
-    from jaxlidar import sites
 
     kind, arg = rule
     if kind == "all":
         return None
     if kind == "near-walls":
-        return placement.mount_near_walls(grid, arg / site.frame.resolution)
+        return sites.mount_near_walls(grid, arg / site.frame.resolution)
     base, (h, w) = map_image
     painted = sites.load_image_map(arg, base.frame.resolution, origin=base.frame.origin)
     if painted.shape != (h, w):
@@ -162,7 +162,6 @@ def _parser() -> contract.Parser:
 
 def _load_site(args):
     """(the site on --cell cells, (the site as read, its pixel shape))."""
-    from jaxlidar import sites
 
     path = Path(args.map)
     if path.suffix.lower() in (".yaml", ".yml"):
@@ -191,7 +190,6 @@ def _network(args, problem):
             if value is not None:
                 raise ValueError(f"{flag} is for --method learned, not --method {args.method}")
         return None
-    from jaxlidar.sites import placement
     from jaxlidar import gain
 
     if args.objective != "coverage":
@@ -199,12 +197,11 @@ def _network(args, problem):
     if args.verify is not None and not 0 <= args.verify <= int(problem.mount.sum()):
         raise ValueError(f"--verify must be in [0, {int(problem.mount.sum())}] (the mountable cells), got {args.verify}")
     network = gain.load_network(args.network)
-    placement.check_network(problem, network)
+    sites.check_network(problem, network)
     return network
 
 
 def place(args) -> None:
-    from jaxlidar.sites import placement
     from jaxlidar.visibility import memory_budget, memory_budget_bytes
 
     site, res, problem = _problem_of(args)  # everything is read and checked before the work starts
@@ -214,8 +211,8 @@ def place(args) -> None:
     else:
         budget = memory_budget_bytes() if "JAXLIDAR_MEMORY_BUDGET_MB" in os.environ else DEFAULT_MEMORY_BUDGET_MB * 2**20
     with memory_budget(budget):
-        kind, need = placement.visibility_plan(problem, args.method, args.objective)
-        if args.method in placement.LEARNED:
+        kind, need = sites.visibility_plan(problem, args.method, args.objective)
+        if args.method in sites.TABLE_LEARNERS:
             from jaxlidar.sites import learners
 
             learners.check_memory(problem, args.method)
@@ -223,32 +220,30 @@ def place(args) -> None:
         check_output_dir(out)
         what = ("the table and the solvers' copies" if kind == "table" else
                 "the streamed visible sets (the dense table would not fit: one line-of-sight set per mountable cell)")
-        lp = (f"; the bound's LP may then take the rest of the budget, less {placement.CG_RESERVE_BYTES / 2**30:.0f} GiB kept "
+        lp = (f"; the bound's LP may then take the rest of the budget, less {CG_RESERVE_BYTES / 2**30:.0f} GiB kept "
               f"for the process" if kind == "streamed" and args.method == "optimum" else "")
         print(f"memory plan: {what}, about {need / 2**30:.2f} GiB of a {budget / 2**30:.2f} GiB budget (--memory-budget-mb){lp}")
         _solve_and_write(args, site, res, problem, out, kind)
 
 
 def place_problem(argv: list[str]):
-    """The :class:`~jaxlidar.sites.placement.SiteProblem` that ``jaxlidar place ARGV`` would solve (the
+    """The :class:`~jaxlidar.sites.SiteProblem` that ``jaxlidar place ARGV`` would solve (the
     map read and every flag checked, nothing computed): what a benchmark or a test compares with
     the problem it builds itself."""
     return _problem_of(_parser().parse_args(["place", *argv]))[2]
 
 
 def _problem_of(args):
-    """(site, metres per cell, :class:`~jaxlidar.sites.placement.SiteProblem`) of ``jaxlidar place``'s
+    """(site, metres per cell, :class:`~jaxlidar.sites.SiteProblem`) of ``jaxlidar place``'s
     parsed arguments: the map read and every flag checked, nothing computed yet."""
     import numpy as np
-
-    from jaxlidar.sites import placement
 
     if args.min_spacing < 0:
         raise ValueError(f"--min-spacing must be >= 0 metres, got {args.min_spacing}")
     if not args.out.strip():
         raise ValueError("--out must be a folder path, got an empty one")
-    if not 1 <= args.n_dirs <= placement.MAX_N_DIRS:
-        raise ValueError(f"--n-dirs must be in [1, {placement.MAX_N_DIRS}], got {args.n_dirs}")
+    if not 1 <= args.n_dirs <= sites.MAX_N_DIRS:
+        raise ValueError(f"--n-dirs must be in [1, {sites.MAX_N_DIRS}], got {args.n_dirs}")
     if args.time_limit <= 0:
         raise ValueError(f"--time-limit must be > 0 seconds, got {args.time_limit}")
     if not 0 <= args.seed <= 2**31 - 1:
@@ -274,11 +269,11 @@ def _problem_of(args):
         if grid[r, c]:
             raise ValueError(f"--fixed {text}: ({x:g}, {y:g}) m is on a wall or unknown cell")
         d = int(np.round(float(site.frame.heading_deg(yaw)) * args.n_dirs / 360.0)) % args.n_dirs
-        fixed.append(placement.FixedSensor(model, (r, c, d)))
+        fixed.append(sites.FixedSensor(model, (r, c, d)))
     diagonal = math.hypot(*site.shape) * res
     if args.min_spacing > diagonal:
         raise ValueError(f"--min-spacing {args.min_spacing:g} m is longer than the map's diagonal ({diagonal:.2f} m)")
-    problem = placement.make_problem(site, sensors, mount=mount, target=target, fixed=fixed, min_spacing=args.min_spacing / res,
+    problem = sites.make_problem(site, sensors, mount=mount, target=target, fixed=fixed, min_spacing=args.min_spacing / res,
                                      n_dirs=args.n_dirs, unknown=args.unknown)
     return site, res, problem
 
@@ -286,7 +281,6 @@ def _problem_of(args):
 def _solve_and_write(args, site, res, problem, out, kind) -> None:
     from tqdm import tqdm
 
-    from jaxlidar.sites import placement
     from jaxlidar.sites import plan_files
 
     with tqdm(total=3, desc="jaxlidar place", unit="step", leave=False, file=sys.stderr) as bar:
@@ -296,12 +290,12 @@ def _solve_and_write(args, site, res, problem, out, kind) -> None:
         def swept(done):  # the streamed sets: a chunk of positions at a time
             bar.set_postfix_str(f"visibility: {done:,} of {n_mount:,} mountable cells swept")
 
-        built = dict(table=placement.build_table(problem)) if kind == "table" else dict(sets=placement.build_sets(problem, swept))
+        built = dict(table=sites.build_table(problem)) if kind == "table" else dict(sets=sites.build_sets(problem, swept))
         bar.update(1)
         bar.set_postfix_str(f"solving ({args.method})")
         learned = {} if args.method != "learned" else dict(network=args.network_loaded,
-                                                             verify=placement.VERIFY if args.verify is None else args.verify)
-        plan = placement.solve(problem, args.method, time_limit=args.time_limit, objective=args.objective, seed=args.seed,
+                                                             verify=sites.VERIFY if args.verify is None else args.verify)
+        plan = sites.solve(problem, args.method, time_limit=args.time_limit, objective=args.objective, seed=args.seed,
                                **built, **learned)
         bar.update(1)
         bar.set_postfix_str("writing the plan")

@@ -29,18 +29,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxlidar.visibility import los_runs
 from jaxlidar.env import reward as rw
 from jaxlidar.env import spaces
 from jaxlidar.env.actions import N_ACTIONS, Movement, apply_actions
-from jaxlidar.visibility.bits import pack_bits
 from jaxlidar.env.checks import check_actions, check_params, check_pose, check_state
-from jaxlidar.validation import check_key, is_concrete
-from jaxlidar.env.types import EnvConfig, EnvParams, EnvState
 from jaxlidar.env.observation import Observation, observation_space, rich_observation, state_index
-from jaxlidar.validation import check_grid, check_int, check_mask
-from jaxlidar.visibility import check_table_sees_free_cells_only, pose_index, ray_cast_mask, visibility_table
-
+from jaxlidar.env.types import EnvConfig, EnvParams, EnvState
+from jaxlidar.validation import check_grid, check_int, check_key, check_mask, is_concrete
+from jaxlidar.visibility import check_table_sees_free_cells_only, los_runs, pose_index, ray_cast_mask, visibility_table
+from jaxlidar.visibility.bits import pack_bits
 
 # ---------------------------------------------------------------- the pure pieces
 
@@ -132,7 +129,7 @@ class LidarEnv:
         given, the line-of-sight runs when ``los_runs``. ``reward`` fields may be arrays (a batch
         of settings to vmap over, see :func:`reward_axes`); every value is checked.
 
-        A site's rules (:mod:`jaxlidar.sites.placement` builds them): ``mount`` bool[H, W] the cells a
+        A site's rules (:mod:`jaxlidar.sites` builds them): ``mount`` bool[H, W] the cells a
         sensor may stand on (within the free cells; default all of them), ``target`` bool[H, W]
         the cells coverage counts (within the free cells; default all of them; a given table must
         see no other cell, a built one is cut to them), ``agent_model`` int[K] each sensor's model
@@ -168,7 +165,7 @@ class LidarEnv:
             table = jnp.zeros((0, cfg.n_words), jnp.uint32)
         elif table is None:
             if cfg.n_models > 1:
-                raise ValueError(f"a table is required with n_models = {cfg.n_models} (jaxlidar.sites.placement.build_table builds one)")
+                raise ValueError(f"a table is required with n_models = {cfg.n_models} (jaxlidar.sites.build_table builds one)")
             table = visibility_table(grid, cfg.sensor)
             if n_target < n_free:
                 table = table & jnp.asarray(pack_bits(jnp.asarray(target.reshape(-1))))

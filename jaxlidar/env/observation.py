@@ -11,7 +11,6 @@ shapes from :func:`observation_space` rather than repeating them.
 
 from __future__ import annotations
 
-
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -19,9 +18,8 @@ from flax import struct
 
 from jaxlidar.env import spaces
 from jaxlidar.env.types import EnvConfig
-from jaxlidar.visibility.bits import unpack_bits
 from jaxlidar.visibility import pose_index
-
+from jaxlidar.visibility.bits import unpack_bits
 
 IMAGE_CHANNELS = ("obstacle fraction", "team coverage fraction", "own coverage fraction", "own position")
 VECTOR_FIELDS = ("r / (H - 1)", "c / (W - 1)", "sin(theta)", "cos(theta)", "coverage C(s)", "overlap O(s)")

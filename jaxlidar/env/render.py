@@ -11,15 +11,15 @@ import math
 
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.patches import Wedge
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.patches import Wedge
 
-from jaxlidar.visibility.bits import np_unpack_bits
 from jaxlidar.env.environment import LidarEnv
 from jaxlidar.env.types import EnvParams, EnvState
 from jaxlidar.validation import check_int
 from jaxlidar.visibility import SensorConfig
+from jaxlidar.visibility.bits import np_unpack_bits
 
 
 def render(env: LidarEnv, state: EnvState, params: EnvParams, size_px: int = 400) -> np.ndarray:

@@ -15,9 +15,9 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from jaxlidar.visibility.bits import popcount
 from jaxlidar.fp import rounded
 from jaxlidar.validation import check_real_array
+from jaxlidar.visibility.bits import popcount
 
 BAND_EPS = 1e-6  # the paper's epsilon in Eq. 10
 

@@ -4,18 +4,15 @@ reward weights, every leaf traced) and :class:`EnvState` (one episode's sensors 
 
 from __future__ import annotations
 
-
 import dataclasses
 
 import jax
 from flax import struct
 
-from jaxlidar.visibility import los_runs
 from jaxlidar.env import reward as rw
-from jaxlidar.visibility.bits import n_words
 from jaxlidar.validation import check_int
-from jaxlidar.visibility import SensorConfig
-
+from jaxlidar.visibility import SensorConfig, los_runs
+from jaxlidar.visibility.bits import n_words
 
 OBS_KINDS = ("pose", "rich")
 
@@ -38,7 +35,7 @@ class EnvConfig:
     obs_pool: side of the square pooling window of the rich image, <= max(H, W); where it does not
     divide H or W the last blocks reach past the map (:func:`~jaxlidar.env.observation.pooled_fraction`).
     start: "random" (distinct random mountable cells, random headings; seeded) or "fixed" (params.start).
-    n_models: sensor models in the table (a site's mixed sensors, :mod:`jaxlidar.sites.placement`): the
+    n_models: sensor models in the table (a site's mixed sensors, :mod:`jaxlidar.sites`): the
     table has ``n_models * n_dirs`` rows per cell, model m's heading d at ``m * n_dirs + d``, and
     ``params.agent_model`` says which model each sensor is. Needs a given table (``use_table``).
     """
@@ -74,7 +71,7 @@ class EnvConfig:
             raise ValueError(f"obs_kind must be one of {OBS_KINDS}, got {self.obs_kind!r}")
         check_int(self.n_models, "n_models", 1)
         if self.n_models > 1 and not self.use_table:
-            raise ValueError(f"n_models > 1 needs a table-backed env (use_table=True, a table from jaxlidar.sites.placement.build_table), "
+            raise ValueError(f"n_models > 1 needs a table-backed env (use_table=True, a table from jaxlidar.sites.build_table), "
                              f"got n_models {self.n_models} with use_table=False")
         if self.start not in ("random", "fixed"):
             raise ValueError(f"start must be 'random' or 'fixed', got {self.start!r}")

@@ -7,6 +7,21 @@
   with its best positions checked by exact line of sight; the packaged network's format.
 """
 
+from jaxlidar.gain.construct import (
+    KIND,
+    PACKAGED,
+    LearnedPlacement,
+    SiteRules,
+    TrainedNetwork,
+    check_net_params,
+    digest,
+    load_network,
+    place,
+    place_random,
+    save_network,
+    score_map,
+)
+from jaxlidar.gain.data import ROOMS_SEED, TRAIN_OBSTACLES, GainData, build, map_states, training_maps
 from jaxlidar.gain.network import (
     GainNet,
     GainNetConfig,
@@ -20,21 +35,6 @@ from jaxlidar.gain.network import (
     scores,
     symmetry,
     trained_for,
-)
-from jaxlidar.gain.data import GainData, ROOMS_SEED, TRAIN_OBSTACLES, build, map_states, training_maps
-from jaxlidar.gain.construct import (
-    KIND,
-    LearnedPlacement,
-    PACKAGED,
-    SiteRules,
-    TrainedNetwork,
-    check_net_params,
-    digest,
-    load_network,
-    place,
-    place_random,
-    save_network,
-    score_map,
 )
 
 __all__ = [

@@ -14,7 +14,7 @@ Either way the chosen pose's exact visible set is added to the cover, so the nex
 and the reported coverage are exact. Ties go to the lowest pose index (the table's order).
 
 On a real site (:class:`SiteRules`, as ``jaxlidar place --method learned`` passes them through
-:func:`jaxlidar.sites.placement.place_by_network`) only mountable cells that keep the spacing are
+:func:`jaxlidar.sites.place_by_network`) only mountable cells that keep the spacing are
 ranked, one sensor a cell, and the cells that add nothing (outside the target, or seen already)
 are shown to the network as covered. :func:`save_network` / :func:`load_network` are the
 packaged format of one trained network (:data:`PACKAGED` is the repository's).
@@ -23,8 +23,8 @@ packaged format of one trained network (:data:`PACKAGED` is the repository's).
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import functools
+import hashlib
 import json
 import time
 from pathlib import Path
@@ -33,10 +33,10 @@ import jax
 import numpy as np
 
 from jaxlidar import checkpoint
-from jaxlidar.visibility.bits import n_words, np_pack_bits, np_unpack_bits
 from jaxlidar.gain.network import GainNetConfig, init_net, scores
 from jaxlidar.validation import check_grid, check_int, check_real, check_type
 from jaxlidar.visibility import SensorConfig, check_sensor, visibility_rows
+from jaxlidar.visibility.bits import n_words, np_pack_bits, np_unpack_bits
 
 # The network `jaxlidar place --method learned` uses: seed 0 of `python -m experiments.learned`
 # (its default settings), written by its --package flag; 1.6 MB of float32 weights.
@@ -70,7 +70,7 @@ class TrainedNetwork:
 
 @dataclasses.dataclass(frozen=True)
 class SiteRules:
-    """A real site's rules for :func:`place` (as :mod:`jaxlidar.sites.placement` states them): sensors
+    """A real site's rules for :func:`place` (as :mod:`jaxlidar.sites` states them): sensors
     stand on ``mount`` bool[H, W] cells (free ones), one per cell, at least ``min_spacing`` cells
     from each other and from the pre-placed sensors at ``fixed_rc`` int[n, 2]; only ``target``
     bool[H, W] cells count, and ``fixed_cover`` uint32[words] (bit-packed cells) are seen already."""
@@ -270,7 +270,7 @@ def _construct(grid, k: int, cfg: SensorConfig, verify: int, score, *, site: Sit
 
 def _apart(cells, w: int, taken, spacing2: float) -> np.ndarray:
     """bool[len(cells)]: the cells (flat indices) that are none of ``taken`` [(r, c)] and at
-    least sqrt(spacing2) cells from each (the site's rule, as :mod:`jaxlidar.sites.placement` keeps it)."""
+    least sqrt(spacing2) cells from each (the site's rule, as :mod:`jaxlidar.sites` keeps it)."""
     r, c = np.divmod(cells, w)
     ok = np.ones(len(cells), bool)
     for tr, tc in taken:

@@ -24,10 +24,10 @@ import numpy as np
 from flax import struct
 
 from jaxlidar import maps
-from jaxlidar.visibility.bits import np_unpack_bits
 from jaxlidar.maps.floor_plans import random_rooms
 from jaxlidar.validation import check_grid, check_int, check_type
 from jaxlidar.visibility import SensorConfig, check_sensor, visibility_rows
+from jaxlidar.visibility.bits import np_unpack_bits
 
 TRAIN_OBSTACLES = (1, 2, 4)  # the paper's zero-shot training distribution (obstacle sides 5-12)
 ROOMS_SEED = 10_000  # random floor plans of the training set: seeds ROOMS_SEED + i (test sets draw elsewhere)

@@ -27,13 +27,13 @@ import jax.numpy as jnp
 import optax
 from flax import struct
 
-from jaxlidar.env.actions import N_ACTIONS
-from jaxlidar.env.reward import nan_unless_finite
 from jaxlidar.env import EnvParams, EnvState, LidarEnv, select_map
+from jaxlidar.env.actions import N_ACTIONS
+from jaxlidar.env.observation import Observation
+from jaxlidar.env.reward import nan_unless_finite
 from jaxlidar.learners import replay
 from jaxlidar.learners.keys import split_run_key
 from jaxlidar.learners.rollout import Rollout, epsilon_greedy, greedy_rollout, keep_best
-from jaxlidar.env.observation import Observation
 from jaxlidar.validation import check_bool, check_int, check_real, check_type
 
 

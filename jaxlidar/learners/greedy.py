@@ -15,14 +15,14 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
+from jaxlidar.env import EnvParams, LidarEnv, transition
 from jaxlidar.env import reward as rw
 from jaxlidar.env.actions import N_ACTIONS, STAY
-from jaxlidar.visibility.bits import popcount
-from jaxlidar.env import EnvParams, LidarEnv, transition
 from jaxlidar.fp import rounded
 from jaxlidar.learners.keys import split_run_key
 from jaxlidar.validation import check_int, check_type
 from jaxlidar.visibility import pose_of
+from jaxlidar.visibility.bits import popcount
 
 # Actions in the order ties are broken: staying wins a tie, so a converged sweep changes nothing.
 _TIE_ORDER = jnp.array([STAY] + [a for a in range(N_ACTIONS) if a != STAY], jnp.int32)

@@ -27,12 +27,12 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
+from jaxlidar.env import EnvParams, LidarEnv
 from jaxlidar.env.actions import N_ACTIONS
 from jaxlidar.env.reward import nan_unless_finite
-from jaxlidar.env import EnvParams, LidarEnv
+from jaxlidar.fp import rounded
 from jaxlidar.learners.keys import split_run_key
 from jaxlidar.learners.rollout import Rollout, epsilon_greedy_from, greedy_rollout, keep_best, scan_with_draws
-from jaxlidar.fp import rounded
 from jaxlidar.validation import check_bool, check_int, check_real, check_type
 from jaxlidar.visibility import memory_budget_bytes
 

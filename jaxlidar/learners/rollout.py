@@ -10,8 +10,8 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-from jaxlidar.env.actions import N_ACTIONS
 from jaxlidar.env import EnvParams, LidarEnv
+from jaxlidar.env.actions import N_ACTIONS
 
 
 def greedy_actions(noise: jax.Array, q_rows: jax.Array) -> jax.Array:

@@ -32,6 +32,7 @@ from jaxlidar.env import LidarEnv
 from jaxlidar.learners import dqn
 from jaxlidar.learners.dqn import DQNConfig
 
+
 def team_td_loss(config: DQNConfig):
     """``loss(q_taken, q_next, reward)``, q_taken and q_next float32[B, K], reward float32[B]:
     Huber(sum_i q_taken_i - (r + gamma sum_i q_next_i)), averaged over the batch."""

@@ -12,8 +12,8 @@ Real sites in metres (ROS maps, floor-plan images) are :mod:`jaxlidar.sites`.
 from jaxlidar.maps.grids import (
     PAPER_OBSTACLE_COUNTS,
     PAPER_SIZE,
-    RandomMapSpec,
     ZERO_SHOT_DISTRIBUTIONS,
+    RandomMapSpec,
     load_map,
     map_from_text,
     map_to_text,

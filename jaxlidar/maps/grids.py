@@ -16,8 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxlidar.io import atomic_write_bytes
-from jaxlidar.validation import check_key, is_concrete
-from jaxlidar.validation import check_grid, check_int, check_real, check_type
+from jaxlidar.validation import check_grid, check_int, check_key, check_real, check_type, is_concrete
 
 PAPER_SIZE = 60
 

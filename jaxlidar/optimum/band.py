@@ -28,12 +28,12 @@ import time
 
 import numpy as np
 
-from jaxlidar.visibility.bits import np_as_u64, np_popcount
 from jaxlidar.optimum.certified import OptimumResult
 from jaxlidar.optimum.heuristics import lazy_greedy
 from jaxlidar.optimum.table import check_source, check_table, source_of
 from jaxlidar.validation import check_int, check_real, check_type
 from jaxlidar.visibility import pose_index, pose_of
+from jaxlidar.visibility.bits import np_as_u64, np_popcount
 
 
 def in_band(cells, multi, low: float, high: float):

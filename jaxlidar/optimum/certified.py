@@ -32,13 +32,22 @@ import numpy as np
 import scipy.optimize as so
 import scipy.sparse as sp
 
-from jaxlidar.visibility.bits import np_as_u64, np_popcount
 from jaxlidar.optimum.heuristics import GreedySwap, greedy_completion, greedy_then_swap, swap_search
 from jaxlidar.optimum.instance import CoverInstance
-from jaxlidar.optimum.table import check_source, check_table, coverage_overlap, covered_cells, digest, distinct_rows, source_of, source_of_digests
+from jaxlidar.optimum.table import (
+    check_source,
+    check_table,
+    coverage_overlap,
+    covered_cells,
+    digest,
+    distinct_rows,
+    source_of,
+    source_of_digests,
+)
 from jaxlidar.optimum.triples import best_triple
 from jaxlidar.validation import check_int, check_real, check_type
 from jaxlidar.visibility import pose_of, table_n_dirs
+from jaxlidar.visibility.bits import np_as_u64, np_popcount
 
 
 @dataclasses.dataclass(frozen=True)

@@ -24,9 +24,9 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from jaxlidar.visibility.bits import popcount
 from jaxlidar.optimum.table import check_rows, digest
 from jaxlidar.validation import check_int
+from jaxlidar.visibility.bits import popcount
 
 
 def _device_table(table) -> jax.Array:

@@ -21,10 +21,10 @@ import dataclasses
 import numpy as np
 import scipy.sparse as sp
 
-from jaxlidar.visibility.bits import np_as_u64, np_popcount, np_unpack_bits
 from jaxlidar.optimum.table import check_table, source_of
-from jaxlidar.visibility import pose_index, pose_of
 from jaxlidar.validation import check_int
+from jaxlidar.visibility import pose_index, pose_of
+from jaxlidar.visibility.bits import np_as_u64, np_popcount, np_unpack_bits
 
 
 @dataclasses.dataclass(frozen=True)

@@ -10,7 +10,7 @@ angular sweep (:mod:`jaxlidar.visibility.line_of_sight`) a chunk of positions at
 set is that set within the heading's field of view and range, read from the same per-offset
 heading masks as the table's, so every count here is the table's count of the same pose. Several sensor models share one set per position (line of
 sight does not depend on the model); their poses are (position i, model m, heading d), in the
-order i M n_dirs + m n_dirs + d of a site's table (:mod:`jaxlidar.sites.placement`).
+order i M n_dirs + m n_dirs + d of a site's table (:mod:`jaxlidar.sites`).
 
 * :func:`gains` - the marginal gain of every pose of chosen positions given a cover (Numba,
   one pass over each position's uncovered cells in sight); :func:`weighted_gains` the same pass
@@ -32,9 +32,9 @@ import dataclasses
 import numba as nb
 import numpy as np
 
+from jaxlidar.validation import check_int
 from jaxlidar.visibility.bits import np_pack_bits, np_popcount
 from jaxlidar.visibility.los_sets import LosSets
-from jaxlidar.validation import check_int
 
 
 @nb.njit(cache=True, parallel=True)

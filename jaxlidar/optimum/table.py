@@ -11,9 +11,9 @@ import hashlib
 
 import numpy as np
 
-from jaxlidar.visibility.bits import np_popcount, np_unpack_bits
 from jaxlidar.validation import check_grid, check_int
 from jaxlidar.visibility import check_table_sees_free_cells_only, table_n_dirs
+from jaxlidar.visibility.bits import np_popcount, np_unpack_bits
 
 
 def check_rows(table, k: int | None = None) -> np.ndarray:

@@ -38,8 +38,8 @@ import numpy as np
 from numba import types
 from numba.extending import intrinsic
 
-from jaxlidar.visibility.bits import np_as_u64, np_popcount
 from jaxlidar.validation import check_int, check_real
+from jaxlidar.visibility.bits import np_as_u64, np_popcount
 
 _BLOCK = 64  # rows of the pair table computed together (29 KB of bit rows at 3,600 cells)
 _ROOTS = 4  # roots searched side by side per thread, between two checks of the time limit

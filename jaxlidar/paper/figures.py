@@ -5,12 +5,8 @@ Matplotlib only, no global state: every function draws into an ``Axes`` it is gi
 
 from __future__ import annotations
 
-
-
 import matplotlib.pyplot as plt
 import numpy as np
-
-
 
 METHOD_LABELS = {"greedy": "Greedy", "iql": "IQL", "dqn_map": "DQN (map-specific)", "dqn_zero_shot": "DQN (zero-shot)",
                  "vdn": "VDN (map-specific)", "optimum": "Best known placement"}

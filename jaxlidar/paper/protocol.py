@@ -17,13 +17,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxlidar.paper import sharding
+from jaxlidar import gain
 from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
 from jaxlidar.learners import dqn, greedy, iql, vdn
-from jaxlidar import gain
 from jaxlidar.learners.keys import extra_map_keys, split_run_key
 from jaxlidar.maps import PAPER_OBSTACLE_COUNTS, paper_map
 from jaxlidar.maps import zero_shot_maps as zero_shot_grids
+from jaxlidar.paper import sharding
 from jaxlidar.validation import check_int, check_type
 from jaxlidar.visibility import SensorConfig, visibility_table
 

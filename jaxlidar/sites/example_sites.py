@@ -6,7 +6,7 @@ placement rules the README places them under (``jaxlidar place``, ``make example
 * ``intersection`` - a street intersection, 16 m x 16 m at 10 cm: four blocks, a kiosk, parked vans, poles.
 
 ``examples/make_examples.py`` writes them as map_server files; :func:`problem` is a site with
-its rules as a :class:`~jaxlidar.sites.placement.SiteProblem` (the registry's site ids make their env).
+its rules as a :class:`~jaxlidar.sites.problem.SiteProblem` (the registry's site ids make their env).
 Outside the outer walls nothing is unknown.
 """
 
@@ -93,9 +93,9 @@ RULES = {
 
 
 def problem(name: str, n_dirs: int = 24):
-    """The :class:`~jaxlidar.sites.placement.SiteProblem` of example ``name`` under its :data:`RULES`."""
-    from jaxlidar.sites import placement
+    """The :class:`~jaxlidar.sites.problem.SiteProblem` of example ``name`` under its :data:`RULES`."""
     from jaxlidar.sites import site_map
+    from jaxlidar.sites.problem import make_problem, mount_near_walls
     from jaxlidar.sites.sensors import preset
 
     if name not in EXAMPLES:
@@ -105,6 +105,6 @@ def problem(name: str, n_dirs: int = 24):
     if rules.cell is not None:
         site = site_map.resample(site, rules.cell)
     res = site.frame.resolution
-    mount = placement.mount_near_walls(site.obstacles(), rules.near_walls / res)
-    return placement.make_problem(site, [(preset(s), n) for s, n in rules.sensors], mount=mount,
+    mount = mount_near_walls(site.obstacles(), rules.near_walls / res)
+    return make_problem(site, [(preset(s), n) for s, n in rules.sensors], mount=mount,
                                   min_spacing=rules.min_spacing / res, n_dirs=n_dirs)

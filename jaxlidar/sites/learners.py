@@ -2,7 +2,7 @@
 and the placement each found, made to keep the site's rules (``jaxlidar place --method iql|dqn``).
 
 **The env** (:func:`site_env`) is the paper's env over the site: its rows are the problem's
-table (:func:`jaxlidar.sites.placement.build_table`: every model's headings side by side, one sensor
+table (:func:`jaxlidar.sites.visible_sets.build_table`: every model's headings side by side, one sensor
 model per agent), cut to the target cells the pre-placed sensors leave uncovered, so C and O
 count what the placed sensors add; sensors start on and move to mountable cells only. Rewards,
 budgets and hyperparameters are the paper's (:class:`~jaxlidar.learners.iql.IQLConfig`,
@@ -11,7 +11,7 @@ budgets and hyperparameters are the paper's (:class:`~jaxlidar.learners.iql.IQLC
 **The placement** a run found is the better of its best joint pose visited while training and
 the best state of its greedy rollout after training (the two readings the protocol reports).
 The env lets two sensors share a cell (the paper's collision, a penalty) and knows no minimum
-spacing, so :func:`jaxlidar.sites.placement.solve` then keeps the sensors that break no rule, the
+spacing, so :func:`jaxlidar.sites.solver.solve` then keeps the sensors that break no rule, the
 largest first, and places the others again by greedy under the rules (the plan's status says how
 many). The bound is the submodular one, as for greedy.
 """
@@ -41,7 +41,7 @@ def site_env(problem, residual: np.ndarray, targets: np.ndarray, *, obs_kind: st
              episode_len: int = EPISODE_LEN, reward=None, **overrides) -> tuple[LidarEnv, EnvParams]:
     """(env, params) of the site: ``residual`` the problem's table cut to what the pre-placed
     sensors leave (uint32[H W M n_dirs, words]), ``targets`` bool[H W] the target cells they leave
-    (:func:`jaxlidar.sites.placement.residual_table`). ``obs_kind`` "pose" (IQL) or "rich" (DQN, pooled
+    (:func:`jaxlidar.sites.visible_sets.residual_table`). ``obs_kind`` "pose" (IQL) or "rich" (DQN, pooled
     ``OBS_POOL`` x ``OBS_POOL`` unless ``obs_pool`` says otherwise); ``overrides``: other
     :class:`EnvConfig` fields (``start``, ``obs_pool``); ``reward`` a RewardParams."""
     h, w = problem.grid.shape

@@ -11,9 +11,11 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxlidar.visibility.bits import np_unpack_bits
 from jaxlidar.io import atomic_write_bytes, atomic_write_text
-from jaxlidar.sites.placement import Plan, SiteProblem, sensor_rows
+from jaxlidar.sites.plan import Plan
+from jaxlidar.sites.problem import SiteProblem
+from jaxlidar.sites.visible_sets import sensor_rows
+from jaxlidar.visibility.bits import np_unpack_bits
 
 
 def sensor_entries(problem: SiteProblem, plan: Plan) -> list[dict]:

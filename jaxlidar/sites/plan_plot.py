@@ -3,7 +3,6 @@ once or more, each sensor's field of view and marker, and a legend."""
 
 from __future__ import annotations
 
-
 import math
 
 import matplotlib.pyplot as plt
@@ -12,7 +11,6 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Wedge
 
 from jaxlidar.sites.site_map import OCCUPIED, UNKNOWN
-
 
 SITE_COLORS = {"free": (1.0, 1.0, 1.0), "ignored": (0.93, 0.93, 0.90), "covered": (0.70, 0.85, 1.00),
                "overlap": (0.30, 0.55, 0.95), "occupied": (0.15, 0.15, 0.15), "unknown": (0.55, 0.55, 0.55)}
@@ -24,7 +22,7 @@ def site_plan(site, target, masks, sensors, models, title=None, ax=None):
     field-of-view wedge (to its range, or the map's diagonal) and marker, and a legend.
 
     site: :class:`~jaxlidar.sites.Site`; target bool[H, W]; masks bool[n, H, W] the sensors'
-    visible sets; sensors: :class:`~jaxlidar.sites.placement.PlacedSensor` s; models {name: SensorModel}.
+    visible sets; sensors: :class:`~jaxlidar.sites.plan.PlacedSensor` s; models {name: SensorModel}.
     Each sensor's fan (a short wedge) shows its heading and field of view.
     The map's origin yaw is not drawn: axes are the map's own x and y (shifted by the origin), so
     with a yaw the positions differ from plan.yaml's map-frame x, y by that rotation."""

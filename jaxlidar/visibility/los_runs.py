@@ -24,11 +24,11 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from jaxlidar.visibility import los_sets
 from jaxlidar.validation import check_grid, check_mask
-from jaxlidar.visibility.sensor import SensorConfig
-from jaxlidar.visibility.memory import memory_budget_bytes
+from jaxlidar.visibility import los_sets
 from jaxlidar.visibility.bits import n_words, np_pack_bits
+from jaxlidar.visibility.memory import memory_budget_bytes
+from jaxlidar.visibility.sensor import SensorConfig
 
 # copies of the runs beside the host's while the params are made: the device's, and the padded one
 DEVICE_COPIES = 2

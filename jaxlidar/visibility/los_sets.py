@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-
 import dataclasses
 
 import numba as nb
 import numpy as np
 
+from jaxlidar.validation import check_grid, check_mask
 from jaxlidar.visibility import geometry
 from jaxlidar.visibility.bits import n_words, np_pack_bits
 from jaxlidar.visibility.line_of_sight import check_positions, interval_capacity, reach, sweep_source
-from jaxlidar.validation import check_grid, check_mask
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

@@ -41,8 +41,8 @@ except ImportError as exc:  # an optional extra
     raise ImportError('the JaxMARL adapter needs the optional extra: pip install -e ".[jaxmarl]"') from exc
 
 from jaxlidar import registry
-from jaxlidar.env.actions import N_ACTIONS, apply_actions
 from jaxlidar.env import EnvParams, EnvState, LidarEnv, observe
+from jaxlidar.env.actions import N_ACTIONS, apply_actions
 from jaxlidar.env.checks import check_params
 from jaxlidar.env.observation import observation_space
 

@@ -29,9 +29,9 @@ try:
 except ImportError as exc:  # an optional extra
     raise ImportError('the PettingZoo wrapper needs the optional extra: pip install -e ".[pettingzoo]"') from exc
 
+from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.env import spaces as jl_spaces
 from jaxlidar.env.actions import N_ACTIONS
-from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.env.checks import check_actions
 from jaxlidar.env.render import render
 from jaxlidar.env.reward import RewardParams

@@ -11,8 +11,8 @@ import pytest
 import yaml
 
 from examples import make_examples
-from jaxlidar.cli import commands
 from jaxlidar import sites
+from jaxlidar.cli import commands
 from jaxlidar.reference.visibility import visible_mask
 from jaxlidar.sites import FREE, OCCUPIED, MapFrame, Site
 

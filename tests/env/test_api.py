@@ -7,8 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxlidar.env import spaces
-from jaxlidar.env import EnvConfig, LidarEnv
+from jaxlidar.env import EnvConfig, LidarEnv, spaces
 from jaxlidar.visibility import SensorConfig
 from tests.helpers import random_grid
 

@@ -9,8 +9,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxlidar.env import reward as rw
 from jaxlidar.env import EnvConfig, LidarEnv
+from jaxlidar.env import reward as rw
 from jaxlidar.visibility import SensorConfig, pose_index
 
 SENSOR = SensorConfig(n_dirs=4, fov_deg=90.0)

@@ -8,10 +8,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.env import reward as rw
 from jaxlidar.env.actions import N_ACTIONS
 from jaxlidar.maps import paper_map
-from jaxlidar.env import EnvConfig, LidarEnv
 from jaxlidar.reference import visibility as ref_vis
 from jaxlidar.reference.env import ReferenceEnv
 from jaxlidar.reference.vector_env import NumpyVectorEnv
@@ -245,7 +245,7 @@ MODELS = (SensorConfig(n_dirs=8, fov_deg=90.0), SensorConfig(n_dirs=8, fov_deg=3
 
 def site_case(rng, k):
     """A random grid, mount and target masks, agents' models, and the mixed-model table in
-    jaxlidar.sites.placement's layout (row (cell * M + m) * n_dirs + d), built cell by cell by the
+    jaxlidar.sites's layout (row (cell * M + m) * n_dirs + d), built cell by cell by the
     reference visibility and cut to the target."""
     from jaxlidar.visibility.bits import np_pack_bits
 
@@ -303,8 +303,8 @@ def test_mixed_models_mount_and_target_match_the_reference_env(rng, k):
 
 
 def test_static_greedy_keeps_each_sensors_model_and_the_mount_mask(rng):
-    from jaxlidar.visibility.bits import np_popcount
     from jaxlidar.learners.greedy import static_greedy
+    from jaxlidar.visibility.bits import np_popcount
 
     k = 3
     env = LidarEnv(EnvConfig(height=SHAPE[0], width=SHAPE[1], n_agents=k, sensor=SENSOR, n_models=len(MODELS)))

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from jaxlidar.env import reward as rw
-from jaxlidar.visibility.bits import np_pack_bits
 from jaxlidar.reference import reward as ref
+from jaxlidar.visibility.bits import np_pack_bits
 
 P = rw.RewardParams()
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from experiments import learned
-from jaxlidar.paper import protocol
 from jaxlidar import gain
+from jaxlidar.paper import protocol
 
 
 def test_the_one_command_writes_every_step_and_the_table_and_resumes(tmp_path, capsys, monkeypatch):

@@ -248,8 +248,8 @@ def test_a_gain_net_sweep_keeps_its_networks_and_places_as_the_protocol(tmp_path
     import jax
     import jax.numpy as jnp
 
-    from jaxlidar.paper import protocol
     from jaxlidar import gain
+    from jaxlidar.paper import protocol
     from jaxlidar.reference import visibility as ref_vis
 
     grid = np.zeros((10, 10), bool)

@@ -8,13 +8,11 @@ import jax
 import numpy as np
 import pytest
 
-from jaxlidar import checkpoint
-from jaxlidar import maps
-from jaxlidar.visibility.bits import np_pack_bits
-from jaxlidar import gain
+from jaxlidar import checkpoint, gain, maps
 from jaxlidar.optimum.heuristics import lazy_greedy
 from jaxlidar.reference import visibility as ref_vis
 from jaxlidar.visibility import SensorConfig, visibility_table
+from jaxlidar.visibility.bits import np_pack_bits
 from tests.helpers import random_grid
 
 SENSOR = SensorConfig(n_dirs=8, fov_deg=90.0, max_range=4.5, min_range=1.0)

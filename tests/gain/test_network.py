@@ -9,14 +9,13 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxlidar import checkpoint
-from jaxlidar.visibility.bits import np_unpack_bits
-from jaxlidar import gain
+from jaxlidar import checkpoint, gain
 from jaxlidar.gain import construct
 from jaxlidar.optimum.heuristics import lazy_greedy
 from jaxlidar.reference import greedy as ref_greedy
 from jaxlidar.reference import visibility as ref_vis
 from jaxlidar.visibility import SensorConfig, pose_of, visibility_table
+from jaxlidar.visibility.bits import np_unpack_bits
 from tests.helpers import random_grid
 
 SENSOR = SensorConfig(n_dirs=8, fov_deg=90.0)

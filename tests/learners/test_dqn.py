@@ -4,9 +4,9 @@ import jax
 import numpy as np
 import pytest
 
-from jaxlidar.learners.dqn import DQNConfig, evaluate, init_net_params, make_train
-from jaxlidar.env.actions import N_ACTIONS
 from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
+from jaxlidar.env.actions import N_ACTIONS
+from jaxlidar.learners.dqn import DQNConfig, evaluate, init_net_params, make_train
 from jaxlidar.visibility import SensorConfig
 
 SENSOR = SensorConfig(n_dirs=8, fov_deg=90.0)

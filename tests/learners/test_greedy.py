@@ -7,14 +7,14 @@ import jax
 import numpy as np
 import pytest
 
-from jaxlidar.learners.greedy import LocalSearchConfig, make_solve, make_sweep, one_step_scores, static_greedy
-from jaxlidar.env.reward import band_reward, colliding_pairs
-from jaxlidar.visibility.bits import np_unpack_bits
 from jaxlidar.env import EnvConfig, LidarEnv
+from jaxlidar.env.reward import band_reward, colliding_pairs
+from jaxlidar.learners.greedy import LocalSearchConfig, make_solve, make_sweep, one_step_scores, static_greedy
 from jaxlidar.maps import paper_map
 from jaxlidar.reference import greedy as ref
 from jaxlidar.reference import visibility as ref_vis
 from jaxlidar.visibility import SensorConfig
+from jaxlidar.visibility.bits import np_unpack_bits
 from tests.helpers import random_grid
 
 SENSOR = SensorConfig(n_dirs=8, fov_deg=90.0)

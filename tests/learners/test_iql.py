@@ -5,10 +5,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxlidar.learners.greedy import static_greedy
-from jaxlidar.learners.rollout import epsilon_greedy
-from jaxlidar.learners.iql import IQLConfig, episode_starts, epsilon_schedule, make_train, make_train_on_maps, td_update
 from jaxlidar.env import EnvConfig, LidarEnv
+from jaxlidar.learners.greedy import static_greedy
+from jaxlidar.learners.iql import IQLConfig, episode_starts, epsilon_schedule, make_train, make_train_on_maps, td_update
+from jaxlidar.learners.rollout import epsilon_greedy
 from jaxlidar.visibility import SensorConfig
 from tests.helpers import random_grid
 

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from jaxlidar.optimum.band import band_max_coverage, band_swap_search, in_band
-from jaxlidar.optimum.instance import reduce_instance
 from jaxlidar.optimum.certified import max_coverage
-from jaxlidar.visibility.bits import np_as_u64, np_unpack_bits
+from jaxlidar.optimum.instance import reduce_instance
 from jaxlidar.visibility import SensorConfig
+from jaxlidar.visibility.bits import np_as_u64, np_unpack_bits
 from tests.helpers import grid_and_table
 
 SENSOR = SensorConfig(n_dirs=8, fov_deg=60.0, max_range=4.0)

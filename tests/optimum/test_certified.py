@@ -4,12 +4,12 @@
 import numpy as np
 import pytest
 
-from jaxlidar.optimum.instance import reduce_instance, strictly_dominated
-from jaxlidar.optimum.heuristics import lazy_greedy
-from jaxlidar.optimum.certified import max_coverage
-from jaxlidar.visibility.bits import np_unpack_bits
 from jaxlidar.env import EnvConfig, LidarEnv
+from jaxlidar.optimum.certified import max_coverage
+from jaxlidar.optimum.heuristics import lazy_greedy
+from jaxlidar.optimum.instance import reduce_instance, strictly_dominated
 from jaxlidar.visibility import SensorConfig
+from jaxlidar.visibility.bits import np_unpack_bits
 from tests.helpers import grid_and_table, random_grid
 
 SENSOR = SensorConfig(n_dirs=8, fov_deg=90.0)

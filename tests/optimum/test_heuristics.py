@@ -4,13 +4,13 @@ import jax
 import numpy as np
 import pytest
 
-from jaxlidar.learners.greedy import static_greedy
-from jaxlidar.optimum.heuristics import greedy_completion, lazy_greedy, swap_search
-from jaxlidar.visibility.bits import np_unpack_bits
 from jaxlidar.env import EnvConfig, LidarEnv
+from jaxlidar.learners.greedy import static_greedy
 from jaxlidar.maps import paper_map
+from jaxlidar.optimum.heuristics import greedy_completion, lazy_greedy, swap_search
 from jaxlidar.reference import greedy as ref
 from jaxlidar.visibility import SensorConfig, pose_index
+from jaxlidar.visibility.bits import np_unpack_bits
 from tests.helpers import random_grid
 
 SENSOR = SensorConfig(n_dirs=8, fov_deg=90.0)

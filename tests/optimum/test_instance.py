@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from jaxlidar.visibility.bits import np_unpack_bits
 from jaxlidar.optimum.instance import _csr_of_bits, first_of_each_row, strictly_dominated
 from jaxlidar.visibility import SensorConfig
+from jaxlidar.visibility.bits import np_unpack_bits
 from tests.helpers import grid_and_table
 
 SENSOR = SensorConfig(n_dirs=8, fov_deg=90.0)

@@ -6,11 +6,10 @@ import itertools
 import numpy as np
 import pytest
 
-from jaxlidar.visibility.bits import np_pack_bits, np_popcount
 from jaxlidar.optimum import streamed
-from jaxlidar.visibility import los_sets
 from jaxlidar.optimum.heuristics import greedy_then_swap, lazy_greedy
-from jaxlidar.visibility import SensorConfig, visibility_table
+from jaxlidar.visibility import SensorConfig, los_sets, visibility_table
+from jaxlidar.visibility.bits import np_pack_bits, np_popcount
 from tests.helpers import random_grid
 
 CONFIGS = [SensorConfig(n_dirs=8, fov_deg=90.0), SensorConfig(n_dirs=24, fov_deg=70.4, max_range=4.5, min_range=1.0),

@@ -4,8 +4,7 @@ checked), on synthetic records whose answers are known."""
 import numpy as np
 import pytest
 
-from jaxlidar.paper import claims
-from jaxlidar.paper import scores
+from jaxlidar.paper import claims, scores
 
 MAPS = (1, 2, 4)
 KS = (1, 2, 3)

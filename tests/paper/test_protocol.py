@@ -6,8 +6,8 @@ import jax
 import numpy as np
 import pytest
 
-from jaxlidar.paper import protocol
 from jaxlidar.learners import iql
+from jaxlidar.paper import protocol
 from jaxlidar.visibility import visibility_table
 
 

@@ -1,4 +1,4 @@
-"""The paper's learners on a site (jaxlidar.sites.learners, placement.solve's "iql" / "dqn"):
+"""The paper's learners on a site (jaxlidar.sites.learners, sites.solve's "iql" / "dqn"):
 the env over the site's table against the reference ray caster, plans that keep the rules and
 whose numbers the reference recounts, and the repair of placements that break them."""
 
@@ -6,15 +6,13 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxlidar.sites import learners
-from jaxlidar.sites import placement
-from jaxlidar.sites.placement import FixedSensor, make_problem, solve
-from jaxlidar.sites import FREE, OCCUPIED, MapFrame, Site
+from jaxlidar import sites
+from jaxlidar.sites import FREE, OCCUPIED, FixedSensor, MapFrame, Site, learners, make_problem, network, solve
 from tests.sites.test_placement import N_DIRS, NARROW, WIDE, brute_force, check_plan, coverage_of, seen, tiny_site
 
 
 def residual_of(problem):
-    return placement.residual_table(problem, placement.build_table(problem))
+    return sites.residual_table(problem, sites.build_table(problem))
 
 
 def test_the_site_env_counts_what_the_reference_sees_for_mixed_models_and_pre_placed_sensors(rng):
@@ -67,7 +65,7 @@ def corridor_plan(monkeypatch, length, learned_poses):
     by "iql" whose training is patched to return ``learned_poses``; the plan keeps the rules."""
     site = Site(np.full((1, length), FREE, np.uint8), MapFrame(0.3))
     problem = make_problem(site, [(NARROW, 3)], n_dirs=N_DIRS, min_spacing=2.0)
-    rows = placement.pose_index(np.array(learned_poses), length, N_DIRS, height=1)
+    rows = network.pose_index(np.array(learned_poses), length, N_DIRS, height=1)
     monkeypatch.setattr(learners, "train", lambda *a: (rows, {"reading": "training", "env_steps": 1, "seed": 0}))
     plan = solve(problem, "iql")
     check_plan(problem, plan)
@@ -104,7 +102,7 @@ def test_learned_methods_refuse_a_site_over_the_memory_budget_before_training(mo
     from jaxlidar.visibility import memory_budget
 
     need = learners.learner_bytes(problem, "dqn")
-    assert need > learners.learner_bytes(problem, "iql") > placement.table_bytes(problem)
+    assert need > learners.learner_bytes(problem, "iql") > sites.table_bytes(problem)
     with memory_budget(need - 1), pytest.raises(ValueError, match="--method dqn on this site needs about .* over the memory budget"):
         solve(problem, "dqn")
     with pytest.raises(ValueError, match=r"seed must be in \[0, 2147483647\]"):

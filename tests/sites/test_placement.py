@@ -8,12 +8,26 @@ import time
 import numpy as np
 import pytest
 
-from jaxlidar.sites import placement
+from jaxlidar import sites
 from jaxlidar.learners import dqn
-from jaxlidar.sites.placement import FixedSensor, make_problem, mount_near_walls, solve
+from jaxlidar.optimum.rows import StreamedRows, TableRows
+from jaxlidar.optimum.search import Search
 from jaxlidar.reference.visibility import visible_mask
+from jaxlidar.sites import (
+    FREE,
+    OCCUPIED,
+    UNKNOWN,
+    FixedSensor,
+    MapFrame,
+    Site,
+    bounds,
+    make_problem,
+    mount_near_walls,
+    solve,
+    solver,
+)
 from jaxlidar.sites.sensors import SensorModel
-from jaxlidar.sites import FREE, OCCUPIED, UNKNOWN, MapFrame, Site
+from jaxlidar.sites.visible_sets import search_of
 
 NARROW = SensorModel("narrow", "Narrow", 90.0, 0.9, 0.0)  # 0.9 m = 3 cells of 0.3 m, 4 headings
 WIDE = SensorModel("wide", "Wide", 360.0, 0.6, 0.3)  # 2 cells, blind at distance < 1
@@ -106,10 +120,10 @@ def check_plan(problem, plan):
 def test_placement_keeps_the_rules_and_its_bound_holds_against_brute_force(rng, case, monkeypatch):
     lagrangian = []  # the bounds (residual cells) the Lagrangian relaxation returned
     if case == "mixed-lagrangian":  # as if every instance were too large for the MILP
-        monkeypatch.setattr(placement, "_partition_bound",
-                            functools.partial(placement._partition_bound, max_nonzeros=0))
-        bound_of = placement.lagrangian_bound
-        monkeypatch.setattr(placement, "lagrangian_bound", lambda *a, **k: lagrangian.append(bound_of(*a, **k)[0]) or
+        monkeypatch.setattr(solver, "partition_bound",
+                            functools.partial(bounds.partition_bound, max_nonzeros=0))
+        bound_of = bounds.lagrangian_bound
+        monkeypatch.setattr(bounds, "lagrangian_bound", lambda *a, **k: lagrangian.append(bound_of(*a, **k)[0]) or
                             (lagrangian[-1], 0))
     for trial in range(2):
         site = tiny_site(rng)
@@ -233,7 +247,7 @@ def test_bad_problems_fail_with_one_clear_error():
         solve(make_problem(site, [(NARROW, 1)], n_dirs=N_DIRS), method="iql", learner_config=dqn.DQNConfig())
     with pytest.raises(ValueError, match="episode_len must be >= 1, got 0"):
         solve(make_problem(site, [(NARROW, 1)], n_dirs=N_DIRS), method="dqn", episode_len=0)
-    assert placement.METHODS == ("optimum", "greedy", "iql", "dqn", "learned")
+    assert sites.METHODS == ("optimum", "greedy", "iql", "dqn", "learned")
     with pytest.raises(ValueError, match="method 'learned' places for coverage"):
         solve(make_problem(site, [(NARROW, 1)], n_dirs=24), method="learned", objective="worst-failure")
 
@@ -260,8 +274,8 @@ def test_no_mountable_pose_that_sees_a_remaining_target_is_a_result_not_a_crash(
 
 
 def test_the_picture_puts_sensors_on_their_cells_when_the_map_is_turned():
-    from jaxlidar.sites.plan_plot import site_plan
     from jaxlidar.sites import plan_files
+    from jaxlidar.sites.plan_plot import site_plan
 
     site = Site(np.zeros((4, 5), np.uint8), MapFrame(0.5, (1.0, 2.0, 0.7)))
     problem = make_problem(site, [(NARROW, 1)], n_dirs=N_DIRS)
@@ -313,15 +327,15 @@ def test_the_bound_s_refinement_is_skipped_not_run_out_of_memory(monkeypatch):
     rng = np.random.default_rng(3)
     grid = np.where(rng.random((40, 40)) < 0.15, OCCUPIED, FREE).astype(np.uint8)
     problem = make_problem(Site(grid, MapFrame(0.3)), [(NARROW, 2), (WIDE, 2)], n_dirs=N_DIRS)
-    table = placement.build_table(problem)
-    search = placement._Search(problem, placement._TableRows(table, placement.mountable_rows(problem)))
+    table = sites.build_table(problem)
+    search = search_of(problem, TableRows(table, sites.mountable_rows(problem)))
     targets = problem.target.reshape(-1)
     rows, _ = search.greedy()
     monkeypatch.setenv("JAXLIDAR_MEMORY_BUDGET_MB", "16")
-    cells, how = placement._partition_bound(problem, search, targets, rows, 5.0)
+    cells, how = bounds.partition_bound(problem, search, targets, rows, 5.0)
     assert cells == targets.sum() and "over the memory budget" in how
     monkeypatch.delenv("JAXLIDAR_MEMORY_BUDGET_MB")
-    cells, how = placement._partition_bound(problem, search, targets, rows, 5.0)
+    cells, how = bounds.partition_bound(problem, search, targets, rows, 5.0)
     assert search.cells(rows) <= cells < targets.sum() and "over the memory budget" not in how
 
 
@@ -343,10 +357,10 @@ def test_streamed_sets_are_the_table_s_rows_and_their_search_keeps_the_rules_and
             kw.update(fixed=[FixedSensor(WIDE, tuple(int(v) for v in np.argwhere(free)[-1]) + (2,))], min_spacing=1.5)
             sensors = [(NARROW, 2)]
         problem = make_problem(site, sensors, **kw)
-        table, sets = placement.build_table(problem), placement.build_sets(problem)
-        residual, _ = placement.residual_table(problem, table)
-        rows = placement.mountable_rows(problem)
-        source = placement._StreamedRows(sets)
+        table, sets = sites.build_table(problem), sites.build_sets(problem)
+        residual, _ = sites.residual_table(problem, table)
+        rows = sites.mountable_rows(problem)
+        source = StreamedRows(sets)
         np.testing.assert_array_equal(source.sets(np.arange(len(rows))), residual[rows])
         covered = residual[rows[rng.integers(0, len(rows), 2)]].copy()
         covered = covered[0] | covered[1]
@@ -371,10 +385,10 @@ def test_streamed_sets_are_the_table_s_rows_and_their_search_keeps_the_rules_and
             assert hurried.coverage <= streamed.coverage <= best + 1e-12 <= hurried.upper_bound + 2e-12
             assert hurried.coverage == streamed.coverage or "over the LP's support" in streamed.status
             # time ran out inside the bound itself (counting the placement): the trivial bound, no error
-            search = placement._Search(problem, placement._StreamedRows(sets))
-            targets = placement.residual_cover(problem, placement.fixed_rows(problem))[1]
-            placed = np.asarray([placement.mountable_rows(problem)[i] for i in range(problem.k)])
-            cells, how, rows, found = placement._streamed_bound(search, targets, placed, 1e-12)
+            search = search_of(problem, StreamedRows(sets))
+            targets = sites.residual_cover(problem, sites.fixed_rows(problem))[1]
+            placed = np.asarray([sites.mountable_rows(problem)[i] for i in range(problem.k)])
+            cells, how, rows, found = bounds.streamed_bound(search, targets, placed, 1e-12)
             assert (cells, how, found) == (int(targets.sum()), "trivial (no time left for the Lagrangian bound)", "")
             assert rows is placed
 
@@ -393,10 +407,10 @@ def test_the_chunk_of_positions_swept_at_once_changes_no_placement_coverage_or_b
         mount[tuple(np.argwhere(free)[0])] = True
         problem = make_problem(site, [(NARROW, 2), (WIDE, 1)], mount=mount, target=free & (rng.random(free.shape) < 0.8),
                                n_dirs=N_DIRS)
-        whole = placement.build_sets(problem)
+        whole = sites.build_sets(problem)
         with monkeypatch.context() as patch:
             patch.setattr(los_sets, "CHUNK_BYTES", 4 * whole.words * 3)
-            chunked = placement.build_sets(problem)
+            chunked = sites.build_sets(problem)
         assert len(whole.positions) > 3  # so that the chunks are several
         for method in ("greedy", "optimum"):
             a, b = solve(problem, method, sets=whole, time_limit=20), solve(problem, method, sets=chunked, time_limit=20)
@@ -432,9 +446,9 @@ def test_the_placement_from_the_lp_s_support_keeps_the_rules_and_never_loses_cov
         if case == "fixed-spacing":
             sensors, kw["fixed"] = [(NARROW, 2)], [FixedSensor(WIDE, tuple(int(v) for v in np.argwhere(free)[-1]) + (2,))]
         problem = make_problem(site, sensors, mount=mount, n_dirs=N_DIRS, **kw)
-        sets = placement.build_sets(problem)
-        search = placement._Search(problem, placement._StreamedRows(sets))
-        targets = placement.residual_cover(problem, placement.fixed_rows(problem))[1]
+        sets = sites.build_sets(problem)
+        search = search_of(problem, StreamedRows(sets))
+        targets = sites.residual_cover(problem, sites.fixed_rows(problem))[1]
         picks = [int(rng.choice(np.flatnonzero(search.model == m))) for m, (_, n) in enumerate(sensors) for _ in range(n)]
         try:
             start = search.keep_rules(search.rows[picks])[0]
@@ -452,7 +466,7 @@ def test_the_placement_from_the_lp_s_support_keeps_the_rules_and_never_loses_cov
                 out.append((problem.sensors[search.model[i]][0], tuple(int(v) for v in search.rc[i]) + (int(r) % search.n_dirs,)))
             return out
 
-        rows, cells, bound, found = placement._support_placement(search, cells_of, targets, start, search.cells(start), support,
+        rows, cells, bound, found = bounds._support_placement(search, cells_of, targets, start, search.cells(start), support,
                                                                  time.perf_counter() + 10)
         assert cells == search.cells(rows)
         best, n_target = brute_force(problem), problem.target.sum()
@@ -471,26 +485,26 @@ def test_solve_takes_the_support_s_placement_where_it_is_better(rng, monkeypatch
     that keeps the rules: the plan's placement is the support search's where it raised the
     coverage, its numbers the reference's (check_plan), its bound never below brute force's."""
     seen_better = 0
-    real_swap = placement._Search.swap
+    real_swap = Search.swap
     for trial in range(4):
         site = tiny_site(rng, (6, 7))
         free = ~site.obstacles()
         mount = free & (rng.random(free.shape) < 0.5)
         mount[tuple(np.argwhere(free)[0])] = True
         problem = make_problem(site, [(NARROW, 2)], mount=mount, n_dirs=N_DIRS)
-        sets = placement.build_sets(problem)
+        sets = sites.build_sets(problem)
         draw = np.random.default_rng(trial)
 
         def poor_greedy(self, quota=None, start=()):
             idx = draw.permutation(len(self.rows))
             picks = []
             for i in idx:
-                if len(picks) < self.k and self._far(self.rc[picks]).take(i):
+                if len(picks) < self.k and self.far(self.rc[picks]).take(i):
                     picks.append(int(i))
-            return self.rows[picks], int(self.source.gains(self._none()).sum())
+            return self.rows[picks], int(self.source.gains(self.empty_cover()).sum())
 
-        monkeypatch.setattr(placement._Search, "greedy", poor_greedy)
-        monkeypatch.setattr(placement._Search, "swap", lambda self, rows, max_rounds=100, deadline=np.inf:
+        monkeypatch.setattr(Search, "greedy", poor_greedy)
+        monkeypatch.setattr(Search, "swap", lambda self, rows, max_rounds=100, deadline=np.inf:
                             (np.asarray(rows), 10**9) if max_rounds == 100 and deadline == np.inf else
                             real_swap(self, rows, max_rounds, deadline))
         plan = solve(problem, "optimum", sets=sets, time_limit=10)
@@ -509,32 +523,32 @@ def test_visibility_plan_streams_where_the_table_would_not_fit_and_refuses_what_
 
     site = Site(np.full((40, 40), FREE, np.uint8), MapFrame(0.3))  # the table 7.7 MB with its copies, the sets 1.5 MB
     problem = make_problem(site, [(NARROW, 2)], n_dirs=N_DIRS)
-    table = 6 * placement.table_bytes(problem)
-    assert placement.visibility_plan(problem) == ("table", table)
+    table = 6 * sites.table_bytes(problem)
+    assert sites.visibility_plan(problem) == ("table", table)
     with memory_budget(table - 1):
-        kind, need = placement.visibility_plan(problem)
-        assert kind == "streamed" and need == placement.sets_bytes(problem) < table
+        kind, need = sites.visibility_plan(problem)
+        assert kind == "streamed" and need == sites.sets_bytes(problem) < table
         with pytest.raises(ValueError, match="--method iql needs the site's dense table"):
-            placement.visibility_plan(problem, "iql")
+            sites.visibility_plan(problem, "iql")
         with pytest.raises(ValueError, match="--objective worst-failure needs the site's dense table"):
-            placement.visibility_plan(problem, objective="worst-failure")
+            sites.visibility_plan(problem, objective="worst-failure")
         plan = solve(problem, "greedy")  # neither given: streamed, as the plan says
         assert plan.status.startswith("placement: greedy") and plan.coverage > 0
-    with memory_budget(placement.sets_bytes(problem) - 1):
+    with memory_budget(sites.sets_bytes(problem) - 1):
         with pytest.raises(ValueError, match="even streamed"):
-            placement.visibility_plan(problem)
+            sites.visibility_plan(problem)
         with pytest.raises(ValueError, match="even streamed"):  # built directly: refused before allocating, not a MemoryError
-            placement.build_sets(problem)
+            sites.build_sets(problem)
     with pytest.raises(ValueError, match="give table or sets, not both"):
-        solve(problem, table=placement.build_table(problem), sets=placement.build_sets(problem))
+        solve(problem, table=sites.build_table(problem), sets=sites.build_sets(problem))
     foreign = [make_problem(site, [(NARROW, 2)], n_dirs=8), make_problem(site, [(WIDE, 2)], n_dirs=N_DIRS),  # other headings, model
                make_problem(site, [(NARROW, 2)], n_dirs=N_DIRS, target=np.eye(40, dtype=bool)),  # another target
                make_problem(site, [(NARROW, 2)], n_dirs=N_DIRS, fixed=[FixedSensor(WIDE, (5, 5, 0))])]  # a pre-placed sensor's cut
     for other in foreign:  # sets of another problem would count (and bound) the wrong sets
         with pytest.raises(ValueError, match=r"sets must be build_sets\(problem\)"):
-            solve(problem, sets=placement.build_sets(other))
+            solve(problem, sets=sites.build_sets(other))
     with pytest.raises(ValueError, match="--objective worst-failure needs the site's dense table"), memory_budget(table - 1):
-        placement.visibility_plan(problem, "greedy", "worst-failure")
+        sites.visibility_plan(problem, "greedy", "worst-failure")
 
 
 def test_the_streamed_memory_plan_covers_what_the_build_and_the_search_take():
@@ -549,13 +563,13 @@ def test_the_streamed_memory_plan_covers_what_the_build_and_the_search_take():
     site = Site(np.where(grid, OCCUPIED, FREE).astype(np.uint8), MapFrame(0.3))
     for sensors, n_dirs, mount in [([(NARROW, 2), (WIDE, 1)], 24, None), ([(NARROW, 1)], 360, mount_near_walls(grid, 1.0))]:
         problem = make_problem(site, sensors, n_dirs=n_dirs, mount=mount)
-        solve(problem, "greedy", sets=placement.build_sets(problem))  # Numba's kernels loaded: their compile is not the data's
+        solve(problem, "greedy", sets=sites.build_sets(problem))  # Numba's kernels loaded: their compile is not the data's
         geometry.heading_masks.cache_clear()
         tracemalloc.start()
-        solve(problem, "greedy", sets=placement.build_sets(problem))
+        solve(problem, "greedy", sets=sites.build_sets(problem))
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
-        assert peak <= placement.sets_bytes(problem) <= 4 * peak, (n_dirs, peak, placement.sets_bytes(problem))
+        assert peak <= sites.sets_bytes(problem) <= 4 * peak, (n_dirs, peak, sites.sets_bytes(problem))
 
 
 @pytest.mark.parametrize("spacing", [0.0, 5**0.5])  # sqrt(5): cells (0, 0) and (1, 2) keep it, to the last ulp

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from jaxlidar.sites import sensors
 from jaxlidar.reference.visibility import visible_mask
+from jaxlidar.sites import sensors
 from jaxlidar.sites.sensors import PRESETS, SensorModel
 from jaxlidar.visibility import SensorConfig
 

@@ -5,7 +5,15 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxlidar.visibility.bits import EXACT_F32_BITS, np_pack_bits, np_popcount, np_unpack_bits, pack_bits, popcount, unpack_bits
+from jaxlidar.visibility.bits import (
+    EXACT_F32_BITS,
+    np_pack_bits,
+    np_popcount,
+    np_unpack_bits,
+    pack_bits,
+    popcount,
+    unpack_bits,
+)
 
 
 @pytest.mark.parametrize("shape", [(7,), (5, 1), (64, 4, 113), (3, 2, 1000)])

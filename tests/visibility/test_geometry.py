@@ -4,8 +4,8 @@ import itertools
 
 import numpy as np
 
-from jaxlidar.visibility import geometry
 from jaxlidar.reference.visibility import in_fov, segment_meets_open_cell
+from jaxlidar.visibility import geometry
 
 
 def test_crossed_cells_match_rational_clipping_for_every_offset():

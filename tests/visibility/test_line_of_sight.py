@@ -4,10 +4,9 @@ and the JAX table, exactly, on random maps, plus hand-worked cases."""
 import numpy as np
 import pytest
 
-from jaxlidar.visibility import line_of_sight
-from jaxlidar.visibility.bits import np_unpack_bits
 from jaxlidar.reference import visibility as ref
-from jaxlidar.visibility import SensorConfig, visibility_table
+from jaxlidar.visibility import SensorConfig, line_of_sight, visibility_table
+from jaxlidar.visibility.bits import np_unpack_bits
 from tests.helpers import random_grid
 
 CONFIGS = [

@@ -7,11 +7,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxlidar.visibility import los_runs
-from jaxlidar.visibility.bits import np_pack_bits
 from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
 from jaxlidar.reference import visibility as ref_vis
-from jaxlidar.visibility import SensorConfig, memory_budget, visibility_table
+from jaxlidar.visibility import SensorConfig, los_runs, memory_budget, visibility_table
+from jaxlidar.visibility.bits import np_pack_bits
 from tests.helpers import random_grid
 
 SENSORS = {

@@ -7,10 +7,9 @@ import numpy as np
 import pytest
 
 from jaxlidar import visibility
-from jaxlidar.visibility import table
-from jaxlidar.visibility.bits import np_unpack_bits
 from jaxlidar.reference import visibility as ref
-from jaxlidar.visibility import SensorConfig, pose_index, pose_masks, pose_of, visibility_table, visible_mask
+from jaxlidar.visibility import SensorConfig, pose_index, pose_masks, pose_of, table, visibility_table, visible_mask
+from jaxlidar.visibility.bits import np_unpack_bits
 from tests.helpers import random_grid
 
 CONFIGS = [

@@ -10,8 +10,8 @@ pytest.importorskip("jaxmarl", reason='the JaxMARL adapter is an optional extra:
 from jaxmarl.wrappers.baselines import CTRolloutManager, LogWrapper  # noqa: E402
 
 from jaxlidar import registry  # noqa: E402
-from jaxlidar.env.actions import MOVES, N_ACTIONS, STAY  # noqa: E402
 from jaxlidar.env import EnvConfig, LidarEnv  # noqa: E402
+from jaxlidar.env.actions import MOVES, N_ACTIONS, STAY  # noqa: E402
 from jaxlidar.wrappers.jaxmarl_env import LidarMARLEnv, make  # noqa: E402
 
 # one worker under xdist: JaxMARL's import and the module's env are paid once

@@ -10,8 +10,8 @@ pytest.importorskip("pettingzoo")  # an optional extra; `make test` installs it 
 from pettingzoo.test import parallel_api_test  # noqa: E402
 
 from jaxlidar.env import EnvConfig, LidarEnv  # noqa: E402
-from jaxlidar.wrappers.pettingzoo_env import LidarParallelEnv  # noqa: E402
 from jaxlidar.env.render import render  # noqa: E402
+from jaxlidar.wrappers.pettingzoo_env import LidarParallelEnv  # noqa: E402
 from tests.helpers import random_grid  # noqa: E402
 
 
