@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml
 PYTEST = $(BIN)/python -m pytest -q -n auto --maxprocesses 4 --dist loadgroup
 
 # the whole suite, what CI and the README run: the lint and format check, then every test
-test: $(STAMP)
+test: $(STAMP) lint
 	$(PYTEST)
 
 # the inner loop: every unit, reference and brute-force check, without the end-to-end tests

@@ -35,9 +35,22 @@ from jaxmarl.wrappers.baselines import LogWrapper
 from jaxlidar import cli
 from jaxlidar.wrappers.jaxmarl_env import make
 
-CONFIG = dict(LR=2.5e-4, NUM_ENVS=16, NUM_STEPS=128, TOTAL_TIMESTEPS=200_000, UPDATE_EPOCHS=4, NUM_MINIBATCHES=4,
-              GAMMA=0.99, GAE_LAMBDA=0.95, CLIP_EPS=0.2, ENT_COEF=0.01, VF_COEF=0.5, MAX_GRAD_NORM=0.5,
-              ENV_ID="LidarPlacement-Paper4obs-K4-v0", ENV_KWARGS={"episode_len": 200})
+CONFIG = dict(
+    LR=2.5e-4,
+    NUM_ENVS=16,
+    NUM_STEPS=128,
+    TOTAL_TIMESTEPS=200_000,
+    UPDATE_EPOCHS=4,
+    NUM_MINIBATCHES=4,
+    GAMMA=0.99,
+    GAE_LAMBDA=0.95,
+    CLIP_EPS=0.2,
+    ENT_COEF=0.01,
+    VF_COEF=0.5,
+    MAX_GRAD_NORM=0.5,
+    ENV_ID="LidarPlacement-Paper4obs-K4-v0",
+    ENV_KWARGS={"episode_len": 200},
+)
 
 
 class ActorCritic(nn.Module):
@@ -110,10 +123,20 @@ def make_train(config):
                 action = jax.random.categorical(k_act, logits)
                 log_prob = jnp.take_along_axis(jax.nn.log_softmax(logits), action[:, None], axis=-1)[:, 0]
                 env_act = {a: v.squeeze(-1) for a, v in unbatchify(action, env.agents, n_envs, n_agents).items()}
-                obsv, env_state, reward, done, info = jax.vmap(env.step)(jax.random.split(k_step, n_envs), env_state, env_act)
+                obsv, env_state, reward, done, info = jax.vmap(env.step)(
+                    jax.random.split(k_step, n_envs), env_state, env_act
+                )
                 info = jax.tree.map(lambda x: x.reshape((num_actors,)), info)
-                transition = Transition(batchify(done, env.agents, num_actors).squeeze(-1), action, value,
-                                        batchify(reward, env.agents, num_actors).squeeze(-1), log_prob, obs_batch, avail, info)
+                transition = Transition(
+                    batchify(done, env.agents, num_actors).squeeze(-1),
+                    action,
+                    value,
+                    batchify(reward, env.agents, num_actors).squeeze(-1),
+                    log_prob,
+                    obs_batch,
+                    avail,
+                    info,
+                )
                 return (train_state, env_state, obsv, rng), transition
 
             runner_state, traj_batch = jax.lax.scan(_env_step, runner_state, None, config["NUM_STEPS"])
@@ -128,7 +151,9 @@ def make_train(config):
                 gae = delta + config["GAMMA"] * config["GAE_LAMBDA"] * (1 - transition.done) * gae
                 return (gae, transition.value), gae
 
-            _, advantages = jax.lax.scan(_get_advantages, (jnp.zeros_like(last_val), last_val), traj_batch, reverse=True)
+            _, advantages = jax.lax.scan(
+                _get_advantages, (jnp.zeros_like(last_val), last_val), traj_batch, reverse=True
+            )
             targets = advantages + traj_batch.value
 
             # UPDATE NETWORK
@@ -155,10 +180,13 @@ def make_train(config):
                 train_state, traj_batch, advantages, targets, rng = update_state
                 rng, k_perm = jax.random.split(rng)
                 batch_size = minibatch * config["NUM_MINIBATCHES"]
-                batch = jax.tree.map(lambda x: x.reshape((batch_size,) + x.shape[2:]), (traj_batch, advantages, targets))
+                batch = jax.tree.map(
+                    lambda x: x.reshape((batch_size,) + x.shape[2:]), (traj_batch, advantages, targets)
+                )
                 perm = jax.random.permutation(k_perm, batch_size)
-                minibatches = jax.tree.map(lambda x: jnp.take(x, perm, axis=0).reshape((config["NUM_MINIBATCHES"], -1) + x.shape[1:]),
-                                           batch)
+                minibatches = jax.tree.map(
+                    lambda x: jnp.take(x, perm, axis=0).reshape((config["NUM_MINIBATCHES"], -1) + x.shape[1:]), batch
+                )
                 train_state, _ = jax.lax.scan(_update_minibatch, train_state, minibatches)
                 return (train_state, traj_batch, advantages, targets, rng), None
 
@@ -166,8 +194,11 @@ def make_train(config):
             update_state, _ = jax.lax.scan(_update_epoch, update_state, None, config["UPDATE_EPOCHS"])
             train_state, rng = update_state[0], update_state[-1]
             ended = traj_batch.info["returned_episode"]  # per actor: sums over the episodes that ended
-            metric = dict(ended=ended.sum(), return_sum=jnp.where(ended, traj_batch.info["returned_episode_returns"], 0).sum(),
-                          coverage_sum=jnp.where(ended, traj_batch.info["coverage"], 0).sum())
+            metric = dict(
+                ended=ended.sum(),
+                return_sum=jnp.where(ended, traj_batch.info["returned_episode_returns"], 0).sum(),
+                coverage_sum=jnp.where(ended, traj_batch.info["coverage"], 0).sum(),
+            )
             return (train_state, env_state, last_obs, rng), metric
 
         rng, k_run = jax.random.split(rng)
@@ -178,16 +209,22 @@ def make_train(config):
 
 
 def main(argv=None) -> None:
-    ap = cli.Parser(prog="examples.jaxmarl_ippo", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = cli.Parser(
+        prog="examples.jaxmarl_ippo", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--env-id", default=CONFIG["ENV_ID"])
-    ap.add_argument("--timesteps", type=int, default=CONFIG["TOTAL_TIMESTEPS"], help="env steps per seed (all env copies)")
+    ap.add_argument(
+        "--timesteps", type=int, default=CONFIG["TOTAL_TIMESTEPS"], help="env steps per seed (all env copies)"
+    )
     ap.add_argument("--episode-len", type=int, default=CONFIG["ENV_KWARGS"]["episode_len"])
     ap.add_argument("--seeds", type=int, default=2)
     args = ap.parse_args(argv)
     config = dict(CONFIG, ENV_ID=args.env_id, ENV_KWARGS={"episode_len": args.episode_len})
     steps_per_update = config["NUM_STEPS"] * config["NUM_ENVS"]
     if not isinstance(args.timesteps, int) or args.timesteps < steps_per_update:
-        raise ValueError(f"--timesteps must be at least one update's {steps_per_update} env steps, got {args.timesteps}")
+        raise ValueError(
+            f"--timesteps must be at least one update's {steps_per_update} env steps, got {args.timesteps}"
+        )
     if not 1 <= args.seeds <= 64:
         raise ValueError(f"--seeds must be in [1, 64], got {args.seeds}")
     config["TOTAL_TIMESTEPS"] = args.timesteps
@@ -204,8 +241,11 @@ def main(argv=None) -> None:
         if n == 0:
             print(f"seed {s}: no episode ended in the last updates (episodes longer than they are)")
             continue
-        print(f"seed {s}: mean team return {float(metrics['return_sum'][s, last].sum()) / n:.2f}, final coverage "
-              f"{100 * float(metrics['coverage_sum'][s, last].sum()) / n:.1f}% (episodes ending in the last tenth of the updates)")
+        print(
+            f"seed {s}: mean team return {float(metrics['return_sum'][s, last].sum()) / n:.2f}, final coverage "
+            f"{100 * float(metrics['coverage_sum'][s, last].sum()) / n:.1f}% (episodes ending in the last tenth of the "
+            "updates)"
+        )
     print(f"{args.seeds} seed(s) x {args.timesteps} env steps: compile {t1 - t0:.1f} s, run {t2 - t1:.1f} s")
 
 

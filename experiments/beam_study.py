@@ -48,8 +48,13 @@ def measure(cfg: SensorConfig, ks) -> dict:
 
 def main(argv=None) -> None:
     ap = cli.Parser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=cli.finite_float, nargs="+", default=[5.0, 1.0, 0.5, 0.25],
-                    help="beam steps in degrees (each must divide 15)")
+    ap.add_argument(
+        "--steps",
+        type=cli.finite_float,
+        nargs="+",
+        default=[5.0, 1.0, 0.5, 0.25],
+        help="beam steps in degrees (each must divide 15)",
+    )
     ap.add_argument("--ks", type=int, nargs="+", default=[1, 2, 3, 4, 5], choices=[1, 2, 3, 4, 5])
     args = ap.parse_args(argv)
     cli.check_unique(args.ks, "--ks")

@@ -30,7 +30,11 @@ RUNNERS = {
 
 
 def summarise(method, records):
-    print(f"\n## {method}: {HEADLINE[method]}" + (f" (and {ALSO[method]})" if method in ALSO else "") + " in %, mean +- std over maps x seeds")
+    print(
+        f"\n## {method}: {HEADLINE[method]}"
+        + (f" (and {ALSO[method]})" if method in ALSO else "")
+        + " in %, mean +- std over maps x seeds"
+    )
     ref = reported.TABLE_III.get(method) or reported.TABLE_II.get(method)
     for k in sorted({r["K"] for r in records}):
         rows = [r for r in records if r["K"] == k]
@@ -67,8 +71,7 @@ def main() -> None:
         per_k = {r["K"]: (r["compile_s"], r["run_s"]) for r in records}
         compile_s = sum(c for c, _ in per_k.values())
         run_s = sum(r for _, r in per_k.values())
-        print(f"\n{method}: total {total:.1f} s (compile {compile_s:.1f} s, run {run_s:.1f} s, "
-              f"{len(records)} runs)")
+        print(f"\n{method}: total {total:.1f} s (compile {compile_s:.1f} s, run {run_s:.1f} s, {len(records)} runs)")
         summarise(method, records)
 
 

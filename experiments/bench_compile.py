@@ -56,14 +56,24 @@ def programs():
         return pose_env.step(key, s, jnp.zeros((4,), jnp.int32), p)
 
     def dqn_train(config, evaluate_after=True):
-        return jax.jit(jax.vmap(dqn.make_train(rich_env, config, evaluate_after=evaluate_after), in_axes=(0, None))), (keys, maps)
+        return jax.jit(jax.vmap(dqn.make_train(rich_env, config, evaluate_after=evaluate_after), in_axes=(0, None))), (
+            keys,
+            maps,
+        )
 
     return [
         ("env reset", jax.jit(pose_env.reset), (jax.random.key(0), params)),
         ("env step", jax.jit(step), (jax.random.key(0), state, params)),
-        ("greedy solve", jax.jit(jax.vmap(greedy.make_solve(pose_env, greedy.LocalSearchConfig(max_sweeps=40)), in_axes=(0, None))),
-         (keys, params)),
-        ("IQL train", jax.jit(jax.vmap(iql.make_train(pose_env, iql.IQLConfig(n_episodes=4)), in_axes=(0, None))), (keys, params)),
+        (
+            "greedy solve",
+            jax.jit(jax.vmap(greedy.make_solve(pose_env, greedy.LocalSearchConfig(max_sweeps=40)), in_axes=(0, None))),
+            (keys, params),
+        ),
+        (
+            "IQL train",
+            jax.jit(jax.vmap(iql.make_train(pose_env, iql.IQLConfig(n_episodes=4)), in_axes=(0, None))),
+            (keys, params),
+        ),
         ("DQN train", *dqn_train(cfg)),
         ("DQN train, no evaluation", *dqn_train(cfg, evaluate_after=False)),
         ("DQN train, no double DQN", *dqn_train(dataclasses.replace(cfg, double=False))),
@@ -71,7 +81,9 @@ def programs():
 
 
 def main(argv=None) -> None:
-    ap = cli.Parser(prog="experiments.bench_compile", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = cli.Parser(
+        prog="experiments.bench_compile", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--repeats", type=int, default=2, help="compiles per program, best printed (default 2)")
     args = ap.parse_args(argv)
     if args.repeats < 1:

@@ -45,7 +45,11 @@ from jaxlidar.reference.vector_env import NumpyVectorEnv
 
 COPY_BYTES = 256 * 2**20
 REF_K, REF_BATCH = 4, 4096
-VISIBILITY = {"table": dict(use_table=True), "rays": dict(use_table=False), "runs": dict(use_table=False, los_runs=True)}
+VISIBILITY = {
+    "table": dict(use_table=True),
+    "rays": dict(use_table=False),
+    "runs": dict(use_table=False, los_runs=True),
+}
 REPEATS = 5  # best of: the VM's speed varies from one run to the next
 
 
@@ -68,6 +72,7 @@ def make_reset(env: LidarEnv, batch: int):
 def _rollout(env: LidarEnv, actions_of):
     """The timed loop: B env copies stepped once per ``xs`` item, ``actions_of(x)`` their int32[B, K]
     joint actions; returns the mean reward per step."""
+
     def rollout(state, xs, params):
         def body(state, x):
             _, state, reward, _, _, _ = jax.vmap(env.step, (None, 0, 0, None))(None, state, actions_of(x), params)
@@ -85,6 +90,7 @@ def make_rollout(env: LidarEnv):
 
 def make_drawing_rollout(env: LidarEnv, batch: int, steps: int):
     """rollout(state, key, params): the same, the actions drawn on the device each step."""
+
     def actions_of(k):
         bits = jax.random.bits(k, (batch, env.config.n_agents), jnp.uint32) >> 16
         return ((bits * N_ACTIONS) >> 16).astype(jnp.int32)
@@ -111,31 +117,50 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--steps", type=int, default=200, help="env steps per copy per timed run")
     ap.add_argument("--batches", type=int, nargs="+", default=[256, 1024, 4096, 16384])
-    ap.add_argument("--side", type=int, default=60, help="60: the 4-obstacle paper map; else a square room of this side")
+    ap.add_argument(
+        "--side", type=int, default=60, help="60: the 4-obstacle paper map; else a square room of this side"
+    )
     ap.add_argument("--k", type=int, nargs="+", default=[1, 2, 3, 4, 5], help="sensors, one table row each")
-    ap.add_argument("--map", choices=("room", "rooms"), default="room", help="with --side other than 60: a room with "
-                    "boxes, or a floor plan of rooms")
-    ap.add_argument("--visibility", choices=tuple(VISIBILITY), default="table", help="where the env's visible sets come from")
+    ap.add_argument(
+        "--map",
+        choices=("room", "rooms"),
+        default="room",
+        help="with --side other than 60: a room with boxes, or a floor plan of rooms",
+    )
+    ap.add_argument(
+        "--visibility", choices=tuple(VISIBILITY), default="table", help="where the env's visible sets come from"
+    )
     args = ap.parse_args()
     if args.side == 60:
         grid, what = paper_map(4), "60x60 paper map (4 obstacles)"
     elif args.map == "room":
         grid, what = room(args.side), f"{args.side}x{args.side} room"
     else:
-        grid, what = random_rooms((args.side, args.side), seed=0, min_room=30, door=9), f"{args.side}x{args.side} floor of rooms"
+        grid, what = (
+            random_rooms((args.side, args.side), seed=0, min_room=30, door=9),
+            f"{args.side}x{args.side} floor of rooms",
+        )
     print_header(f"env throughput, random actions drawn beforehand, {what}, visible sets: {args.visibility}")
     bandwidth = copy_bandwidth()
     print(f"copy bandwidth (NumPy, {COPY_BYTES >> 20} MiB, read + write): {bandwidth / 1e9:.1f} GB/s")
-    print(f"{'K':>2} {'batch':>7} {'compile+first s':>16} {'run s':>8} {'env-steps/s':>12} "
-          f"{'bytes/step':>10} {'limit':>11} {'of limit':>8}")
+    print(
+        f"{'K':>2} {'batch':>7} {'compile+first s':>16} {'run s':>8} {'env-steps/s':>12} "
+        f"{'bytes/step':>10} {'limit':>11} {'of limit':>8}"
+    )
     rates = {}
     for k in args.k:
         env = LidarEnv(EnvConfig(height=args.side, width=args.side, n_agents=k, **VISIBILITY[args.visibility]))
         t0 = time.perf_counter()
         params = jax.block_until_ready(env.make_params(grid))
         if k == args.k[0]:
-            made = {"table": "the visibility table", "rays": "no table", "runs": "the line-of-sight runs"}[args.visibility]
-            held = f", {params.los.nbytes / 2**20:,.0f} MiB of runs, at most {params.los.max_runs} a cell" if params.los else ""
+            made = {"table": "the visibility table", "rays": "no table", "runs": "the line-of-sight runs"}[
+                args.visibility
+            ]
+            held = (
+                f", {params.los.nbytes / 2**20:,.0f} MiB of runs, at most {params.los.max_runs} a cell"
+                if params.los
+                else ""
+            )
             print(f"make_params (checks and {made}): {time.perf_counter() - t0:.1f} s{held}")
         row_bytes = k * env.config.n_words * 4  # the K table rows a step reads
         limit = bandwidth / row_bytes if args.visibility == "table" else float("nan")
@@ -145,22 +170,37 @@ def main() -> None:
             actions = jax.random.randint(jax.random.key(1), (args.steps, batch, k), 0, N_ACTIONS, jnp.int8)
             first, best, _ = time_call(rollout, state, actions, params, repeats=REPEATS)
             rates[k, batch] = batch * args.steps / best
-            print(f"{k:>2} {batch:>7} {first:>16.2f} {best:>8.3f} {rates[k, batch]:>12,.0f} "
-                  f"{row_bytes:>10,} {limit:>11,.0f} {rates[k, batch] / limit:>8.0%}", flush=True)
-            if args.visibility != "table":  # the step's scratch grows with the map's cells (a table-backed step reads rows)
+            print(
+                f"{k:>2} {batch:>7} {first:>16.2f} {best:>8.3f} {rates[k, batch]:>12,.0f} "
+                f"{row_bytes:>10,} {limit:>11,.0f} {rates[k, batch] / limit:>8.0%}",
+                flush=True,
+            )
+            if (
+                args.visibility != "table"
+            ):  # the step's scratch grows with the map's cells (a table-backed step reads rows)
                 memory = rollout.lower(state, actions, params).compile().memory_analysis()
                 if memory is not None:
-                    print(f"   XLA's scratch for the rollout: {memory.temp_size_in_bytes / 2**20:,.0f} MiB "
-                          f"({memory.temp_size_in_bytes / batch / 2**20:,.1f} MiB an env copy)", flush=True)
+                    print(
+                        f"   XLA's scratch for the rollout: {memory.temp_size_in_bytes / 2**20:,.0f} MiB "
+                        f"({memory.temp_size_in_bytes / batch / 2**20:,.1f} MiB an env copy)",
+                        flush=True,
+                    )
             if (k, batch) == (REF_K, REF_BATCH):
-                first, best, _ = time_call(make_drawing_rollout(env, batch, args.steps), state, jax.random.key(1), params,
-                                           repeats=REPEATS)
-                print(f"   (the same with the actions drawn on the device each step: {batch * args.steps / best:,.0f} "
-                      f"env-steps/s, compile+first {first:.2f} s)", flush=True)
+                first, best, _ = time_call(
+                    make_drawing_rollout(env, batch, args.steps), state, jax.random.key(1), params, repeats=REPEATS
+                )
+                print(
+                    f"   (the same with the actions drawn on the device each step: {batch * args.steps / best:,.0f} "
+                    f"env-steps/s, compile+first {first:.2f} s)",
+                    flush=True,
+                )
                 if args.side == 60 and args.visibility == "table":
                     np_rate = numpy_rate(env, params, batch, max(20, args.steps // 4))
-                    print(f"   numpy vectorised twin, K={k}, batch {batch}: {np_rate:,.0f} env-steps/s; "
-                          f"jax / numpy: {rates[k, batch] / np_rate:.1f}x", flush=True)
+                    print(
+                        f"   numpy vectorised twin, K={k}, batch {batch}: {np_rate:,.0f} env-steps/s; "
+                        f"jax / numpy: {rates[k, batch] / np_rate:.1f}x",
+                        flush=True,
+                    )
 
 
 if __name__ == "__main__":

@@ -39,12 +39,30 @@ def main() -> None:
     ap.add_argument("--k", type=int, default=2)
     args = ap.parse_args()
     cores = os.cpu_count() or 1
-    print_header(f"IQL sweep, K={args.k}, 1-obstacle paper map, {args.seeds} seeds, chunk {args.chunk}, 40,000 env steps per run")
-    sweep_args = ["--method", "iql", "--maps", "paper:1", "--ks", str(args.k), "--seeds", str(args.seeds), "--chunk", str(args.chunk)]
-    ways = [("1 process x 1 device", ["-m", "experiments.sweep"], 1),
-            (f"1 process x {cores} devices", ["-m", "experiments.sweep"], cores),
-            (f"{cores} processes x 1 device", ["-m", "experiments.launch", "--processes", str(cores), "--devices-per-process", "1", "--"],
-             None)]
+    print_header(
+        f"IQL sweep, K={args.k}, 1-obstacle paper map, {args.seeds} seeds, chunk {args.chunk}, 40,000 env steps per run"
+    )
+    sweep_args = [
+        "--method",
+        "iql",
+        "--maps",
+        "paper:1",
+        "--ks",
+        str(args.k),
+        "--seeds",
+        str(args.seeds),
+        "--chunk",
+        str(args.chunk),
+    ]
+    ways = [
+        ("1 process x 1 device", ["-m", "experiments.sweep"], 1),
+        (f"1 process x {cores} devices", ["-m", "experiments.sweep"], cores),
+        (
+            f"{cores} processes x 1 device",
+            ["-m", "experiments.launch", "--processes", str(cores), "--devices-per-process", "1", "--"],
+            None,
+        ),
+    ]
     print(f"{'way':>28} {'run s':>8} {'runs/s':>8} {'wall s':>8}")
     reference = None
     with tempfile.TemporaryDirectory() as tmp:
@@ -54,8 +72,14 @@ def main() -> None:
             if devices is not None:
                 env["XLA_FLAGS"] = f"--xla_force_host_platform_device_count={devices}"
             t0 = time.perf_counter()
-            subprocess.run([sys.executable, *cmd, *sweep_args, "--out", str(out)], env=env, cwd=ROOT, check=True,
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            subprocess.run(
+                [sys.executable, *cmd, *sweep_args, "--out", str(out)],
+                env=env,
+                cwd=ROOT,
+                check=True,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
             wall = time.perf_counter() - t0
             rows, run_s = _records(out)
             if reference is None:

@@ -46,12 +46,26 @@ from jaxlidar.sites import FREE, OCCUPIED, MapFrame, Site
 from jaxlidar.sites.sensors import preset
 
 RESOLUTION = 0.1
-# name: (floor plan, its arguments, sensors, mount within metres of a wall (None: every free cell), spacing m, time limit s)
+# name: (floor plan, its arguments, sensors, mount within metres of a wall (None: every free cell), spacing m, time
+# limit s)
 SITES = {
-    "office": (random_rooms, dict(shape=(200, 300), min_room=30, door=9, wall=1),
-               (("livox-mid70", 2), ("vlp16", 1), ("sick-tim571", 1)), 0.3, 1.5, 55.0),
+    "office": (
+        random_rooms,
+        dict(shape=(200, 300), min_room=30, door=9, wall=1),
+        (("livox-mid70", 2), ("vlp16", 1), ("sick-tim571", 1)),
+        0.3,
+        1.5,
+        55.0,
+    ),
     "256": (random_rooms, dict(shape=(256, 256), min_room=30, door=9, wall=1), (("livox-mid70", 8),), None, 0.0, 100.0),
-    "512": (random_rooms, dict(shape=(512, 512), min_room=40, door=10, wall=2), (("livox-mid70", 12),), 0.2, 0.0, 270.0),
+    "512": (
+        random_rooms,
+        dict(shape=(512, 512), min_room=40, door=10, wall=2),
+        (("livox-mid70", 12),),
+        0.2,
+        0.0,
+        270.0,
+    ),
     "warehouse": (warehouse_racks, dict(shape=(500, 1000)), (("hokuyo-utm30lx", 16),), 0.2, 0.0, 540.0),
 }
 
@@ -71,8 +85,13 @@ def place_argv(name: str, folder, time_limit: float | None = None) -> list[str]:
     grid = draw(seed=0, **args)
     path = folder / f"{name}.yaml"
     sites.save_ros_map(path, _site(grid))
-    argv = ["--map", str(path), *(f"--sensor={s}:{n}" for s, n in sensors),
-            "--mount", "all" if near_walls is None else f"near-walls:{near_walls:g}"]
+    argv = [
+        "--map",
+        str(path),
+        *(f"--sensor={s}:{n}" for s, n in sensors),
+        "--mount",
+        "all" if near_walls is None else f"near-walls:{near_walls:g}",
+    ]
     argv += ["--min-spacing", f"{spacing:g}"] if spacing else []
     return argv + ["--time-limit", f"{time_limit or limit:g}", "--out", str(folder / f"{name}-plan")]
 
@@ -93,11 +112,19 @@ def floor_problem(grid, sensors, near_walls: float | None, spacing: float = 0.0)
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sites", nargs="+", default=list(SITES), choices=list(SITES))
-    ap.add_argument("--time-limit", type=float, default=None,
-                    help="seconds for each solve, the bound's descent included (default: 55 for the office, 100 for 256, "
-                         "270 for 512, 540 for the warehouse)")
-    ap.add_argument("--via-place", metavar="FOLDER", default=None,
-                    help="write each site's map into FOLDER and run the row as `jaxlidar place` on it")
+    ap.add_argument(
+        "--time-limit",
+        type=float,
+        default=None,
+        help="seconds for each solve, the bound's descent included (default: 55 for the office, 100 for 256, "
+        "270 for 512, 540 for the warehouse)",
+    )
+    ap.add_argument(
+        "--via-place",
+        metavar="FOLDER",
+        default=None,
+        help="write each site's map into FOLDER and run the row as `jaxlidar place` on it",
+    )
     args = ap.parse_args(argv)
     if args.via_place is not None:
         return via_place(args.sites, args.via_place, args.time_limit)
@@ -107,8 +134,11 @@ def main(argv=None) -> None:
     tiny = sites.make_problem(Site(warm.site.cells[:20, :20].copy(), warm.site.frame), [(preset("livox-mid70"), 1)])
     sites.solve(tiny, "optimum", time_limit=1.0, sets=sites.build_sets(tiny))
     print(f"Numba first calls (compile or cache load): {time.perf_counter() - t0:.1f} s")
-    print(f"{'site':>7} {'cells':>9} {'positions':>9} {'poses':>10} {'K':>3} {'sets s':>7} {'solve s':>8} {'coverage':>9} "
-          f"{'bound':>7} {'gap':>6} {'sets MiB':>9} {'dense GiB':>10} {'peak RSS MiB':>13}")
+    print(
+        f"{'site':>7} {'cells':>9} {'positions':>9} {'poses':>10} {'K':>3} {'sets s':>7} {'solve s':>8} "
+        f"{'coverage':>9} "
+        f"{'bound':>7} {'gap':>6} {'sets MiB':>9} {'dense GiB':>10} {'peak RSS MiB':>13}"
+    )
     for name in args.sites:
         problem = site_problem(name)
         t0 = time.perf_counter()
@@ -119,9 +149,13 @@ def main(argv=None) -> None:
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         h, w = problem.grid.shape
         n_pos = int(problem.mount.sum())
-        print(f"{name:>7} {f'{h}x{w}':>9} {n_pos:>9} {n_pos * sets.poses_per_position:>10} {problem.k:>3} {t1 - t0:>7.1f} "
-              f"{t2 - t1:>8.1f} {100 * plan.coverage:>8.2f}% {100 * plan.upper_bound:>6.2f}% {100 * plan.gap:>5.2f}% "
-              f"{sets.nbytes / 2**20:>9.0f} {sites.table_bytes(problem) / 2**30:>10.1f} {peak:>13.0f}", flush=True)
+        print(
+            f"{name:>7} {f'{h}x{w}':>9} {n_pos:>9} {n_pos * sets.poses_per_position:>10} {problem.k:>3} "
+            f"{t1 - t0:>7.1f} "
+            f"{t2 - t1:>8.1f} {100 * plan.coverage:>8.2f}% {100 * plan.upper_bound:>6.2f}% {100 * plan.gap:>5.2f}% "
+            f"{sets.nbytes / 2**20:>9.0f} {sites.table_bytes(problem) / 2**30:>10.1f} {peak:>13.0f}",
+            flush=True,
+        )
         print(f"        {plan.status}", flush=True)
 
 

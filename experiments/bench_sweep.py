@@ -37,8 +37,14 @@ def main() -> None:
     env = LidarEnv(EnvConfig(n_agents=args.k))
     params = env.make_params(paper_map(1))
     per_run = args.k * 60 * 60 * 24 * 11 * 4
-    print(f"{mesh.size} device(s); Q-tables {per_run / 2**20:.1f} MiB per run; budget {args.memory_budget_mb} MiB per device")
-    print(f"{'seeds':>6} {'chunk':>6} {'MiB/device':>11} {'compile s':>10} {'run s':>8} {'runs/s':>8} {'peak RSS MiB':>13}")
+    print(
+        f"{mesh.size} device(s); Q-tables {per_run / 2**20:.1f} MiB per run; budget {args.memory_budget_mb} MiB per "
+        "device"
+    )
+    print(
+        f"{'seeds':>6} {'chunk':>6} {'MiB/device':>11} {'compile s':>10} {'run s':>8} {'runs/s':>8} "
+        f"{'peak RSS MiB':>13}"
+    )
     train = iql.make_train(env, iql.IQLConfig())
     for n in args.seeds:
         t0 = time.perf_counter()
@@ -54,7 +60,11 @@ def main() -> None:
         run_s = time.perf_counter() - t0
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         assert len(np.concatenate(best)) == n
-        print(f"{n:>6} {plan.chunk:>6} {plan.bytes_per_device / 2**20:>11.1f} {compile_s:>10.1f} {run_s:>8.1f} {n / run_s:>8.1f} {peak:>13.0f}", flush=True)
+        print(
+            f"{n:>6} {plan.chunk:>6} {plan.bytes_per_device / 2**20:>11.1f} {compile_s:>10.1f} {run_s:>8.1f} "
+            f"{n / run_s:>8.1f} {peak:>13.0f}",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

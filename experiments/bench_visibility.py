@@ -50,15 +50,26 @@ def room(side: int, seed: int = 0) -> np.ndarray:
     for _ in range(side // 10):
         h, w = rng.integers(2, max(3, side // 6), 2)
         r, c = rng.integers(0, side - h), rng.integers(0, side - w)
-        grid[r:r + h, c:c + w] = True
+        grid[r : r + h, c : c + w] = True
     return grid
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--sides", nargs="*", type=int, default=[96, 128], help="larger square rooms to build (none: the paper maps only)")
-    ap.add_argument("--sweep-sides", nargs="*", type=int, default=[60, 128, 256, 512],
-                    help="rooms whose chosen positions' rows the angular sweep builds")
+    ap.add_argument(
+        "--sides",
+        nargs="*",
+        type=int,
+        default=[96, 128],
+        help="larger square rooms to build (none: the paper maps only)",
+    )
+    ap.add_argument(
+        "--sweep-sides",
+        nargs="*",
+        type=int,
+        default=[60, 128, 256, 512],
+        help="rooms whose chosen positions' rows the angular sweep builds",
+    )
     args = ap.parse_args()
     print_header("visibility table build (24 headings, fov 70.4, unlimited range)")
     cfg = SensorConfig()
@@ -68,8 +79,10 @@ def main() -> None:
         first, best, table = time_call(visibility_table, paper_map(n), cfg)
         print(f"{n:>4} obs {first:>27.3f} {best:>20.3f} {table.shape[0]:>7} {table.nbytes / 1e6:>6.1f}")
     if args.sides:
-        print(f"\n{'side':>5} {'geometry s':>11} {'first call s':>13} {'build s':>8} {'rows/chunk':>11} {'table MB':>9} "
-              f"{'estimate MB':>12} {'peak RSS MB':>12}")
+        print(
+            f"\n{'side':>5} {'geometry s':>11} {'first call s':>13} {'build s':>8} {'rows/chunk':>11} {'table MB':>9} "
+            f"{'estimate MB':>12} {'peak RSS MB':>12}"
+        )
     table_ms = {}
     for side in args.sides:
         geometry = _geometry_seconds(side, cfg)
@@ -77,8 +90,12 @@ def main() -> None:
         rows = table_rows_per_chunk((side, side), cfg)
         first, best, table = time_call(visibility_table, grid, cfg, repeats=2)
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-        print(f"{side:>5} {geometry:>11.1f} {first:>13.1f} {best:>8.2f} {rows:>11} {table.nbytes / 1e6:>9.0f} {table_build_bytes((side, side), cfg) / 1e6:>12.0f} "
-              f"{peak:>12.0f}", flush=True)
+        print(
+            f"{side:>5} {geometry:>11.1f} {first:>13.1f} {best:>8.2f} {rows:>11} {table.nbytes / 1e6:>9.0f} "
+            f"{table_build_bytes((side, side), cfg) / 1e6:>12.0f} "
+            f"{peak:>12.0f}",
+            flush=True,
+        )
         table_ms[side] = 1e3 * best / (side * side)
     if args.sweep_sides:
         print(f"\n{'side':>5} {'sweep first call s':>19} {'sweep ms/position':>18} {'table build ms/cell':>20}")

@@ -48,7 +48,10 @@ def huge_pages() -> str:
 def print_header(title: str) -> None:
     print(f"# {title}")
     print(f"# cpu: {cpu_name()} ({os.cpu_count()} logical cores) | devices: {jax.devices()}")
-    print(f"# python {platform.python_version()} | jax {jax.__version__} | jaxlib {jax.lib.__version__} | malloc huge pages: {huge_pages()}")
+    print(
+        f"# python {platform.python_version()} | jax {jax.__version__} | jaxlib {jax.lib.__version__} | malloc huge "
+        f"pages: {huge_pages()}"
+    )
 
 
 def time_call(fn, *args, repeats: int = 3):
@@ -66,8 +69,14 @@ def time_call(fn, *args, repeats: int = 3):
 
 # The keys of experiments.reproduce's settings that each method's runs depend on (besides the
 # episode length, and the seeds and K values that say which runs there are).
-METHOD_SETTINGS = {"greedy": ("greedy",), "iql": ("iql",), "dqn_map": ("dqn",), "vdn": ("dqn",),
-                   "dqn_zero_shot": ("dqn", "n_train_maps", "n_test_maps"), "optimum": ("optimum",)}
+METHOD_SETTINGS = {
+    "greedy": ("greedy",),
+    "iql": ("iql",),
+    "dqn_map": ("dqn",),
+    "vdn": ("dqn",),
+    "dqn_zero_shot": ("dqn", "n_train_maps", "n_test_maps"),
+    "optimum": ("optimum",),
+}
 
 
 def method_settings(method: str, settings: dict, runs: bool = True) -> dict:
@@ -90,7 +99,9 @@ def load_records(path: Path, settings: dict) -> list[dict]:
     except (ValueError, KeyError, TypeError):
         ok = False
     if not ok:
-        raise ValueError(f"{path} holds records of other settings or is not a record file; use another --out, or move it aside")
+        raise ValueError(
+            f"{path} holds records of other settings or is not a record file; use another --out, or move it aside"
+        )
     return saved["records"]
 
 
@@ -113,8 +124,10 @@ def score_intervals(scores, reps: int, name: str):
     95% stratified-bootstrap interval (runs resampled within each K column)."""
     from jaxlidar.paper import statistics
 
-    return (statistics.interval(scores, statistics.mean, reps=reps, name=f"{name}/mean"),
-            statistics.interval(scores, statistics.iqm, reps=reps, name=f"{name}/iqm"))
+    return (
+        statistics.interval(scores, statistics.mean, reps=reps, name=f"{name}/mean"),
+        statistics.interval(scores, statistics.iqm, reps=reps, name=f"{name}/iqm"),
+    )
 
 
 def percent(interval) -> str:

@@ -38,7 +38,10 @@ from jaxlidar.paper import protocol
 from jaxlidar.validation import check_int
 from jaxlidar.visibility import SensorConfig, los_sets, visibility_table
 
-MAX_SIDE = {"table": 200, "runs": 512}  # the table's memory; the streamed greedy's gain passes over a room's cells in sight
+MAX_SIDE = {
+    "table": 200,
+    "runs": 512,
+}  # the table's memory; the streamed greedy's gain passes over a room's cells in sight
 
 
 def runs_row(grid, k: int, n_seeds: int) -> tuple[list[dict], int, float]:
@@ -52,8 +55,15 @@ def runs_row(grid, k: int, n_seeds: int) -> tuple[list[dict], int, float]:
     t1 = time.perf_counter()
     res = jax.block_until_ready(compiled(keys, params))
     t2 = time.perf_counter()
-    recs = [dict(train_best_coverage=float(res.train_best_coverage[s]), final_coverage=float(res.final_coverage[s]),
-                 compile_s=t1 - t0, run_s=t2 - t1) for s in range(n_seeds)]
+    recs = [
+        dict(
+            train_best_coverage=float(res.train_best_coverage[s]),
+            final_coverage=float(res.final_coverage[s]),
+            compile_s=t1 - t0,
+            run_s=t2 - t1,
+        )
+        for s in range(n_seeds)
+    ]
     t3 = time.perf_counter()
     sets = los_sets.build(grid, SensorConfig(), np.argwhere(~grid))
     return recs, streamed.greedy_and_swap(sets, k), time.perf_counter() - t3
@@ -64,19 +74,28 @@ def main(argv=None) -> None:
     ap.add_argument("--sides", nargs="+", type=int, default=[60, 96, 128])
     ap.add_argument("--k", type=int, default=4)
     ap.add_argument("--seeds", type=int, default=3)
-    ap.add_argument("--visibility", choices=tuple(MAX_SIDE), default="table", help="the env's visible sets: the table, "
-                    "or (past it) each cell's line of sight as runs, with greedy + 1-swap on the streamed sets")
+    ap.add_argument(
+        "--visibility",
+        choices=tuple(MAX_SIDE),
+        default="table",
+        help="the env's visible sets: the table, "
+        "or (past it) each cell's line of sight as runs, with greedy + 1-swap on the streamed sets",
+    )
     args = ap.parse_args(argv)
     for side in args.sides:
         check_int(side, "--sides", 4, MAX_SIDE[args.visibility])
     check_int(args.k, "--k", 1, 8)
     check_int(args.seeds, "--seeds", 1, 50)
     cli.check_unique(args.sides, "--sides")
-    print_header(f"tabular IQL against map size: K={args.k}, {args.seeds} seeds, 50 x 800 env steps per run, "
-                 f"visible sets: {args.visibility}")
+    print_header(
+        f"tabular IQL against map size: K={args.k}, {args.seeds} seeds, 50 x 800 env steps per run, "
+        f"visible sets: {args.visibility}"
+    )
     n_dirs = SensorConfig().n_dirs
-    print(f"{'side':>5} {'Q MB/run':>9} {'IQL best %':>11} {'IQL policy %':>13} {'greedy+swap %':>14} {'IQL / g+s':>10} "
-          f"{'IQL compile s':>14} {'IQL run s':>10} {'g+s s':>7}")
+    print(
+        f"{'side':>5} {'Q MB/run':>9} {'IQL best %':>11} {'IQL policy %':>13} {'greedy+swap %':>14} {'IQL / g+s':>10} "
+        f"{'IQL compile s':>14} {'IQL run s':>10} {'g+s s':>7}"
+    )
     for side in args.sides:
         grid = room(side)
         n_free = int((~grid).sum())
@@ -91,8 +110,11 @@ def main(argv=None) -> None:
         policy = 100 * np.mean([r["final_coverage"] for r in recs])
         swap = 100 * cells / n_free
         q_mb = args.k * side * side * n_dirs * 11 * 4 / 2**20
-        print(f"{side:>5} {q_mb:>9.0f} {best:>11.2f} {policy:>13.2f} {swap:>14.2f} {best / swap:>10.3f} "
-              f"{recs[0]['compile_s']:>14.1f} {recs[0]['run_s']:>10.1f} {seconds:>7.1f}", flush=True)
+        print(
+            f"{side:>5} {q_mb:>9.0f} {best:>11.2f} {policy:>13.2f} {swap:>14.2f} {best / swap:>10.3f} "
+            f"{recs[0]['compile_s']:>14.1f} {recs[0]['run_s']:>10.1f} {seconds:>7.1f}",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

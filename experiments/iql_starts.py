@@ -46,8 +46,11 @@ def main() -> None:
     for name in args.readings:
         t0 = time.perf_counter()
         recs = protocol.run_iql(tables, n_seeds=args.seeds, config=READINGS[name])
-        cov = {(n, k): 100 * np.mean([r["train_best_coverage"] for r in recs if r["n_obstacles"] == n and r["K"] == k])
-               for n in PAPER_OBSTACLE_COUNTS for k in protocol.PAPER_KS}
+        cov = {
+            (n, k): 100 * np.mean([r["train_best_coverage"] for r in recs if r["n_obstacles"] == n and r["K"] == k])
+            for n in PAPER_OBSTACLE_COUNTS
+            for k in protocol.PAPER_KS
+        }
         print(f"\n{name}: average {np.mean(list(cov.values())):.2f}  ({time.perf_counter() - t0:.1f} s)")
         for n in PAPER_OBSTACLE_COUNTS:
             row = "  ".join(f"K={k} {cov[n, k]:5.1f}" for k in protocol.PAPER_KS)

@@ -3,8 +3,10 @@
     python -m experiments.launch --processes 2 -- --method iql --maps paper:4 --ks 4 --seeds 1000 --out sweeps/iql.jsonl
 
 starts 2 processes here, joined by ``jax.distributed`` through a coordinator at 127.0.0.1 (a free
-port, or ``--port``; JAX's coordinator listens on every interface), each with ``--devices-per-process`` CPU devices (default: the cores shared
-out), pinned to its share of the cores, and CPU collectives over Gloo; together they run ``experiments.sweep`` with the arguments
+port, or ``--port``; JAX's coordinator listens on every interface), each with ``--devices-per-process`` CPU devices
+(default: the cores shared
+out), pinned to its share of the cores, and CPU collectives over Gloo; together they run ``experiments.sweep`` with the
+arguments
 after ``--``, as one sweep over every process's devices (process 0 writes the file). On a cluster,
 run one process per host with the same arguments and its own id:
 
@@ -43,18 +45,27 @@ def parse_args(argv):
     if "--" not in argv:
         raise ValueError("give the sweep's arguments after --, e.g. --processes 2 -- --method iql --out runs.jsonl")
     split = argv.index("--")
-    ap = cli.Parser(prog="experiments.launch", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = cli.Parser(
+        prog="experiments.launch", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--processes", type=int, required=True, help=f"number of JAX processes, 1..{MAX_PROCESSES}")
-    ap.add_argument("--devices-per-process", type=int, default=None,
-                    help="CPU devices per process (default: this machine's cores shared out, at least 1; "
-                         "with --process-id, every core)")
+    ap.add_argument(
+        "--devices-per-process",
+        type=int,
+        default=None,
+        help="CPU devices per process (default: this machine's cores shared out, at least 1; "
+        "with --process-id, every core)",
+    )
     ap.add_argument("--port", type=int, default=None, help="coordinator port on 127.0.0.1 (default: a free one)")
     ap.add_argument("--coordinator", default=None, help="HOST:PORT of process 0 (cluster use, with --process-id)")
     ap.add_argument("--process-id", type=int, default=None, help="run only this process of --processes (cluster use)")
     args = ap.parse_args(argv[:split])
-    args.sweep_args = argv[split + 1:]
-    ranges = (("--processes", args.processes, 1, MAX_PROCESSES), ("--devices-per-process", args.devices_per_process, 1, 1024),
-                ("--port", args.port, 1, 65535))
+    args.sweep_args = argv[split + 1 :]
+    ranges = (
+        ("--processes", args.processes, 1, MAX_PROCESSES),
+        ("--devices-per-process", args.devices_per_process, 1, 1024),
+        ("--port", args.port, 1, 65535),
+    )
     for name, value, low, high in ranges:
         if value is not None and not low <= value <= high:
             raise ValueError(f"{name} must be in [{low}, {high}], got {value}")
@@ -63,10 +74,16 @@ def parse_args(argv):
     if args.coordinator is not None:
         if args.port is not None:
             raise ValueError("--port is for processes started here; with --coordinator the port is in HOST:PORT")
-        if not re.fullmatch(r"[^\s:]+:\d{1,5}", args.coordinator) or not 1 <= int(args.coordinator.rsplit(":", 1)[1]) <= 65535:
+        if (
+            not re.fullmatch(r"[^\s:]+:\d{1,5}", args.coordinator)
+            or not 1 <= int(args.coordinator.rsplit(":", 1)[1]) <= 65535
+        ):
             raise ValueError(f"--coordinator must be HOST:PORT with a port in [1, 65535], got {args.coordinator!r}")
         if not 0 <= args.process_id < args.processes:
-            raise ValueError(f"--process-id must be in [0, {args.processes - 1}] (--processes {args.processes}), got {args.process_id}")
+            raise ValueError(
+                f"--process-id must be in [0, {args.processes - 1}] (--processes {args.processes}), got "
+                f"{args.process_id}"
+            )
     if args.devices_per_process is None:  # here: the cores shared out; on a cluster's host: its own cores
         shared = 1 if args.process_id is not None else args.processes
         args.devices_per_process = max(1, (os.cpu_count() or 1) // shared)
@@ -80,7 +97,9 @@ def _free_port(port: int | None) -> int:
         try:
             s.bind(("", port or 0))
         except OSError as exc:
-            raise ValueError(f"--port {port} cannot be used ({exc.strerror or exc}); give another, or none for a free one") from None
+            raise ValueError(
+                f"--port {port} cannot be used ({exc.strerror or exc}); give another, or none for a free one"
+            ) from None
         return s.getsockname()[1]
 
 
@@ -95,12 +114,14 @@ def _core_shares(n_processes: int) -> list[set[int]] | None:
     if len(mine) < n_processes:
         return None
     per = len(mine) // n_processes
-    return [set(mine[i * per:(i + 1) * per]) for i in range(n_processes)]
+    return [set(mine[i * per : (i + 1) * per]) for i in range(n_processes)]
 
 
 def _device_flags(n_devices: int) -> str:
     """XLA_FLAGS with the host device count set to ``n_devices`` (any other flag kept)."""
-    kept = [f for f in os.environ.get("XLA_FLAGS", "").split() if not f.startswith("--xla_force_host_platform_device_count")]
+    kept = [
+        f for f in os.environ.get("XLA_FLAGS", "").split() if not f.startswith("--xla_force_host_platform_device_count")
+    ]
     return " ".join(kept + [f"--xla_force_host_platform_device_count={n_devices}"])
 
 
@@ -161,17 +182,37 @@ def launch(args) -> int:
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         for i in range(args.processes):
-            cmd = [sys.executable, "-m", "experiments.launch", "--processes", str(args.processes), "--devices-per-process",
-                   str(args.devices_per_process), "--coordinator", coordinator, "--process-id", str(i), "--", *args.sweep_args]
+            cmd = [
+                sys.executable,
+                "-m",
+                "experiments.launch",
+                "--processes",
+                str(args.processes),
+                "--devices-per-process",
+                str(args.devices_per_process),
+                "--coordinator",
+                coordinator,
+                "--process-id",
+                str(i),
+                "--",
+                *args.sweep_args,
+            ]
             pinned = {} if cores is None else {CORES_ENV: ",".join(map(str, sorted(cores[i])))}
             procs.append(subprocess.Popen(cmd, env=env | pinned))
-        print(f"experiments.launch: {args.processes} processes x {args.devices_per_process} device(s), coordinator {coordinator}, "
-              f"pids {' '.join(str(p.pid) for p in procs)}", file=sys.stderr, flush=True)
+        print(
+            f"experiments.launch: {args.processes} processes x {args.devices_per_process} device(s), coordinator "
+            f"{coordinator}, "
+            f"pids {' '.join(str(p.pid) for p in procs)}",
+            file=sys.stderr,
+            flush=True,
+        )
         while True:
             codes = [p.poll() for p in procs]
             failed = sorted(((i, c) for i, c in enumerate(codes) if c not in (None, 0)), key=lambda f: f[1] > 0)
             if failed:  # a process killed by a signal first: the others fail because they lost it
-                why = ", ".join(f"process {i} {f'killed by signal {-c}' if c < 0 else f'exit status {c}'}" for i, c in failed)
+                why = ", ".join(
+                    f"process {i} {f'killed by signal {-c}' if c < 0 else f'exit status {c}'}" for i, c in failed
+                )
                 resume = "; a rerun of the same command resumes from the records written" if failed[0][1] < 0 else ""
                 print(f"experiments.launch: {why}; the others are stopped{resume}", file=sys.stderr, flush=True)
                 _stop(procs)

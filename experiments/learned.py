@@ -73,30 +73,54 @@ TEST_OBSTACLES = (1, 2, 4)
 TIMING_SIDES = (60, 120, 256)  # square random floor plans the placement time is measured on, K = 8
 TIMING_SEED = 30_000  # their seeds: TIMING_SEED + side (the training plans draw from gain_data.ROOMS_SEED)
 VERIFY = 32  # positions checked exactly a step by the verified variant
-SETS = {"(a) zero-shot test maps": lambda name: name.startswith("random-"), "(b) paper maps": lambda name: name == "paper"}
+SETS = {
+    "(a) zero-shot test maps": lambda name: name.startswith("random-"),
+    "(b) paper maps": lambda name: name == "paper",
+}
 METHODS = ("greedy", "greedy_swap", "net", "net_verified", "random_verified")
-LABELS = {"greedy": "Static greedy (table)", "greedy_swap": "Greedy + 1-swap (table)", "net": "Gain network",
-          "net_verified": f"Gain network + its {VERIFY} best positions checked",
-          "random_verified": f"{VERIFY} random positions checked (ablation: no network)"}
+LABELS = {
+    "greedy": "Static greedy (table)",
+    "greedy_swap": "Greedy + 1-swap (table)",
+    "net": "Gain network",
+    "net_verified": f"Gain network + its {VERIFY} best positions checked",
+    "random_verified": f"{VERIFY} random positions checked (ablation: no network)",
+}
 
 
 def parse_args(argv=None):
-    ap = cli.Parser(prog="experiments.learned", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = cli.Parser(
+        prog="experiments.learned", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--quick", action="store_true", help="tiny budgets: the whole pipeline in about a minute")
     ap.add_argument("--train-maps", type=int, default=None, help="default 300 (4 with --quick)")
     ap.add_argument("--steps", type=int, default=None, help="Adam steps (default 4000; 4 with --quick)")
     ap.add_argument("--seeds", type=int, default=1, help="networks trained (one vmapped program), each evaluated")
-    ap.add_argument("--test-maps", type=int, default=None, help="test maps per obstacle count (default 30; 1 with --quick)")
+    ap.add_argument(
+        "--test-maps", type=int, default=None, help="test maps per obstacle count (default 30; 1 with --quick)"
+    )
     ap.add_argument("--ks", nargs="+", type=int, default=None, help="default 1 2 3 4 5 (1 2 with --quick)")
-    ap.add_argument("--time-limit", type=cli.finite_float, default=None,
-                    help="seconds for the optimum's K = 3 branch and bound (default 30; 5 with --quick)")
-    ap.add_argument("--out", type=Path, default=None, help="default results/learned (results-quick/learned with --quick)")
-    ap.add_argument("--package", type=Path, default=None, help="also write seed 0's network here (.npz), as jaxlidar place "
-                    "--method learned loads it")
+    ap.add_argument(
+        "--time-limit",
+        type=cli.finite_float,
+        default=None,
+        help="seconds for the optimum's K = 3 branch and bound (default 30; 5 with --quick)",
+    )
+    ap.add_argument(
+        "--out", type=Path, default=None, help="default results/learned (results-quick/learned with --quick)"
+    )
+    ap.add_argument(
+        "--package",
+        type=Path,
+        default=None,
+        help="also write seed 0's network here (.npz), as jaxlidar place --method learned loads it",
+    )
     ap.add_argument("--train-only", action="store_true", help="stop after training (and --package)")
     args = ap.parse_args(argv)
-    defaults = dict(train_maps=4, steps=4, test_maps=1, ks=[1, 2], time_limit=5.0) if args.quick else \
-        dict(train_maps=300, steps=4000, test_maps=30, ks=[1, 2, 3, 4, 5], time_limit=30.0)
+    defaults = (
+        dict(train_maps=4, steps=4, test_maps=1, ks=[1, 2], time_limit=5.0)
+        if args.quick
+        else dict(train_maps=300, steps=4000, test_maps=30, ks=[1, 2, 3, 4, 5], time_limit=30.0)
+    )
     for name, value in defaults.items():  # --quick sets the budgets a flag does not
         if getattr(args, name) is None:
             setattr(args, name, value)
@@ -110,7 +134,9 @@ def parse_args(argv=None):
         if args.package.suffix.lower() != ".npz" or args.package.is_dir():
             raise ValueError(f"--package must name a .npz file, got {args.package}")
         if args.package.resolve() == (args.out / "gain_net.npz").resolve():
-            raise ValueError(f"--package {args.package} is the training's own checkpoint (every seed's networks): name another file")
+            raise ValueError(
+                f"--package {args.package} is the training's own checkpoint (every seed's networks): name another file"
+            )
         cli.check_output_dir(args.package.parent, "--package")
     return args
 
@@ -141,9 +167,13 @@ def trained_networks(args, config):
             return params, np.asarray(stored["loss"])
     # the protocol's recipe (protocol.train_gain_nets): seed s trains from split(key(0), seeds)[s]
     nets, loss, info = protocol.train_gain_nets(args.seeds, config, args.train_maps, data_seed=0, base_seed=0)
-    print(f"trained {args.seeds} network(s) on {info['n_states']} states of {args.train_maps} maps ({info['data_s']:.1f} s of "
-          f"data), {config.steps} steps, in {info['train_s']:.1f} s (compile included); loss {loss[:, 0].mean():.4f} -> "
-          f"{loss[:, -1].mean():.4f}", flush=True)
+    print(
+        f"trained {args.seeds} network(s) on {info['n_states']} states of {args.train_maps} maps ({info['data_s']:.1f} "
+        "s of "
+        f"data), {config.steps} steps, in {info['train_s']:.1f} s (compile included); loss {loss[:, 0].mean():.4f} -> "
+        f"{loss[:, -1].mean():.4f}",
+        flush=True,
+    )
     checkpoint.save(path, nets, dict(settings=meta, loss=loss.tolist(), **info))
     return nets, loss
 
@@ -155,7 +185,11 @@ def network(nets, seed: int):
 
 def test_maps(args) -> list[tuple[str, int, np.ndarray]]:
     """(test set, index, grid) of every test map."""
-    out = [(f"random-{n}", i, g) for n in TEST_OBSTACLES for i, g in enumerate(maps.zero_shot_maps("test", n, args.test_maps))]
+    out = [
+        (f"random-{n}", i, g)
+        for n in TEST_OBSTACLES
+        for i, g in enumerate(maps.zero_shot_maps("test", n, args.test_maps))
+    ]
     paper = maps.PAPER_OBSTACLE_COUNTS[:1] if args.quick else maps.PAPER_OBSTACLE_COUNTS
     return out + [("paper", n, maps.paper_map(n)) for n in paper]
 
@@ -173,9 +207,22 @@ def evaluate_map(args, config, nets, grid) -> list[dict]:
         t0 = time.perf_counter()
         _, greedy_cells, _ = lazy_greedy(table, k)
         greedy_s = table_s + time.perf_counter() - t0
-        rec = dict(K=k, n_free=n_free, optimum=round(o["coverage"] * n_free), bound=round(o["upper_bound"] * n_free),
-                   proven_optimal=o["proven_optimal"], greedy=[greedy_cells], greedy_swap=[round(o["greedy_swap"] * n_free)],
-                   greedy_s=[greedy_s], net=[], net_s=[], net_verified=[], net_verified_s=[], net_poses=[], net_verified_poses=[])
+        rec = dict(
+            K=k,
+            n_free=n_free,
+            optimum=round(o["coverage"] * n_free),
+            bound=round(o["upper_bound"] * n_free),
+            proven_optimal=o["proven_optimal"],
+            greedy=[greedy_cells],
+            greedy_swap=[round(o["greedy_swap"] * n_free)],
+            greedy_s=[greedy_s],
+            net=[],
+            net_s=[],
+            net_verified=[],
+            net_verified_s=[],
+            net_poses=[],
+            net_verified_poses=[],
+        )
         for params in seeds:
             for name, verify in (("net", 0), ("net_verified", VERIFY)):
                 placed = gain.place(params, config, grid, k, cfg, verify=verify)
@@ -240,12 +287,18 @@ def timings_by_k(args, config, nets) -> tuple[list[str], int, dict]:
     rows = ["| Method | " + " | ".join(f"K={k}" for k in args.ks) + " |", "|---|" + "---|" * len(args.ks)]
     timed = {}
     for name, verify in (("net", 0), ("net_verified", VERIFY)):
-        timed[name] = [1000 * float(np.median([gain.place(params, config, g, k, verify=verify).seconds for g in grids]))
-                       for k in args.ks]
+        timed[name] = [
+            1000 * float(np.median([gain.place(params, config, g, k, verify=verify).seconds for g in grids]))
+            for k in args.ks
+        ]
     for name, seconds in exact_seconds(args, grids).items():
         timed[name] = [1000 * float(np.median(s)) for s in seconds]
-    for name, label in (("net", "Gain network"), ("net_verified", f"Gain network + {VERIFY} checked"),
-                        ("greedy", "Static greedy, table included"), ("greedy_swap", "Greedy + 1-swap, table included")):
+    for name, label in (
+        ("net", "Gain network"),
+        ("net_verified", f"Gain network + {VERIFY} checked"),
+        ("greedy", "Static greedy, table included"),
+        ("greedy_swap", "Greedy + 1-swap, table included"),
+    ):
         rows.append(f"| {label} | " + " | ".join(f"{v:.1f}" for v in timed[name]) + " |")
     return rows, len(grids), timed
 
@@ -263,8 +316,11 @@ def scores_of(records, method: str, ks) -> np.ndarray:
     cols = []
     for k in ks:
         rows = [r for r in records if r["K"] == k]
-        cols.append(np.concatenate([np.asarray(r[method], float) / (r["optimum"] if r["proven_optimal"] else r["bound"])
-                                    for r in rows]))
+        cols.append(
+            np.concatenate(
+                [np.asarray(r[method], float) / (r["optimum"] if r["proven_optimal"] else r["bound"]) for r in rows]
+            )
+        )
     return np.stack(cols, axis=1)
 
 
@@ -289,7 +345,10 @@ def time_text(ms: float | None, method: str) -> str:
 def report(args, config, nets, records) -> str:
     sets = [f"random-{n}" for n in TEST_OBSTACLES] + ["paper"]
     groups = {group: [s for s in sets if member(s)] for group, member in SETS.items()}
-    lines = ["| Test set | Method | Mean % of optimum [95% CI] | IQM % [95% CI] | Median placement time (ms) |", "|---|---|---|---|---|"]
+    lines = [
+        "| Test set | Method | Mean % of optimum [95% CI] | IQM % [95% CI] | Median placement time (ms) |",
+        "|---|---|---|---|---|",
+    ]
     csv = ["test_set,method,mean,mean_low,mean_high,iqm,iqm_low,iqm_high,median_ms"]
     timing_rows, n_timed, timed = timings_by_k(args, config, nets)
     atomic_write_text(args.out / "timings.json", json.dumps(dict(ks=args.ks, maps=n_timed, median_ms=timed)))
@@ -301,25 +360,42 @@ def report(args, config, nets, records) -> str:
             lines.append(f"| {group} | {LABELS[m]} | {percent(mean)} | {percent(iqm)} | {time_text(ms, m)} |")
             csv.append(",".join([group, m] + csv_fields(mean, iqm) + [f"{ms:.2f}" if ms is not None else ""]))
     atomic_write_text(args.out / "learned_placement.csv", "\n".join(csv) + "\n")
-    lines += ["", "Mean % of optimum by K, every test map:", "",
-              "| Method | " + " | ".join(f"K={k}" for k in args.ks) + " |", "|---|" + "---|" * len(args.ks)]
+    lines += [
+        "",
+        "Mean % of optimum by K, every test map:",
+        "",
+        "| Method | " + " | ".join(f"K={k}" for k in args.ks) + " |",
+        "|---|" + "---|" * len(args.ks),
+    ]
     for m in METHODS:
         by_k = scores_of(records, m, args.ks).mean(axis=0)
         lines.append(f"| {LABELS[m]} | " + " | ".join(f"{100 * v:.1f}" for v in by_k) + " |")
-    lines += ["", "Median placement time (ms) by K, every test map:", "",
-              "| Method | " + " | ".join(f"K={k}" for k in args.ks) + " |", "|---|" + "---|" * len(args.ks)]
+    lines += [
+        "",
+        "Median placement time (ms) by K, every test map:",
+        "",
+        "| Method | " + " | ".join(f"K={k}" for k in args.ks) + " |",
+        "|---|" + "---|" * len(args.ks),
+    ]
     for m in ("greedy", "net", "net_verified", "random_verified"):
         ms = [1000 * np.median([t for r in records if r["K"] == k for t in r[f"{m}_s"]]) for k in args.ks]
         lines.append(f"| {LABELS[m]} | " + " | ".join(f"{v:.1f}" for v in ms) + " |")
-    lines += ["", f"Placement time by K timed apart from the evaluation: the first call on each of {n_timed} maps (the "
-                  "paper maps, 3 test maps per obstacle count), median (ms):", ""] + timing_rows
+    lines += [
+        "",
+        f"Placement time by K timed apart from the evaluation: the first call on each of {n_timed} maps (the "
+        "paper maps, 3 test maps per obstacle count), median (ms):",
+        "",
+    ] + timing_rows
     lines += ["", "Placement time on larger maps (the same frozen network):", ""] + size_timings(args, config, nets)
     table = "\n".join(lines)
     n_maps = len({(r["set"], r["map"]) for r in records})
     unproven = sum(not r["proven_optimal"] for r in records)
-    atomic_write_text(args.out / "learned_placement.md", f"# Learned placement\n\n{n_maps} test maps, K in {args.ks}; "
-                      f"{unproven} of {len(records)} (map, K) cells scored against the proven bound (optimum not proven).\n\n"
-                      f"{table}\n")
+    atomic_write_text(
+        args.out / "learned_placement.md",
+        f"# Learned placement\n\n{n_maps} test maps, K in {args.ks}; "
+        f"{unproven} of {len(records)} (map, K) cells scored against the proven bound (optimum not proven).\n\n"
+        f"{table}\n",
+    )
     figure(args, records, sets)
     return table
 
@@ -354,15 +430,33 @@ def main(argv=None) -> None:
     args = parse_args(argv)
     print_header("learned placement: the gain network against the certified optimum")
     config = net_config(args)
-    settings = json.loads(json.dumps(dict(train=train_settings(args), test_maps=args.test_maps, quick=args.quick, ks=args.ks,
-                                          time_limit=args.time_limit, verify=VERIFY)))
+    settings = json.loads(
+        json.dumps(
+            dict(
+                train=train_settings(args),
+                test_maps=args.test_maps,
+                quick=args.quick,
+                ks=args.ks,
+                time_limit=args.time_limit,
+                verify=VERIFY,
+            )
+        )
+    )
     path = args.out / "records.json"
     records = load_records(path, settings)  # before any compute: records of other settings are refused
     nets, loss = trained_networks(args, config)
     if args.package is not None:
-        gain.save_network(args.package, network(nets, 0), config, SensorConfig(),
-                                dict(trained_by="python -m experiments.learned", settings=train_settings(args),
-                                     final_loss=float(np.asarray(loss)[0, -1])))
+        gain.save_network(
+            args.package,
+            network(nets, 0),
+            config,
+            SensorConfig(),
+            dict(
+                trained_by="python -m experiments.learned",
+                settings=train_settings(args),
+                final_loss=float(np.asarray(loss)[0, -1]),
+            ),
+        )
         print(f"wrote {args.package} (seed 0's network, for jaxlidar place --method learned)")
     if args.train_only:
         return
@@ -375,9 +469,16 @@ def main(argv=None) -> None:
         new = [dict(set=name, map=index, **r) for r in evaluate_map(args, config, nets, grid)]
         records += new
         atomic_write_text(path, json.dumps(dict(settings=settings, records=records)))
-        print(f"{name} map {index}: " + "  ".join(f"K={r['K']} opt {r['optimum']} greedy {r['greedy'][0]} net {np.mean(r['net']):.0f} "
-                                                  f"checked {np.mean(r['net_verified']):.0f}" for r in new)
-              + f"  ({time.perf_counter() - t0:.1f} s)", flush=True)
+        print(
+            f"{name} map {index}: "
+            + "  ".join(
+                f"K={r['K']} opt {r['optimum']} greedy {r['greedy'][0]} net {np.mean(r['net']):.0f} "
+                f"checked {np.mean(r['net_verified']):.0f}"
+                for r in new
+            )
+            + f"  ({time.perf_counter() - t0:.1f} s)",
+            flush=True,
+        )
     print(report(args, config, nets, records))
     print(f"wrote {args.out}/ (learned_placement.md, .csv, .png, timings.json, records.json, gain_net.npz)")
 

@@ -49,19 +49,30 @@ from jaxlidar.validation import check_int
 from jaxlidar.visibility import SensorConfig, visibility_table
 
 METHODS = ("dqn_zero_shot", "iql")
-LABELS = {"dqn_zero_shot": "The paper's zero-shot DQN (frozen)", "iql": "IQL, trained on the test map (its policy)",
-          "iql_visited": "IQL, trained on the test map (best placement visited)"}
+LABELS = {
+    "dqn_zero_shot": "The paper's zero-shot DQN (frozen)",
+    "iql": "IQL, trained on the test map (its policy)",
+    "iql_visited": "IQL, trained on the test map (best placement visited)",
+}
 FILES = {"dqn_zero_shot": "records_dqn.json", "iql": "records_iql.json"}
 GROUPS = tuple(learned.SETS)  # the test sets (a) and (b), as experiments.learned names them
 IQL_CHUNK = 8  # maps trained together (each brings its 39 MB table and K x 2 MB Q-tables)
 
 
 def parse_args(argv=None):
-    ap = cli.Parser(prog="experiments.learned_baselines", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--quick", action="store_true", help="the protocol's tiny budgets, on experiments.learned --quick's maps, K = 1")
-    ap.add_argument("--seeds", type=int, default=1, help="runs per (#obstacles, K) for DQN, per (map, K) for IQL (default 1)")
+    ap = cli.Parser(
+        prog="experiments.learned_baselines", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument(
+        "--quick", action="store_true", help="the protocol's tiny budgets, on experiments.learned --quick's maps, K = 1"
+    )
+    ap.add_argument(
+        "--seeds", type=int, default=1, help="runs per (#obstacles, K) for DQN, per (map, K) for IQL (default 1)"
+    )
     ap.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS), help="default: both")
-    ap.add_argument("--out", type=Path, default=None, help="default results/learned (results-quick/learned with --quick)")
+    ap.add_argument(
+        "--out", type=Path, default=None, help="default results/learned (results-quick/learned with --quick)"
+    )
     args = ap.parse_args(argv)
     check_int(args.seeds, "--seeds", 1, 16)
     cli.check_unique(args.methods, "--methods")
@@ -95,7 +106,10 @@ def finished_learned_records(path: Path, quick: bool) -> tuple[dict, list]:
 
 def references(found: dict) -> dict:
     """{(set, map, K): the optimum's coverage (the proven bound's where it is not proven)}, a fraction."""
-    return {(r["set"], r["map"], r["K"]): (r["optimum"] if r["proven_optimal"] else r["bound"]) / r["n_free"] for r in found["records"]}
+    return {
+        (r["set"], r["map"], r["K"]): (r["optimum"] if r["proven_optimal"] else r["bound"]) / r["n_free"]
+        for r in found["records"]
+    }
 
 
 def relative(found: dict, rows, ks) -> dict:
@@ -103,8 +117,13 @@ def relative(found: dict, rows, ks) -> dict:
     its (set, map, K) (the proven bound where the optimum is not proven), a column a K, in the
     rows' order."""
     ref = references(found)
-    return {group: np.array([[r["value"] / ref[(r["set"], r["map"], k)] for r in rows if r["K"] == k and member(r["set"])]
-                             for k in ks], float).T for group, member in learned.SETS.items()}
+    return {
+        group: np.array(
+            [[r["value"] / ref[(r["set"], r["map"], k)] for r in rows if r["K"] == k and member(r["set"])] for k in ks],
+            float,
+        ).T
+        for group, member in learned.SETS.items()
+    }
 
 
 def scores(found: dict, dqn_records: list[dict], ks) -> dict:
@@ -159,13 +178,28 @@ def rollout_seconds(st: dict, ks, grid, table) -> dict:
 
 
 def run_dqn(args, st, ks, n_test) -> dict:
-    return dict(records=protocol.run_dqn_zero_shot(protocol.paper_tables(), ks=ks, n_seeds=args.seeds, config=st["dqn"],
-                                                   episode_len=st["episode_len"], n_train_maps=st["n_train_maps"], n_test_maps=n_test))
+    return dict(
+        records=protocol.run_dqn_zero_shot(
+            protocol.paper_tables(),
+            ks=ks,
+            n_seeds=args.seeds,
+            config=st["dqn"],
+            episode_len=st["episode_len"],
+            n_train_maps=st["n_train_maps"],
+            n_test_maps=n_test,
+        )
+    )
 
 
 def run_iql(args, st, ks, names) -> dict:
-    records = protocol.run_iql_per_map([g for _, _, g in names], ks=ks, n_seeds=args.seeds, config=st["iql"],
-                                       episode_len=st["episode_len"], chunk=IQL_CHUNK)
+    records = protocol.run_iql_per_map(
+        [g for _, _, g in names],
+        ks=ks,
+        n_seeds=args.seeds,
+        config=st["iql"],
+        episode_len=st["episode_len"],
+        chunk=IQL_CHUNK,
+    )
     for r in records:
         s, m, _ = names[r["map"]]
         r.update(set=s, map=m)
@@ -183,19 +217,26 @@ def method_scores(found, results, ks) -> list[tuple[str, dict, float]]:
     if "iql" in results:
         recs = results["iql"]["records"]
         ms = 1000 * float(np.median([r["table_s"] + r["run_s"] for r in recs]))
-        rows += [("iql", iql_scores(found, recs, ks, "best_coverage"), ms),
-                 ("iql_visited", iql_scores(found, recs, ks, "train_best_coverage"), ms)]
+        rows += [
+            ("iql", iql_scores(found, recs, ks, "best_coverage"), ms),
+            ("iql_visited", iql_scores(found, recs, ks, "train_best_coverage"), ms),
+        ]
     return rows
 
 
 def report(args, found, results, ks) -> str:
     reps = 200 if args.quick else statistics.DEFAULT_REPS
     rows = method_scores(found, results, ks)
-    lines = ["| Test set | Method | Mean % of optimum [95% CI] | IQM % [95% CI] | Median placement time (ms) |", "|---|---|---|---|---|"]
+    lines = [
+        "| Test set | Method | Mean % of optimum [95% CI] | IQM % [95% CI] | Median placement time (ms) |",
+        "|---|---|---|---|---|",
+    ]
     for group in GROUPS:
         for name, s, ms in rows:
             mean, iqm = score_intervals(s[group], reps, f"{group}/{name}")
-            lines.append(f"| {group} | {LABELS[name]} ({args.seeds} seed(s)) | {percent(mean)} | {percent(iqm)} | {ms:.0f} |")
+            lines.append(
+                f"| {group} | {LABELS[name]} ({args.seeds} seed(s)) | {percent(mean)} | {percent(iqm)} | {ms:.0f} |"
+            )
     return "\n".join(lines)
 
 
@@ -223,13 +264,17 @@ def main(argv=None) -> None:
         timed = m != "dqn_zero_shot" or "rollout_s" in results[m]
         if not timed:  # its placement time: the map's table, then one frozen rollout
             grid = names[0][2]
-            results[m].update(rollout_s=rollout_seconds(st, ks, grid, visibility_table(grid, SensorConfig())),
-                              table_s=table_seconds([g for _, _, g in names]))
+            results[m].update(
+                rollout_s=rollout_seconds(st, ks, grid, visibility_table(grid, SensorConfig())),
+                table_s=table_seconds([g for _, _, g in names]),
+            )
         if not saved[m] or not timed:
             atomic_write_text(path, json.dumps(results[m]))
     table = report(args, found, results, ks)
-    atomic_write_text(args.out / "learned_baselines.md", f"# The paper's learners on the learned-placement test maps\n\n"
-                      f"K in {ks}; {len(names)} test maps.\n\n{table}\n")
+    atomic_write_text(
+        args.out / "learned_baselines.md",
+        f"# The paper's learners on the learned-placement test maps\n\nK in {ks}; {len(names)} test maps.\n\n{table}\n",
+    )
     print(table)
     print(f"wrote {args.out}/ (learned_baselines.md, " + ", ".join(FILES[m] for m in args.methods) + ")")
 

@@ -50,18 +50,33 @@ LARGE_SEED = 40_000  # random floor plan i of (c) is random_rooms(shape, LARGE_S
 SITE_SENSORS = {"office": "livox-mid70", "warehouse": "livox-mid70", "intersection": "livox-avia"}
 VERIFY = sites.VERIFY
 METHODS = ("optimum", "greedy", "net", "net_verified")
-LABELS = {"optimum": "Site solver (greedy + 1-swap, Lagrangian bound)", "greedy": "Greedy under the rules",
-          "net": "Gain network", "net_verified": f"Gain network + its {VERIFY} best positions checked"}
+LABELS = {
+    "optimum": "Site solver (greedy + 1-swap, Lagrangian bound)",
+    "greedy": "Greedy under the rules",
+    "net": "Gain network",
+    "net_verified": f"Gain network + its {VERIFY} best positions checked",
+}
 
 
 def parse_args(argv=None):
-    ap = cli.Parser(prog="experiments.learned_large", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = cli.Parser(
+        prog="experiments.learned_large", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--quick", action="store_true", help="tiny budgets (the test suite's run)")
-    ap.add_argument("--network", type=Path, default=None, help="a packaged network (default jaxlidar/data/gain_net.npz)")
+    ap.add_argument(
+        "--network", type=Path, default=None, help="a packaged network (default jaxlidar/data/gain_net.npz)"
+    )
     ap.add_argument("--maps", type=int, default=None, help="random floor plans of (c) (default 10; 1 with --quick)")
     ap.add_argument("--ks", nargs="+", type=int, default=None, help="default 2 4 6 8 (2 with --quick)")
-    ap.add_argument("--time-limit", type=cli.finite_float, default=None, help="the site solver's, per (map, K) (default 20; 2 with --quick)")
-    ap.add_argument("--out", type=Path, default=None, help="default results/learned (results-quick/learned with --quick)")
+    ap.add_argument(
+        "--time-limit",
+        type=cli.finite_float,
+        default=None,
+        help="the site solver's, per (map, K) (default 20; 2 with --quick)",
+    )
+    ap.add_argument(
+        "--out", type=Path, default=None, help="default results/learned (results-quick/learned with --quick)"
+    )
     args = ap.parse_args(argv)
     defaults = dict(maps=1, ks=[2], time_limit=2.0) if args.quick else dict(maps=10, ks=[2, 4, 6, 8], time_limit=20.0)
     for name, value in defaults.items():  # --quick sets the budgets a flag does not
@@ -80,15 +95,30 @@ def test_sites(args):
     for i in range(args.maps):
         grid = random_rooms((side, side), LARGE_SEED + i)
         site = sites.Site(np.where(grid, sites.OCCUPIED, sites.FREE).astype(np.uint8), sites.MapFrame(0.10))
-        out.append(("(c) 120 x 120 random rooms" if not args.quick else "(c) random rooms", f"rooms-{i}",
-                    lambda k, site=site: sites.make_problem(site, [(preset("livox-mid70"), k)])))
+        out.append(
+            (
+                "(c) 120 x 120 random rooms" if not args.quick else "(c) random rooms",
+                f"rooms-{i}",
+                lambda k, site=site: sites.make_problem(site, [(preset("livox-mid70"), k)]),
+            )
+        )
     for name in ("office",) if args.quick else tuple(SITE_SENSORS):
         rules = example_sites.RULES[name]
         site = example_sites.EXAMPLES[name]()
         site = sites.resample(site, cell if args.quick else rules.cell) if (args.quick or rules.cell) else site
         mount = sites.mount_near_walls(site.obstacles(), rules.near_walls / site.frame.resolution)
-        out.append(("(d) example sites", name, lambda k, site=site, mount=mount, rules=rules, name=name: sites.make_problem(
-            site, [(preset(SITE_SENSORS[name]), k)], mount=mount, min_spacing=rules.min_spacing / site.frame.resolution)))
+        out.append(
+            (
+                "(d) example sites",
+                name,
+                lambda k, site=site, mount=mount, rules=rules, name=name: sites.make_problem(
+                    site,
+                    [(preset(SITE_SENSORS[name]), k)],
+                    mount=mount,
+                    min_spacing=rules.min_spacing / site.frame.resolution,
+                ),
+            )
+        )
     return out
 
 
@@ -125,7 +155,10 @@ def report(args, records) -> str:
     """Markdown (also written with a CSV): per test set and method, the mean and IQM of coverage
     over the bound with 95% stratified-bootstrap intervals (maps resampled within each K), the
     median placement time; then the mean by K."""
-    lines = ["| Test set | Method | Mean % of the bound [95% CI] | IQM % [95% CI] | Median placement time (s) |", "|---|---|---|---|---|"]
+    lines = [
+        "| Test set | Method | Mean % of the bound [95% CI] | IQM % [95% CI] | Median placement time (s) |",
+        "|---|---|---|---|---|",
+    ]
     csv = ["test_set,method,mean,mean_low,mean_high,iqm,iqm_low,iqm_high,median_s"]
     for group in dict.fromkeys(r["set"] for r in records):
         rows = [r for r in records if r["set"] == group]
@@ -134,8 +167,13 @@ def report(args, records) -> str:
             sec = float(np.median([r[f"{m}_s"] for r in rows]))
             lines.append(f"| {group} | {LABELS[m]} | {percent(mean)} | {percent(iqm)} | {sec:.3f} |")
             csv.append(",".join([group, m] + csv_fields(mean, iqm) + [f"{sec:.4f}"]))
-    lines += ["", "Mean % of the bound by K (every map of a set):", "",
-              "| Test set | Method | " + " | ".join(f"K={k}" for k in args.ks) + " |", "|---|---|" + "---|" * len(args.ks)]
+    lines += [
+        "",
+        "Mean % of the bound by K (every map of a set):",
+        "",
+        "| Test set | Method | " + " | ".join(f"K={k}" for k in args.ks) + " |",
+        "|---|---|" + "---|" * len(args.ks),
+    ]
     for group in dict.fromkeys(r["set"] for r in records):
         for m in METHODS:
             by_k = [np.mean([r[m] / r["bound"] for r in records if r["set"] == group and r["K"] == k]) for k in args.ks]
@@ -143,10 +181,13 @@ def report(args, records) -> str:
     unproven = sum(not r["proven_optimal"] for r in records)
     table = "\n".join(lines)
     atomic_write_text(args.out / "learned_large.csv", "\n".join(csv) + "\n")
-    atomic_write_text(args.out / "learned_large.md", f"# Learned placement on larger maps and sites\n\n"
-                      f"{len({(r['set'], r['map']) for r in records})} maps, K in {args.ks}; the optimum proven in "
-                      f"{len(records) - unproven} of {len(records)} (map, K) cells (elsewhere scored against the proven bound).\n\n"
-                      f"{table}\n")
+    atomic_write_text(
+        args.out / "learned_large.md",
+        f"# Learned placement on larger maps and sites\n\n"
+        f"{len({(r['set'], r['map']) for r in records})} maps, K in {args.ks}; the optimum proven in "
+        f"{len(records) - unproven} of {len(records)} (map, K) cells (elsewhere scored against the proven bound).\n\n"
+        f"{table}\n",
+    )
     return table
 
 
@@ -156,7 +197,9 @@ def main(argv=None) -> None:
     network = gain.load_network(args.network)
     # not --maps: a map's records do not depend on how many there are (a rerun with more adds maps);
     # the network by its weights, not its file: the same network from another file resumes
-    settings = dict(network=gain.digest(network), ks=args.ks, time_limit=args.time_limit, quick=args.quick, verify=VERIFY)
+    settings = dict(
+        network=gain.digest(network), ks=args.ks, time_limit=args.time_limit, quick=args.quick, verify=VERIFY
+    )
     path = args.out / "records_large.json"
     records = load_records(path, settings)  # before any compute
     done = {(r["set"], r["map"]) for r in records}
@@ -167,8 +210,16 @@ def main(argv=None) -> None:
         new = [dict(set=group, map=name, **r) for r in evaluate(args, network, make)]
         records += new
         atomic_write_text(path, json.dumps(dict(settings=settings, records=records)))
-        print(f"{name}: " + "  ".join(f"K={r['K']} bound {r['bound']} solver {r['optimum']} greedy {r['greedy']} net {r['net']} "
-                                      f"checked {r['net_verified']}" for r in new) + f"  ({time.perf_counter() - t0:.1f} s)", flush=True)
+        print(
+            f"{name}: "
+            + "  ".join(
+                f"K={r['K']} bound {r['bound']} solver {r['optimum']} greedy {r['greedy']} net {r['net']} "
+                f"checked {r['net_verified']}"
+                for r in new
+            )
+            + f"  ({time.perf_counter() - t0:.1f} s)",
+            flush=True,
+        )
     print(report(args, records))
     print(f"wrote {args.out}/ (learned_large.md, .csv, records_large.json)")
 

@@ -29,32 +29,66 @@ from jaxlidar.paper import protocol
 from jaxlidar.validation import check_int, check_real
 from jaxlidar.visibility import SensorConfig
 
-RECORD_FIELDS = {"n_obstacles", "K", "greedy", "greedy_swap", "coverage", "upper_bound", "gap", "proven_optimal", "solve_s",
-                 "reduce_s", "reduction"}
+RECORD_FIELDS = {
+    "n_obstacles",
+    "K",
+    "greedy",
+    "greedy_swap",
+    "coverage",
+    "upper_bound",
+    "gap",
+    "proven_optimal",
+    "solve_s",
+    "reduce_s",
+    "reduction",
+}
 
 
 def print_row(r) -> None:
     s = r["reduction"]
-    print(f"{r['n_obstacles']} obstacle(s), K={r['K']}: greedy {100 * r['greedy']:6.2f}  greedy+swap {100 * r['greedy_swap']:6.2f}  "
-          f"best {100 * r['coverage']:6.2f}  bound {100 * r['upper_bound']:6.2f}  gap {100 * r['gap']:5.2f}%  "
-          f"{'optimal' if r['proven_optimal'] else 'bounded'}  solve {r['solve_s']:5.1f} s  "
-          f"(reduction {s['seeing']} -> {s['kept']} poses, {s['groups']} cell groups, {r['reduce_s']:.1f} s)", flush=True)
+    print(
+        f"{r['n_obstacles']} obstacle(s), K={r['K']}: greedy {100 * r['greedy']:6.2f}  greedy+swap "
+        f"{100 * r['greedy_swap']:6.2f}  "
+        f"best {100 * r['coverage']:6.2f}  bound {100 * r['upper_bound']:6.2f}  gap {100 * r['gap']:5.2f}%  "
+        f"{'optimal' if r['proven_optimal'] else 'bounded'}  solve {r['solve_s']:5.1f} s  "
+        f"(reduction {s['seeing']} -> {s['kept']} poses, {s['groups']} cell groups, {r['reduce_s']:.1f} s)",
+        flush=True,
+    )
     if "band_coverage" in r:
-        print(f"    overlap in [{r['band_low']:.2f}, {r['band_high']:.2f}]: best {100 * r['band_coverage']:6.2f} "
-              f"(overlap {100 * r['band_overlap']:5.1f}%)  bound {100 * r['band_upper_bound']:6.2f}  gap {100 * r['band_gap']:5.2f}%  "
-              f"{'optimal' if r['band_proven_optimal'] else 'bounded'}  cost of the band {100 * (r['coverage'] - r['band_coverage']):5.2f} pts  "
-              f"{r['band_s']:5.1f} s", flush=True)
+        print(
+            f"    overlap in [{r['band_low']:.2f}, {r['band_high']:.2f}]: best {100 * r['band_coverage']:6.2f} "
+            f"(overlap {100 * r['band_overlap']:5.1f}%)  bound {100 * r['band_upper_bound']:6.2f}  gap "
+            f"{100 * r['band_gap']:5.2f}%  "
+            f"{'optimal' if r['band_proven_optimal'] else 'bounded'}  cost of the band "
+            f"{100 * (r['coverage'] - r['band_coverage']):5.2f} pts  "
+            f"{r['band_s']:5.1f} s",
+            flush=True,
+        )
 
 
 def parse_args(argv=None):
-    ap = cli.Parser(prog="experiments.optimum", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--maps", nargs="+", type=int, default=list(PAPER_OBSTACLE_COUNTS), choices=list(PAPER_OBSTACLE_COUNTS))
+    ap = cli.Parser(
+        prog="experiments.optimum", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument(
+        "--maps", nargs="+", type=int, default=list(PAPER_OBSTACLE_COUNTS), choices=list(PAPER_OBSTACLE_COUNTS)
+    )
     ap.add_argument("--ks", nargs="+", type=int, default=list(protocol.PAPER_KS))
     ap.add_argument("--extend-top", type=int, default=32, help="best pairs extended to K poses (K >= 3; 0: none)")
-    ap.add_argument("--time-limit", type=cli.finite_float, default=300.0,
-                    help="seconds per (map, K) for the K = 3 branch and bound (or HiGHS, small instances only)")
-    ap.add_argument("--band", nargs=2, type=cli.finite_float, default=[0.30, 0.40], metavar=("LOW", "HIGH"),
-                    help="overlap band of the constrained variant (paper: 0.30 0.40)")
+    ap.add_argument(
+        "--time-limit",
+        type=cli.finite_float,
+        default=300.0,
+        help="seconds per (map, K) for the K = 3 branch and bound (or HiGHS, small instances only)",
+    )
+    ap.add_argument(
+        "--band",
+        nargs=2,
+        type=cli.finite_float,
+        default=[0.30, 0.40],
+        metavar=("LOW", "HIGH"),
+        help="overlap band of the constrained variant (paper: 0.30 0.40)",
+    )
     ap.add_argument("--no-band", action="store_true", help="skip the band-constrained variant")
     ap.add_argument("--radius", type=int, default=4, help="dominance search radius in cells")
     ap.add_argument("--out", type=Path, default=Path("results"))
@@ -77,20 +111,30 @@ def main(argv=None) -> None:
     args = parse_args(argv)
     print_header("certified max coverage on the paper maps")
     path = args.out / "optimum.json"
-    settings = dict(extend_top=args.extend_top, time_limit=args.time_limit, radius=args.radius,
-                    band=None if args.no_band else list(args.band))
+    settings = dict(
+        extend_top=args.extend_top,
+        time_limit=args.time_limit,
+        radius=args.radius,
+        band=None if args.no_band else list(args.band),
+    )
     records = []
     if path.exists():
         try:
             saved = json.loads(path.read_text())
             saved_settings, saved_records = saved["settings"], saved["records"]
         except (ValueError, KeyError, TypeError) as exc:
-            raise ValueError(f"{path} is not an optimum record file ({type(exc).__name__}: {exc}); move it aside") from None
-        if not isinstance(saved_records, list) or not all(isinstance(r, dict) and RECORD_FIELDS <= set(r) for r in saved_records):
+            raise ValueError(
+                f"{path} is not an optimum record file ({type(exc).__name__}: {exc}); move it aside"
+            ) from None
+        if not isinstance(saved_records, list) or not all(
+            isinstance(r, dict) and RECORD_FIELDS <= set(r) for r in saved_records
+        ):
             raise ValueError(f"{path} holds incomplete records (each needs {sorted(RECORD_FIELDS)}); move it aside")
         if saved_settings != json.loads(json.dumps(settings)):
-            raise ValueError(f"{path} holds records computed with other settings ({saved_settings}, now {settings}); "
-                             f"use another --out, or move it aside")
+            raise ValueError(
+                f"{path} holds records computed with other settings ({saved_settings}, now {settings}); "
+                f"use another --out, or move it aside"
+            )
         records = saved_records
     for r in records:
         print_row(r)

@@ -7,7 +7,8 @@ CPU device (the sweep's batch per device is 125-250), ``--episodes`` episodes of
 program is compiled and run once untraced (warm), then run under ``jax.profiler.trace`` with
 XLA's per-kernel trace events (``--xla_cpu_enable_xprof_traceme``). Printed: the wall time of
 the traced and untraced runs, the kernels that ran once a run apart (the Q-tables' zero fill is
-most of them), then the other kernels' time per env step (the training episodes' and the greedy evaluation's) grouped by what they are (by XLA's fusion names: gathers,
+most of them), then the other kernels' time per env step (the training episodes' and the greedy evaluation's) grouped
+by what they are (by XLA's fusion names: gathers,
 scatters, reductions, the random generator's additions, copies/conversions, the rest) and the
 ten largest kernels. The numbers of the run are not changed by tracing.
 """
@@ -37,9 +38,13 @@ from jaxlidar.maps import paper_map  # noqa: E402
 from jaxlidar.validation import check_int  # noqa: E402
 
 # XLA's CPU fusion names say what a kernel does: the first group with a word in the name
-GROUPS = ((("scatter",), "scatter"), (("gather",), "gather"), (("reduce",), "reductions (max, argmax, sums)"),
-          (("broadcast_add",), "random generator (threefry additions)"),
-          (("copy", "convert", "concatenate"), "copies, conversions, concatenations"))
+GROUPS = (
+    (("scatter",), "scatter"),
+    (("gather",), "gather"),
+    (("reduce",), "reductions (max, argmax, sums)"),
+    (("broadcast_add",), "random generator (threefry additions)"),
+    (("copy", "convert", "concatenate"), "copies, conversions, concatenations"),
+)
 
 
 def kernel_times(trace_dir: Path) -> tuple[collections.Counter, collections.Counter]:
@@ -61,7 +66,9 @@ def group_of(name: str) -> str:
 
 
 def main(argv=None) -> None:
-    ap = cli.Parser(prog="experiments.profile_iql", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = cli.Parser(
+        prog="experiments.profile_iql", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--seeds", type=int, default=250)
     ap.add_argument("--episodes", type=int, default=2)
     ap.add_argument("--k", type=int, default=2)
@@ -69,8 +76,10 @@ def main(argv=None) -> None:
     check_int(args.seeds, "--seeds", 1, 4096)
     check_int(args.episodes, "--episodes", 1, 50)
     check_int(args.k, "--k", 1, 5)
-    print_header(f"IQL's training step, kernel by kernel: K={args.k}, {args.seeds} runs on one device, "
-                 f"{args.episodes} episodes of 800 steps, 1-obstacle paper map")
+    print_header(
+        f"IQL's training step, kernel by kernel: K={args.k}, {args.seeds} runs on one device, "
+        f"{args.episodes} episodes of 800 steps, 1-obstacle paper map"
+    )
     env = LidarEnv(EnvConfig(n_agents=args.k))
     params = env.make_params(paper_map(1))
     keys = jax.random.split(jax.random.key(0), args.seeds)
@@ -89,9 +98,12 @@ def main(argv=None) -> None:
     steps = (args.episodes + 1) * env.config.episode_len  # the training episodes and the greedy evaluation
     once = sum(times.pop(name) for name in [n for n, c in counts.items() if c == 1])  # the zero Q-tables among them
     total = sum(times.values())
-    print(f"run: {untraced:.3f} s untraced, {traced:.3f} s traced; kernels run once (the Q-tables' zero fill): {once / 1e6:.3f} s; "
-          f"every other kernel: {total / 1e6:.3f} s over {steps} steps a run (training and the greedy evaluation), "
-          f"{total / steps:.1f} us a step of all {args.seeds} runs ({steps * args.seeds / total:.2f} M env-steps/s)")
+    print(
+        f"run: {untraced:.3f} s untraced, {traced:.3f} s traced; kernels run once (the Q-tables' zero fill): "
+        f"{once / 1e6:.3f} s; "
+        f"every other kernel: {total / 1e6:.3f} s over {steps} steps a run (training and the greedy evaluation), "
+        f"{total / steps:.1f} us a step of all {args.seeds} runs ({steps * args.seeds / total:.2f} M env-steps/s)"
+    )
     groups = collections.Counter()
     for name, us in times.items():
         groups[group_of(name)] += us

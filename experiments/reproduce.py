@@ -62,13 +62,28 @@ def settings(quick: bool, n_seeds: int | None = None) -> dict:
 
 def _settings(quick: bool) -> dict:
     if quick:
-        return dict(n_seeds=2, ks=(1, 4), episode_len=40, iql=iql.IQLConfig(n_episodes=4),
-                    dqn=dqn.DQNConfig(total_steps=640, n_envs=4, learning_starts=80, buffer_size=640, curve_points=4),
-                    greedy=greedy.LocalSearchConfig(max_sweeps=40), n_train_maps=2, n_test_maps=2,
-                    optimum=dict(extend_top=0, time_limit=60.0, radius=1))
-    return dict(n_seeds=5, ks=protocol.PAPER_KS, episode_len=800, iql=iql.IQLConfig(), dqn=dqn.DQNConfig(),
-                greedy=greedy.LocalSearchConfig(), n_train_maps=5, n_test_maps=5,
-                optimum=dict(extend_top=32, time_limit=300.0, radius=4))
+        return dict(
+            n_seeds=2,
+            ks=(1, 4),
+            episode_len=40,
+            iql=iql.IQLConfig(n_episodes=4),
+            dqn=dqn.DQNConfig(total_steps=640, n_envs=4, learning_starts=80, buffer_size=640, curve_points=4),
+            greedy=greedy.LocalSearchConfig(max_sweeps=40),
+            n_train_maps=2,
+            n_test_maps=2,
+            optimum=dict(extend_top=0, time_limit=60.0, radius=1),
+        )
+    return dict(
+        n_seeds=5,
+        ks=protocol.PAPER_KS,
+        episode_len=800,
+        iql=iql.IQLConfig(),
+        dqn=dqn.DQNConfig(),
+        greedy=greedy.LocalSearchConfig(),
+        n_train_maps=5,
+        n_test_maps=5,
+        optimum=dict(extend_top=32, time_limit=300.0, radius=4),
+    )
 
 
 def run_method(method, tables, st, on_k=None):
@@ -83,8 +98,9 @@ def run_method(method, tables, st, on_k=None):
         return protocol.run_vdn(tables, config=st["dqn"], **common)
     if method == "optimum":
         return run_optimum(tables, ks=st["ks"], on_k=on_k, **st["optimum"])
-    return protocol.run_dqn_zero_shot(tables, config=st["dqn"], n_train_maps=st["n_train_maps"],
-                                      n_test_maps=st["n_test_maps"], **common)
+    return protocol.run_dqn_zero_shot(
+        tables, config=st["dqn"], n_train_maps=st["n_train_maps"], n_test_maps=st["n_test_maps"], **common
+    )
 
 
 def summary_line(name, header, rows) -> str:
@@ -128,7 +144,13 @@ def write_figures(out: Path, records, tables, st):
         poses = np.array(best["train_best_pose"])
         masks = pose_masks(table, poses, grid.shape)
         fig, ax = plt.subplots(figsize=(5, 5))
-        draw_placement(grid, poses, masks, title=f"IQL, {n_obs} obstacle(s), {k} LiDAR(s): coverage {100 * best['train_best_coverage']:.2f}%", ax=ax)
+        draw_placement(
+            grid,
+            poses,
+            masks,
+            title=f"IQL, {n_obs} obstacle(s), {k} LiDAR(s): coverage {100 * best['train_best_coverage']:.2f}%",
+            ax=ax,
+        )
         figs[name] = fig
     summary = {}
     for m in LEARNERS:
@@ -159,27 +181,48 @@ def saved_records(path: Path, desc: dict):
         recs = saved["records"]
         if not isinstance(recs, list) or not recs or not isinstance(saved["wall_s"], (int, float)):
             raise TypeError("records must be a non-empty list and wall_s a number")
-        if not all(isinstance(r, dict) and r.get("method") == path.stem and {"n_obstacles", "K", "seed"} <= set(r) for r in recs):
+        if not all(
+            isinstance(r, dict) and r.get("method") == path.stem and {"n_obstacles", "K", "seed"} <= set(r)
+            for r in recs
+        ):
             raise TypeError(f"every record must be a {path.stem} record with n_obstacles, K and seed")
     except (ValueError, KeyError, TypeError) as exc:
-        raise ValueError(f"{path} is not a records file of this script ({type(exc).__name__}: {exc}); move it aside") from None
+        raise ValueError(
+            f"{path} is not a records file of this script ({type(exc).__name__}: {exc}); move it aside"
+        ) from None
     method = path.stem  # settings of other methods (or methods added since) do not matter here
     if method_settings(method, stored) != method_settings(method, json.loads(json.dumps(desc))):
-        raise ValueError(f"{path} holds records computed with other settings (another --quick or --seeds?); "
-                         f"use another --out, or move it aside to recompute")
+        raise ValueError(
+            f"{path} holds records computed with other settings (another --quick or --seeds?); "
+            f"use another --out, or move it aside to recompute"
+        )
     return saved
 
 
 def main(argv=None) -> None:
-    ap = cli.Parser(prog="experiments.reproduce", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = cli.Parser(
+        prog="experiments.reproduce", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--quick", action="store_true", help="tiny budgets: the whole pipeline in about a minute")
-    ap.add_argument("--seeds", type=int, default=None,
-                    help=f"seeds per (map, K), 1..{MAX_SEEDS} (default: the paper's 5; 2 with --quick)")
+    ap.add_argument(
+        "--seeds",
+        type=int,
+        default=None,
+        help=f"seeds per (map, K), 1..{MAX_SEEDS} (default: the paper's 5; 2 with --quick)",
+    )
     ap.add_argument("--out", default="results", help="output folder (default: results)")
-    ap.add_argument("--methods", nargs="+", default=None, choices=list(METHODS),
-                    help="default: " + " ".join(DEFAULT_METHODS) + " (the paper's methods and the optimum)")
-    ap.add_argument("--beyond", action="store_true",
-                    help="also the methods beyond the paper (" + ", ".join(BEYOND) + "): results/beyond_the_paper*.md")
+    ap.add_argument(
+        "--methods",
+        nargs="+",
+        default=None,
+        choices=list(METHODS),
+        help="default: " + " ".join(DEFAULT_METHODS) + " (the paper's methods and the optimum)",
+    )
+    ap.add_argument(
+        "--beyond",
+        action="store_true",
+        help="also the methods beyond the paper (" + ", ".join(BEYOND) + "): results/beyond_the_paper*.md",
+    )
     args = ap.parse_args(argv)
     if args.methods is None:
         args.methods = list(DEFAULT_METHODS)
@@ -208,7 +251,9 @@ def main(argv=None) -> None:
         walls[method] = time.perf_counter() - t0
         atomic_write_text(path, json.dumps(dict(settings=desc, wall_s=walls[method], records=recs)))
         records += recs
-        print(f"{method}: {len(recs)} runs in {walls[method]:.1f} s; average {report.fmt(report.stats(recs, method))} %")
+        print(
+            f"{method}: {len(recs)} runs in {walls[method]:.1f} s; average {report.fmt(report.stats(recs, method))} %"
+        )
 
     learners = [m for m in ("greedy", "iql", "dqn_map") if m in args.methods]
     transfer = [m for m in ("iql", "dqn_map", "dqn_zero_shot") if m in args.methods]
@@ -233,7 +278,9 @@ def main(argv=None) -> None:
     statistics_md, stat_figs = "", []
     if "optimum" in args.methods and any(m in args.methods for m in LEARNERS):
         sources = {m: dict(wall_s=walls[m]) for m in args.methods}
-        stat_report = stats.build(records, scores.optima(records), sources, reps=QUICK_STATS_REPS if args.quick else statistics.DEFAULT_REPS)
+        stat_report = stats.build(
+            records, scores.optima(records), sources, reps=QUICK_STATS_REPS if args.quick else statistics.DEFAULT_REPS
+        )
         stat_figs = stats.write(out, stat_report)
         statistics_md = stat_report.markdown()
     fig_names = write_figures(out, records, tables, st) + stat_figs
@@ -245,26 +292,34 @@ def main(argv=None) -> None:
     wall = time.perf_counter() - t_start
     compiling = compile_cache.compile_seconds() - compiled_before
     cache = jax.config.jax_compilation_cache_dir
-    compile_line = (f"- compiling (tracing, lowering, XLA or the persistent cache): {compiling:.1f} s of this invocation's "
-                    f"{wall:.1f} s; persistent compilation cache: {cache or 'off'}")
+    compile_line = (
+        f"- compiling (tracing, lowering, XLA or the persistent cache): {compiling:.1f} s of this invocation's "
+        f"{wall:.1f} s; persistent compilation cache: {cache or 'off'}"
+    )
     lines = [
-        "# Reproduction results", "",
+        "# Reproduction results",
+        "",
         f"- command: `{' '.join(['python -m experiments.reproduce', *(sys.argv[1:] if argv is None else argv)])}`",
         f"- git revision: {rev}{' (with uncommitted changes)' if dirty else ''}",
         f"- jax {jax.__version__}, cpu: {cpu_name()}, devices: {jax.devices()}",
         f"- seeds: {st['n_seeds']} per (map, K); K: {list(st['ks'])}; episode length {st['episode_len']}",
         f"- wall time this invocation: {wall:.1f} s; per method (recorded when it was computed): "
-        + ", ".join(f"{m} {w:.1f} s" for m, w in walls.items()) + f"; methods together: {sum(walls.values()):.1f} s",
+        + ", ".join(f"{m} {w:.1f} s" for m, w in walls.items())
+        + f"; methods together: {sum(walls.values()):.1f} s",
         compile_line,
-        "", "Which coverage each column reports: see the project README, 'Which coverage is reported'.", "",
+        "",
+        "Which coverage each column reports: see the project README, 'Which coverage is reported'.",
+        "",
     ]
     lines += [statistics_md] if statistics_md else []
     for name, (header, rows) in outputs.items():
         lines += [f"## {name}", "", report.to_markdown(header, rows)]
     lines += ["## Figures", ""] + [f"![{n}]({n}.png)" for n in fig_names]
     atomic_write_text(out / "README.md", "\n".join(lines) + "\n")
-    print(f"wrote {out}/ (tables, figures, README.md) in {wall:.1f} s, {compiling:.1f} s of it compiling "
-          f"(persistent compilation cache: {cache or 'off'})")
+    print(
+        f"wrote {out}/ (tables, figures, README.md) in {wall:.1f} s, {compiling:.1f} s of it compiling "
+        f"(persistent compilation cache: {cache or 'off'})"
+    )
 
 
 if __name__ == "__main__":

@@ -23,7 +23,8 @@ weights, and a digest of the map's content. A rerun whose settings differ from t
 the file (another ``--base-seed``, ``--episodes``, method, an edited map file...) refuses, naming
 what differs; ``--beside`` writes such a run to ``<out stem>.<settings id><suffix>`` instead. A
 sweep holds a lock (``fcntl.flock`` on ``<out>.lock``) while it reads, truncates, repairs or
-appends, so two sweeps cannot interleave on one file. A corrupt line in the middle (a torn one can only be the last) stops the
+appends, so two sweeps cannot interleave on one file. A corrupt line in the middle (a torn one can only be the last)
+stops the
 rerun with its line number; ``--repair`` moves bad lines to ``<out>.bad`` and keeps the good ones.
 
 Bad arguments are refused before any compute: one line on stderr, exit status 2
@@ -118,32 +119,56 @@ def learner_config(args):
 
 def env_config(args, shape, k: int) -> EnvConfig:
     if args.method in Q_NETWORKS:
-        return EnvConfig(height=shape[0], width=shape[1], n_agents=k, episode_len=args.episode_len, obs_kind="rich",
-                         obs_pool=args.obs_pool)
+        return EnvConfig(
+            height=shape[0],
+            width=shape[1],
+            n_agents=k,
+            episode_len=args.episode_len,
+            obs_kind="rich",
+            obs_pool=args.obs_pool,
+        )
     return EnvConfig(height=shape[0], width=shape[1], n_agents=k, episode_len=args.episode_len)
 
 
 def recorded_sensor(sensor: dict) -> dict:
     """A sensor as sweep records store it: fields added later (min_range, beam_step_deg) only
     when set, so older sweeps resume."""
-    return {k: v for k, v in sensor.items() if not (k, v) in (("min_range", 0.0), ("beam_step_deg", None))}
+    return {k: v for k, v in sensor.items() if (k, v) not in (("min_range", 0.0), ("beam_step_deg", None))}
 
 
 def run_settings(args, grid: np.ndarray) -> dict:
     """Everything that determines a run's numbers besides (map spec, K, seed), as JSON values.
     (The chunk size and device count do not: tested bit for bit for greedy and IQL.)"""
     if args.method == "gain_net":  # no env: the network places on the map itself
-        return json.loads(json.dumps(dict(method=args.method, base_seed=args.base_seed, learner=sweep_gain_net.learner_settings(args),
-                                          sensor=recorded_sensor(dataclasses.asdict(SensorConfig())), map_shape=list(grid.shape),
-                                          map_digest=digest(grid))))
+        return json.loads(
+            json.dumps(
+                dict(
+                    method=args.method,
+                    base_seed=args.base_seed,
+                    learner=sweep_gain_net.learner_settings(args),
+                    sensor=recorded_sensor(dataclasses.asdict(SensorConfig())),
+                    map_shape=list(grid.shape),
+                    map_digest=digest(grid),
+                )
+            )
+        )
     env = dataclasses.asdict(env_config(args, grid.shape, 1))
     for field in ("n_agents", "height", "width"):  # K is part of the record's key; the size is map_shape
         env.pop(field)
     env["sensor"] = recorded_sensor(env["sensor"])
-    return json.loads(json.dumps(dict(
-        method=args.method, base_seed=args.base_seed, learner=dataclasses.asdict(learner_config(args)), env=env,
-        reward=dataclasses.asdict(RewardParams()), map_shape=list(grid.shape), map_digest=digest(grid),
-    )))
+    return json.loads(
+        json.dumps(
+            dict(
+                method=args.method,
+                base_seed=args.base_seed,
+                learner=dataclasses.asdict(learner_config(args)),
+                env=env,
+                reward=dataclasses.asdict(RewardParams()),
+                map_shape=list(grid.shape),
+                map_digest=digest(grid),
+            )
+        )
+    )
 
 
 def settings_id(settings) -> str:
@@ -163,7 +188,11 @@ def _flat(d, prefix=""):
 def differences(old: dict, new: dict) -> list[str]:
     """``field: old -> new`` for every field where two settings differ."""
     a, b = _flat(old), _flat(new)
-    return [f"{k}: {a.get(k, '(absent)')} -> {b.get(k, '(absent)')}" for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]
+    return [
+        f"{k}: {a.get(k, '(absent)')} -> {b.get(k, '(absent)')}"
+        for k in sorted(set(a) | set(b))
+        if a.get(k) != b.get(k)
+    ]
 
 
 def check_resume(done: dict, settings: dict, path: Path) -> list[str]:
@@ -172,7 +201,9 @@ def check_resume(done: dict, settings: dict, path: Path) -> list[str]:
     one kind of run); [] when the rerun may resume."""
     for (spec, k, seed), rec in sorted(done.items()):
         if "settings" not in rec:
-            return [f"{path} line for ({spec}, K={k}, seed {seed}) has no settings (written before runs were identified)"]
+            return [
+                f"{path} line for ({spec}, K={k}, seed {seed}) has no settings (written before runs were identified)"
+            ]
         want = settings.get(spec)
         if want is None:
             any_spec = next(iter(settings.values()))
@@ -202,7 +233,9 @@ def lock(path: Path):
         fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
         f.close()
-        raise ValueError(f"another sweep is writing {path} (it holds the file's lock); wait for it or use another --out") from None
+        raise ValueError(
+            f"another sweep is writing {path} (it holds the file's lock); wait for it or use another --out"
+        ) from None
     return f
 
 
@@ -215,8 +248,10 @@ def _parse(line: bytes, number: int, path: Path) -> dict:
         if not isinstance(check[0], str):
             raise ValueError("map is not a string")
     except (ValueError, KeyError, TypeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path} line {number} is not a sweep record ({type(exc).__name__}: {exc}); "
-                         f"rerun with --repair to move bad lines to {bad_path(path)}") from None
+        raise ValueError(
+            f"{path} line {number} is not a sweep record ({type(exc).__name__}: {exc}); "
+            f"rerun with --repair to move bad lines to {bad_path(path)}"
+        ) from None
     return rec
 
 
@@ -281,10 +316,17 @@ def make_runner(method: str, k: int, shape, args):
     config = learner_config(args)
     if method in Q_NETWORKS:
         train = Q_NETWORKS[method].make_train(env, config)
-        return env, lambda key, params: train(key, stack_maps([params])[0]).replace(net_params=None), (
-            "train_best_coverage", "final_coverage", "best_coverage", "final_overlap")
+        return (
+            env,
+            lambda key, params: train(key, stack_maps([params])[0]).replace(net_params=None),
+            ("train_best_coverage", "final_coverage", "best_coverage", "final_overlap"),
+        )
     if method == "iql":
-        return env, iql.make_train(env, config), ("train_best_coverage", "final_coverage", "best_coverage", "final_overlap")
+        return (
+            env,
+            iql.make_train(env, config),
+            ("train_best_coverage", "final_coverage", "best_coverage", "final_overlap"),
+        )
     return env, greedy.make_solve(env, config), ("coverage", "overlap", "tau")
 
 
@@ -295,8 +337,12 @@ def parse_args(argv):
     ap.add_argument("--ks", nargs="+", type=int, default=[1, 2, 3, 4, 5])
     ap.add_argument("--seeds", type=int, default=5, help="seeds 0 .. N-1 per (map, K)")
     ap.add_argument("--chunk", type=int, default=25, help="at most this many seeds per sharded, vmapped batch")
-    ap.add_argument("--memory-budget-mb", type=int, default=4096,
-                    help="memory per device for one batch (chunks shrink to fit); a map's table must fit it too")
+    ap.add_argument(
+        "--memory-budget-mb",
+        type=int,
+        default=4096,
+        help="memory per device for one batch (chunks shrink to fit); a map's table must fit it too",
+    )
     ap.add_argument("--base-seed", type=int, default=0)
     ap.add_argument("--episodes", type=int, default=50, help="IQL episodes")
     ap.add_argument("--episode-len", type=int, default=800)
@@ -304,11 +350,19 @@ def parse_args(argv):
     ap.add_argument("--obs-pool", type=int, default=6, help="DQN observation pooling")
     ap.add_argument("--train-maps", type=int, default=300, help="gain_net: random maps its training states come from")
     ap.add_argument("--train-steps", type=int, default=4000, help="gain_net: Adam steps per network")
-    ap.add_argument("--verify", type=int, default=32, help="gain_net: positions a step checked exactly (checked_coverage)")
+    ap.add_argument(
+        "--verify", type=int, default=32, help="gain_net: positions a step checked exactly (checked_coverage)"
+    )
     ap.add_argument("--out", required=True, help="JSONL file (appended; rerun to resume)")
-    ap.add_argument("--beside", action="store_true",
-                    help="if the file holds runs with other settings, write this run to <out>.<settings id>.jsonl instead of refusing")
-    ap.add_argument("--repair", action="store_true", help="move corrupt lines of --out to <out>.bad, keep the good ones")
+    ap.add_argument(
+        "--beside",
+        action="store_true",
+        help="if the file holds runs with other settings, write this run to <out>.<settings id>.jsonl "
+        "instead of refusing",
+    )
+    ap.add_argument(
+        "--repair", action="store_true", help="move corrupt lines of --out to <out>.bad, keep the good ones"
+    )
     args = ap.parse_args(argv)
     check_int(args.seeds, "--seeds", 1)
     check_int(args.chunk, "--chunk", 1)
@@ -324,8 +378,15 @@ def parse_args(argv):
         sweep_gain_net.learner_settings(args)
     args.out = Path(args.out)
     cli.check_output_file(args.out)
-    if args.method == "gain_net" and sweep_gain_net.nets_folder(args.out).exists() and not sweep_gain_net.nets_folder(args.out).is_dir():
-        raise ValueError(f"{sweep_gain_net.nets_folder(args.out)} (where this sweep keeps its networks) is a file; move it or use another --out")
+    if (
+        args.method == "gain_net"
+        and sweep_gain_net.nets_folder(args.out).exists()
+        and not sweep_gain_net.nets_folder(args.out).is_dir()
+    ):
+        raise ValueError(
+            f"{sweep_gain_net.nets_folder(args.out)} (where this sweep keeps its networks) is a file; move it or use "
+            "another --out"
+        )
     return args
 
 
@@ -338,15 +399,19 @@ def main(argv=None) -> None:
             raise ValueError(f"{spec} has {int((~grid).sum())} free cells, fewer than K = {max(args.ks)}")
         if args.method == "gain_net":  # no env and no table: the network scores the map itself
             if args.verify > int((~grid).sum()):
-                raise ValueError(f"--verify {args.verify} is more positions than {spec}'s {int((~grid).sum())} free cells")
+                raise ValueError(
+                    f"--verify {args.verify} is more positions than {spec}'s {int((~grid).sum())} free cells"
+                )
             continue
         env_config(args, grid.shape, max(args.ks))  # map size against the env's rules (obs_pool, K)
         n_dirs = env_config(args, grid.shape, 1).sensor.n_dirs
         need = table_bytes(grid.shape, n_dirs)
         if need > budget:
             side = int((8 * budget / n_dirs) ** 0.25)  # (H W)^2 n_dirs / 8 bytes
-            raise ValueError(f"{spec}: its visibility table would take {need / 2**20:,.0f} MiB, over --memory-budget-mb "
-                             f"{args.memory_budget_mb}; maps up to about {side} x {side} cells fit")
+            raise ValueError(
+                f"{spec}: its visibility table would take {need / 2**20:,.0f} MiB, over --memory-budget-mb "
+                f"{args.memory_budget_mb}; maps up to about {side} x {side} cells fit"
+            )
     settings = {spec: run_settings(args, grid) for spec, grid in grids.items()}
     writer = jax.process_index() == 0
     held = []
@@ -395,31 +460,51 @@ def open_run(args, settings, held: list, write: bool):
 
 def sweep(args, grids, settings, done, out, writer) -> None:
     if args.method == "gain_net":
-        return sweep_gain_net.sweep(args, grids, settings, done, out, writer, append, lambda: summary(read_done(out), args))
+        return sweep_gain_net.sweep(
+            args, grids, settings, done, out, writer, append, lambda: summary(read_done(out), args)
+        )
     mesh = sharding.runs_mesh()
     total = len(grids) * len(args.ks) * args.seeds
     print(f"{len(done)} runs already in {out}; {mesh.size} device(s) over {jax.process_count()} process(es)")
-    bar = tqdm(total=total, initial=sum(1 for key in done if key[0] in grids and key[1] in args.ks and key[2] < args.seeds),
-               desc=args.method, unit="run", disable=not writer)
+    bar = tqdm(
+        total=total,
+        initial=sum(1 for key in done if key[0] in grids and key[1] in args.ks and key[2] < args.seeds),
+        desc=args.method,
+        unit="run",
+        disable=not writer,
+    )
     for spec, grid in grids.items():
         for k in args.ks:
             todo = [s for s in range(args.seeds) if (spec, k, s) not in done]
             if not todo:
                 continue
             env, run, fields = make_runner(args.method, k, grid.shape, args)
-            fn, plan = sharding.make_sharded(run, env.make_params(grid), mesh, len(todo), args.chunk, args.memory_budget_mb * 2**20)
-            tqdm.write(f"{spec} K={k}: {plan.chunk} runs per batch over {plan.n_devices} device(s), "
-                       f"{plan.bytes_per_device / 2**20:.1f} MiB per device (budget {plan.budget_bytes / 2**20:.0f} MiB)")
+            fn, plan = sharding.make_sharded(
+                run, env.make_params(grid), mesh, len(todo), args.chunk, args.memory_budget_mb * 2**20
+            )
+            tqdm.write(
+                f"{spec} K={k}: {plan.chunk} runs per batch over {plan.n_devices} device(s), "
+                f"{plan.bytes_per_device / 2**20:.1f} MiB per device (budget {plan.budget_bytes / 2**20:.0f} MiB)"
+            )
             for i in range(0, len(todo), plan.chunk):
                 seeds = todo[i : i + plan.chunk]
                 raw = np.stack([np.asarray(jax.random.key_data(run_key(args.base_seed, spec, k, s))) for s in seeds])
-                raw = np.concatenate([raw, np.repeat(raw[-1:], plan.chunk - len(seeds), axis=0)])  # pad: copies, dropped
+                raw = np.concatenate(
+                    [raw, np.repeat(raw[-1:], plan.chunk - len(seeds), axis=0)]
+                )  # pad: copies, dropped
                 t0 = time.perf_counter()
                 res = sharding.gather(jax.block_until_ready(fn(raw)))
                 wall = time.perf_counter() - t0
                 rows = [
-                    dict(method=args.method, map=spec, K=k, seed=s, wall_s=wall / len(seeds), settings=settings[spec],
-                         **{f: float(np.asarray(getattr(res, f))[j]) for f in fields})
+                    dict(
+                        method=args.method,
+                        map=spec,
+                        K=k,
+                        seed=s,
+                        wall_s=wall / len(seeds),
+                        settings=settings[spec],
+                        **{f: float(np.asarray(getattr(res, f))[j]) for f in fields},
+                    )
                     for j, s in enumerate(seeds)
                 ]
                 if writer:

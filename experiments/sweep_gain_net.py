@@ -57,8 +57,12 @@ def networks(args, out: Path, learner: dict, seeds, writer: bool) -> dict:
         except ValueError as exc:  # cut off or foreign: trained again and rewritten
             tqdm.write(f"{path}: {' '.join(str(exc).split())[:200]}; training it again")
             net = None
-        if net is not None and net.meta.get("settings") == learner and net.meta.get("seed") == s \
-                and net.meta.get("base_seed") == args.base_seed:
+        if (
+            net is not None
+            and net.meta.get("settings") == learner
+            and net.meta.get("seed") == s
+            and net.meta.get("base_seed") == args.base_seed
+        ):
             found[s] = net.net_params
     missing = [s for s in seeds if s not in found]
     if missing and writer:
@@ -66,13 +70,27 @@ def networks(args, out: Path, learner: dict, seeds, writer: bool) -> dict:
     for i in range(0, len(missing), args.chunk):
         chunk = missing[i : i + args.chunk]
         tqdm.write(f"training gain networks for seeds {chunk[0]}..{chunk[-1]} ({len(chunk)}) on {args.train_maps} maps")
-        nets, loss, info = protocol.train_gain_nets(chunk, config, args.train_maps, data_seed=0, base_seed=args.base_seed)
+        nets, loss, info = protocol.train_gain_nets(
+            chunk, config, args.train_maps, data_seed=0, base_seed=args.base_seed
+        )
         for j, s in enumerate(chunk):
             found[s] = jax.tree.map(lambda x, j=j: x[j], nets)
             if writer:
-                gain.save_network(folder / f"seed-{s}.npz", found[s], config, SensorConfig(), dict(
-                    settings=learner, seed=s, base_seed=args.base_seed, trained_by="python -m experiments.sweep --method gain_net",
-                    final_loss=float(loss[j, -1]), train_s=info["train_s"] / len(chunk), data_s=info["data_s"]))
+                gain.save_network(
+                    folder / f"seed-{s}.npz",
+                    found[s],
+                    config,
+                    SensorConfig(),
+                    dict(
+                        settings=learner,
+                        seed=s,
+                        base_seed=args.base_seed,
+                        trained_by="python -m experiments.sweep --method gain_net",
+                        final_loss=float(loss[j, -1]),
+                        train_s=info["train_s"] / len(chunk),
+                        data_s=info["data_s"],
+                    ),
+                )
     return found
 
 
@@ -93,8 +111,17 @@ def sweep(args, grids, settings, done, out: Path, writer: bool, append, finish) 
         for s in need:
             t0 = time.perf_counter()
             fields = protocol.gain_net_record(nets[s], config, grids[spec], k, args.verify)
-            rows.append(dict(method="gain_net", map=spec, K=k, seed=s, wall_s=time.perf_counter() - t0, settings=settings[spec],
-                             **{f: fields[f] for f in ("coverage", "checked_coverage", "pose", "checked_pose")}))
+            rows.append(
+                dict(
+                    method="gain_net",
+                    map=spec,
+                    K=k,
+                    seed=s,
+                    wall_s=time.perf_counter() - t0,
+                    settings=settings[spec],
+                    **{f: fields[f] for f in ("coverage", "checked_coverage", "pose", "checked_pose")},
+                )
+            )
             bar.update(1)
         if writer and rows:
             append(out, rows)

@@ -70,12 +70,16 @@ def load(path, like, meta: dict | None = None):
     want = _flatten(like)
     if set(want) != set(stored):
         missing, extra = sorted(set(want) - set(stored)), sorted(set(stored) - set(want))
-        raise ValueError(f"checkpoint {path} lacks the leaves {missing[:4]}{' ...' if len(missing) > 4 else ''} and has "
-                         f"{extra[:4]}{' ...' if len(extra) > 4 else ''} besides ({len(stored)} leaves, {len(want)} expected)")
+        raise ValueError(
+            f"checkpoint {path} lacks the leaves {missing[:4]}{' ...' if len(missing) > 4 else ''} and has "
+            f"{extra[:4]}{' ...' if len(extra) > 4 else ''} besides ({len(stored)} leaves, {len(want)} expected)"
+        )
     for name, ref in want.items():
         got = stored[name]
         if got.shape != ref.shape or got.dtype != ref.dtype:
-            raise ValueError(f"checkpoint {path} leaf {name} is {got.dtype}{got.shape}, expected {ref.dtype}{ref.shape}")
+            raise ValueError(
+                f"checkpoint {path} leaf {name} is {got.dtype}{got.shape}, expected {ref.dtype}{ref.shape}"
+            )
     leaves_with_path, treedef = jax.tree_util.tree_flatten_with_path(like)
     leaves = [stored[jax.tree_util.keystr(p)] for p, _ in leaves_with_path]
     return jax.tree_util.tree_unflatten(treedef, leaves), stored_meta
@@ -92,12 +96,22 @@ def _read(path: Path) -> tuple[dict, dict]:
             raise ValueError("it holds one array (a .npy), not a checkpoint archive")
         with archive as f:
             stored = {k: f[k] for k in f.files}
-    except (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile, zlib.error, NotImplementedError, RuntimeError,
-            MemoryError) as exc:
+    except (
+        ValueError,
+        OSError,
+        EOFError,
+        KeyError,
+        zipfile.BadZipFile,
+        zlib.error,
+        NotImplementedError,
+        RuntimeError,
+        MemoryError,
+    ) as exc:
         # zipfile raises NotImplementedError / RuntimeError for flag bits a damaged header may set, and
         # NumPy allocates the shape an array's header claims (MemoryError when a damaged one is huge)
-        raise ValueError(f"checkpoint {path} is not a readable .npz file (truncated or corrupt?): "
-                         f"{exc or type(exc).__name__}") from None
+        raise ValueError(
+            f"checkpoint {path} is not a readable .npz file (truncated or corrupt?): {exc or type(exc).__name__}"
+        ) from None
     if _META_KEY not in stored:
         raise ValueError(f"checkpoint {path} has no metadata record; not written by jaxlidar.checkpoint.save")
     try:
@@ -105,5 +119,7 @@ def _read(path: Path) -> tuple[dict, dict]:
     except json.JSONDecodeError as exc:
         raise ValueError(f"checkpoint {path} has a corrupt metadata record (not JSON: {exc})") from None
     if not isinstance(stored_meta, dict):
-        raise ValueError(f"checkpoint {path} has a metadata record that is not a JSON object (got {type(stored_meta).__name__})")
+        raise ValueError(
+            f"checkpoint {path} has a metadata record that is not a JSON object (got {type(stored_meta).__name__})"
+        )
     return stored, stored_meta

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -57,20 +57,30 @@ SITE_OVERRIDES = ("episode_len", "obs_kind", "obs_pool", "start", "reward")
 _REGISTRY: dict[str, EnvSpec] = {}
 
 
-def register(env_id: str, grid: Callable[[int], np.ndarray] | Callable[[], np.ndarray], config: EnvConfig,
-             description: str = "", random_maps: bool = False, overwrite: bool = False) -> EnvSpec:
+def register(
+    env_id: str,
+    grid: Callable[[int], np.ndarray] | Callable[[], np.ndarray],
+    config: EnvConfig,
+    description: str = "",
+    random_maps: bool = False,
+    overwrite: bool = False,
+) -> EnvSpec:
     """Adds ``env_id`` (``Name-vN``). ``grid`` is called when the env is made: with no argument,
     or with ``map_index`` when ``random_maps``. An id already registered is refused unless
     ``overwrite`` (a new setting deserves a new version, not a changed old one)."""
     if not isinstance(env_id, str) or not ID_PATTERN.match(env_id):
-        raise ValueError(f"env_id must look like 'Name-v0' (letters, digits, '-', '_', '.', ending in -v<N>), got {env_id!r}")
+        raise ValueError(
+            f"env_id must look like 'Name-v0' (letters, digits, '-', '_', '.', ending in -v<N>), got {env_id!r}"
+        )
     if not callable(grid):
         raise ValueError(f"grid must be a callable returning the map, got {type(grid).__name__}")
     if not isinstance(config, EnvConfig):
         raise ValueError(f"config must be an EnvConfig, got {type(config).__name__}")
     if env_id in _REGISTRY and not overwrite:
-        raise ValueError(f"env_id {env_id!r} is already registered; register a new version (e.g. -v{_next_version(env_id)}) "
-                         "or pass overwrite=True")
+        raise ValueError(
+            f"env_id {env_id!r} is already registered; register a new version (e.g. -v{_next_version(env_id)}) "
+            "or pass overwrite=True"
+        )
     spec = EnvSpec(env_id, grid if random_maps else (lambda _index, g=grid: g()), config, description, random_maps)
     _REGISTRY[env_id] = spec
     return spec
@@ -96,7 +106,9 @@ def make(env_id: str, **overrides) -> tuple[LidarEnv, EnvParams]:
     allowed = CONFIG_FIELDS + ("reward",) + (("map_index",) if s.random_maps else ())
     unknown = sorted(set(overrides) - set(allowed))
     if unknown:
-        fixed = " (the map, and so its height and width, is fixed by the id)" if {"height", "width"} & set(unknown) else ""
+        fixed = (
+            " (the map, and so its height and width, is fixed by the id)" if {"height", "width"} & set(unknown) else ""
+        )
         raise ValueError(f"unknown override(s) {unknown} for {env_id!r}; allowed: {', '.join(allowed)}{fixed}")
     map_index = check_int(overrides.pop("map_index", 0), "map_index", 0)
     reward = overrides.pop("reward", rw.RewardParams())
@@ -114,14 +126,24 @@ def _make_site(s: EnvSpec, overrides: dict) -> tuple[LidarEnv, EnvParams]:
 
     unknown = sorted(set(overrides) - set(SITE_OVERRIDES))
     if unknown:
-        raise ValueError(f"unknown override(s) {unknown} for {s.env_id!r}; allowed: {', '.join(SITE_OVERRIDES)} (the site fixes "
-                         f"its map, sensors and rules)")
+        raise ValueError(
+            f"unknown override(s) {unknown} for {s.env_id!r}; allowed: {', '.join(SITE_OVERRIDES)} (the site fixes "
+            f"its map, sensors and rules)"
+        )
     config = dataclasses.replace(s.config, **{k: v for k, v in overrides.items() if k != "reward"})  # checks the fields
     reward = overrides.get("reward", rw.RewardParams())
     problem = s.site()
     residual, targets = sites.residual_table(problem, sites.build_table(problem))
-    return learners.site_env(problem, residual, targets, obs_kind=config.obs_kind, episode_len=config.episode_len,
-                                      reward=reward, obs_pool=config.obs_pool, start=config.start)
+    return learners.site_env(
+        problem,
+        residual,
+        targets,
+        obs_kind=config.obs_kind,
+        episode_len=config.episode_len,
+        reward=reward,
+        obs_pool=config.obs_pool,
+        start=config.start,
+    )
 
 
 def _next_version(env_id: str) -> int:
@@ -132,11 +154,20 @@ def _register_defaults():
     square = dict(height=PAPER_SIZE, width=PAPER_SIZE)
     for n in (1, 2, 4):
         for k in range(1, 6):
-            register(f"LidarPlacement-Paper{n}obs-K{k}-v0", lambda n=n: paper_map(n), EnvConfig(n_agents=k, **square),
-                     description=f"the paper's 60 x 60 evaluation map with {n} obstacle(s), K = {k}, its sensor and episode length")
-            register(f"LidarPlacement-ZeroShotTest{n}obs-K{k}-v0", lambda i, n=n: zero_shot_map("test", n, i),
-                     EnvConfig(n_agents=k, **square), random_maps=True,
-                     description=f"zero-shot test map map_index ({n} obstacle(s) of sides 6-18), K = {k}")
+            register(
+                f"LidarPlacement-Paper{n}obs-K{k}-v0",
+                lambda n=n: paper_map(n),
+                EnvConfig(n_agents=k, **square),
+                description=f"the paper's 60 x 60 evaluation map with {n} obstacle(s), K = {k}, its sensor and "
+                "episode length",
+            )
+            register(
+                f"LidarPlacement-ZeroShotTest{n}obs-K{k}-v0",
+                lambda i, n=n: zero_shot_map("test", n, i),
+                EnvConfig(n_agents=k, **square),
+                random_maps=True,
+                description=f"zero-shot test map map_index ({n} obstacle(s) of sides 6-18), K = {k}",
+            )
     _register_sites()
 
 
@@ -150,8 +181,13 @@ def _register_sites():
         h, w = (sites.resample(site, rules.cell) if rules.cell is not None else site).shape
         config = EnvConfig(height=h, width=w, n_agents=k, n_models=len(rules.sensors), obs_pool=min(6, max(h, w)))
         env_id = f"LidarPlacement-Site{name.capitalize()}-K{k}-v0"
-        spec_ = EnvSpec(env_id, lambda _index: None, config, f"the {name} example site, {rules.flags()} (no spacing in the env)",
-                        site=lambda name=name: example_sites.problem(name))
+        spec_ = EnvSpec(
+            env_id,
+            lambda _index: None,
+            config,
+            f"the {name} example site, {rules.flags()} (no spacing in the env)",
+            site=lambda name=name: example_sites.problem(name),
+        )
         _REGISTRY[env_id] = spec_
 
 

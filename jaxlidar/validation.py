@@ -13,7 +13,9 @@ def check_mask(mask, name: str, shape: tuple[int, int]) -> np.ndarray:
     """``mask`` as a NumPy bool[H, W] of a map's cells (``shape``), else a ValueError naming it."""
     arr = np.asarray(mask)
     if arr.shape != tuple(shape) or arr.dtype != np.bool_:
-        raise ValueError(f"{name} must be bool[{shape[0]}, {shape[1]}] (a mask of the map's cells), got {arr.dtype}{arr.shape}")
+        raise ValueError(
+            f"{name} must be bool[{shape[0]}, {shape[1]}] (a mask of the map's cells), got {arr.dtype}{arr.shape}"
+        )
     return arr
 
 
@@ -53,7 +55,11 @@ def _scalar(value, kind):
 
 
 def _jax_hint(value) -> str:
-    return " (a JAX array: this is a static setting, pass a Python number, e.g. float(x))" if type(value).__module__.startswith("jax") else ""
+    return (
+        " (a JAX array: this is a static setting, pass a Python number, e.g. float(x))"
+        if type(value).__module__.startswith("jax")
+        else ""
+    )
 
 
 def check_bool(value, name: str) -> bool:
@@ -97,13 +103,17 @@ def check_real(value, name: str, low: float, high: float, low_open: bool = False
     return value
 
 
-def check_real_array(value, name: str, low: float, high: float, low_open: bool = False, high_open: bool = False) -> np.ndarray:
+def check_real_array(
+    value, name: str, low: float, high: float, low_open: bool = False, high_open: bool = False
+) -> np.ndarray:
     """A real number or an array of them (a batch of settings), every element finite and in the
     interval (as :func:`check_real`). Returns it as a float64 NumPy array."""
     try:
         arr = np.asarray(value)
     except Exception as exc:  # a tracer: values can only be checked outside jit
-        raise ValueError(f"{name} must be a concrete real number or array (check it outside jit), got {type(value).__name__}") from exc
+        raise ValueError(
+            f"{name} must be a concrete real number or array (check it outside jit), got {type(value).__name__}"
+        ) from exc
     if arr.dtype == np.bool_ or not (np.issubdtype(arr.dtype, np.integer) or np.issubdtype(arr.dtype, np.floating)):
         raise ValueError(f"{name} must be a finite real number or an array of them, got {value!r}")
     arr = arr.astype(np.float64)
@@ -126,10 +136,14 @@ def check_key(key, name: str = "key") -> None:
     """A JAX PRNG key: a typed key (``jax.random.key(seed)``) or raw uint32[2] key data."""
     if isinstance(key, jax.Array) and jnp.issubdtype(key.dtype, jax.dtypes.prng_key):
         if key.shape != ():
-            raise ValueError(f"{name} must be a single PRNG key (shape ()), got a key array of shape {key.shape}; "
-                             f"vmap over keys instead")
+            raise ValueError(
+                f"{name} must be a single PRNG key (shape ()), got a key array of shape {key.shape}; "
+                f"vmap over keys instead"
+            )
         return
     if isinstance(key, (jax.Array, np.ndarray)) and key.dtype == np.uint32 and key.shape in ((2,), (4,)):
         return  # raw key data (threefry: 2 words, rbg: 4)
-    raise ValueError(f"{name} must be a JAX PRNG key (jax.random.key(seed)), got {type(key).__name__} "
-                     f"{getattr(key, 'dtype', '')}{tuple(getattr(key, 'shape', ()))}")
+    raise ValueError(
+        f"{name} must be a JAX PRNG key (jax.random.key(seed)), got {type(key).__name__} "
+        f"{getattr(key, 'dtype', '')}{tuple(getattr(key, 'shape', ()))}"
+    )

@@ -14,7 +14,10 @@ from tests import suite_xla_flags  # noqa: E402
 
 # XLA's legacy CPU emitters: the same numbers, a third less compile time (see suite_xla_flags.py);
 # inherited by the workers, notebook kernels and subprocess tests like the flags above
-if os.environ.get("JAXLIDAR_TEST_XLA_EMITTERS", "legacy") != "default" and "xla_cpu_use_fusion_emitters" not in os.environ["XLA_FLAGS"]:
+if (
+    os.environ.get("JAXLIDAR_TEST_XLA_EMITTERS", "legacy") != "default"
+    and "xla_cpu_use_fusion_emitters" not in os.environ["XLA_FLAGS"]
+):
     os.environ["XLA_FLAGS"] += " " + suite_xla_flags.FLAG
 
 # JAX's persistent compilation cache, set before anything imports jax and inherited by the xdist
@@ -27,11 +30,15 @@ if os.environ.get("JAXLIDAR_TEST_XLA_EMITTERS", "legacy") != "default" and "xla_
 # starts cold. JAXLIDAR_TEST_XLA_CACHE=off runs without it, =fresh in a temporary folder removed
 # at the end, =DIR in DIR.
 CACHE_MAX_BYTES = 2 * 2**30
-_OWN_CACHE = os.environ.get("JAXLIDAR_TEST_XLA_CACHE") == "fresh"  # this process makes the folder (the workers inherit its path)
+_OWN_CACHE = (
+    os.environ.get("JAXLIDAR_TEST_XLA_CACHE") == "fresh"
+)  # this process makes the folder (the workers inherit its path)
 if _OWN_CACHE:
     os.environ["JAXLIDAR_TEST_XLA_CACHE"] = tempfile.mkdtemp(prefix="jaxlidar-test-xla-cache-")
 elif "JAXLIDAR_TEST_XLA_CACHE" not in os.environ:
-    os.environ["JAXLIDAR_TEST_XLA_CACHE"] = str(Path(__file__).resolve().parent.parent / ".pytest_cache" / "jaxlidar-xla")
+    os.environ["JAXLIDAR_TEST_XLA_CACHE"] = str(
+        Path(__file__).resolve().parent.parent / ".pytest_cache" / "jaxlidar-xla"
+    )
 if os.environ["JAXLIDAR_TEST_XLA_CACHE"] != "off":
     # JAX's default threshold (programs that took >= 1 s to compile): the small ones are compiled
     # again faster than they are worth storing (a threshold of 0 measured no faster)
@@ -39,7 +46,9 @@ if os.environ["JAXLIDAR_TEST_XLA_CACHE"] != "off":
     os.environ.setdefault("JAX_COMPILATION_CACHE_MAX_SIZE", str(CACHE_MAX_BYTES))
 # the scripts' and notebooks' own cache (jaxlidar.cli.compile_cache) is this run's, or off: never the
 # user's folder
-os.environ["JAXLIDAR_CACHE"] = "0" if os.environ["JAXLIDAR_TEST_XLA_CACHE"] == "off" else os.environ["JAXLIDAR_TEST_XLA_CACHE"]
+os.environ["JAXLIDAR_CACHE"] = (
+    "0" if os.environ["JAXLIDAR_TEST_XLA_CACHE"] == "off" else os.environ["JAXLIDAR_TEST_XLA_CACHE"]
+)
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
@@ -84,8 +93,12 @@ def iql_sweep(tmp_path_factory):
 # Expensive fixtures shared by several tests, by the xdist group their tests run in: under
 # `make test` (pytest-xdist, --dist loadgroup) a group runs on one worker, so each fixture is
 # computed once per run, not once per worker. Without xdist the marks do nothing.
-SHARED_FIXTURES = {"quick_results": "quick_reproduction", "golden": "golden_runs",
-                   "iql_sweep": "sweeps", "finished_greedy": "sweeps"}
+SHARED_FIXTURES = {
+    "quick_results": "quick_reproduction",
+    "golden": "golden_runs",
+    "iql_sweep": "sweeps",
+    "finished_greedy": "sweeps",
+}
 
 
 # the folders whose tests run a script, a notebook or several processes end to end: the e2e tier,

@@ -33,5 +33,22 @@ def sweep_records(path):
 
 def iql_sweep_args(map_file, out, chunk):
     """The sweep arguments of the ``iql_sweep`` fixture's runs (12: K = 1, 2 x 6 seeds), chunked."""
-    return ["--method", "iql", "--maps", f"file:{map_file}", "--ks", "1", "2", "--seeds", "6",
-            "--chunk", str(chunk), "--episodes", "2", "--episode-len", "10", "--out", str(out)]
+    return [
+        "--method",
+        "iql",
+        "--maps",
+        f"file:{map_file}",
+        "--ks",
+        "1",
+        "2",
+        "--seeds",
+        "6",
+        "--chunk",
+        str(chunk),
+        "--episodes",
+        "2",
+        "--episode-len",
+        "10",
+        "--out",
+        str(out),
+    ]

@@ -24,10 +24,18 @@ from jaxlidar.visibility import SensorConfig
 FUZZ = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 anything = st.one_of(
-    st.none(), st.booleans(), st.integers(-2**70, 2**70), st.floats(allow_nan=True, allow_infinity=True),
-    st.text(max_size=6), st.binary(max_size=6), st.lists(st.integers(-3, 3), max_size=3),
-    st.dictionaries(st.text(max_size=2), st.integers(), max_size=2), st.just(np.float32(0.5)), st.just(np.int64(3)),
-    st.just(np.array([1.0, 2.0])), st.just(object()),
+    st.none(),
+    st.booleans(),
+    st.integers(-(2**70), 2**70),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=6),
+    st.binary(max_size=6),
+    st.lists(st.integers(-3, 3), max_size=3),
+    st.dictionaries(st.text(max_size=2), st.integers(), max_size=2),
+    st.just(np.float32(0.5)),
+    st.just(np.int64(3)),
+    st.just(np.array([1.0, 2.0])),
+    st.just(object()),
 )
 
 
@@ -44,14 +52,20 @@ def test_check_int_and_check_real_accept_or_raise_value_error(value, low):
 
 
 @FUZZ
-@given(field=st.sampled_from(["height", "n_agents", "episode_len", "obs_pool", "obs_kind", "start", "use_table", "sensor"]),
-       value=anything)
+@given(
+    field=st.sampled_from(
+        ["height", "n_agents", "episode_len", "obs_pool", "obs_kind", "start", "use_table", "sensor"]
+    ),
+    value=anything,
+)
 def test_env_config_fields_accept_or_raise_value_error(field, value):
     try:
         cfg = EnvConfig(**{**dict(height=6, width=6, n_agents=1), field: value})
     except ValueError:
         return
-    assert int(cfg.height) == cfg.height >= 1 and cfg.obs_kind in ("pose", "rich") and isinstance(cfg.sensor, SensorConfig)
+    assert (
+        int(cfg.height) == cfg.height >= 1 and cfg.obs_kind in ("pose", "rich") and isinstance(cfg.sensor, SensorConfig)
+    )
 
 
 @FUZZ
@@ -140,7 +154,9 @@ def small_env():
 
 poses = st.one_of(
     st.lists(st.lists(st.integers(-3, 8), min_size=3, max_size=3), min_size=1, max_size=3).map(np.array),
-    st.lists(st.lists(st.floats(-2, 6) | st.just(float("nan")), min_size=3, max_size=3), min_size=2, max_size=2).map(np.array),
+    st.lists(st.lists(st.floats(-2, 6) | st.just(float("nan")), min_size=3, max_size=3), min_size=2, max_size=2).map(
+        np.array
+    ),
     anything,
 )
 actions = st.one_of(
@@ -166,11 +182,16 @@ def test_state_from_pose_and_step_accept_valid_input_or_raise_value_error(small_
 
 
 @FUZZ
-@given(spec=st.one_of(
-    st.text(alphabet=string.ascii_letters + string.digits + ":-_./", max_size=20),
-    st.builds(lambda k, a: f"{k}:{a}", st.sampled_from(["paper", "random-train", "random-test", "file", "nope"]),
-              st.text(alphabet=string.digits + ":-x", max_size=8)),
-))
+@given(
+    spec=st.one_of(
+        st.text(alphabet=string.ascii_letters + string.digits + ":-_./", max_size=20),
+        st.builds(
+            lambda k, a: f"{k}:{a}",
+            st.sampled_from(["paper", "random-train", "random-test", "file", "nope"]),
+            st.text(alphabet=string.digits + ":-x", max_size=8),
+        ),
+    )
+)
 def test_sweep_map_specs_resolve_or_raise_value_error(spec):
     if spec.startswith(("random-train:", "random-test:")) and spec.count(":") == 2:
         parts = spec.split(":")[1:]

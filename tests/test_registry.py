@@ -36,26 +36,45 @@ def test_zero_shot_ids_are_the_protocol_s_test_maps():
 
 def test_overrides_reach_the_env_and_the_params():
     band = RewardParams(band_low=0.1, band_high=0.2)
-    env, params = jaxlidar.make("LidarPlacement-Paper1obs-K2-v0", use_table=False, obs_kind="rich", obs_pool=6,
-                                episode_len=50, start="random", reward=band)
+    env, params = jaxlidar.make(
+        "LidarPlacement-Paper1obs-K2-v0",
+        use_table=False,
+        obs_kind="rich",
+        obs_pool=6,
+        episode_len=50,
+        start="random",
+        reward=band,
+    )
     assert (env.config.obs_kind, env.config.obs_pool, env.config.episode_len, env.config.n_agents) == ("rich", 6, 50, 2)
     assert float(params.reward.band_low) == pytest.approx(0.1) and float(params.reward.band_high) == pytest.approx(0.2)
-    env, _ = jaxlidar.make("LidarPlacement-Paper1obs-K2-v0", use_table=False, n_agents=5,
-                           sensor=SensorConfig(n_dirs=8, fov_deg=90.0))
+    env, _ = jaxlidar.make(
+        "LidarPlacement-Paper1obs-K2-v0", use_table=False, n_agents=5, sensor=SensorConfig(n_dirs=8, fov_deg=90.0)
+    )
     assert env.config.n_agents == 5 and env.config.sensor.n_dirs == 8
 
 
-@pytest.mark.parametrize("env_id, overrides, match", [
-    ("LidarPlacement-Paper9obs-K4-v0", {}, r"unknown env_id 'LidarPlacement-Paper9obs-K4-v0'; registered: .*LidarPlacement-Paper4obs-K4-v0"),
-    ("LidarPlacement-Paper4obs-K4-v0", dict(n_agent=3), r"unknown override\(s\) \['n_agent'\] .*allowed: n_agents, sensor"),
-    ("LidarPlacement-Paper4obs-K4-v0", dict(height=30), r"\['height'\].*fixed by the id"),
-    ("LidarPlacement-Paper4obs-K4-v0", dict(map_index=1), r"unknown override\(s\) \['map_index'\]"),
-    ("LidarPlacement-Paper4obs-K4-v0", dict(n_agents=0), r"n_agents must be in \[1, 3600\], got 0"),
-    ("LidarPlacement-Paper4obs-K4-v0", dict(obs_kind="image"), r"obs_kind must be one of"),
-    ("LidarPlacement-Paper4obs-K4-v0", dict(reward={"w_move": 0.1}), r"reward must be a RewardParams, got dict"),
-    ("LidarPlacement-ZeroShotTest1obs-K1-v0", dict(map_index=-1), r"map_index must be"),
-    ("LidarPlacement-ZeroShotTest1obs-K1-v0", dict(map_index=1.5), r"map_index must be"),
-])
+@pytest.mark.parametrize(
+    "env_id, overrides, match",
+    [
+        (
+            "LidarPlacement-Paper9obs-K4-v0",
+            {},
+            r"unknown env_id 'LidarPlacement-Paper9obs-K4-v0'; registered: .*LidarPlacement-Paper4obs-K4-v0",
+        ),
+        (
+            "LidarPlacement-Paper4obs-K4-v0",
+            dict(n_agent=3),
+            r"unknown override\(s\) \['n_agent'\] .*allowed: n_agents, sensor",
+        ),
+        ("LidarPlacement-Paper4obs-K4-v0", dict(height=30), r"\['height'\].*fixed by the id"),
+        ("LidarPlacement-Paper4obs-K4-v0", dict(map_index=1), r"unknown override\(s\) \['map_index'\]"),
+        ("LidarPlacement-Paper4obs-K4-v0", dict(n_agents=0), r"n_agents must be in \[1, 3600\], got 0"),
+        ("LidarPlacement-Paper4obs-K4-v0", dict(obs_kind="image"), r"obs_kind must be one of"),
+        ("LidarPlacement-Paper4obs-K4-v0", dict(reward={"w_move": 0.1}), r"reward must be a RewardParams, got dict"),
+        ("LidarPlacement-ZeroShotTest1obs-K1-v0", dict(map_index=-1), r"map_index must be"),
+        ("LidarPlacement-ZeroShotTest1obs-K1-v0", dict(map_index=1.5), r"map_index must be"),
+    ],
+)
 def test_bad_ids_and_overrides_are_refused_naming_what_exists(env_id, overrides, match):
     with pytest.raises(ValueError, match=match):
         jaxlidar.make(env_id, **overrides)
@@ -99,15 +118,22 @@ def test_the_example_sites_are_registered_with_the_readme_s_sensors_and_mount_ru
     from jaxlidar import sites
     from jaxlidar.sites import example_sites
 
-    ids = {"office": "LidarPlacement-SiteOffice-K3-v0", "warehouse": "LidarPlacement-SiteWarehouse-K4-v0",
-           "intersection": "LidarPlacement-SiteIntersection-K3-v0"}
+    ids = {
+        "office": "LidarPlacement-SiteOffice-K3-v0",
+        "warehouse": "LidarPlacement-SiteWarehouse-K4-v0",
+        "intersection": "LidarPlacement-SiteIntersection-K3-v0",
+    }
     assert set(ids.values()) <= set(jaxlidar.registered_environments())
     for name, env_id in ids.items():
         assert example_sites.RULES[name].flags() in registry.spec(env_id).description
-    assert example_sites.RULES["office"].flags() == ("--sensor livox-mid70:2 --sensor vlp16:1 --cell 0.1 --mount near-walls:0.3 "
-                                                     "--min-spacing 1.5")  # the README's and the Makefile's office command
-    with pytest.raises(ValueError, match=r"unknown override\(s\) \['n_agents'\] .*allowed: episode_len, obs_kind, obs_pool, start, "
-                                         r"reward \(the site fixes its map, sensors and rules\)"):
+    assert example_sites.RULES["office"].flags() == (
+        "--sensor livox-mid70:2 --sensor vlp16:1 --cell 0.1 --mount near-walls:0.3 --min-spacing 1.5"
+    )  # the README's and the Makefile's office command
+    with pytest.raises(
+        ValueError,
+        match=r"unknown override\(s\) \['n_agents'\] .*allowed: episode_len, obs_kind, obs_pool, start, "
+        r"reward \(the site fixes its map, sensors and rules\)",
+    ):
         jaxlidar.make(ids["intersection"], n_agents=2)
     env, params = jaxlidar.make(ids["intersection"], obs_kind="rich", episode_len=50)
     cfg = env.config
@@ -118,7 +144,9 @@ def test_the_example_sites_are_registered_with_the_readme_s_sensors_and_mount_ru
     np.testing.assert_array_equal(np.asarray(params.grid), grid)
     # mountable: free cells within 0.4 m = 2 cells of a wall cell's centre, by brute force
     walls = np.argwhere(grid)
-    near = np.array([[not grid[r, c] and bool((((walls - (r, c)) ** 2).sum(1) <= 4).any()) for c in range(80)] for r in range(80)])
+    near = np.array(
+        [[not grid[r, c] and bool((((walls - (r, c)) ** 2).sum(1) <= 4).any()) for c in range(80)] for r in range(80)]
+    )
     np.testing.assert_array_equal(np.asarray(params.mount), near)
     assert int(params.n_free) == int((~grid).sum())  # every free cell is a target
     obs, state = env.reset(jax.random.key(0), params)

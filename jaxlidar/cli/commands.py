@@ -39,10 +39,10 @@ placement with a proven bound, often proven optimal); with mixed models or --min
 greedy + 1-swap under the rules with a submodular bound. "greedy" is the greedy placement alone.
 "learned" is the gain network trained on random maps, placing one sensor after another under the
 rules (one sensor model with the network's 24 headings and 70.4 degree field of view: livox-mid70
-or livox-avia), with the submodular bound. "iql" and "dqn" train the paper's learner (its budget and hyperparameters, one run from --seed)
-on the site itself and place where it found the most coverage; sensors that share a cell or
-break --min-spacing are placed again by greedy (the plan's status says how many). Greedy and
-the learners report the submodular bound.
+or livox-avia), with the submodular bound. "iql" and "dqn" train the paper's learner (its budget
+and hyperparameters, one run from --seed) on the site itself and place where it found the most
+coverage; sensors that share a cell or break --min-spacing are placed again by greedy (the plan's
+status says how many). Greedy and the learners report the submodular bound.
 --objective worst-failure then swaps sensors for the best coverage left when any one fails, with a
 proven bound on that too (one sensor fewer cannot do better than the best placement of K - 1).
 
@@ -112,8 +112,10 @@ def _mask(rule, flag: str, site, grid, map_image, cell):
     base, (h, w) = map_image
     painted = sites.load_image_map(arg, base.frame.resolution, origin=base.frame.origin)
     if painted.shape != (h, w):
-        raise ValueError(f"{flag} {arg}: the mask image is {painted.shape[1]} x {painted.shape[0]} pixels, the map's "
-                         f"{w} x {h}; draw the mask on a copy of the map image")
+        raise ValueError(
+            f"{flag} {arg}: the mask image is {painted.shape[1]} x {painted.shape[0]} pixels, the map's "
+            f"{w} x {h}; draw the mask on a copy of the map image"
+        )
     if cell is not None:
         painted = sites.resample(painted, cell)
     return painted.cells == sites.OCCUPIED
@@ -122,39 +124,101 @@ def _mask(rule, flag: str, site, grid, map_image, cell):
 def _parser() -> contract.Parser:
     ap = contract.Parser(prog="jaxlidar", description="Cooperative multi-LiDAR placement.")
     sub = ap.add_subparsers(dest="command", required=True, parser_class=contract.Parser)
-    p = sub.add_parser("place", help="place sensors on a site map", description=PLACE_HELP,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--map", required=True, help="ROS map YAML (map_server format), or a PNG/JPG/PGM floor plan with --resolution")
-    p.add_argument("--resolution", type=contract.finite_float, help="metres per pixel of a plain image map (not with a YAML)")
-    p.add_argument("--threshold", type=contract.finite_float, help="darkness above which a plain image's pixel is a wall (default 0.5)")
-    p.add_argument("--sensor", action="append", required=True, metavar="NAME[:COUNT]",
-                   help="a preset and how many (repeat for mixed sensors; `jaxlidar sensors` lists them)")
+    p = sub.add_parser(
+        "place",
+        help="place sensors on a site map",
+        description=PLACE_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--map", required=True, help="ROS map YAML (map_server format), or a PNG/JPG/PGM floor plan with --resolution"
+    )
+    p.add_argument(
+        "--resolution", type=contract.finite_float, help="metres per pixel of a plain image map (not with a YAML)"
+    )
+    p.add_argument(
+        "--threshold",
+        type=contract.finite_float,
+        help="darkness above which a plain image's pixel is a wall (default 0.5)",
+    )
+    p.add_argument(
+        "--sensor",
+        action="append",
+        required=True,
+        metavar="NAME[:COUNT]",
+        help="a preset and how many (repeat for mixed sensors; `jaxlidar sensors` lists them)",
+    )
     p.add_argument("--cell", type=contract.finite_float, help="cell size in metres (default: the map's resolution)")
-    p.add_argument("--mount", default="all", help="where sensors may stand: all (default), near-walls:D (metres), or mask:IMAGE "
-                   "(an image the size of the map's, dark pixels mark mountable places)")
-    p.add_argument("--target", default="all", help="what must be seen: all free cells (default) or mask:IMAGE (dark pixels mark "
-                   "the area that counts)")
-    p.add_argument("--min-spacing", type=contract.finite_float, default=0.0, help="least distance between sensors, metres (default 0)")
-    p.add_argument("--fixed", action="append", default=[], metavar="NAME@X,Y,YAW",
-                   help="a pre-placed sensor (metres, degrees); counts toward coverage, never moved")
-    p.add_argument("--unknown", choices=("opaque", "free"), default="opaque", help="unknown cells: walls (default) or floor")
+    p.add_argument(
+        "--mount",
+        default="all",
+        help="where sensors may stand: all (default), near-walls:D (metres), or mask:IMAGE "
+        "(an image the size of the map's, dark pixels mark mountable places)",
+    )
+    p.add_argument(
+        "--target",
+        default="all",
+        help="what must be seen: all free cells (default) or mask:IMAGE (dark pixels mark the area that counts)",
+    )
+    p.add_argument(
+        "--min-spacing",
+        type=contract.finite_float,
+        default=0.0,
+        help="least distance between sensors, metres (default 0)",
+    )
+    p.add_argument(
+        "--fixed",
+        action="append",
+        default=[],
+        metavar="NAME@X,Y,YAW",
+        help="a pre-placed sensor (metres, degrees); counts toward coverage, never moved",
+    )
+    p.add_argument(
+        "--unknown", choices=("opaque", "free"), default="opaque", help="unknown cells: walls (default) or floor"
+    )
     p.add_argument("--n-dirs", type=int, default=24, help="headings per sensor (default 24, 15 degrees apart)")
-    p.add_argument("--method", choices=("optimum", "greedy", "iql", "dqn", "learned"), default="optimum",
-                   help="default: optimum (certified); iql / dqn: the paper's learners trained on this site; learned: the "
-                        "gain network trained on random maps (no training here, milliseconds to place)")
-    p.add_argument("--network", default=None, help="--method learned: a network written by python -m experiments.learned "
-                   "--package (default: the one in the package, jaxlidar/data/gain_net.npz)")
-    p.add_argument("--verify", type=int, default=None, help="--method learned: positions a step whose exact line of sight "
-                   "decides among the network's best (default 32; 0: the network alone)")
+    p.add_argument(
+        "--method",
+        choices=("optimum", "greedy", "iql", "dqn", "learned"),
+        default="optimum",
+        help="default: optimum (certified); iql / dqn: the paper's learners trained on this site; learned: the "
+        "gain network trained on random maps (no training here, milliseconds to place)",
+    )
+    p.add_argument(
+        "--network",
+        default=None,
+        help="--method learned: a network written by python -m experiments.learned "
+        "--package (default: the one in the package, jaxlidar/data/gain_net.npz)",
+    )
+    p.add_argument(
+        "--verify",
+        type=int,
+        default=None,
+        help="--method learned: positions a step whose exact line of sight "
+        "decides among the network's best (default 32; 0: the network alone)",
+    )
     p.add_argument("--seed", type=int, default=0, help="the learners' run (--method iql / dqn; default 0)")
-    p.add_argument("--objective", choices=("coverage", "worst-failure"), default="coverage",
-                   help="maximise coverage (default), or the coverage left when the worst single sensor fails")
-    p.add_argument("--memory-budget-mb", type=int, default=None,
-                   help="memory the tables and the solvers may take, in MiB (default: JAXLIDAR_MEMORY_BUDGET_MB if set, "
-                        "else 4096); a site that would need more is refused before any compute")
-    p.add_argument("--time-limit", type=contract.finite_float, default=60.0, help="seconds for the exact search, and again for refining the bound (default 60); on streamed sets "
-                        "(a site whose table does not fit the memory budget) the whole solve's, the bound's descent taking "
-                        "what greedy and 1-swap leave")
+    p.add_argument(
+        "--objective",
+        choices=("coverage", "worst-failure"),
+        default="coverage",
+        help="maximise coverage (default), or the coverage left when the worst single sensor fails",
+    )
+    p.add_argument(
+        "--memory-budget-mb",
+        type=int,
+        default=None,
+        help="memory the tables and the solvers may take, in MiB (default: JAXLIDAR_MEMORY_BUDGET_MB if set, "
+        "else 4096); a site that would need more is refused before any compute",
+    )
+    p.add_argument(
+        "--time-limit",
+        type=contract.finite_float,
+        default=60.0,
+        help="seconds for the exact search, and again for refining the bound (default 60); on streamed sets "
+        "(a site whose table does not fit the memory budget) the whole solve's, the bound's descent taking "
+        "what greedy and 1-swap leave",
+    )
     p.add_argument("--out", required=True, help="output folder for plan.yaml, plan.json, plan.png")
     sub.add_parser("sensors", help="list the LiDAR presets", description="List the LiDAR presets (FOV, range, source).")
     return ap
@@ -176,8 +240,10 @@ def _load_site(args):
     read = (site, site.shape)
     if args.cell is not None:
         if args.cell < site.frame.resolution * (1 - 1e-9):
-            raise ValueError(f"--cell {args.cell} m is smaller than the map's resolution {site.frame.resolution} m; "
-                             f"cells can only be as fine as the map")
+            raise ValueError(
+                f"--cell {args.cell} m is smaller than the map's resolution {site.frame.resolution} m; "
+                f"cells can only be as fine as the map"
+            )
         site = sites.resample(site, args.cell)
     return site, read
 
@@ -193,9 +259,13 @@ def _network(args, problem):
     from jaxlidar import gain
 
     if args.objective != "coverage":
-        raise ValueError(f"--method learned places for coverage; --objective {args.objective} needs --method optimum or greedy")
+        raise ValueError(
+            f"--method learned places for coverage; --objective {args.objective} needs --method optimum or greedy"
+        )
     if args.verify is not None and not 0 <= args.verify <= int(problem.mount.sum()):
-        raise ValueError(f"--verify must be in [0, {int(problem.mount.sum())}] (the mountable cells), got {args.verify}")
+        raise ValueError(
+            f"--verify must be in [0, {int(problem.mount.sum())}] (the mountable cells), got {args.verify}"
+        )
     network = gain.load_network(args.network)
     sites.check_network(problem, network)
     return network
@@ -209,7 +279,9 @@ def place(args) -> None:
     if args.memory_budget_mb is not None:
         budget = args.memory_budget_mb * 2**20
     else:
-        budget = memory_budget_bytes() if "JAXLIDAR_MEMORY_BUDGET_MB" in os.environ else DEFAULT_MEMORY_BUDGET_MB * 2**20
+        budget = (
+            memory_budget_bytes() if "JAXLIDAR_MEMORY_BUDGET_MB" in os.environ else DEFAULT_MEMORY_BUDGET_MB * 2**20
+        )
     with memory_budget(budget):
         kind, need = sites.visibility_plan(problem, args.method, args.objective)
         if args.method in sites.TABLE_LEARNERS:
@@ -218,11 +290,21 @@ def place(args) -> None:
             learners.check_memory(problem, args.method)
         out = Path(args.out)
         check_output_dir(out)
-        what = ("the table and the solvers' copies" if kind == "table" else
-                "the streamed visible sets (the dense table would not fit: one line-of-sight set per mountable cell)")
-        lp = (f"; the bound's LP may then take the rest of the budget, less {CG_RESERVE_BYTES / 2**30:.0f} GiB kept "
-              f"for the process" if kind == "streamed" and args.method == "optimum" else "")
-        print(f"memory plan: {what}, about {need / 2**30:.2f} GiB of a {budget / 2**30:.2f} GiB budget (--memory-budget-mb){lp}")
+        what = (
+            "the table and the solvers' copies"
+            if kind == "table"
+            else "the streamed visible sets (the dense table would not fit: one line-of-sight set per mountable cell)"
+        )
+        lp = (
+            f"; the bound's LP may then take the rest of the budget, less {CG_RESERVE_BYTES / 2**30:.0f} GiB kept "
+            f"for the process"
+            if kind == "streamed" and args.method == "optimum"
+            else ""
+        )
+        print(
+            f"memory plan: {what}, about {need / 2**30:.2f} GiB of a {budget / 2**30:.2f} GiB budget "
+            f"(--memory-budget-mb){lp}"
+        )
         _solve_and_write(args, site, res, problem, out, kind)
 
 
@@ -273,8 +355,16 @@ def _problem_of(args):
     diagonal = math.hypot(*site.shape) * res
     if args.min_spacing > diagonal:
         raise ValueError(f"--min-spacing {args.min_spacing:g} m is longer than the map's diagonal ({diagonal:.2f} m)")
-    problem = sites.make_problem(site, sensors, mount=mount, target=target, fixed=fixed, min_spacing=args.min_spacing / res,
-                                     n_dirs=args.n_dirs, unknown=args.unknown)
+    problem = sites.make_problem(
+        site,
+        sensors,
+        mount=mount,
+        target=target,
+        fixed=fixed,
+        min_spacing=args.min_spacing / res,
+        n_dirs=args.n_dirs,
+        unknown=args.unknown,
+    )
     return site, res, problem
 
 
@@ -290,23 +380,37 @@ def _solve_and_write(args, site, res, problem, out, kind) -> None:
         def swept(done):  # the streamed sets: a chunk of positions at a time
             bar.set_postfix_str(f"visibility: {done:,} of {n_mount:,} mountable cells swept")
 
-        built = dict(table=sites.build_table(problem)) if kind == "table" else dict(sets=sites.build_sets(problem, swept))
+        built = (
+            dict(table=sites.build_table(problem)) if kind == "table" else dict(sets=sites.build_sets(problem, swept))
+        )
         bar.update(1)
         bar.set_postfix_str(f"solving ({args.method})")
-        learned = {} if args.method != "learned" else dict(network=args.network_loaded,
-                                                             verify=sites.VERIFY if args.verify is None else args.verify)
-        plan = sites.solve(problem, args.method, time_limit=args.time_limit, objective=args.objective, seed=args.seed,
-                               **built, **learned)
+        learned = (
+            {}
+            if args.method != "learned"
+            else dict(network=args.network_loaded, verify=sites.VERIFY if args.verify is None else args.verify)
+        )
+        plan = sites.solve(
+            problem,
+            args.method,
+            time_limit=args.time_limit,
+            objective=args.objective,
+            seed=args.seed,
+            **built,
+            **learned,
+        )
         bar.update(1)
         bar.set_postfix_str("writing the plan")
         paths = plan_files.write_plan(out, problem, plan)
         bar.update(1)
-    print(f"placed {problem.k} sensor(s) on {site.shape[0]} x {site.shape[1]} cells of {res:g} m: coverage "
-          f"{100 * plan.coverage:.2f}% (proven bound {100 * plan.upper_bound:.2f}%, gap {100 * plan.gap:.2f}%"
-          f"{', optimal' if plan.proven_optimal else ''}), overlap {100 * plan.overlap:.2f}%, "
-          f"one sensor failed: >= {100 * plan.robustness_min:.2f}%"
-          + (f" (proven bound {100 * plan.robust_upper_bound:.2f}%)" if plan.robust_upper_bound is not None else "")
-          + f"; {plan.status}")
+    print(
+        f"placed {problem.k} sensor(s) on {site.shape[0]} x {site.shape[1]} cells of {res:g} m: coverage "
+        f"{100 * plan.coverage:.2f}% (proven bound {100 * plan.upper_bound:.2f}%, gap {100 * plan.gap:.2f}%"
+        f"{', optimal' if plan.proven_optimal else ''}), overlap {100 * plan.overlap:.2f}%, "
+        f"one sensor failed: >= {100 * plan.robustness_min:.2f}%"
+        + (f" (proven bound {100 * plan.robust_upper_bound:.2f}%)" if plan.robust_upper_bound is not None else "")
+        + f"; {plan.status}"
+    )
     print("wrote " + ", ".join(str(p) for p in paths))
 
 

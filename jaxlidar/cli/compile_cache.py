@@ -41,8 +41,11 @@ MIN_COMPILE_SECONDS = 0.2
 MAX_BYTES = 4 * 2**30
 # JAX's events for the three stages every jit program passes through once per process; the last
 # one wraps the persistent cache's lookup, so a hit counts the time to load the executable
-COMPILE_EVENTS = ("/jax/core/compile/jaxpr_trace_duration", "/jax/core/compile/jaxpr_to_mlir_module_duration",
-                  "/jax/core/compile/backend_compile_duration")
+COMPILE_EVENTS = (
+    "/jax/core/compile/jaxpr_trace_duration",
+    "/jax/core/compile/jaxpr_to_mlir_module_duration",
+    "/jax/core/compile/backend_compile_duration",
+)
 
 _lock = threading.Lock()
 _seconds = {e: 0.0 for e in COMPILE_EVENTS}
@@ -89,7 +92,8 @@ def enable() -> Path | None:
     """Turn JAX's persistent compilation cache on in the folder :func:`cache_dir` gives (made
     now, and checked to take files) and return it; None (and nothing changed) for
     ``JAXLIDAR_CACHE=0``, or with a warning where the default folder cannot be used (a folder
-    ``JAXLIDAR_CACHE`` names that cannot be used is a ValueError). A folder JAX already has is kept and returned. Programs compiled
+    ``JAXLIDAR_CACHE`` names that cannot be used is a ValueError). A folder JAX already has is kept and returned.
+    Programs compiled
     earlier in this process are not stored; later ones are, from their first compile."""
     current = jax.config.jax_compilation_cache_dir
     if current:
@@ -102,7 +106,9 @@ def enable() -> Path | None:
     except ValueError as exc:
         if ENV in os.environ:  # the user's folder: their error
             raise
-        warnings.warn(f"no persistent compilation cache: the default folder cannot be used ({exc}); set {ENV}", stacklevel=2)
+        warnings.warn(
+            f"no persistent compilation cache: the default folder cannot be used ({exc}); set {ENV}", stacklevel=2
+        )
         return None
     jax.config.update("jax_compilation_cache_dir", str(folder))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", MIN_COMPILE_SECONDS)

@@ -54,5 +54,3 @@ def check_unique(values, name: str) -> None:
     seen = [v for i, v in enumerate(values) if v in values[:i]]
     if seen:
         raise ValueError(f"{name} lists {sorted(set(seen))} more than once")
-
-

@@ -17,7 +17,8 @@ The pieces are module-level pure functions: :func:`visible_masks`, :func:`state_
 (Eq. 8, :mod:`jaxlidar.env.reward`) and :func:`observe` (:mod:`jaxlidar.env.observation`); the class only
 validates input (:mod:`jaxlidar.env.checks`: shapes always, values out of jit) and composes them.
 The module-level pieces check no values of their own (only :func:`~jaxlidar.visibility.pose_index`
-range-checks concrete poses): they are what runs inside compiled programs. Sensors may share a cell; each pair that does is a
+range-checks concrete poses): they are what runs inside compiled programs. Sensors may share a cell; each pair that
+does is a
 collision (Xi) and each sensor in such a pair pays w_collide.
 
 * :mod:`~jaxlidar.env.types`: :class:`EnvConfig`, :class:`EnvParams`, :class:`EnvState`.

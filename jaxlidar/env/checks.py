@@ -30,19 +30,27 @@ def check_params(config, params) -> None:
         raise ValueError(f"params must be the EnvParams of env.make_params(grid), got {type(params).__name__}")
     h, w = config.height, config.width
     if tuple(np.shape(params.grid)) != (h, w):
-        raise ValueError(f"params.grid has shape {tuple(np.shape(params.grid))}, but this env is {h} x {w}: "
-                         f"params must come from this env's make_params")
+        raise ValueError(
+            f"params.grid has shape {tuple(np.shape(params.grid))}, but this env is {h} x {w}: "
+            f"params must come from this env's make_params"
+        )
     rows, words = config.table_rows, config.n_words
     t_shape = tuple(np.shape(params.table))
     if config.use_table and (len(t_shape) != 2 or t_shape[1] != words or t_shape[0] < rows or t_shape[0] % rows):
         raise ValueError(f"params.table must be uint32[{rows} x n_maps, {words}] for this env, got {t_shape}")
-    if config.los_runs != (params.los is not None) or (config.los_runs and tuple(np.shape(params.los.start)) != (h * w + 1,)):
-        raise ValueError(f"params.los must be the {h} x {w} map's line-of-sight runs where config.los_runs, and None otherwise "
-                         f"(config.los_runs={config.los_runs}): params must come from this env's make_params")
+    if config.los_runs != (params.los is not None) or (
+        config.los_runs and tuple(np.shape(params.los.start)) != (h * w + 1,)
+    ):
+        raise ValueError(
+            f"params.los must be the {h} x {w} map's line-of-sight runs where config.los_runs, and None otherwise "
+            f"(config.los_runs={config.los_runs}): params must come from this env's make_params"
+        )
     for field, shape in (("mount", (h, w)), ("agent_model", (config.n_agents,))):
         if tuple(np.shape(getattr(params, field))) != shape:
-            raise ValueError(f"params.{field} has shape {tuple(np.shape(getattr(params, field)))}, but this env needs {shape}: "
-                             f"params must come from this env's make_params")
+            raise ValueError(
+                f"params.{field} has shape {tuple(np.shape(getattr(params, field)))}, but this env needs {shape}: "
+                f"params must come from this env's make_params"
+            )
     if is_concrete(params.reward):
         params.reward.validate()
 
@@ -51,18 +59,24 @@ def check_pose(config, pose, grid, name: str = "pose", mount=None) -> None:
     """pose int[K, 3]: shape always; when concrete, integers in range (:func:`jaxlidar.visibility.check_pose`)
     on free cells of ``grid``, and on ``mount`` cells (bool[H, W]) when given."""
     if tuple(np.shape(pose)) != (config.n_agents, 3):
-        raise ValueError(f"{name} must have shape ({config.n_agents}, 3) (K x (row, column, heading)), got {tuple(np.shape(pose))}")
+        raise ValueError(
+            f"{name} must have shape ({config.n_agents}, 3) (K x (row, column, heading)), got {tuple(np.shape(pose))}"
+        )
     visibility.check_pose(pose, config.sensor.n_dirs, config.height, config.width, name)
     if not is_concrete(pose) or not is_concrete(grid):
         return
     p = np.asarray(pose)
     on_obstacle = np.asarray(grid)[p[:, 0], p[:, 1]]
     if on_obstacle.any():
-        raise ValueError(f"{name} must lie on free cells; sensors {np.flatnonzero(on_obstacle).tolist()} are on obstacles")
+        raise ValueError(
+            f"{name} must lie on free cells; sensors {np.flatnonzero(on_obstacle).tolist()} are on obstacles"
+        )
     if mount is not None and is_concrete(mount):
         off = ~np.asarray(mount)[p[:, 0], p[:, 1]]
         if off.any():
-            raise ValueError(f"{name} must lie on mountable cells (params.mount); sensors {np.flatnonzero(off).tolist()} are not")
+            raise ValueError(
+                f"{name} must lie on mountable cells (params.mount); sensors {np.flatnonzero(off).tolist()} are not"
+            )
 
 
 def check_state(config, state, params) -> None:

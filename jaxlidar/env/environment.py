@@ -17,7 +17,8 @@ The pieces are module-level pure functions: :func:`visible_masks`, :func:`state_
 (Eq. 8, :mod:`jaxlidar.env.reward`) and :func:`observe` (:mod:`jaxlidar.env.observation`); the class only
 validates input (:mod:`jaxlidar.env.checks`: shapes always, values out of jit) and composes them.
 The module-level pieces check no values of their own (only :func:`~jaxlidar.visibility.pose_index`
-range-checks concrete poses): they are what runs inside compiled programs. Sensors may share a cell; each pair that does is a
+range-checks concrete poses): they are what runs inside compiled programs. Sensors may share a cell; each pair that
+does is a
 collision (Xi) and each sensor in such a pair pays w_collide.
 """
 
@@ -73,8 +74,16 @@ def transition(config: EnvConfig, state: EnvState, actions: jax.Array, params: E
 def step_reward(state: EnvState, new_state: EnvState, movement: Movement, params: EnvParams) -> jax.Array:
     """float32: the team reward of Eq. 8 for the transition state -> new_state."""
     _, collided = rw.colliding_pairs(movement.pose[:, :2])
-    return rw.team_reward(new_state.coverage - state.coverage, new_state.overlap, movement.moved, movement.rotated,
-                          movement.invalid, collided, movement.pose[:, :2], params.reward)
+    return rw.team_reward(
+        new_state.coverage - state.coverage,
+        new_state.overlap,
+        movement.moved,
+        movement.rotated,
+        movement.invalid,
+        collided,
+        movement.pose[:, :2],
+        params.reward,
+    )
 
 
 def observe(config: EnvConfig, state: EnvState, params: EnvParams) -> Observation:
@@ -123,8 +132,17 @@ class LidarEnv:
         if not isinstance(self.config, EnvConfig):
             raise ValueError(f"config must be an EnvConfig, got {type(self.config).__name__}")
 
-    def make_params(self, grid, table=None, start=None, reward: rw.RewardParams = rw.RewardParams(), *, mount=None,
-                    target=None, agent_model=None) -> EnvParams:
+    def make_params(
+        self,
+        grid,
+        table=None,
+        start=None,
+        reward: rw.RewardParams = rw.RewardParams(),
+        *,
+        mount=None,
+        target=None,
+        agent_model=None,
+    ) -> EnvParams:
         """Validated params for one map. Builds the visibility table when ``use_table`` and none is
         given, the line-of-sight runs when ``los_runs``. ``reward`` fields may be arrays (a batch
         of settings to vmap over, see :func:`reward_axes`); every value is checked.
@@ -150,22 +168,31 @@ class LidarEnv:
             agent_model = np.zeros(cfg.n_agents, np.int32)
         agent_model = np.asarray(agent_model)
         if agent_model.shape != (cfg.n_agents,) or not np.issubdtype(agent_model.dtype, np.integer):
-            raise ValueError(f"agent_model must be int[{cfg.n_agents}] (a model per sensor), got {agent_model.dtype}{agent_model.shape}")
+            raise ValueError(
+                f"agent_model must be int[{cfg.n_agents}] (a model per sensor), got "
+                f"{agent_model.dtype}{agent_model.shape}"
+            )
         if agent_model.min() < 0 or agent_model.max() >= cfg.n_models:
-            raise ValueError(f"agent_model must be in [0, {cfg.n_models - 1}] (config.n_models = {cfg.n_models}), "
-                             f"got {agent_model.tolist()}")
+            raise ValueError(
+                f"agent_model must be in [0, {cfg.n_models - 1}] (config.n_models = {cfg.n_models}), "
+                f"got {agent_model.tolist()}"
+            )
         if not isinstance(reward, rw.RewardParams):
             raise ValueError(f"reward must be a RewardParams, got {type(reward).__name__}")
         reward.validate()
         los = None
         if not cfg.use_table:
             if n_target != n_free and not cfg.los_runs:
-                raise ValueError("target needs a table-backed env (use_table=True) or los_runs=True: rays cast on the fly "
-                                 "count every free cell")
+                raise ValueError(
+                    "target needs a table-backed env (use_table=True) or los_runs=True: rays cast on the fly "
+                    "count every free cell"
+                )
             table = jnp.zeros((0, cfg.n_words), jnp.uint32)
         elif table is None:
             if cfg.n_models > 1:
-                raise ValueError(f"a table is required with n_models = {cfg.n_models} (jaxlidar.sites.build_table builds one)")
+                raise ValueError(
+                    f"a table is required with n_models = {cfg.n_models} (jaxlidar.sites.build_table builds one)"
+                )
             table = visibility_table(grid, cfg.sensor)
             if n_target < n_free:
                 table = table & jnp.asarray(pack_bits(jnp.asarray(target.reshape(-1))))
@@ -180,10 +207,17 @@ class LidarEnv:
         if cfg.los_runs:  # last: the sweep is the costly part, after every check
             los = los_runs.build(grid, cfg.sensor, mount=mount, target=target)
         return EnvParams(
-            grid=jnp.asarray(grid), table=jnp.asarray(table), n_free=jnp.int32(n_target), mount=jnp.asarray(mount),
-            mount_cells=jnp.asarray(np.argsort(~mount.reshape(-1), kind="stable"), jnp.int32), n_mount=jnp.int32(n_mount),
-            agent_model=jnp.asarray(agent_model, jnp.int32), start=jnp.asarray(start, jnp.int32), reward=reward,
-            table_offset=jnp.int32(0), los=los,
+            grid=jnp.asarray(grid),
+            table=jnp.asarray(table),
+            n_free=jnp.int32(n_target),
+            mount=jnp.asarray(mount),
+            mount_cells=jnp.asarray(np.argsort(~mount.reshape(-1), kind="stable"), jnp.int32),
+            n_mount=jnp.int32(n_mount),
+            agent_model=jnp.asarray(agent_model, jnp.int32),
+            start=jnp.asarray(start, jnp.int32),
+            reward=reward,
+            table_offset=jnp.int32(0),
+            los=los,
         )
 
     def _check_mask(self, grid, mask, name) -> np.ndarray:
@@ -192,7 +226,9 @@ class LidarEnv:
             return ~grid
         arr = check_mask(mask, name, grid.shape)
         if (arr & grid).any():
-            raise ValueError(f"{name} must lie within the free cells; it marks {int((arr & grid).sum())} obstacle cell(s)")
+            raise ValueError(
+                f"{name} must lie within the free cells; it marks {int((arr & grid).sum())} obstacle cell(s)"
+            )
         return arr
 
     def _check_table(self, target, table):
@@ -200,16 +236,20 @@ class LidarEnv:
         cfg = self.config
         rows = cfg.table_rows
         if tuple(np.shape(table)) != (rows, cfg.n_words) or getattr(table, "dtype", None) != np.uint32:
-            raise ValueError(f"table must be uint32[{rows}, {cfg.n_words}], got {getattr(table, 'dtype', type(table).__name__)}"
-                             f"{tuple(np.shape(table))}")
+            raise ValueError(
+                f"table must be uint32[{rows}, {cfg.n_words}], got {getattr(table, 'dtype', type(table).__name__)}"
+                f"{tuple(np.shape(table))}"
+            )
         if is_concrete(table):
             check_table_sees_free_cells_only(table, ~target)  # obstacles are never targets
+
     def action_space(self, params: EnvParams | None = None) -> spaces.Discrete:
         """int32[K] joint actions, each in [0, 11) (see :mod:`jaxlidar.env.actions`)."""
         return spaces.Discrete(N_ACTIONS, (self.config.n_agents,))
 
     def observation_space(self, params: EnvParams | None = None) -> spaces.Dict:
-        """The joint observation's fields, shapes, dtypes and bounds (:func:`~jaxlidar.env.observation.observation_space`)."""
+        """The joint observation's fields, shapes, dtypes and bounds
+        (:func:`~jaxlidar.env.observation.observation_space`)."""
         return observation_space(self.config)
 
     def visible_masks(self, pose: jax.Array, params: EnvParams) -> jax.Array:
@@ -275,7 +315,9 @@ def reward_axes(params: EnvParams) -> EnvParams:
 
     Reward fields given as arrays are mapped over their leading axis, plain numbers are shared
     (see :func:`jaxlidar.env.reward.stack`)."""
-    return jax.tree.map(lambda _: None, params).replace(reward=jax.tree.map(lambda x: 0 if np.ndim(x) else None, params.reward))
+    return jax.tree.map(lambda _: None, params).replace(
+        reward=jax.tree.map(lambda x: 0 if np.ndim(x) else None, params.reward)
+    )
 
 
 def stack_maps(params: list[EnvParams]) -> tuple[EnvParams, EnvParams]:
@@ -290,7 +332,9 @@ def stack_maps(params: list[EnvParams]) -> tuple[EnvParams, EnvParams]:
         raise ValueError("params must hold at least one map")
     los = params[0].los
     if any(p.los is not los for p in params):  # a map's runs are as long as its own: no common shape to stack
-        raise ValueError("maps of a runs-backed env (config.los_runs) cannot be stacked: one map's params, or copies of them")
+        raise ValueError(
+            "maps of a runs-backed env (config.los_runs) cannot be stacked: one map's params, or copies of them"
+        )
     rows = params[0].table.shape[0]
     per_map = jax.tree.map(lambda *x: jnp.stack(x), *[p.replace(table=None, los=None) for p in params])
     per_map = per_map.replace(table_offset=jnp.arange(len(params), dtype=jnp.int32) * rows)
@@ -303,6 +347,8 @@ def select_map(stacked: EnvParams, index: jax.Array) -> EnvParams:
     A concrete index is checked; a traced one out of range is wrapped if negative, then clamped
     (JAX's indexing)."""
     if is_concrete(index):
-        check_int(np.asarray(index)[()] if np.ndim(index) == 0 else index, "index", 0, int(np.shape(stacked.n_free)[0]) - 1)
+        check_int(
+            np.asarray(index)[()] if np.ndim(index) == 0 else index, "index", 0, int(np.shape(stacked.n_free)[0]) - 1
+        )
     one = jax.tree.map(lambda x: x[index], stacked.replace(table=None, los=None))
     return one.replace(table=stacked.table, los=stacked.los)

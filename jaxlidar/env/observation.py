@@ -76,7 +76,9 @@ def pooled_fraction(cells: jax.Array, shape: tuple[int, int], pool: int, outside
     (h, w), (hp, wp) = shape, pooled_shape(shape, pool)
     grid = cells.reshape(cells.shape[:-1] + (h, w))
     if (hp * pool, wp * pool) != (h, w):
-        grid = jnp.pad(grid, [(0, 0)] * (grid.ndim - 2) + [(0, hp * pool - h), (0, wp * pool - w)], constant_values=outside)
+        grid = jnp.pad(
+            grid, [(0, 0)] * (grid.ndim - 2) + [(0, hp * pool - h), (0, wp * pool - w)], constant_values=outside
+        )
     blocks = grid.reshape(grid.shape[:-2] + (hp, pool, wp, pool))
     return jnp.sum(blocks, axis=(-3, -1), dtype=jnp.int32).astype(jnp.float32) * (1.0 / (pool * pool))
 
@@ -89,13 +91,22 @@ def rich_observation(config: EnvConfig, pose, coverage, overlap, masks, grid) ->
     team = jax.lax.reduce(masks, jnp.uint32(0), jax.lax.bitwise_or, (0,))
     own = pooled_fraction(unpack_bits(masks, h * w), (h, w), p)  # (K, hp, wp)
     # (2, hp, wp); where the last blocks reach past the map, beyond its edge is wall and uncovered
-    shared = jnp.stack([pooled_fraction(grid.reshape(-1), (h, w), p, outside=True), pooled_fraction(unpack_bits(team, h * w), (h, w), p)])
+    shared = jnp.stack(
+        [
+            pooled_fraction(grid.reshape(-1), (h, w), p, outside=True),
+            pooled_fraction(unpack_bits(team, h * w), (h, w), p),
+        ]
+    )
     # own position, one-hot over pooled blocks (comparisons, not a scatter: cheap under vmap)
     here = (jnp.arange(hp)[None, :, None] == (pose[:, 0] // p)[:, None, None]) & (
         jnp.arange(wp)[None, None, :] == (pose[:, 1] // p)[:, None, None]
     )
     image = jnp.concatenate(
-        [jnp.broadcast_to(jnp.moveaxis(shared, 0, -1), (k, hp, wp, 2)), own[..., None], here[..., None].astype(jnp.float32)],
+        [
+            jnp.broadcast_to(jnp.moveaxis(shared, 0, -1), (k, hp, wp, 2)),
+            own[..., None],
+            here[..., None].astype(jnp.float32),
+        ],
         axis=-1,
     )
     theta = pose[:, 2].astype(jnp.float32) * (2 * jnp.pi / config.sensor.n_dirs)

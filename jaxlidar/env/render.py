@@ -31,13 +31,17 @@ def render(env: LidarEnv, state: EnvState, params: EnvParams, size_px: int = 400
     if pose.shape != space.shape:
         raise ValueError(f"state.pose must have shape {space.shape} (one unbatched state), got {pose.shape}")
     if not space.contains(pose.astype(space.dtype)):
-        raise ValueError(f"state.pose must lie on the grid, (r, c, d) in [0, {space.high.tolist()}], got {pose.tolist()}")
+        raise ValueError(
+            f"state.pose must lie on the grid, (r, c, d) in [0, {space.high.tolist()}], got {pose.tolist()}"
+        )
     masks = np_unpack_bits(np.asarray(env.visible_masks(state.pose, params)), cfg.height * cfg.width)
     fig = Figure(figsize=(size_px / 100, size_px / 100), dpi=100)
     canvas = FigureCanvasAgg(fig)
     ax = fig.add_axes((0.02, 0.02, 0.96, 0.90))
     title = f"t={int(state.t)}  coverage {100 * float(state.coverage):.1f}%  overlap {100 * float(state.overlap):.1f}%"
-    draw_placement(np.asarray(params.grid), pose, masks.reshape(-1, cfg.height, cfg.width), cfg.sensor, title=title, ax=ax)
+    draw_placement(
+        np.asarray(params.grid), pose, masks.reshape(-1, cfg.height, cfg.width), cfg.sensor, title=title, ax=ax
+    )
     ax.title.set_fontsize(8)
     canvas.draw()
     return np.asarray(canvas.buffer_rgba())[..., :3].copy()

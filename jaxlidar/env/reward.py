@@ -46,12 +46,22 @@ class RewardParams:
     band_in: float = 0.10
     band_over: float = 0.10
 
-    def validate(self) -> "RewardParams":
+    def validate(self) -> RewardParams:
         """Check concrete values on the host (numbers, or arrays of one batch shape: every element
         is checked); returns self. Raises ValueError naming the field."""
         inf = float("inf")
         shapes = {}
-        for name in ("w_move", "w_rot", "w_invalid", "w_collide", "w_prox", "d_min", "band_under", "band_in", "band_over"):
+        for name in (
+            "w_move",
+            "w_rot",
+            "w_invalid",
+            "w_collide",
+            "w_prox",
+            "d_min",
+            "band_under",
+            "band_in",
+            "band_over",
+        ):
             shapes[name] = check_real_array(getattr(self, name), name, 0.0, inf, high_open=True).shape
         lo = check_real_array(self.band_low, "band_low", 0.0, 1.0)
         hi = check_real_array(self.band_high, "band_high", 0.0, 1.0)
@@ -60,7 +70,9 @@ class RewardParams:
         if len(batched) > 1:
             raise ValueError(f"reward fields given as arrays must share one batch shape, got {shapes}")
         if (lo > hi).any():
-            raise ValueError(f"band_low must be <= band_high, got band_low={self.band_low} > band_high={self.band_high}")
+            raise ValueError(
+                f"band_low must be <= band_high, got band_low={self.band_low} > band_high={self.band_high}"
+            )
         return self
 
 
@@ -81,8 +93,9 @@ def nan_unless_finite(tree, reward: RewardParams):
     for bit). Inside jit a NaN or infinite weight cannot raise; a learner's result passes through
     this so that it shows in every number the run reports, not only in rewards it never returns."""
     ok = jnp.all(jnp.stack([jnp.all(jnp.isfinite(jnp.asarray(v, jnp.float32))) for v in jax.tree.leaves(reward)]))
-    return jax.tree.map(lambda x: jnp.where(ok, x, jnp.nan).astype(x.dtype) if jnp.issubdtype(x.dtype, jnp.floating) else x,
-                        tree)
+    return jax.tree.map(
+        lambda x: jnp.where(ok, x, jnp.nan).astype(x.dtype) if jnp.issubdtype(x.dtype, jnp.floating) else x, tree
+    )
 
 
 def coverage_counts(masks: jax.Array) -> tuple[jax.Array, jax.Array]:

@@ -60,8 +60,10 @@ class EnvConfig:
         if not isinstance(self.los_runs, bool):
             raise ValueError(f"los_runs must be True or False, got {self.los_runs!r}")
         if self.los_runs and (self.use_table or self.sensor.beam_step_deg is not None):
-            raise ValueError("los_runs needs use_table=False and the exact line of sight (sensor.beam_step_deg=None), got "
-                             f"use_table={self.use_table}, beam_step_deg={self.sensor.beam_step_deg}")
+            raise ValueError(
+                "los_runs needs use_table=False and the exact line of sight (sensor.beam_step_deg=None), got "
+                f"use_table={self.use_table}, beam_step_deg={self.sensor.beam_step_deg}"
+            )
         check_int(self.height, "height", 1)
         check_int(self.width, "width", 1)
         check_int(self.n_agents, "n_agents", 1, self.height * self.width)
@@ -71,12 +73,16 @@ class EnvConfig:
             raise ValueError(f"obs_kind must be one of {OBS_KINDS}, got {self.obs_kind!r}")
         check_int(self.n_models, "n_models", 1)
         if self.n_models > 1 and not self.use_table:
-            raise ValueError(f"n_models > 1 needs a table-backed env (use_table=True, a table from jaxlidar.sites.build_table), "
-                             f"got n_models {self.n_models} with use_table=False")
+            raise ValueError(
+                f"n_models > 1 needs a table-backed env (use_table=True, a table from jaxlidar.sites.build_table), "
+                f"got n_models {self.n_models} with use_table=False"
+            )
         if self.start not in ("random", "fixed"):
             raise ValueError(f"start must be 'random' or 'fixed', got {self.start!r}")
         if self.obs_kind == "rich" and self.obs_pool > max(self.height, self.width):
-            raise ValueError(f"obs_pool must be in [1, {max(self.height, self.width)}] (the map's longer side), got {self.obs_pool}")
+            raise ValueError(
+                f"obs_pool must be in [1, {max(self.height, self.width)}] (the map's longer side), got {self.obs_pool}"
+            )
 
     @property
     def n_words(self) -> int:

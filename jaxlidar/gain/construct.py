@@ -42,7 +42,10 @@ from jaxlidar.visibility.bits import n_words, np_pack_bits, np_unpack_bits
 # (its default settings), written by its --package flag; 1.6 MB of float32 weights.
 PACKAGED = Path(__file__).resolve().parent.parent / "data" / "gain_net.npz"
 KIND = "jaxlidar gain network"  # the packaged format's mark (its meta "kind")
-MAX_LEVELS, MAX_WIDTH = 8, 1024  # the largest network a file may claim (its template is allocated before the weights are read)
+MAX_LEVELS, MAX_WIDTH = (
+    8,
+    1024,
+)  # the largest network a file may claim (its template is allocated before the weights are read)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -91,10 +94,15 @@ class SiteRules:
                 raise ValueError(f"site.{name} must be bool{shape} (the grid's shape), got {v.dtype}{v.shape}")
         cover = np.asarray(self.fixed_cover)
         if cover.shape != (n_words(grid.size),) or cover.dtype != np.uint32:
-            raise ValueError(f"site.fixed_cover must be uint32[{n_words(grid.size)}] (the grid's bit-packed cells), got {cover.dtype}{cover.shape}")
+            raise ValueError(
+                f"site.fixed_cover must be uint32[{n_words(grid.size)}] (the grid's bit-packed cells), got "
+                f"{cover.dtype}{cover.shape}"
+            )
         rc = np.asarray(self.fixed_rc)
         if rc.ndim != 2 or rc.shape[1] != 2 or (len(rc) and ((rc < 0).any() or (rc >= np.array(shape)).any())):
-            raise ValueError(f"site.fixed_rc must be int[n, 2] cells of the {shape[0]} x {shape[1]} grid, got {rc.tolist()}")
+            raise ValueError(
+                f"site.fixed_rc must be int[n, 2] cells of the {shape[0]} x {shape[1]} grid, got {rc.tolist()}"
+            )
         check_real(self.min_spacing, "site.min_spacing", 0.0, float("inf"), high_open=True)
         target_bits = np_pack_bits((np.asarray(self.target) & ~grid).reshape(-1))
         return np.asarray(self.mount) & ~grid, target_bits, cover & target_bits
@@ -114,7 +122,9 @@ def digest(network: TrainedNetwork) -> str:
     """A 16-hex-digit fingerprint of a network's weights, config and sensor (not of its file or
     its training record): two files of the same network have the same digest, so records keyed by
     it resume whichever file they are read from."""
-    h = hashlib.sha256(json.dumps([dataclasses.asdict(network.config), dataclasses.asdict(network.sensor)], sort_keys=True).encode())
+    h = hashlib.sha256(
+        json.dumps([dataclasses.asdict(network.config), dataclasses.asdict(network.sensor)], sort_keys=True).encode()
+    )
     for path, leaf in jax.tree_util.tree_flatten_with_path(network.net_params)[0]:
         x = np.ascontiguousarray(leaf)
         h.update(f"{jax.tree_util.keystr(path)} {x.dtype} {x.shape}".encode())
@@ -129,7 +139,9 @@ def load_network(path=None) -> TrainedNetwork:
     path = Path(PACKAGED if path is None else path)
     if not str(path).strip() or not path.is_file():
         what = "is a folder" if path.is_dir() and str(path).strip() else "does not exist"
-        raise ValueError(f"gain network checkpoint {str(path)!r} {what} (python -m experiments.learned --package FILE writes one)")
+        raise ValueError(
+            f"gain network checkpoint {str(path)!r} {what} (python -m experiments.learned --package FILE writes one)"
+        )
     try:
         meta = checkpoint.read_meta(path)
         if meta.get("kind") != KIND:
@@ -143,8 +155,10 @@ def load_network(path=None) -> TrainedNetwork:
         if sensor.n_dirs != config.n_dirs:
             raise ValueError(f"its network scores {config.n_dirs} headings, its sensor has {sensor.n_dirs}")
         if len(config.widths) > MAX_LEVELS or max(config.widths) > MAX_WIDTH:
-            raise ValueError(f"its config claims a network of widths {config.widths} (at most {MAX_LEVELS} levels of "
-                             f"{MAX_WIDTH} channels are read)")
+            raise ValueError(
+                f"its config claims a network of widths {config.widths} (at most {MAX_LEVELS} levels of "
+                f"{MAX_WIDTH} channels are read)"
+            )
         structure, leaves = _net_shapes(config)
         net_params, _ = checkpoint.load(path, jax.tree.unflatten(structure, [np.zeros(s, d) for s, d in leaves]))
     except (ValueError, KeyError, TypeError, AttributeError) as exc:
@@ -164,12 +178,17 @@ def check_net_params(net_params, config: GainNetConfig) -> None:
     """ValueError unless ``net_params`` are parameters of the network ``config`` describes."""
     structure, leaves = _net_shapes(config)
     try:
-        ok = jax.tree.structure(net_params) == structure and [(np.shape(x), x.dtype) for x in jax.tree.leaves(net_params)] == leaves
+        ok = (
+            jax.tree.structure(net_params) == structure
+            and [(np.shape(x), x.dtype) for x in jax.tree.leaves(net_params)] == leaves
+        )
     except Exception:  # noqa: BLE001 (anything that is not a tree of arrays)
         ok = False
     if not ok:
-        raise ValueError(f"net_params must be the parameters of a GainNet with widths {config.widths} and n_dirs {config.n_dirs} "
-                         f"(gain_net.init_net or a trained network of that config)")
+        raise ValueError(
+            f"net_params must be the parameters of a GainNet with widths {config.widths} and n_dirs {config.n_dirs} "
+            f"(gain_net.init_net or a trained network of that config)"
+        )
 
 
 @functools.lru_cache(maxsize=8)
@@ -182,8 +201,16 @@ def score_map(net_params, config: GainNetConfig, grid, covered) -> np.ndarray:
     return np.asarray(_scorer(config)(net_params, grid, covered))
 
 
-def place(net_params, config: GainNetConfig, grid, k: int, cfg: SensorConfig = SensorConfig(), *, verify: int = 32,
-          site: SiteRules | None = None) -> LearnedPlacement:
+def place(
+    net_params,
+    config: GainNetConfig,
+    grid,
+    k: int,
+    cfg: SensorConfig = SensorConfig(),
+    *,
+    verify: int = 32,
+    site: SiteRules | None = None,
+) -> LearnedPlacement:
     """K poses on ``grid`` bool[H, W] (True = obstacle) by the network ``net_params`` (trained
     with ``config``) for sensor ``cfg``, checking ``verify`` positions a step exactly (module
     docstring; 0: the network alone), under a real ``site``'s rules where given."""
@@ -195,16 +222,26 @@ def place(net_params, config: GainNetConfig, grid, k: int, cfg: SensorConfig = S
     return _construct(grid, k, cfg, verify, lambda covered: score_map(net_params, config, grid, covered), site=site)
 
 
-def place_random(grid, k: int, cfg: SensorConfig = SensorConfig(), *, verify: int = 32, seed: int = 0) -> LearnedPlacement:
+def place_random(
+    grid, k: int, cfg: SensorConfig = SensorConfig(), *, verify: int = 32, seed: int = 0
+) -> LearnedPlacement:
     """The network's ablation: each step checks ``verify`` free positions drawn uniformly at
     random (from ``seed``) instead of the network's best, the same exact choice among them."""
     seed = check_int(seed, "seed", 0)
     check_int(verify, "verify", 1)
     rng = np.random.default_rng(seed)
-    return _construct(grid, k, cfg, verify, lambda covered: np.broadcast_to(rng.random(np.shape(grid))[..., None], np.shape(grid) + (cfg.n_dirs,)))
+    return _construct(
+        grid,
+        k,
+        cfg,
+        verify,
+        lambda covered: np.broadcast_to(rng.random(np.shape(grid))[..., None], np.shape(grid) + (cfg.n_dirs,)),
+    )
 
 
-def _construct(grid, k: int, cfg: SensorConfig, verify: int, score, *, site: SiteRules | None = None) -> LearnedPlacement:
+def _construct(
+    grid, k: int, cfg: SensorConfig, verify: int, score, *, site: SiteRules | None = None
+) -> LearnedPlacement:
     """The constructive loop of the module docstring, ``score(covered bool[H, W])`` ranking the
     poses (``covered``: the cells that add nothing: covered so far, and any outside the target).
     ``site``: a real site's rules (:class:`SiteRules`); None: the paper's (any free cell, a cell
@@ -221,7 +258,7 @@ def _construct(grid, k: int, cfg: SensorConfig, verify: int, score, *, site: Sit
         allowed, target_bits, covered = site.check(grid)
     cells_allowed = np.flatnonzero(allowed.reshape(-1))
     # the cells still open to a sensor: on a site, one a cell, apart from the pre-placed and placed ones
-    spacing2 = None if site is None else site.min_spacing ** 2
+    spacing2 = None if site is None else site.min_spacing**2
     open_ = np.ones(len(cells_allowed), bool) if site is None else _apart(cells_allowed, w, site.fixed_rc, spacing2)
     if not len(cells_allowed):
         raise ValueError("no cell may hold a sensor (the grid has no free cell, or no free cell is mountable)")
@@ -243,14 +280,20 @@ def _construct(grid, k: int, cfg: SensorConfig, verify: int, score, *, site: Sit
     for _ in range(k):
         cand = cells_allowed[open_]
         if not len(cand):
-            raise ValueError(f"the network could not fit {k} sensors: after {len(poses)}, no mountable cell keeps the minimum "
-                             f"spacing; lower the spacing or allow more mountable cells")
+            raise ValueError(
+                f"the network could not fit {k} sensors: after {len(poses)}, no mountable cell keeps the minimum "
+                f"spacing; lower the spacing or allow more mountable cells"
+            )
         dead = np_unpack_bits(covered, h * w).reshape(h, w)
         s = np.asarray(score(dead if not_target is None else dead | not_target)).reshape(h * w, n)[cand]
         if not np.isfinite(s).all():
-            raise ValueError("the scores of free cells are not all finite: net_params hold NaN or Inf (a diverged training run?)")
+            raise ValueError(
+                "the scores of free cells are not all finite: net_params hold NaN or Inf (a diverged training run?)"
+            )
         if verify == 0:
-            i, d = np.unravel_index(int(np.argmax(s)), s.shape)  # cells in row-major order: the lowest pose index on ties
+            i, d = np.unravel_index(
+                int(np.argmax(s)), s.shape
+            )  # cells in row-major order: the lowest pose index on ties
             r, c = divmod(int(cand[i]), w)
         else:
             cells = cand[np.sort(np.argsort(-s.max(axis=-1), kind="stable")[:verify])]  # ties to the lowest pose index
@@ -265,7 +308,9 @@ def _construct(grid, k: int, cfg: SensorConfig, verify: int, score, *, site: Sit
     seconds = time.perf_counter() - start
     if site is not None:
         covered = covered & ~site.fixed_cover  # what the placed sensors add to the pre-placed ones
-    return LearnedPlacement(poses=np.array(poses, np.int64), covered=int(np.bitwise_count(covered).sum()), seconds=seconds)
+    return LearnedPlacement(
+        poses=np.array(poses, np.int64), covered=int(np.bitwise_count(covered).sum()), seconds=seconds
+    )
 
 
 def _apart(cells, w: int, taken, spacing2: float) -> np.ndarray:

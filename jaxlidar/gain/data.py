@@ -63,7 +63,10 @@ def training_maps(n_maps: int, *, rooms_fraction: float = 0.25, shape: tuple[int
         raise ValueError(f"the paper's random maps are 60 x 60; shape {shape} needs rooms_fraction=1")
     is_rooms = [int((i + 1) * rooms_fraction) > int(i * rooms_fraction) for i in range(n_maps)]
     n_paper = n_maps - sum(is_rooms)
-    per = [maps.zero_shot_maps("train", n, -(-n_paper // len(TRAIN_OBSTACLES))) if n_paper else None for n in TRAIN_OBSTACLES]
+    per = [
+        maps.zero_shot_maps("train", n, -(-n_paper // len(TRAIN_OBSTACLES))) if n_paper else None
+        for n in TRAIN_OBSTACLES
+    ]
     out, paper, rooms = np.zeros((n_maps,) + tuple(shape), bool), 0, 0
     for i, room in enumerate(is_rooms):
         if room:
@@ -127,4 +130,3 @@ def build(grids, n_states: int = 8, seed: int = 0, cfg: SensorConfig = SensorCon
             on_map(i)
     map_id = np.concatenate(ids)
     return GainData(grids=grids[map_id], covered=np.concatenate(covers), gains=np.concatenate(gains), map_id=map_id)
-

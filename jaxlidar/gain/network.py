@@ -53,12 +53,19 @@ class GainNetConfig:
     log_every: int = 50
 
     def __post_init__(self):
-        if not (isinstance(self.widths, tuple) and self.widths
-                and all(isinstance(c, (int, np.integer)) and not isinstance(c, bool) and c >= 1 for c in self.widths)):
+        if not (
+            isinstance(self.widths, tuple)
+            and self.widths
+            and all(isinstance(c, (int, np.integer)) and not isinstance(c, bool) and c >= 1 for c in self.widths)
+        ):
             raise ValueError(f"widths must be a non-empty tuple of positive ints, got {self.widths!r}")
-        fields = dict(widths=tuple(int(c) for c in self.widths), n_dirs=check_int(self.n_dirs, "n_dirs", 4),
-                      lr=check_real(self.lr, "lr", 0.0, 1.0, low_open=True), batch=check_int(self.batch, "batch", 1),
-                      steps=check_int(self.steps, "steps", 1))
+        fields = dict(
+            widths=tuple(int(c) for c in self.widths),
+            n_dirs=check_int(self.n_dirs, "n_dirs", 4),
+            lr=check_real(self.lr, "lr", 0.0, 1.0, low_open=True),
+            batch=check_int(self.batch, "batch", 1),
+            steps=check_int(self.steps, "steps", 1),
+        )
         fields["log_every"] = check_int(self.log_every, "log_every", 1, fields["steps"])
         for name, value in fields.items():  # plain Python numbers (the config goes into JSON metadata)
             object.__setattr__(self, name, value)
@@ -79,7 +86,9 @@ def patches(x: jax.Array, stride: int = 1) -> jax.Array:
     C] (zero outside the map), H' = ceil(H / stride): a 3 x 3 convolution is then one matmul."""
     h, w = x.shape[-3:-1]
     x = jnp.pad(x, [(0, 0)] * (x.ndim - 3) + [(1, 1), (1, 1), (0, 0)])
-    return jnp.concatenate([x[..., i:i + h:stride, j:j + w:stride, :] for i in range(3) for j in range(3)], axis=-1)
+    return jnp.concatenate(
+        [x[..., i : i + h : stride, j : j + w : stride, :] for i in range(3) for j in range(3)], axis=-1
+    )
 
 
 class Conv3x3(nn.Module):
@@ -101,8 +110,13 @@ class Conv3x3(nn.Module):
         if not self.native:
             return patches(x, self.stride) @ kernel + bias
         lead = x.shape[:-3]
-        y = jax.lax.conv_general_dilated(x.reshape((-1,) + x.shape[-3:]), kernel.reshape(3, 3, c, self.features),
-                                         (self.stride, self.stride), [(1, 1), (1, 1)], dimension_numbers=("NHWC", "HWIO", "NHWC"))
+        y = jax.lax.conv_general_dilated(
+            x.reshape((-1,) + x.shape[-3:]),
+            kernel.reshape(3, 3, c, self.features),
+            (self.stride, self.stride),
+            [(1, 1), (1, 1)],
+            dimension_numbers=("NHWC", "HWIO", "NHWC"),
+        )
         return y.reshape(lead + y.shape[1:]) + bias
 
 
@@ -134,7 +148,7 @@ class GainNet(nn.Module):
 def upsample(x: jax.Array, shape: tuple[int, int]) -> jax.Array:
     """``x`` [..., h, w, C] repeated 2 x 2, cut to ``shape`` (H, W) (h = ceil(H / 2))."""
     x = jnp.repeat(jnp.repeat(x, 2, axis=-3), 2, axis=-2)
-    return x[..., :shape[0], :shape[1], :]
+    return x[..., : shape[0], : shape[1], :]
 
 
 def network(config: GainNetConfig, native: bool = False) -> GainNet:
@@ -201,11 +215,15 @@ def check_batches(data: GainData, config: GainNetConfig) -> None:
     """ValueError unless ``data`` holds N >= 1 square maps with their covers and n_dirs gains."""
     g = tuple(data.grids.shape)
     if len(g) != 3 or g[0] < 1 or g[1] != g[2]:
-        raise ValueError(f"data.grids must be bool[N, H, H] with N >= 1 (square maps: the transposition symmetry), got shape {g}")
+        raise ValueError(
+            f"data.grids must be bool[N, H, H] with N >= 1 (square maps: the transposition symmetry), got shape {g}"
+        )
     if tuple(data.covered.shape) != g:
         raise ValueError(f"data.covered must have the grids' shape {g}, got {tuple(data.covered.shape)}")
     if tuple(data.gains.shape) != g + (config.n_dirs,):
-        raise ValueError(f"data.gains must be [N, H, W, n_dirs] = {g + (config.n_dirs,)}, got {tuple(data.gains.shape)}")
+        raise ValueError(
+            f"data.gains must be [N, H, W, n_dirs] = {g + (config.n_dirs,)}, got {tuple(data.gains.shape)}"
+        )
 
 
 def make_train(config: GainNetConfig):
@@ -217,8 +235,11 @@ def make_train(config: GainNetConfig):
         idx = jax.random.randint(k_idx, (config.batch,), 0, data.grids.shape[0])
         flips = jax.random.bernoulli(k_sym, 0.5, (config.batch, 3))
         turn = jax.vmap(symmetry, in_axes=(0, 0, None, None))
-        return (turn(data.grids[idx], flips, config.n_dirs, False), turn(data.covered[idx], flips, config.n_dirs, False),
-                turn(data.gains[idx].astype(jnp.float32), flips, config.n_dirs, True))
+        return (
+            turn(data.grids[idx], flips, config.n_dirs, False),
+            turn(data.covered[idx], flips, config.n_dirs, False),
+            turn(data.gains[idx].astype(jnp.float32), flips, config.n_dirs, True),
+        )
 
     def step(state: GainTrainState, key, data):
         batch = draw(key, data)

@@ -3,7 +3,8 @@
 * One MLP per agent (K parameter sets, vmapped) over the agent's rich observation (pooled
   obstacle / team coverage / own coverage / own position image, plus its pose and C, O).
 * Uniform replay of observations, the pooled image stored exactly as uint8 block counts (a
-  pooled cell is a fraction of obs_pool**2 cells), a hard-updated target network, epsilon-greedy with a linear decay, Huber loss, Adam with
+  pooled cell is a fraction of obs_pool**2 cells), a hard-updated target network, epsilon-greedy with a linear decay,
+  Huber loss, Adam with
   gradient clipping; Double DQN on by default (``double=False`` gives the plain DQN target).
 * ``n_envs`` env copies step in parallel and auto-reset after T steps: to the run's start poses on
   its one map (``train_start="fixed"``, map-specific), or to a random map of the training set and
@@ -59,11 +60,15 @@ class DQNConfig:
     max_grad_norm: float = 10.0
     eval_steps: int | None = None  # default: the env's episode length
     curve_points: int = 50
-    train_start: str = "fixed"  # "fixed": every episode from the run's start on its one map (as IQL); "random": random map and poses
+    train_start: str = (
+        "fixed"  # "fixed": every episode from the run's start on its one map (as IQL); "random": random map and poses
+    )
 
     def __post_init__(self):
         if not isinstance(self.hidden, tuple):
-            raise ValueError(f"hidden must be a tuple of layer widths (() for a linear Q-function), got {self.hidden!r}")
+            raise ValueError(
+                f"hidden must be a tuple of layer widths (() for a linear Q-function), got {self.hidden!r}"
+            )
         for h in self.hidden:
             check_int(h, "hidden", 1)
         check_real(self.lr, "lr", 0.0, 1.0, low_open=True)
@@ -167,7 +172,9 @@ def init_net_params(env: LidarEnv, config: DQNConfig, key: jax.Array):
     return jax.vmap(lambda k: net.init(k, image, vector))(jax.random.split(key, env.config.n_agents))
 
 
-def evaluate(env: LidarEnv, config: DQNConfig, net_params, params: EnvParams, start: jax.Array, key: jax.Array) -> DQNResult:
+def evaluate(
+    env: LidarEnv, config: DQNConfig, net_params, params: EnvParams, start: jax.Array, key: jax.Array
+) -> DQNResult:
     """Greedy (eps = 0, random tie-break) rollout of the frozen networks from ``start``."""
     _check_env(env)
     net = QNetwork(config.hidden)
@@ -181,6 +188,7 @@ def independent_td_loss(config: DQNConfig):
     ``loss(q_taken, q_next, reward)`` with q_taken, q_next float32[B, K] (the taken action's
     Q-value, the bootstrap target's) and reward float32[B]; the Huber loss is averaged over the
     batch and summed over agents, so each network gets its own TD gradient."""
+
     def loss(q_taken, q_next, reward):
         y = jax.lax.stop_gradient(reward[:, None] + config.gamma * q_next)
         return jnp.sum(jnp.mean(optax.huber_loss(q_taken, y, delta=config.huber_delta), axis=0))
@@ -219,7 +227,9 @@ def make_train(env: LidarEnv, config: DQNConfig = DQNConfig(), evaluate_after: b
         return dict(img=jnp.round(obs.image * cells).astype(jnp.uint8), vec=obs.vector)
 
     def unpack_obs(stored):
-        return Observation(pose=None, state_index=None, image=stored["img"].astype(jnp.float32) * (1.0 / cells), vector=stored["vec"])
+        return Observation(
+            pose=None, state_index=None, image=stored["img"].astype(jnp.float32) * (1.0 / cells), vector=stored["vec"]
+        )
 
     def loss_fn(net_params, target_params, batch):
         obs, nxt = unpack_obs(batch["obs"]), unpack_obs(batch["next_obs"])
@@ -247,8 +257,10 @@ def make_train(env: LidarEnv, config: DQNConfig = DQNConfig(), evaluate_after: b
     def train(key: jax.Array, maps: EnvParams) -> DQNResult:
         n_maps = maps.n_free.shape[0]
         if config.train_start == "fixed" and n_maps != 1:  # a static shape: raised while tracing
-            raise ValueError(f'train_start="fixed" trains from the run\'s start poses on one map, got a stack of {n_maps} '
-                             'maps; use DQNConfig(train_start="random") to train on all of them')
+            raise ValueError(
+                f'train_start="fixed" trains from the run\'s start poses on one map, got a stack of {n_maps} '
+                'maps; use DQNConfig(train_start="random") to train on all of them'
+            )
         keys = split_run_key(key)  # as in IQL and Greedy: same seed, same start
         k_init, k_envs, k_loop = jax.random.split(keys.train, 3)
         start = env.initial_pose(keys.start, select_map(maps, 0))
@@ -257,9 +269,16 @@ def make_train(env: LidarEnv, config: DQNConfig = DQNConfig(), evaluate_after: b
         one = jax.tree.map(lambda x: x[0], pack_obs(obs))
         example = dict(obs=one, next_obs=one, action=jnp.zeros((cfg.n_agents,), jnp.int32), reward=jnp.float32(0))
         carry = TrainCarry(
-            net_params=net_params, target_params=net_params, opt_state=tx.init(net_params),
-            buffer=replay.init(example, config.buffer_size), obs=obs, states=states, map_ids=map_ids,
-            n_updates=jnp.int32(0), best=jax.tree.map(lambda x: x[0], states), best_map=map_ids[0],
+            net_params=net_params,
+            target_params=net_params,
+            opt_state=tx.init(net_params),
+            buffer=replay.init(example, config.buffer_size),
+            obs=obs,
+            states=states,
+            map_ids=map_ids,
+            n_updates=jnp.int32(0),
+            best=jax.tree.map(lambda x: x[0], states),
+            best_map=map_ids[0],
         )
 
         def iteration(carry: TrainCarry, xs):
@@ -275,8 +294,12 @@ def make_train(env: LidarEnv, config: DQNConfig = DQNConfig(), evaluate_after: b
                 obs2, nxt, r, _, _, _ = env.step(k, state, a, params)
                 return a, obs2, nxt, r
 
-            a, obs2, nxt, r = jax.vmap(env_step)(carry.obs, carry.states, carry.map_ids, jax.random.split(k_act, n_envs))
-            buffer = replay.add(carry.buffer, dict(obs=pack_obs(carry.obs), next_obs=pack_obs(obs2), action=a, reward=r))
+            a, obs2, nxt, r = jax.vmap(env_step)(
+                carry.obs, carry.states, carry.map_ids, jax.random.split(k_act, n_envs)
+            )
+            buffer = replay.add(
+                carry.buffer, dict(obs=pack_obs(carry.obs), next_obs=pack_obs(obs2), action=a, reward=r)
+            )
 
             # --- reset: all copies start together, so they truncate together, at iterations that
             # depend on `it` alone: a real cond (not a select) even when seeds are vmapped, so the
@@ -305,10 +328,23 @@ def make_train(env: LidarEnv, config: DQNConfig = DQNConfig(), evaluate_after: b
 
             # --- track the best joint pose visited, with the map it was visited on
             top = jnp.argmax(nxt.coverage)
-            best, best_map = keep_best((carry.best, carry.best_map), (jax.tree.map(lambda x: x[top], nxt), carry.map_ids[top]),
-                                       coverage=lambda b: b[0].coverage)
-            new = TrainCarry(net_params=net_params, target_params=target_params, opt_state=opt_state, buffer=buffer,
-                             obs=obs, states=states, map_ids=map_ids, n_updates=n_updates, best=best, best_map=best_map)
+            best, best_map = keep_best(
+                (carry.best, carry.best_map),
+                (jax.tree.map(lambda x: x[top], nxt), carry.map_ids[top]),
+                coverage=lambda b: b[0].coverage,
+            )
+            new = TrainCarry(
+                net_params=net_params,
+                target_params=target_params,
+                opt_state=opt_state,
+                buffer=buffer,
+                obs=obs,
+                states=states,
+                map_ids=map_ids,
+                n_updates=n_updates,
+                best=best,
+                best_map=best_map,
+            )
             return new, (jnp.mean(nxt.coverage), loss)
 
         xs = (jnp.arange(iters), jax.random.split(k_loop, iters))
@@ -318,11 +354,25 @@ def make_train(env: LidarEnv, config: DQNConfig = DQNConfig(), evaluate_after: b
         if evaluate_after:
             result = evaluate(env, config, carry.net_params, select_map(maps, 0), start, keys.eval)
         else:
-            result = DQNResult(final_coverage=None, final_overlap=None, best_coverage=None, best_overlap=None,
-                               best_pose=None, start_pose=start, net_params=carry.net_params)
-        return nan_unless_finite(result.replace(
-            train_curve=curve, loss_curve=loss_curve, train_best_coverage=carry.best.coverage,
-            train_best_overlap=carry.best.overlap, train_best_pose=carry.best.pose, train_best_map=carry.best_map,
-        ), maps.reward)
+            result = DQNResult(
+                final_coverage=None,
+                final_overlap=None,
+                best_coverage=None,
+                best_overlap=None,
+                best_pose=None,
+                start_pose=start,
+                net_params=carry.net_params,
+            )
+        return nan_unless_finite(
+            result.replace(
+                train_curve=curve,
+                loss_curve=loss_curve,
+                train_best_coverage=carry.best.coverage,
+                train_best_overlap=carry.best.overlap,
+                train_best_pose=carry.best.pose,
+                train_best_map=carry.best_map,
+            ),
+            maps.reward,
+        )
 
     return train

@@ -58,7 +58,11 @@ def static_greedy(env: LidarEnv, params: EnvParams) -> GreedyResult:
 
     def pick(carry, agent):
         covered, taken = carry
-        allowed = mountable if cfg.n_models == 1 else mountable & ((rows % per_cell) // cfg.sensor.n_dirs == params.agent_model[agent])
+        allowed = (
+            mountable
+            if cfg.n_models == 1
+            else mountable & ((rows % per_cell) // cfg.sensor.n_dirs == params.agent_model[agent])
+        )
         # a pose already taken adds nothing, so it can win only when nothing adds anything: then
         # the next sensor takes another allowed pose, not the same one again
         gains = jnp.where(allowed & ~taken, popcount(table & ~covered[None]), -1)  # (n_poses,)
@@ -155,7 +159,17 @@ def make_solve(env: LidarEnv, config: LocalSearchConfig = LocalSearchConfig()):
             return nxt, t + 1, changed, curve
 
         state, t, _, curve = jax.lax.while_loop(cond, body, (state, jnp.int32(0), jnp.bool_(True), curve0))
-        return rw.nan_unless_finite(GreedyResult(pose=state.pose, coverage=state.coverage, overlap=state.overlap, sweeps=t,
-                                              coverage_curve=curve, tau=tau, start_pose=start), params.reward)
+        return rw.nan_unless_finite(
+            GreedyResult(
+                pose=state.pose,
+                coverage=state.coverage,
+                overlap=state.overlap,
+                sweeps=t,
+                coverage_curve=curve,
+                tau=tau,
+                start_pose=start,
+            ),
+            params.reward,
+        )
 
     return solve

@@ -115,15 +115,20 @@ def make_train(env: LidarEnv, config: IQLConfig = IQLConfig()):
     check_type(env, LidarEnv, "env")
     check_type(config, IQLConfig, "config")
     if config.n_starts > 1 and env.config.start == "fixed":
-        raise ValueError(f"n_starts must be 1 with EnvConfig(start='fixed') (every episode starts at params.start), got {config.n_starts}")
+        raise ValueError(
+            "n_starts must be 1 with EnvConfig(start='fixed') (every episode starts at params.start), got "
+            f"{config.n_starts}"
+        )
     k = env.config.n_agents
     n_states = env.config.height * env.config.width * env.config.sensor.n_dirs
     q_bytes, budget = 4 * k * n_states * N_ACTIONS, memory_budget_bytes()
     if Q_COPIES * q_bytes > budget:  # before anything is traced: the Q-tables grow with the map, the budget does not
-        raise ValueError(f"IQL's Q-tables on a {env.config.height} x {env.config.width} map with K = {k} take "
-                         f"{q_bytes / 2**30:,.2f} GiB a copy (K x H W n_dirs x {N_ACTIONS} float32), {Q_COPIES} copies a run, over "
-                         f"the memory budget of {budget / 2**30:,.2f} GiB (JAXLIDAR_MEMORY_BUDGET_MB): use a smaller map, fewer "
-                         f"headings or sensors, or greedy / the optimiser")
+        raise ValueError(
+            f"IQL's Q-tables on a {env.config.height} x {env.config.width} map with K = {k} take "
+            f"{q_bytes / 2**30:,.2f} GiB a copy (K x H W n_dirs x {N_ACTIONS} float32), {Q_COPIES} copies a run, over "
+            f"the memory budget of {budget / 2**30:,.2f} GiB (JAXLIDAR_MEMORY_BUDGET_MB): use a smaller map, fewer "
+            f"headings or sensors, or greedy / the optimiser"
+        )
     horizon = env.config.episode_len
     eval_steps = config.eval_steps or horizon
     eps = epsilon_schedule(config)
@@ -134,7 +139,9 @@ def make_train(env: LidarEnv, config: IQLConfig = IQLConfig()):
         if config.n_starts == 1:  # the paper protocol (bit-identical to earlier releases for start="random")
             starts = env.initial_pose(keys.start, params)[None]
         else:
-            starts = jax.vmap(env.sample_start, in_axes=(0, None))(jax.random.split(keys.start, config.n_starts), params)
+            starts = jax.vmap(env.sample_start, in_axes=(0, None))(
+                jax.random.split(keys.start, config.n_starts), params
+            )
         start = starts[0]  # the greedy evaluation rolls out from the first start
         first = env.state_from_pose(start, params, 0)
 
@@ -161,10 +168,16 @@ def make_train(env: LidarEnv, config: IQLConfig = IQLConfig()):
         xs = (jax.random.split(keys.train, config.n_episodes), eps, episode_starts(config))
         (q, best), curve = jax.lax.scan(episode, (q0, first), xs)
         result = evaluate(env, q, params, start, keys.eval, eval_steps)
-        return nan_unless_finite(result.replace(
-            train_curve=curve, train_best_coverage=best.coverage, train_best_overlap=best.overlap,
-            train_best_pose=best.pose, q=q if config.return_q else None,
-        ), params.reward)
+        return nan_unless_finite(
+            result.replace(
+                train_curve=curve,
+                train_best_coverage=best.coverage,
+                train_best_overlap=best.overlap,
+                train_best_pose=best.pose,
+                q=q if config.return_q else None,
+            ),
+            params.reward,
+        )
 
     return train
 

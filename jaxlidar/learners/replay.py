@@ -40,7 +40,11 @@ def _as_words(shape, dtype) -> bool:
 def _store(x, shape, dtype):
     """Items [n, *shape] as stored rows [n, width]."""
     rows = x.reshape(x.shape[0], -1)
-    return jax.lax.bitcast_convert_type(rows.reshape(rows.shape[0], -1, 4), jnp.uint32) if _as_words(shape, dtype) else rows
+    return (
+        jax.lax.bitcast_convert_type(rows.reshape(rows.shape[0], -1, 4), jnp.uint32)
+        if _as_words(shape, dtype)
+        else rows
+    )
 
 
 def _load(rows, shape, dtype):
@@ -68,7 +72,9 @@ def add(buf: Buffer, batch) -> Buffer:
     leaves = jax.tree.leaves(batch)
     n = leaves[0].shape[0]
     slots = (buf.pos + jnp.arange(n)) % cap
-    data = tuple(d.at[slots].set(_store(b, shape, dtype)) for d, b, (shape, dtype) in zip(buf.data, leaves, buf.layout[1]))
+    data = tuple(
+        d.at[slots].set(_store(b, shape, dtype)) for d, b, (shape, dtype) in zip(buf.data, leaves, buf.layout[1])
+    )
     return buf.replace(data=data, pos=(buf.pos + n) % cap, size=jnp.minimum(buf.size + n, cap))
 
 

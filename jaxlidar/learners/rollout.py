@@ -50,7 +50,9 @@ def scan_with_draws(step, carry, keys: jax.Array, k: int, unroll: int = 1):
     def body(c, xs):
         inner, draws = c
         t, key = xs
-        draws = jax.lax.cond(t % block == 0, lambda: action_draws(jax.lax.dynamic_slice_in_dim(keys, t, block), k), lambda: draws)
+        draws = jax.lax.cond(
+            t % block == 0, lambda: action_draws(jax.lax.dynamic_slice_in_dim(keys, t, block), k), lambda: draws
+        )
         inner, y = step(inner, (key, draws[t % block]))
         return (inner, draws), y
 
@@ -111,5 +113,11 @@ def greedy_rollout(env: LidarEnv, q_fn, params: EnvParams, start: jax.Array, key
 
     init = (env.observe(first, params), first, first)
     (_, last, best), _ = scan_with_draws(step, init, jax.random.split(key, steps), env.config.n_agents)
-    return Rollout(final_coverage=last.coverage, final_overlap=last.overlap, best_coverage=best.coverage,
-                   best_overlap=best.overlap, best_pose=best.pose, start_pose=start)
+    return Rollout(
+        final_coverage=last.coverage,
+        final_overlap=last.overlap,
+        best_coverage=best.coverage,
+        best_overlap=best.overlap,
+        best_pose=best.pose,
+        start_pose=start,
+    )

@@ -36,6 +36,7 @@ from jaxlidar.learners.dqn import DQNConfig
 def team_td_loss(config: DQNConfig):
     """``loss(q_taken, q_next, reward)``, q_taken and q_next float32[B, K], reward float32[B]:
     Huber(sum_i q_taken_i - (r + gamma sum_i q_next_i)), averaged over the batch."""
+
     def loss(q_taken, q_next, reward):
         y = jax.lax.stop_gradient(reward + config.gamma * jnp.sum(q_next, axis=-1))
         return jnp.mean(optax.huber_loss(jnp.sum(q_taken, axis=-1), y, delta=config.huber_delta))

@@ -42,8 +42,8 @@ def random_rooms(shape, seed: int, min_room: int = 20, wall: int = 1, door: int 
             if r1 - r0 - 2 < bh or c1 - c0 - 2 < bw:
                 continue
             r, c = int(rng.integers(r0 + 1, r1 - 1 - bh + 1)), int(rng.integers(c0 + 1, c1 - 1 - bw + 1))
-            if not grid[r - 1:r + bh + 1, c - 1:c + bw + 1].any():  # a cell clear of every other box too
-                grid[r:r + bh, c:c + bw] = True
+            if not grid[r - 1 : r + bh + 1, c - 1 : c + bw + 1].any():  # a cell clear of every other box too
+                grid[r : r + bh, c : c + bw] = True
     return grid
 
 
@@ -58,7 +58,9 @@ def _divide(grid, rng, region, min_room, wall, door, rooms) -> None:
         return
     axis = max(options, key=lambda a: ((height, width)[a], rng.random()))  # across the longer side
     lo, hi = (r0, r1) if axis == 0 else (c0, c1)
-    starts = [s for s in range(lo + min_room, hi - min_room - wall + 1) if not _meets_a_door(grid, region, axis, s, wall)]
+    starts = [
+        s for s in range(lo + min_room, hi - min_room - wall + 1) if not _meets_a_door(grid, region, axis, s, wall)
+    ]
     if not starts:
         rooms.append(region)
         return
@@ -66,12 +68,12 @@ def _divide(grid, rng, region, min_room, wall, door, rooms) -> None:
     along = (c0, c1) if axis == 0 else (r0, r1)
     gap = int(rng.integers(along[0] + 1, along[1] - 1 - door + 1))  # not at the wall's ends
     if axis == 0:
-        grid[s:s + wall, c0:c1] = True
-        grid[s:s + wall, gap:gap + door] = False
+        grid[s : s + wall, c0:c1] = True
+        grid[s : s + wall, gap : gap + door] = False
         halves = ((r0, c0, s, c1), (s + wall, c0, r1, c1))
     else:
-        grid[r0:r1, s:s + wall] = True
-        grid[gap:gap + door, s:s + wall] = False
+        grid[r0:r1, s : s + wall] = True
+        grid[gap : gap + door, s : s + wall] = False
         halves = ((r0, c0, r1, s), (r0, s + wall, r1, c1))
     for half in halves:
         _divide(grid, rng, half, min_room, wall, door, rooms)
@@ -82,14 +84,22 @@ def _meets_a_door(grid, region, axis, s, wall) -> bool:
     a free cell of the walls bounding it (a door)?"""
     r0, c0, r1, c1 = region
     if axis == 0:
-        ends = grid[s:s + wall, c0 - 1], grid[s:s + wall, c1]
+        ends = grid[s : s + wall, c0 - 1], grid[s : s + wall, c1]
     else:
-        ends = grid[r0 - 1, s:s + wall], grid[r1, s:s + wall]
+        ends = grid[r0 - 1, s : s + wall], grid[r1, s : s + wall]
     return not all(e.all() for e in ends)
 
 
-def warehouse_racks(shape, seed: int, rack_depth: int = 10, aisle: int = 30, dock: int = 80, cross_aisle: int = 30,
-                    min_run: int = 100, wall: int = 2) -> np.ndarray:
+def warehouse_racks(
+    shape,
+    seed: int,
+    rack_depth: int = 10,
+    aisle: int = 30,
+    dock: int = 80,
+    cross_aisle: int = 30,
+    min_run: int = 100,
+    wall: int = 2,
+) -> np.ndarray:
     """bool[H, W]: a random warehouse floor (every argument in cells): outer walls; a dock
     ``dock`` cells deep along the left wall, free of racks; rows of racks ``rack_depth`` deep
     along the width, ``aisle`` apart (the first and last an aisle from the walls), each row cut
@@ -98,8 +108,16 @@ def warehouse_racks(shape, seed: int, rack_depth: int = 10, aisle: int = 30, doc
     (the aisles and the dock connect everything)."""
     if not (isinstance(shape, (tuple, list)) and len(shape) == 2):
         raise ValueError(f"shape must be (height, width), got {shape!r}")
-    wall, rack_depth, aisle = check_int(wall, "wall", 1), check_int(rack_depth, "rack_depth", 1), check_int(aisle, "aisle", 1)
-    cross_aisle, min_run, dock = check_int(cross_aisle, "cross_aisle", 1), check_int(min_run, "min_run", 1), check_int(dock, "dock", 1)
+    wall, rack_depth, aisle = (
+        check_int(wall, "wall", 1),
+        check_int(rack_depth, "rack_depth", 1),
+        check_int(aisle, "aisle", 1),
+    )
+    cross_aisle, min_run, dock = (
+        check_int(cross_aisle, "cross_aisle", 1),
+        check_int(min_run, "min_run", 1),
+        check_int(dock, "dock", 1),
+    )
     h = check_int(shape[0], "height", 2 * wall + 2 * aisle + rack_depth)
     w = check_int(shape[1], "width", 2 * wall + dock + min_run + aisle)
     seed = check_int(seed, "seed", 0, 2**63 - 1)
@@ -116,8 +134,8 @@ def warehouse_racks(shape, seed: int, rack_depth: int = 10, aisle: int = 30, doc
         c += cross_aisle + min_run
     r = wall + aisle
     while r + rack_depth + aisle <= h - wall:
-        grid[r:r + rack_depth, c0:c1] = True
+        grid[r : r + rack_depth, c0:c1] = True
         for c in cuts:
-            grid[r:r + rack_depth, c:c + cross_aisle] = False
+            grid[r : r + rack_depth, c : c + cross_aisle] = False
         r += rack_depth + aisle
     return grid

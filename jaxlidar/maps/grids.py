@@ -33,7 +33,11 @@ _PAPER_LAYOUTS = {
 
 def paper_map(n_obstacles: int) -> np.ndarray:
     """bool[60, 60]: the fixed evaluation map with 1, 2 or 4 rectangular obstacles."""
-    if isinstance(n_obstacles, (bool, np.bool_)) or not isinstance(n_obstacles, (int, np.integer)) or n_obstacles not in _PAPER_LAYOUTS:
+    if (
+        isinstance(n_obstacles, (bool, np.bool_))
+        or not isinstance(n_obstacles, (int, np.integer))
+        or n_obstacles not in _PAPER_LAYOUTS
+    ):
         raise ValueError(f"n_obstacles must be one of {sorted(_PAPER_LAYOUTS)}, got {n_obstacles!r}")
     grid = np.zeros((PAPER_SIZE, PAPER_SIZE), bool)
     for r, c, h, w in _PAPER_LAYOUTS[n_obstacles]:
@@ -234,7 +238,9 @@ def _map_path(path) -> Path:
 def _map_format(path: Path) -> str:
     fmt = MAP_SUFFIXES.get(path.suffix.lower())
     if fmt is None:
-        raise ValueError(f"map file {path} must end in one of {sorted(MAP_SUFFIXES)} (text or NumPy), got {path.suffix!r}")
+        raise ValueError(
+            f"map file {path} must end in one of {sorted(MAP_SUFFIXES)} (text or NumPy), got {path.suffix!r}"
+        )
     return fmt
 
 
@@ -268,7 +274,9 @@ def load_map(path) -> np.ndarray:
     try:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:
-        raise ValueError(f"map file {path} is not UTF-8 text (byte {exc.start}); expected rows of '#' and '.'") from None
+        raise ValueError(
+            f"map file {path} is not UTF-8 text (byte {exc.start}); expected rows of '#' and '.'"
+        ) from None
     except OSError as exc:
         raise ValueError(f"map file {path} cannot be read: {exc.strerror}") from None
     try:

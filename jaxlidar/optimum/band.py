@@ -65,11 +65,13 @@ def band_pairs(t: np.ndarray, low: float, high: float, known: int = -1, time_lim
         if time.perf_counter() - t0 > time_limit:
             complete, bound = False, max(best, int(np.floor((size[i] + size[i + 1]) / cap)))
             break
-        stop = i + 1 + int(np.searchsorted(-size[i + 1:], size[i] - cap * best, side="left"))  # size_j > cap best - size_i
+        stop = (
+            i + 1 + int(np.searchsorted(-size[i + 1 :], size[i] - cap * best, side="left"))
+        )  # size_j > cap best - size_i
         if stop <= i + 1:
             continue
-        cells = np_popcount(t[i] | t[i + 1:stop])
-        multi = np_popcount(t[i] & t[i + 1:stop])
+        cells = np_popcount(t[i] | t[i + 1 : stop])
+        multi = np_popcount(t[i] & t[i + 1 : stop])
         ok = in_band(cells, multi, low, high) & (cells > best)
         if ok.any():
             j = int(np.argmax(np.where(ok, cells, -1)))
@@ -95,7 +97,7 @@ def band_swap_search(t: np.ndarray, rows, low: float, high: float, max_rounds: i
         cur = (_violation(np_popcount(covered), np_popcount(multi), low, high), -int(np_popcount(covered)))
         best_key, best_move = cur, None
         for pos in range(len(rows)):
-            others = rows[:pos] + rows[pos + 1:]
+            others = rows[:pos] + rows[pos + 1 :]
             u, m = _cover_and_multi(t, others)
             cells = np_popcount(u | t)
             mult = np_popcount(m | (u & t))
@@ -112,8 +114,18 @@ def band_swap_search(t: np.ndarray, rows, low: float, high: float, max_rounds: i
     return np.asarray(rows, np.int64), int(np_popcount(covered)), int(np_popcount(multi))
 
 
-def band_max_coverage(table, grid, k: int, unconstrained: OptimumResult, low: float = 0.30, high: float = 0.40, *,
-                      time_limit: float = 300.0, restarts: int = 8, seed: int = 0) -> OptimumResult:
+def band_max_coverage(
+    table,
+    grid,
+    k: int,
+    unconstrained: OptimumResult,
+    low: float = 0.30,
+    high: float = 0.40,
+    *,
+    time_limit: float = 300.0,
+    restarts: int = 8,
+    seed: int = 0,
+) -> OptimumResult:
     """Best coverage of K >= 2 poses whose overlap ratio lies in [low, high], with a proven bound
     (see the module docstring). ``table`` uint32[H * W * n_dirs, words] (n_dirs read off its
     shape), ``grid`` bool[H, W];
@@ -127,7 +139,10 @@ def band_max_coverage(table, grid, k: int, unconstrained: OptimumResult, low: fl
     check_source("unconstrained", check_type(unconstrained, OptimumResult, "unconstrained").source, source)
     check_int(seed, "seed", 0)
     if len(unconstrained.pose) != k:
-        raise ValueError(f"unconstrained must be max_coverage of this map for k = {k}, got a placement of {len(unconstrained.pose)} poses")
+        raise ValueError(
+            f"unconstrained must be max_coverage of this map for k = {k}, got a placement of {len(unconstrained.pose)} "
+            "poses"
+        )
     check_real(low, "low", 0.0, 1.0)
     check_real(high, "high", low, 1.0)
     check_real(time_limit, "time_limit", 0.0, float("inf"), low_open=True, high_open=True)
@@ -161,13 +176,27 @@ def band_max_coverage(table, grid, k: int, unconstrained: OptimumResult, low: fl
         status = "exhaustive in-band pairs" + ("" if complete else f" (stopped at the {time_limit:g} s limit)")
     ub_cells = max(ub_cells, best)
     if best_rows is None:
-        return OptimumResult(pose=np.zeros((0, 3), np.int32), coverage=0.0, overlap=0.0, upper_bound=ub_cells / n_free,
-                             gap=1.0 if ub_cells else 0.0, proven_optimal=ub_cells == 0,
-                             seconds=time.perf_counter() - t0, status=status + "; no in-band placement found", source=source)
+        return OptimumResult(
+            pose=np.zeros((0, 3), np.int32),
+            coverage=0.0,
+            overlap=0.0,
+            upper_bound=ub_cells / n_free,
+            gap=1.0 if ub_cells else 0.0,
+            proven_optimal=ub_cells == 0,
+            seconds=time.perf_counter() - t0,
+            status=status + "; no in-band placement found",
+            source=source,
+        )
     chosen = seeing[np.asarray(best_rows)]
     _, multi = _cover_and_multi(t, best_rows)
     return OptimumResult(
-        pose=pose_of(np.sort(chosen), w, n_dirs, height=h), coverage=best / n_free, overlap=int(np_popcount(multi)) / best,
-        upper_bound=ub_cells / n_free, gap=(ub_cells - best) / ub_cells, proven_optimal=best == ub_cells,
-        seconds=time.perf_counter() - t0, status=status, source=source,
+        pose=pose_of(np.sort(chosen), w, n_dirs, height=h),
+        coverage=best / n_free,
+        overlap=int(np_popcount(multi)) / best,
+        upper_bound=ub_cells / n_free,
+        gap=(ub_cells - best) / ub_cells,
+        proven_optimal=best == ub_cells,
+        seconds=time.perf_counter() - t0,
+        status=status,
+        source=source,
     )

@@ -80,15 +80,23 @@ def placement_result(table, grid, rows, ub_cells, n_free, seconds, status, sourc
     if ub_cells < covered:  # a solver bound below a verified placement: a bug, not a result
         raise RuntimeError(f"upper bound {ub_cells} cells is below the placement found ({covered} cells)")
     return OptimumResult(
-        pose=pose_of(np.sort(rows), w, n_dirs, height=h), coverage=c, overlap=o, upper_bound=ub_cells / n_free,
-        gap=(ub_cells - covered) / ub_cells if ub_cells else 0.0, proven_optimal=covered == ub_cells,
-        seconds=seconds, status=status, source=source,
+        pose=pose_of(np.sort(rows), w, n_dirs, height=h),
+        coverage=c,
+        overlap=o,
+        upper_bound=ub_cells / n_free,
+        gap=(ub_cells - covered) / ub_cells if ub_cells else 0.0,
+        proven_optimal=covered == ub_cells,
+        seconds=seconds,
+        status=status,
+        source=source,
     )
 
 
 def _milp_bound(instance: CoverInstance, k: int, time_limit: float):
     """(proven bound in cells, incumbent kept-pose indices or None, HiGHS message)."""
-    return milp_upper_bound(instance.incidence, instance.weights, [(np.ones(instance.incidence.shape[1], bool), k)], time_limit)
+    return milp_upper_bound(
+        instance.incidence, instance.weights, [(np.ones(instance.incidence.shape[1], bool), k)], time_limit
+    )
 
 
 def milp_upper_bound(incidence, weights, budgets, time_limit: float):
@@ -102,8 +110,10 @@ def milp_upper_bound(incidence, weights, budgets, time_limit: float):
     parts = np.stack([np.concatenate([np.asarray(part, np.float64), np.zeros(g)]) for part, _ in budgets])
     res = so.milp(
         c=np.concatenate([np.zeros(p), -np.asarray(weights, np.float64)]),
-        constraints=[so.LinearConstraint(cover, -np.inf, 0.0),
-                     so.LinearConstraint(sp.csr_matrix(parts), 0, np.array([k for _, k in budgets], np.float64))],
+        constraints=[
+            so.LinearConstraint(cover, -np.inf, 0.0),
+            so.LinearConstraint(sp.csr_matrix(parts), 0, np.array([k for _, k in budgets], np.float64)),
+        ],
         integrality=np.concatenate([np.ones(p), np.zeros(g)]),
         bounds=so.Bounds(0.0, 1.0),
         options=dict(time_limit=float(time_limit), mip_rel_gap=0.0),
@@ -155,9 +165,20 @@ def best_pairs(table, grid, instance: CoverInstance) -> BestPairs:
     return BestPairs(cells=cells, partner=partner, source=instance.source)
 
 
-def max_coverage(table, grid, k: int, instance: CoverInstance, *, extend_top: int = 32,
-                 milp_max_nonzeros: int = 2_000_000, time_limit: float = 300.0, pairs=None,
-                 triple_max_poses: int = 25_000, heuristic: GreedySwap | None = None, table_dev=None) -> OptimumResult:
+def max_coverage(
+    table,
+    grid,
+    k: int,
+    instance: CoverInstance,
+    *,
+    extend_top: int = 32,
+    milp_max_nonzeros: int = 2_000_000,
+    time_limit: float = 300.0,
+    pairs=None,
+    triple_max_poses: int = 25_000,
+    heuristic: GreedySwap | None = None,
+    table_dev=None,
+) -> OptimumResult:
     """Best coverage of K poses with a proven bound (see the module docstring). ``table``
     uint32[H * W * n_dirs, words] (n_dirs read off its shape), ``grid`` bool[H, W]; ``instance``
     from :func:`~jaxlidar.optimum.instance.reduce_instance` on the same map; ``extend_top`` best
@@ -177,7 +198,9 @@ def max_coverage(table, grid, k: int, instance: CoverInstance, *, extend_top: in
     if heuristic is not None:
         check_type(heuristic, GreedySwap, "heuristic")
         if len(heuristic.greedy_rows) != k:
-            raise ValueError(f"heuristic must be greedy_then_swap for k = {k}, got one for k = {len(heuristic.greedy_rows)}")
+            raise ValueError(
+                f"heuristic must be greedy_then_swap for k = {k}, got one for k = {len(heuristic.greedy_rows)}"
+            )
         check_source("heuristic", source_of_digests(heuristic.table, digest(grid)), source)
     check_int(extend_top, "extend_top", 0)
     check_int(milp_max_nonzeros, "milp_max_nonzeros", 0)
@@ -201,20 +224,27 @@ def max_coverage(table, grid, k: int, instance: CoverInstance, *, extend_top: in
         return done(instance.poses[[i, pairs.partner[i]]], int(pairs.cells[i]), "exhaustive pairs")
 
     if table_dev is not None and tuple(table_dev.shape) != table.shape:
-        raise ValueError(f"table_dev must be this table on the device, shape {table.shape}, got {tuple(table_dev.shape)}")
+        raise ValueError(
+            f"table_dev must be this table on the device, shape {table.shape}, got {tuple(table_dev.shape)}"
+        )
     table_dev = jax.device_put(table) if table_dev is None else table_dev  # once, not once per search
     heuristic = heuristic if heuristic is not None else greedy_then_swap(table, k, table_dev)
     candidates = [np.asarray(heuristic.swap.rows)]
     if extend_top and covered_cells(table, candidates[0]) < n_free:
         pairs = pairs if pairs is not None else best_pairs(table, grid, instance)
         for i in np.argsort(-pairs.cells, kind="stable")[:extend_top]:
-            start = greedy_completion(table, [int(instance.poses[i]), int(instance.poses[pairs.partner[i]])], k, table_dev)
+            start = greedy_completion(
+                table, [int(instance.poses[i]), int(instance.poses[pairs.partner[i]])], k, table_dev
+            )
             candidates.append(np.asarray(swap_search(table_dev, start).rows))
             if covered_cells(table, candidates[-1]) == n_free:  # every free cell is covered: nothing left to find
                 break
     scores = [covered_cells(table, c) for c in candidates]
     best_cells = max(scores)
-    bound, status = n_free, f"heuristic; trivial bound (instance has {instance.incidence.nnz:,} nonzeros > {milp_max_nonzeros:,})"
+    bound, status = (
+        n_free,
+        f"heuristic; trivial bound (instance has {instance.incidence.nnz:,} nonzeros > {milp_max_nonzeros:,})",
+    )
     if best_cells == n_free:
         bound, status = n_free, "heuristic covers every free cell"
     elif k == 3 and 3 <= len(instance.poses) <= triple_max_poses:
@@ -223,8 +253,10 @@ def max_coverage(table, grid, k: int, instance: CoverInstance, *, extend_top: in
             candidates.append(instance.poses[res.rows])
             scores.append(res.cells)
         how = "finished" if res.complete else f"stopped at the {time_limit:g} s limit"
-        bound, status = res.bound, (f"exact triples ({how}; {res.pairs_scored:,} pairs scored, "
-                                    f"{res.triples_counted:,} triples counted)")
+        bound, status = (
+            res.bound,
+            (f"exact triples ({how}; {res.pairs_scored:,} pairs scored, {res.triples_counted:,} triples counted)"),
+        )
     elif instance.incidence.nnz <= milp_max_nonzeros:
         bound, chosen, status = _milp_bound(instance, k, time_limit)
         if chosen is not None and 0 < len(chosen) <= k:

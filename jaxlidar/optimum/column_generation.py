@@ -89,10 +89,22 @@ STOPS = {
 }
 
 
-def column_generation_bound(values, cells_of, n_poses: int, weights, budgets, start_poses, start=None,
-                            time_limit: float = 60.0, add: int = ADD, max_bytes: int = 2**30, seed: int = 0,
-                            lower: int | None = None, open_limit: float | None = None,
-                            keep: int | None = KEEP) -> ColumnGenerationBound:
+def column_generation_bound(
+    values,
+    cells_of,
+    n_poses: int,
+    weights,
+    budgets,
+    start_poses,
+    start=None,
+    time_limit: float = 60.0,
+    add: int = ADD,
+    max_bytes: int = 2**30,
+    seed: int = 0,
+    lower: int | None = None,
+    open_limit: float | None = None,
+    keep: int | None = KEEP,
+) -> ColumnGenerationBound:
     """The rounds of the module docstring within ``time_limit`` seconds. ``values(lam)``
     float[P]: the sum of ``lam`` float64[G] over each pose's cells (exact for dyadic lam);
     ``cells_of(p)`` int[]: the cells pose p sees (only cells of weight > 0 count); ``weights``
@@ -154,8 +166,9 @@ def column_generation_bound(values, cells_of, n_poses: int, weights, budgets, st
         if not len(working) or (rounds and len(working) == before):  # no room for a pose, or for another
             stop = "memory"
             break
-        mu, x, groups, master_value, status = _master(working, cells, w, budgets, rng, limit - (time.perf_counter() - t0) - one_pass,
-                                                   max_bytes - held)
+        mu, x, groups, master_value, status = _master(
+            working, cells, w, budgets, rng, limit - (time.perf_counter() - t0) - one_pass, max_bytes - held
+        )
         if status != 0:  # the master would outgrow the memory, or HiGHS ran out of time: the bound so far stands
             stop = {-1: "memory", 1: "share" if share else "time"}.get(status, "master")  # 1: HiGHS's time limit
             break
@@ -181,8 +194,15 @@ def column_generation_bound(values, cells_of, n_poses: int, weights, budgets, st
         if not _raises_master(value, outside, parts, free):
             stop = "converged"
             break
-    return ColumnGenerationBound(bound=int(best), lam=best_lam, relaxation_at_least=float(master), rounds=rounds,
-                                 working=len(working), stop=stop, support=support)
+    return ColumnGenerationBound(
+        bound=int(best),
+        lam=best_lam,
+        relaxation_at_least=float(master),
+        rounds=rounds,
+        working=len(working),
+        stop=stop,
+        support=support,
+    )
 
 
 def _kept(working, support, value, keep, cells):
@@ -190,7 +210,7 @@ def _kept(working, support, value, keep, cells):
     feasible, so the next master's is at least as high) and, up to ``keep`` in all, the others of
     largest value; the cell lists of the dropped ones are freed."""
     rest = np.setdiff1d(working, support)
-    rest = rest[np.argsort(-value[rest], kind="stable")[:max(keep - len(support), 0)]]
+    rest = rest[np.argsort(-value[rest], kind="stable")[: max(keep - len(support), 0)]]
     kept = np.union1d(support, rest)
     for p in np.setdiff1d(working, kept):
         cells.pop(int(p), None)
@@ -248,18 +268,23 @@ def _master(working, cells, w, budgets, rng, time_left, max_bytes):
     nnz = sum(len(r) for r in rows)
     if nnz * LP_BYTES_PER_NONZERO > max_bytes:
         return np.zeros(n_groups), None, groups, 0.0, -1
-    seen_by = sp.csr_matrix((np.ones(nnz), (np.concatenate(rows), np.concatenate(cols))),
-                            shape=(n_groups, len(working)))
+    seen_by = sp.csr_matrix(
+        (np.ones(nnz), (np.concatenate(rows), np.concatenate(cols))), shape=(n_groups, len(working))
+    )
     # variables: x (working poses) then y (groups); rows: y_g - sum_p a_gp x_p <= 0, then one per budget
     budget_rows = [sp.csr_matrix(np.asarray(part, bool)[working].astype(np.float64)[None]) for part, _ in budgets]
-    a_ub = sp.vstack([sp.hstack([-seen_by, sp.eye(n_groups)])]
-                     + [sp.hstack([row, sp.csr_matrix((1, n_groups))]) for row in budget_rows]).tocsr()
+    a_ub = sp.vstack(
+        [sp.hstack([-seen_by, sp.eye(n_groups)])]
+        + [sp.hstack([row, sp.csr_matrix((1, n_groups))]) for row in budget_rows]
+    ).tocsr()
     b_ub = np.concatenate([np.zeros(n_groups), [float(k) for _, k in budgets]])
     c = np.concatenate([np.zeros(len(working)), -weight])
-    res = linprog(c, A_ub=a_ub, b_ub=b_ub, bounds=(0.0, 1.0), method="highs", options={"time_limit": max(time_left, 1.0)})
+    res = linprog(
+        c, A_ub=a_ub, b_ub=b_ub, bounds=(0.0, 1.0), method="highs", options={"time_limit": max(time_left, 1.0)}
+    )
     if res.status != 0:
         return np.zeros(n_groups), None, groups, 0.0, res.status
-    return -res.ineqlin.marginals[:n_groups], res.x[:len(working)], groups, float(-res.fun), 0
+    return -res.ineqlin.marginals[:n_groups], res.x[: len(working)], groups, float(-res.fun), 0
 
 
 def _raises_master(value, outside, parts, free) -> bool:

@@ -89,6 +89,7 @@ def _union(table, rows, skip):
 @jax.jit
 def _swap_round(table, rows):
     """Best single swap: (slot, new row, covered after it), ties to the lowest slot then row."""
+
     def per_slot(i):
         rest = _union(table, rows, i)
         total = popcount(rest) + popcount(table & ~rest[None])  # (n_poses,)
@@ -106,7 +107,9 @@ def swap_search(table, rows, max_swaps: int = 1_000) -> SwapResult:
     table = _device_table(table)
     rows = np.asarray(rows)
     if rows.ndim != 1 or len(rows) < 1 or (rows < 0).any() or (rows >= table.shape[0]).any():
-        raise ValueError(f"rows must be a 1-D array of K >= 1 table rows in [0, {table.shape[0] - 1}], got {rows.tolist()}")
+        raise ValueError(
+            f"rows must be a 1-D array of K >= 1 table rows in [0, {table.shape[0] - 1}], got {rows.tolist()}"
+        )
     check_int(max_swaps, "max_swaps", 0)
     return _swap_loop(table, jax.device_put(rows.astype(np.int32)), jax.device_put(np.int32(max_swaps)))
 
@@ -119,10 +122,16 @@ def _swap_loop(table, rows, max_swaps):
     def body(c):
         slot, new, cov = _swap_round(table, c.rows)
         better = cov > c.covered
-        return SwapResult(rows=jnp.where(better, c.rows.at[slot].set(new.astype(jnp.int32)), c.rows),
-                          covered=jnp.maximum(cov, c.covered), swaps=c.swaps + better, local_optimum=~better)
+        return SwapResult(
+            rows=jnp.where(better, c.rows.at[slot].set(new.astype(jnp.int32)), c.rows),
+            covered=jnp.maximum(cov, c.covered),
+            swaps=c.swaps + better,
+            local_optimum=~better,
+        )
 
-    start = SwapResult(rows=rows, covered=popcount(_union(table, rows, -1)), swaps=jnp.int32(0), local_optimum=jnp.bool_(False))
+    start = SwapResult(
+        rows=rows, covered=popcount(_union(table, rows, -1)), swaps=jnp.int32(0), local_optimum=jnp.bool_(False)
+    )
     return jax.lax.while_loop(cond, body, start)
 
 
@@ -165,5 +174,10 @@ def greedy_then_swap(table, k: int, table_dev=None) -> GreedySwap:
     rows, cells, _ = lazy_greedy(table, k)
     swap = swap_search(table if table_dev is None else table_dev, rows)
     jax.block_until_ready(swap)
-    return GreedySwap(greedy_rows=rows, greedy_cells=cells, swap=swap, seconds=time.perf_counter() - t0,
-                      table=digest(check_rows(table)))
+    return GreedySwap(
+        greedy_rows=rows,
+        greedy_cells=cells,
+        swap=swap,
+        seconds=time.perf_counter() - t0,
+        table=digest(check_rows(table)),
+    )

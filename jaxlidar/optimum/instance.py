@@ -50,8 +50,13 @@ class CoverInstance:
 def _offsets(radius: int, n_dirs: int) -> list[tuple[int, int, int]]:
     """Neighbour offsets (dr, dc, dd), nearest first (the likeliest dominators are tried first)."""
     steps = (0, -1, 1) if n_dirs > 2 else tuple(range(n_dirs))
-    offsets = [(dr, dc, dd) for dd in steps for dr in range(-radius, radius + 1) for dc in range(-radius, radius + 1)
-               if (dr, dc, dd) != (0, 0, 0)]
+    offsets = [
+        (dr, dc, dd)
+        for dd in steps
+        for dr in range(-radius, radius + 1)
+        for dc in range(-radius, radius + 1)
+        if (dr, dc, dd) != (0, 0, 0)
+    ]
     return sorted(offsets, key=lambda o: (max(abs(o[0]), abs(o[1])), abs(o[2])))
 
 
@@ -132,7 +137,20 @@ def reduce_instance(table, grid, *, radius: int = 4) -> CoverInstance:
     signatures = np.packbits(cols.T, axis=1)  # one row per free cell: which kept poses see it
     groups, weights = np.unique(signatures, axis=0, return_counts=True)
     incidence = _csr_of_bits(groups, len(poses))
-    stats = dict(poses=len(table), seeing=int(seeing.sum()), unique=n_unique, kept=len(poses),
-                 free_cells=int(free.sum()), groups=len(groups), nonzeros=int(incidence.nnz))
-    return CoverInstance(poses=poses, incidence=incidence, weights=weights.astype(np.int64), n_free=int(free.sum()), stats=stats,
-                         source=source_of(table, grid))
+    stats = dict(
+        poses=len(table),
+        seeing=int(seeing.sum()),
+        unique=n_unique,
+        kept=len(poses),
+        free_cells=int(free.sum()),
+        groups=len(groups),
+        nonzeros=int(incidence.nnz),
+    )
+    return CoverInstance(
+        poses=poses,
+        incidence=incidence,
+        weights=weights.astype(np.int64),
+        n_free=int(free.sum()),
+        stats=stats,
+        source=source_of(table, grid),
+    )

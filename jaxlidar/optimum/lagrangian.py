@@ -29,8 +29,9 @@ from jaxlidar.validation import check_int, check_real
 SCALE = 1024.0  # lambda is a multiple of 1 / SCALE: the bound's sums are exact in float64
 
 
-def lagrangian_bound(incidence, weights, budgets, lower: int, start=None, iterations: int = 400,
-                     time_limit: float = 10.0) -> tuple[int, int]:
+def lagrangian_bound(
+    incidence, weights, budgets, lower: int, start=None, iterations: int = 400, time_limit: float = 10.0
+) -> tuple[int, int]:
     """(a proven upper bound in weight units, the iterations run). ``incidence``: CSR bool (G, P)
     of a_gp; ``weights``: int[G]; ``budgets``: [(bool[P] part, k)] (a pose in no part is
     unconstrained, as in :func:`~jaxlidar.optimum.certified.milp_upper_bound`; in several, it
@@ -38,12 +39,31 @@ def lagrangian_bound(incidence, weights, budgets, lower: int, start=None, iterat
     stop: the bound cannot go below it); ``start``: float[G] first multipliers, clipped to
     [0, w_g] (default ``weights``: the K-largest-sets bound)."""
     at = sp.csr_matrix(incidence, dtype=np.float64).T.tocsr()  # (P, G): a pose's row is the groups it sees
-    return descend(lambda lam: at @ lam, lambda picked: np.asarray(at[picked].sum(axis=0)).ravel(), at.shape, weights,
-                   budgets, lower, start, iterations, time_limit)
+    return descend(
+        lambda lam: at @ lam,
+        lambda picked: np.asarray(at[picked].sum(axis=0)).ravel(),
+        at.shape,
+        weights,
+        budgets,
+        lower,
+        start,
+        iterations,
+        time_limit,
+    )
 
 
-def descend(values, seen_by, shape: tuple[int, int], weights, budgets, lower: int, start=None, iterations: int = 400,
-            time_limit: float = 10.0, target: float | None = None) -> tuple[int, int]:
+def descend(
+    values,
+    seen_by,
+    shape: tuple[int, int],
+    weights,
+    budgets,
+    lower: int,
+    start=None,
+    iterations: int = 400,
+    time_limit: float = 10.0,
+    target: float | None = None,
+) -> tuple[int, int]:
     """:func:`lagrangian_bound` over any representation of the sets: ``values(lam)`` float[P]
     the sum of ``lam`` over each pose's groups (exact for dyadic ``lam``), ``seen_by(picked)``
     float[G] how many of the poses ``picked`` int[n] see each group (the streamed sets of
@@ -62,8 +82,11 @@ def descend(values, seen_by, shape: tuple[int, int], weights, budgets, lower: in
     check_int(lower, "lower", 0)
     check_int(iterations, "iterations", 1)
     check_real(time_limit, "time_limit", 0.0, math.inf, low_open=True, high_open=True)
-    level = float(lower) if target is None else max(float(lower), check_real(target, "target", -math.inf, math.inf,
-                                                                              low_open=True, high_open=True))
+    level = (
+        float(lower)
+        if target is None
+        else max(float(lower), check_real(target, "target", -math.inf, math.inf, low_open=True, high_open=True))
+    )
     # the least bound the level allows: the LP's floor, were the level the LP's value (a solver's
     # figure may sit a little above it: a relative 1e-7 less; only a stop, never a bound)
     floor_at = math.floor(level - 1e-7 * max(1.0, abs(level)))
@@ -71,7 +94,7 @@ def descend(values, seen_by, shape: tuple[int, int], weights, budgets, lower: in
         raise ValueError(f"start must be {g} finite numbers, got shape {np.shape(start)}")
     lam = w.copy() if start is None else np.clip(np.asarray(start, np.float64), 0.0, w)
     best, theta, stale, t0 = math.inf, 2.0, 0, time.perf_counter()
-    for it in range(1, iterations + 1):
+    for it in range(1, iterations + 1):  # noqa: B007 (the count is returned)
         lam = np.round(lam * SCALE) / SCALE
         value = values(lam)  # float[P]: sum_g lambda_g a_gp, exact (dyadic)
         bound, picked = relaxed_value(lam, value, w, parts, free)
@@ -102,7 +125,9 @@ def budget_parts(budgets, p: int) -> tuple[list, np.ndarray]:
     return parts, np.flatnonzero(free)  # in no part: every one of them may be picked
 
 
-def relaxed_value(lam: np.ndarray, value: np.ndarray, w: np.ndarray, parts: list, free: np.ndarray) -> tuple[float, np.ndarray]:
+def relaxed_value(
+    lam: np.ndarray, value: np.ndarray, w: np.ndarray, parts: list, free: np.ndarray
+) -> tuple[float, np.ndarray]:
     """(L(lambda) (the module docstring), the poses its x-part picks) from the poses' values
     ``value`` = sum_g lambda_g a_gp: exact where lambda is dyadic, as the descent keeps it."""
     picked = np.concatenate([_top(value, idx, k) for idx, k in parts] + [free])

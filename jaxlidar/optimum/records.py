@@ -19,8 +19,9 @@ from jaxlidar.optimum.heuristics import greedy_then_swap
 from jaxlidar.optimum.instance import reduce_instance
 
 
-def run_optimum(tables, ks=(1, 2, 3, 4, 5), extend_top=32, time_limit=300.0, radius=4, band=None, skip=(), on_record=None,
-                on_k=None):
+def run_optimum(
+    tables, ks=(1, 2, 3, 4, 5), extend_top=32, time_limit=300.0, radius=4, band=None, skip=(), on_record=None, on_k=None
+):
     """Best known placement, proven upper bound and gap per (map, K) (see
     :mod:`jaxlidar.optimum.certified`), with lazy static greedy and greedy + 1-swap beside them.
     ``tables``: {n_obstacles: (grid, table)}. One record per (map, K) (``seed`` 0: nothing here is
@@ -47,18 +48,50 @@ def run_optimum(tables, ks=(1, 2, 3, 4, 5), extend_top=32, time_limit=300.0, rad
             if n not in on_device:
                 on_device[n] = jax.device_put(table)  # uploaded once per map, not per search
             heuristic = greedy_then_swap(table, k, on_device[n])
-            res = max_coverage(table, grid, k, inst, extend_top=extend_top, time_limit=time_limit, pairs=pairs.get(n),
-                               heuristic=heuristic, table_dev=on_device[n])
-            rec = dict(method="optimum", n_obstacles=n, K=k, seed=0, coverage=res.coverage, overlap=res.overlap,
-                       upper_bound=res.upper_bound, gap=res.gap, proven_optimal=res.proven_optimal,
-                       greedy=heuristic.greedy_cells / inst.n_free, greedy_swap=int(heuristic.swap.covered) / inst.n_free,
-                       solve_s=res.seconds, heuristic_s=heuristic.seconds, reduce_s=reduce_s[n], status=res.status,
-                       best_pose=res.pose.tolist(), reduction=inst.stats)
+            res = max_coverage(
+                table,
+                grid,
+                k,
+                inst,
+                extend_top=extend_top,
+                time_limit=time_limit,
+                pairs=pairs.get(n),
+                heuristic=heuristic,
+                table_dev=on_device[n],
+            )
+            rec = dict(
+                method="optimum",
+                n_obstacles=n,
+                K=k,
+                seed=0,
+                coverage=res.coverage,
+                overlap=res.overlap,
+                upper_bound=res.upper_bound,
+                gap=res.gap,
+                proven_optimal=res.proven_optimal,
+                greedy=heuristic.greedy_cells / inst.n_free,
+                greedy_swap=int(heuristic.swap.covered) / inst.n_free,
+                solve_s=res.seconds,
+                heuristic_s=heuristic.seconds,
+                reduce_s=reduce_s[n],
+                status=res.status,
+                best_pose=res.pose.tolist(),
+                reduction=inst.stats,
+            )
             if band is not None and k >= 2:
                 b = band_max_coverage(table, grid, k, res, *band, time_limit=time_limit)
-                rec.update(band_low=band[0], band_high=band[1], band_coverage=b.coverage, band_overlap=b.overlap,
-                           band_upper_bound=b.upper_bound, band_gap=b.gap, band_proven_optimal=b.proven_optimal,
-                           band_s=b.seconds, band_status=b.status, band_pose=b.pose.tolist())
+                rec.update(
+                    band_low=band[0],
+                    band_high=band[1],
+                    band_coverage=b.coverage,
+                    band_overlap=b.overlap,
+                    band_upper_bound=b.upper_bound,
+                    band_gap=b.gap,
+                    band_proven_optimal=b.proven_optimal,
+                    band_s=b.seconds,
+                    band_status=b.status,
+                    band_pose=b.pose.tolist(),
+                )
             records.append(rec)
             if on_record is not None:
                 on_record(rec)

@@ -21,8 +21,18 @@ class Search:
     (:class:`TableRows` or :class:`StreamedRows`, mountable cells in row-major order, each
     cell's M n_dirs poses side by side: the table's order)."""
 
-    def __init__(self, source, rows, *, shape: tuple[int, int], n_models: int, n_dirs: int, quota, min_spacing: float = 0.0,
-                 fixed_rc=()):
+    def __init__(
+        self,
+        source,
+        rows,
+        *,
+        shape: tuple[int, int],
+        n_models: int,
+        n_dirs: int,
+        quota,
+        min_spacing: float = 0.0,
+        fixed_rc=(),
+    ):
         """``rows`` int64[P]: the global rows ``source`` holds, sorted (row ``(r W + c) M n_dirs +
         m n_dirs + d`` is model m at pose (r, c, d) of a grid of ``shape``); ``quota`` the sensors
         to place per model; ``min_spacing`` the least distance between sensors' cells (cells);
@@ -35,7 +45,7 @@ class Search:
         pos = pose_of(self.rows, w, m * n_dirs, height=h)
         self.rc = pos[:, :2].astype(np.int64)
         self.quota = np.asarray(quota, np.int64)
-        self.spacing2 = min_spacing ** 2
+        self.spacing2 = min_spacing**2
         self.fixed_rc = np.asarray(fixed_rc, np.int64).reshape(-1, 2)
         self.k = int(self.quota.sum())
         self.stride, self.n_dirs = m * n_dirs, n_dirs
@@ -87,8 +97,10 @@ class Search:
             best_bound = bound if best_bound is None else min(best_bound, bound)
             cand = ok & (left[self.model] > 0)
             if not cand.any():
-                raise ValueError(f"greedy could not fit {int(quota.sum())} sensors: after {len(picks)}, no mountable cell keeps the "
-                                 f"minimum spacing (a placement may still exist); lower the spacing or allow more mountable cells")
+                raise ValueError(
+                    f"greedy could not fit {int(quota.sum())} sensors: after {len(picks)}, no mountable cell keeps the "
+                    f"minimum spacing (a placement may still exist); lower the spacing or allow more mountable cells"
+                )
             i = int(np.argmax(np.where(cand, gains, -1)))
             picks.append(i)
             covered |= self.source.sets([i])[0]
@@ -109,7 +121,7 @@ class Search:
             for s in range(len(picks)):
                 if time.perf_counter() >= deadline:
                     return self.rows[picks], bound
-                others = picks[:s] + picks[s + 1:]
+                others = picks[:s] + picks[s + 1 :]
                 cov = self.cover_of(others)
                 gains = self.sizes if not cov.any() else self.source.gains(cov)
                 cand = (self.model == self.model[picks[s]]) & self.far(np.concatenate([self.fixed_rc, self.rc[others]]))
@@ -132,7 +144,9 @@ class Search:
         order = sorted(range(len(idx)), key=lambda i: (-int(self.sizes[idx[i]]), i))
         kept, dropped = [], []
         for i in order:
-            (kept if self.far(np.concatenate([self.fixed_rc, self.rc[[idx[j] for j in kept]]]))[idx[i]] else dropped).append(i)
+            (
+                kept if self.far(np.concatenate([self.fixed_rc, self.rc[[idx[j] for j in kept]]]))[idx[i]] else dropped
+            ).append(i)
         if not dropped:
             return np.asarray(rows, np.int64), 0
         return self.greedy(start=[idx[i] for i in kept])[0], len(dropped)
@@ -159,7 +173,7 @@ class Search:
             return False
         rc = self.rc[idx]
         for j in range(len(idx)):
-            if not self.far(np.concatenate([self.fixed_rc, rc[:j], rc[j + 1:]]))[idx[j]]:
+            if not self.far(np.concatenate([self.fixed_rc, rc[:j], rc[j + 1 :]]))[idx[j]]:
                 return False
         return True
 

@@ -8,7 +8,8 @@ worth, some 1,800 cells in 50 to 90 runs whatever the floor's size, where a bit 
 floor would take H W / 8 bytes; ``python -m experiments.bench_site_growth``), built by the exact
 angular sweep (:mod:`jaxlidar.visibility.line_of_sight`) a chunk of positions at a time; a pose's visible
 set is that set within the heading's field of view and range, read from the same per-offset
-heading masks as the table's, so every count here is the table's count of the same pose. Several sensor models share one set per position (line of
+heading masks as the table's, so every count here is the table's count of the same pose. Several sensor models share
+one set per position (line of
 sight does not depend on the model); their poses are (position i, model m, heading d), in the
 order i M n_dirs + m n_dirs + d of a site's table (:mod:`jaxlidar.sites`).
 
@@ -80,8 +81,12 @@ def _positions(sets: LosSets, idx) -> np.ndarray:
     if idx is None:
         return np.arange(len(sets.positions))
     arr = np.asarray(idx)
-    if arr.ndim != 1 or (arr.size and (arr.dtype.kind not in "iu" or arr.min() < 0 or arr.max() >= len(sets.positions))):
-        raise ValueError(f"idx must be whole position indices in [0, {len(sets.positions) - 1}], got {arr.dtype}{arr.shape}")
+    if arr.ndim != 1 or (
+        arr.size and (arr.dtype.kind not in "iu" or arr.min() < 0 or arr.max() >= len(sets.positions))
+    ):
+        raise ValueError(
+            f"idx must be whole position indices in [0, {len(sets.positions) - 1}], got {arr.dtype}{arr.shape}"
+        )
     return np.ascontiguousarray(arr, np.int64)
 
 
@@ -99,7 +104,21 @@ def gains(sets: LosSets, covered: np.ndarray, idx=None) -> np.ndarray:
     alive = ~_cover(sets, covered)
     out = np.zeros((len(idx), sets.poses_per_position), np.float64)  # sums of ones: exact
     h, w = sets.shape
-    _gains(sets.span_first, sets.span_len, sets.start, sets.positions, idx, alive, np.ones(h * w), sets.first, sets.count, sets.n_dirs, h, w, out)
+    _gains(
+        sets.span_first,
+        sets.span_len,
+        sets.start,
+        sets.positions,
+        idx,
+        alive,
+        np.ones(h * w),
+        sets.first,
+        sets.count,
+        sets.n_dirs,
+        h,
+        w,
+        out,
+    )
     return out.astype(np.int64)
 
 
@@ -112,8 +131,21 @@ def weighted_gains(sets: LosSets, weight: np.ndarray, idx=None) -> np.ndarray:
     if weight.shape != (h * w,):
         raise ValueError(f"weight must be float64[{h * w}] (one per cell), got shape {weight.shape}")
     out = np.zeros((len(idx), sets.poses_per_position), np.float64)
-    _gains(sets.span_first, sets.span_len, sets.start, sets.positions, idx, np_pack_bits(weight != 0), weight, sets.first, sets.count, sets.n_dirs, h, w,
-           out)
+    _gains(
+        sets.span_first,
+        sets.span_len,
+        sets.start,
+        sets.positions,
+        idx,
+        np_pack_bits(weight != 0),
+        weight,
+        sets.first,
+        sets.count,
+        sets.n_dirs,
+        h,
+        w,
+        out,
+    )
     return out
 
 
@@ -122,7 +154,7 @@ def pose_set(sets: LosSets, i: int, j: int) -> np.ndarray:
     h, w = sets.shape
     r0, c0 = sets.positions[i]
     m, d = divmod(int(j), sets.n_dirs)
-    bit = (sets.masks[m, d // 32, h - 1 - r0: 2 * h - 1 - r0, w - 1 - c0: 2 * w - 1 - c0] >> np.uint32(d % 32)) & 1
+    bit = (sets.masks[m, d // 32, h - 1 - r0 : 2 * h - 1 - r0, w - 1 - c0 : 2 * w - 1 - c0] >> np.uint32(d % 32)) & 1
     return sets.los(i) & np_pack_bits(bit.astype(bool).reshape(-1))
 
 
@@ -160,7 +192,9 @@ def greedy(sets: LosSets, k: int) -> StreamedGreedy:
         p = int(np.argmax(g))
         picks.append((p // per, p % per))
         covered |= pose_set(sets, *picks[-1])
-    return StreamedGreedy(poses=np.array(picks, np.int64), covered=int(np_popcount(covered).sum()), bound=best, bound_at=at)
+    return StreamedGreedy(
+        poses=np.array(picks, np.int64), covered=int(np_popcount(covered).sum()), bound=best, bound_at=at
+    )
 
 
 def greedy_and_swap(sets: LosSets, k: int, max_swaps: int = 1_000) -> int:
@@ -175,7 +209,7 @@ def greedy_and_swap(sets: LosSets, k: int, max_swaps: int = 1_000) -> int:
     for _ in range(max_swaps):
         best, slot, pose = covered, None, None
         for s in range(k):
-            rest = np.bitwise_or.reduce(own[:s] + own[s + 1:], axis=0) if k > 1 else np.zeros(sets.words, np.uint32)
+            rest = np.bitwise_or.reduce(own[:s] + own[s + 1 :], axis=0) if k > 1 else np.zeros(sets.words, np.uint32)
             total = int(np_popcount(rest).sum()) + gains(sets, rest).reshape(-1)
             p = int(np.argmax(total))
             if total[p] > best:  # strictly: the lowest slot on ties

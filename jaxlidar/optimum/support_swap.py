@@ -46,8 +46,18 @@ KICKS = 500  # kicks in a row that find nothing better before the search stops
 KICK_SIZES = (2, 4)  # sensors one kick moves, fewest and most
 
 
-def support_swap(cells_of, n_cells: int, weights, start, model, allowed, width: int = WIDTH,
-                 time_limit: float = 30.0, kicks: int = KICKS, seed: int = 0) -> tuple[list[int], int]:
+def support_swap(
+    cells_of,
+    n_cells: int,
+    weights,
+    start,
+    model,
+    allowed,
+    width: int = WIDTH,
+    time_limit: float = 30.0,
+    kicks: int = KICKS,
+    seed: int = 0,
+) -> tuple[list[int], int]:
     """(picks, their coverage in weight units) from ``start``, by the module docstring's search.
     ``cells_of`` [int[]]: the cells each candidate sees (its index is the candidate's);
     ``weights`` int[n_cells] per cell; ``start`` [int]: candidates placed (they keep the rules);
@@ -102,7 +112,7 @@ def support_swap(cells_of, n_cells: int, weights, start, model, allowed, width: 
         while improved and time.perf_counter() < deadline:
             improved = False
             for s in range(len(sel)):
-                others = sel[:s] + sel[s + 1:]
+                others = sel[:s] + sel[s + 1 :]
                 order = best_of(others, model[sel[s]])
                 if not len(order):
                     continue
@@ -143,7 +153,7 @@ def support_swap(cells_of, n_cells: int, weights, start, model, allowed, width: 
             alone = (own.sum(axis=0)[None, :] - own == 0) * group_w  # (K, groups): weight no other sensor sees
             rise = (sees @ alone.T) - (own * alone).sum(axis=1)  # (candidates, K): a move's change
             for s in range(len(sel)):
-                rise[~joinable(sel[:s] + sel[s + 1:], model[sel[s]]), s] = -np.inf
+                rise[~joinable(sel[:s] + sel[s + 1 :], model[sel[s]]), s] = -np.inf
             i, s = np.unravel_index(np.argmax(rise), rise.shape)
             if rise[i, s] < 0.5:  # weights are whole: no move raises it
                 return sel, int(group_w[own.any(axis=0)].sum())  # own is sel's: its value
@@ -156,7 +166,7 @@ def support_swap(cells_of, n_cells: int, weights, start, model, allowed, width: 
         trial = list(here)
         size = rng.integers(min(KICK_SIZES[0], len(trial)), min(KICK_SIZES[1], len(trial)) + 1)
         for s in rng.choice(len(trial), size=size, replace=False):
-            ok = np.flatnonzero(joinable(trial[:s] + trial[s + 1:], model[trial[s]]))
+            ok = np.flatnonzero(joinable(trial[:s] + trial[s + 1 :], model[trial[s]]))
             if len(ok):
                 trial[s] = int(rng.choice(ok))
         trial, v = descend(trial)

@@ -62,8 +62,10 @@ def check_source(what: str, recorded: str, expected: str) -> None:
     """ValueError unless ``what`` (an instance, a pair scan, a result...) was computed from the
     table and grid now given."""
     if recorded != expected:
-        raise ValueError(f"{what} was computed from another table or grid ({recorded}) than the one given ({expected}); "
-                         f"compute it from this table and grid")
+        raise ValueError(
+            f"{what} was computed from another table or grid ({recorded}) than the one given ({expected}); "
+            f"compute it from this table and grid"
+        )
 
 
 def placement_counts(table: np.ndarray, rows, n_cells: int) -> np.ndarray:

@@ -116,7 +116,9 @@ def _row_sizes(bits: np.ndarray) -> np.ndarray:
     pair table's 32,767."""
     size = np_popcount(bits)
     if size.max(initial=0) > np.iinfo(np.int16).max:
-        raise ValueError(f"each row may have at most {np.iinfo(np.int16).max} bits set (the pair table is int16), got {size.max()}")
+        raise ValueError(
+            f"each row may have at most {np.iinfo(np.int16).max} bits set (the pair table is int16), got {size.max()}"
+        )
     return size
 
 
@@ -247,8 +249,21 @@ def _search_roots(i0, i1, inter, size, own, b64, best):
         if 3 * size[i] <= best:
             continue
         scratch = np.empty((5, p), np.int64)  # d, suffix, js, ks, by_gain: each root its own
-        found[t], work[t, 0], work[t, 1] = _search_root(i, inter, size, own, b64, best, wins[t], scratch[0], scratch[1], scratch[2],
-                                                        scratch[3], scratch[4], np.empty(w, np.uint64))
+        found[t], work[t, 0], work[t, 1] = _search_root(
+            i,
+            inter,
+            size,
+            own,
+            b64,
+            best,
+            wins[t],
+            scratch[0],
+            scratch[1],
+            scratch[2],
+            scratch[3],
+            scratch[4],
+            np.empty(w, np.uint64),
+        )
     return found, wins, work
 
 
@@ -281,8 +296,10 @@ def best_triple(bits, known: int = -1, time_limit: float = 300.0) -> TripleResul
         if time.perf_counter() - t0 > time_limit:
             complete = False
             d, suffix = np.empty(p, np.int64), np.empty(p, np.int64)
-            open_bound = max((_root_bound(r, inter, size, own, d, suffix) for r in range(i0, p - 2) if 3 * int(size[r]) > best),
-                             default=best)
+            open_bound = max(
+                (_root_bound(r, inter, size, own, d, suffix) for r in range(i0, p - 2) if 3 * int(size[r]) > best),
+                default=best,
+            )
             break
         found, wins, work = _search_roots(i0, min(i0 + block, p - 2), inter, size, own, b64, best)
         pairs_scored += int(work[:, 0].sum())
@@ -292,5 +309,12 @@ def best_triple(bits, known: int = -1, time_limit: float = 300.0) -> TripleResul
                 best, best_rows = int(f), [int(x) for x in win]
     bound = best if complete else max(best, open_bound)
     rows = None if best_rows is None else np.sort(order[best_rows])
-    return TripleResult(rows=rows, cells=best, bound=bound, complete=complete,
-                        pairs_scored=pairs_scored, triples_counted=triples_counted, seconds=time.perf_counter() - t0)
+    return TripleResult(
+        rows=rows,
+        cells=best,
+        bound=bound,
+        complete=complete,
+        pairs_scored=pairs_scored,
+        triples_counted=triples_counted,
+        seconds=time.perf_counter() - t0,
+    )

@@ -5,4 +5,3 @@ against the certified optimum (:mod:`~jaxlidar.paper.scores`), intervals and pro
 (:mod:`~jaxlidar.paper.statistics`), its claims checked (:mod:`~jaxlidar.paper.claims`) and its
 figures (:mod:`~jaxlidar.paper.figures`). Installed with the ``paper`` extra.
 """
-

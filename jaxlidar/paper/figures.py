@@ -8,12 +8,24 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-METHOD_LABELS = {"greedy": "Greedy", "iql": "IQL", "dqn_map": "DQN (map-specific)", "dqn_zero_shot": "DQN (zero-shot)",
-                 "vdn": "VDN (map-specific)", "optimum": "Best known placement"}
+METHOD_LABELS = {
+    "greedy": "Greedy",
+    "iql": "IQL",
+    "dqn_map": "DQN (map-specific)",
+    "dqn_zero_shot": "DQN (zero-shot)",
+    "vdn": "VDN (map-specific)",
+    "optimum": "Best known placement",
+}
 
 
-METHOD_COLORS = {"greedy": "tab:orange", "iql": "tab:blue", "dqn_map": "tab:green", "dqn_zero_shot": "tab:red",
-                 "vdn": "tab:purple", "optimum": "black"}
+METHOD_COLORS = {
+    "greedy": "tab:orange",
+    "iql": "tab:blue",
+    "dqn_map": "tab:green",
+    "dqn_zero_shot": "tab:red",
+    "vdn": "tab:purple",
+    "optimum": "black",
+}
 
 
 def coverage_by_k(summary, optimum=None, title="Coverage by number of LiDARs"):
@@ -22,14 +34,24 @@ def coverage_by_k(summary, optimum=None, title="Coverage by number of LiDARs"):
     n_obstacles): {K: (mean %, std %)}}; optimum: {(n_obstacles, K): best known coverage %} or
     None. Returns the figure."""
     counts = sorted({n for _, n in summary} | {n for n, _ in (optimum or {})})
-    fig, axes = plt.subplots(1, max(len(counts), 1), figsize=(3.6 * max(len(counts), 1), 3.8), sharey=True, squeeze=False)
+    fig, axes = plt.subplots(
+        1, max(len(counts), 1), figsize=(3.6 * max(len(counts), 1), 3.8), sharey=True, squeeze=False
+    )
     for ax, n_obs in zip(axes[0], counts):
         for (method, n), by_k in sorted(summary.items()):
             if n != n_obs:
                 continue
             ks = sorted(by_k)
-            ax.errorbar(ks, [by_k[k][0] for k in ks], yerr=[by_k[k][1] for k in ks], capsize=3, marker="o", ms=4,
-                        color=METHOD_COLORS.get(method), label=METHOD_LABELS.get(method, method))
+            ax.errorbar(
+                ks,
+                [by_k[k][0] for k in ks],
+                yerr=[by_k[k][1] for k in ks],
+                capsize=3,
+                marker="o",
+                ms=4,
+                color=METHOD_COLORS.get(method),
+                label=METHOD_LABELS.get(method, method),
+            )
         ref = sorted((k, v) for (n, k), v in (optimum or {}).items() if n == n_obs)
         if ref:
             ax.plot(*zip(*ref), ls="--", color="black", lw=1, label="best known (optimum)")
@@ -71,8 +93,9 @@ def aggregate_metrics(intervals, title="Score = coverage / optimum of the same (
     a panel per aggregate, a bar per method from its interval's low to high, a tick at the estimate."""
     labels = list(intervals)
     aggs = list(next(iter(intervals.values()))) if labels else []
-    fig, axes = plt.subplots(1, max(len(aggs), 1), figsize=(3.4 * max(len(aggs), 1), 0.45 * len(labels) + 1.4),
-                             sharey=True, squeeze=False)
+    fig, axes = plt.subplots(
+        1, max(len(aggs), 1), figsize=(3.4 * max(len(aggs), 1), 0.45 * len(labels) + 1.4), sharey=True, squeeze=False
+    )
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for ax, agg in zip(axes[0], aggs):
         for i, label in enumerate(labels):

@@ -33,9 +33,9 @@ PAPER_KS = (1, 2, 3, 4, 5)
 def run_keys(base_seed: int, n_maps: int, n_seeds: int) -> jax.Array:
     """keys[m, s] for map m and seed s."""
     base = jax.random.key(base_seed)
-    return jax.vmap(lambda m: jax.vmap(lambda s: jax.random.fold_in(jax.random.fold_in(base, m), s))(jnp.arange(n_seeds)))(
-        jnp.arange(n_maps)
-    )
+    return jax.vmap(
+        lambda m: jax.vmap(lambda s: jax.random.fold_in(jax.random.fold_in(base, m), s))(jnp.arange(n_seeds))
+    )(jnp.arange(n_maps))
 
 
 def paper_tables(sensor: SensorConfig = SensorConfig()) -> dict:
@@ -132,29 +132,72 @@ def _run_on_fixed_maps(method, make_batched, fields, lists, tables, ks, n_seeds,
     return records
 
 
-def run_greedy(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=greedy.LocalSearchConfig(), episode_len=800, on_k=None,
-               devices=None):
+def run_greedy(
+    tables,
+    ks=PAPER_KS,
+    n_seeds=5,
+    base_seed=0,
+    config=greedy.LocalSearchConfig(),
+    episode_len=800,
+    on_k=None,
+    devices=None,
+):
     """Local-search greedy (Eq. 5-6) from each seed's start poses; tau from static greedy (Eq. 7).
     ``devices``: the XLA devices the seeds are sharded over (default: all)."""
+
     def make_batched(env):
         return jax.vmap(jax.vmap(greedy.make_solve(env, config), in_axes=(0, None)), in_axes=(0, 0))
 
-    return _run_on_fixed_maps("greedy", make_batched, ["coverage", "overlap", "tau"], ["pose"],
-                              tables, ks, n_seeds, base_seed, episode_len, on_k, devices)
+    return _run_on_fixed_maps(
+        "greedy",
+        make_batched,
+        ["coverage", "overlap", "tau"],
+        ["pose"],
+        tables,
+        ks,
+        n_seeds,
+        base_seed,
+        episode_len,
+        on_k,
+        devices,
+    )
 
 
 IQL_FIELDS = ["train_best_coverage", "train_best_overlap", "final_coverage", "final_overlap", "best_coverage"]
 
 
-def run_iql(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=iql.IQLConfig(), episode_len=800, on_k=None, devices=None):
+def run_iql(
+    tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=iql.IQLConfig(), episode_len=800, on_k=None, devices=None
+):
     """IQL trained and evaluated per map (E x M x T = n_episodes x episode_len env steps), the seeds
     sharded over ``devices`` (default: all)."""
-    return _run_on_fixed_maps("iql", lambda env: iql.make_train_on_maps(env, config), IQL_FIELDS, ["train_best_pose", "train_curve"],
-                              tables, ks, n_seeds, base_seed, episode_len, on_k, devices)
+    return _run_on_fixed_maps(
+        "iql",
+        lambda env: iql.make_train_on_maps(env, config),
+        IQL_FIELDS,
+        ["train_best_pose", "train_curve"],
+        tables,
+        ks,
+        n_seeds,
+        base_seed,
+        episode_len,
+        on_k,
+        devices,
+    )
 
 
-def run_iql_per_map(grids, ks=PAPER_KS, n_seeds=1, base_seed=0, config=iql.IQLConfig(), episode_len=800, chunk=8,
-                    sensor: SensorConfig = SensorConfig(), on_k=None, devices=None):
+def run_iql_per_map(
+    grids,
+    ks=PAPER_KS,
+    n_seeds=1,
+    base_seed=0,
+    config=iql.IQLConfig(),
+    episode_len=800,
+    chunk=8,
+    sensor: SensorConfig = SensorConfig(),
+    on_k=None,
+    devices=None,
+):
     """IQL trained and evaluated on each of many maps, as :func:`run_iql` on the fixed maps, in
     bounded memory: each map brings its own table (39 MB at 60 x 60), so only ``chunk`` maps'
     tables are held at once.
@@ -176,7 +219,7 @@ def run_iql_per_map(grids, ks=PAPER_KS, n_seeds=1, base_seed=0, config=iql.IQLCo
     shapes = {tuple(np.shape(g)) for g in grids}
     if len(shapes) != 1:
         raise ValueError(f"grids must be maps of one shape, got {sorted(shapes)}")
-    (h, w), = shapes
+    ((h, w),) = shapes
     mesh = sharding.runs_mesh(devices)
     chunk = sharding.padded_size(min(chunk, len(grids)), len(devices))
     split = sharding.NamedSharding(mesh, sharding.PartitionSpec(sharding.AXIS))
@@ -198,12 +241,24 @@ def run_iql_per_map(grids, ks=PAPER_KS, n_seeds=1, base_seed=0, config=iql.IQLCo
             params = jax.device_put(_stack([env.make_params(grids[i], table=t) for i, t in zip(index, tables)]), split)
             if k not in compiled:
                 t0 = time.perf_counter()
-                compiled[k] = (jax.jit(iql.make_train_on_maps(env, config)).lower(keys, params).compile(), time.perf_counter() - t0)
+                compiled[k] = (
+                    jax.jit(iql.make_train_on_maps(env, config)).lower(keys, params).compile(),
+                    time.perf_counter() - t0,
+                )
             t0 = time.perf_counter()
             res = jax.tree.map(lambda x: x[:n_real], jax.block_until_ready(compiled[k][0](keys, params)))
             timing = dict(compile_s=compiled[k][1], run_s=(time.perf_counter() - t0) / chunk)
-            for j, row in enumerate(_records("iql", list(range(start, start + n_real)), k, res, IQL_FIELDS, timing,
-                                             lists=["train_best_pose", "train_curve"])):
+            for j, row in enumerate(
+                _records(
+                    "iql",
+                    list(range(start, start + n_real)),
+                    k,
+                    res,
+                    IQL_FIELDS,
+                    timing,
+                    lists=["train_best_pose", "train_curve"],
+                )
+            ):
                 row["map"] = row.pop("n_obstacles")
                 row["table_s"] = table_s[j // n_seeds]
                 records.append(row)
@@ -230,8 +285,11 @@ def train_gain_nets(seeds, config=None, n_train_maps: int = 300, data_seed: int 
     data_s, train_s: seconds of the data and of the training, compile included)."""
     config = gain.GainNetConfig() if config is None else config
     check_type(config, gain.GainNetConfig, "config")
-    seeds = list(range(check_int(seeds, "seeds", 1, MAX_SEED + 1))) if np.ndim(seeds) == 0 else \
-        [check_int(s, "seeds", 0, MAX_SEED) for s in seeds]
+    seeds = (
+        list(range(check_int(seeds, "seeds", 1, MAX_SEED + 1)))
+        if np.ndim(seeds) == 0
+        else [check_int(s, "seeds", 0, MAX_SEED) for s in seeds]
+    )
     if not seeds or len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds must be a count >= 1 or distinct seed indices, got {seeds}")
     check_int(n_train_maps, "n_train_maps", 1)
@@ -243,7 +301,11 @@ def train_gain_nets(seeds, config=None, n_train_maps: int = 300, data_seed: int 
     t0 = time.perf_counter()
     keys = jax.random.split(jax.random.key(base_seed), max(seeds) + 1)[np.asarray(seeds)]
     result = jax.block_until_ready(train(keys, jax.tree.map(jnp.asarray, data)))
-    return result.net_params, np.asarray(result.loss), dict(n_states=len(data), data_s=data_s, train_s=time.perf_counter() - t0)
+    return (
+        result.net_params,
+        np.asarray(result.loss),
+        dict(n_states=len(data), data_s=data_s, train_s=time.perf_counter() - t0),
+    )
 
 
 def gain_net_record(net_params, config, grid, k: int, verify: int) -> dict:
@@ -252,12 +314,28 @@ def gain_net_record(net_params, config, grid, k: int, verify: int) -> dict:
     alone = gain.place(net_params, config, grid, k, verify=0)
     checked = gain.place(net_params, config, grid, k, verify=verify)
     n_free = int((~np.asarray(grid)).sum())
-    return dict(coverage=alone.covered / n_free, checked_coverage=checked.covered / n_free, place_s=alone.seconds,
-                checked_place_s=checked.seconds, pose=alone.poses.tolist(), checked_pose=checked.poses.tolist())
+    return dict(
+        coverage=alone.covered / n_free,
+        checked_coverage=checked.covered / n_free,
+        place_s=alone.seconds,
+        checked_place_s=checked.seconds,
+        pose=alone.poses.tolist(),
+        checked_pose=checked.poses.tolist(),
+    )
 
 
-def run_gain_net(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=None, n_train_maps=300, data_seed=0, verify=32, nets=None,
-                 on_k=None):
+def run_gain_net(
+    tables,
+    ks=PAPER_KS,
+    n_seeds=5,
+    base_seed=0,
+    config=None,
+    n_train_maps=300,
+    data_seed=0,
+    verify=32,
+    nets=None,
+    on_k=None,
+):
     """The gain network (beyond the paper) on the fixed maps: ``n_seeds`` networks trained on random
     maps only (:func:`train_gain_nets`; or ``nets``, already trained with ``config``, a leading
     seed axis, and then the training arguments are unused), frozen, each placing K sensors on every
@@ -269,7 +347,7 @@ def run_gain_net(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=None, n_tra
     config = gain.GainNetConfig() if config is None else config
     check_type(config, gain.GainNetConfig, "config")
     check_int(n_seeds, "n_seeds", 1)
-    for n, (grid, _) in tables.items():
+    for grid, _ in tables.values():
         n_free = int((~np.asarray(grid, bool)).sum())
         for k in ks:
             check_int(k, "ks", 1, n_free * config.n_dirs)
@@ -279,36 +357,54 @@ def run_gain_net(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=None, n_tra
     else:
         info = {}
         if jax.tree.leaves(nets)[0].shape[0] != n_seeds:
-            raise ValueError(f"nets must hold n_seeds = {n_seeds} networks (a leading seed axis), got {jax.tree.leaves(nets)[0].shape[0]}")
+            raise ValueError(
+                f"nets must hold n_seeds = {n_seeds} networks (a leading seed axis), got "
+                f"{jax.tree.leaves(nets)[0].shape[0]}"
+            )
     seed_nets = [jax.tree.map(lambda x, s=s: x[s], nets) for s in range(n_seeds)]
     ids = [gain.digest(gain.TrainedNetwork(net, config, SensorConfig(), {})) for net in seed_nets]
     records = []
     for k in ks:
         for n in sorted(tables):
             for seed, net in enumerate(seed_nets):
-                records.append(dict(method="gain_net", n_obstacles=int(n), K=k, seed=seed, network=ids[seed],
-                                    **gain_net_record(net, config, np.asarray(tables[n][0]), k, verify), **info))
+                records.append(
+                    dict(
+                        method="gain_net",
+                        n_obstacles=int(n),
+                        K=k,
+                        seed=seed,
+                        network=ids[seed],
+                        **gain_net_record(net, config, np.asarray(tables[n][0]), k, verify),
+                        **info,
+                    )
+                )
         _notify(on_k, k)
     return records
 
 
 def dqn_env(k: int, episode_len: int = 800, obs_pool: int = 6, shape: tuple[int, int] = (60, 60)) -> LidarEnv:
     """The env DQN trains in: rich observations pooled ``obs_pool`` x ``obs_pool``."""
-    return LidarEnv(EnvConfig(height=shape[0], width=shape[1], n_agents=k, episode_len=episode_len, obs_kind="rich",
-                              obs_pool=obs_pool))
+    return LidarEnv(
+        EnvConfig(
+            height=shape[0], width=shape[1], n_agents=k, episode_len=episode_len, obs_kind="rich", obs_pool=obs_pool
+        )
+    )
 
 
 DQN_FIELDS = ["train_best_coverage", "train_best_overlap", "final_coverage", "final_overlap", "best_coverage"]
 
 
-def run_dqn_map_specific(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQNConfig(), episode_len=800, on_k=None,
-                         devices=None):
+def run_dqn_map_specific(
+    tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQNConfig(), episode_len=800, on_k=None, devices=None
+):
     """DQN trained from scratch on each fixed map and evaluated on it, the seeds sharded over
     ``devices`` (default: all)."""
     return _run_q_network("dqn_map", dqn.make_train, tables, ks, n_seeds, base_seed, config, episode_len, on_k, devices)
 
 
-def run_vdn(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQNConfig(), episode_len=800, on_k=None, devices=None):
+def run_vdn(
+    tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQNConfig(), episode_len=800, on_k=None, devices=None
+):
     """VDN (:mod:`jaxlidar.learners.vdn`, beyond the paper) on each fixed map, exactly as
     :func:`run_dqn_map_specific` runs DQN: same env, budget, seeds and start poses."""
     return _run_q_network("vdn", vdn.make_train, tables, ks, n_seeds, base_seed, config, episode_len, on_k, devices)
@@ -322,8 +418,12 @@ def _run_q_network(method, make_train, tables, ks, n_seeds, base_seed, config, e
         env = dqn_env(k, episode_len, shape=map_shape(tables))
         stacks = [stack_maps([env.make_params(tables[n][0], table=tables[n][1])])[0] for n in obstacles]
         train = jax.vmap(jax.vmap(make_train(env, config), in_axes=(0, None)), in_axes=(0, 0))
-        res, t = _timed(lambda keys, maps: train(keys, maps).replace(net_params=None), run_keys(base_seed, len(obstacles), n_seeds), _stack(stacks),
-                        devices=devices)
+        res, t = _timed(
+            lambda keys, maps: train(keys, maps).replace(net_params=None),
+            run_keys(base_seed, len(obstacles), n_seeds),
+            _stack(stacks),
+            devices=devices,
+        )
         records += _records(method, obstacles, k, res, DQN_FIELDS, t, lists=["train_best_pose", "train_curve"])
         _notify(on_k, k)
     return records
@@ -335,16 +435,28 @@ def zero_shot_maps(split: str, n_obstacles: int, n_maps: int, sensor: SensorConf
     return [(g, visibility_table(g, sensor)) for g in zero_shot_grids(split, n_obstacles, n_maps)]
 
 
-def run_dqn_zero_shot(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQNConfig(), episode_len=800,
-                      n_train_maps=5, n_test_maps=5, on_k=None, devices=None):
+def run_dqn_zero_shot(
+    tables,
+    ks=PAPER_KS,
+    n_seeds=5,
+    base_seed=0,
+    config=dqn.DQNConfig(),
+    episode_len=800,
+    n_train_maps=5,
+    n_test_maps=5,
+    on_k=None,
+    devices=None,
+):
     """DQN pre-trained on ``n_train_maps`` random maps (sides 5-12) per (#obstacles, K), frozen, and
     evaluated from each seed's start poses on the fixed map with that obstacle count and on
     ``n_test_maps`` random test maps (sides 6-18; map seeds disjoint from training). Training shards
     the seeds over ``devices`` (default: all)."""
     obstacles = sorted(tables)
     if map_shape(tables) != (60, 60):
-        raise ValueError(f"zero-shot DQN trains on the paper's 60 x 60 random maps, so the fixed maps must be 60 x 60, "
-                         f"got {map_shape(tables)}")
+        raise ValueError(
+            f"zero-shot DQN trains on the paper's 60 x 60 random maps, so the fixed maps must be 60 x 60, "
+            f"got {map_shape(tables)}"
+        )
     devices = _devices(devices)
     config = dataclasses.replace(config, train_start="random")
     sensor = SensorConfig()
@@ -362,18 +474,28 @@ def run_dqn_zero_shot(tables, ks=PAPER_KS, n_seeds=5, base_seed=0, config=dqn.DQ
         # no evaluation inside training: the frozen networks are evaluated below, on other maps
         train = jax.vmap(jax.vmap(dqn.make_train(env, config, evaluate_after=False), in_axes=(0, None)), in_axes=(0, 0))
         res, t = _timed(train, keys, _stack(train_stacks), devices=devices)
-        eval_maps = _stack([_stack([env.make_params(tables[n][0], table=tables[n][1])] + params_of(test_maps[n])) for n in obstacles])
+        eval_maps = _stack(
+            [_stack([env.make_params(tables[n][0], table=tables[n][1])] + params_of(test_maps[n])) for n in obstacles]
+        )
         fixed_res, test_cov = _zero_shot_eval(env, config)(keys, res.net_params, eval_maps)
         for m, n in enumerate(obstacles):
             for s in range(n_seeds):
-                records.append(dict(
-                    method="dqn_zero_shot", n_obstacles=n, K=k, seed=s,
-                    final_coverage=float(fixed_res.final_coverage[m, s]), best_coverage=float(fixed_res.best_coverage[m, s]),
-                    final_overlap=float(fixed_res.final_overlap[m, s]),
-                    test_best_coverage_mean=float(np.mean(test_cov[m, s])), test_best_coverage_std=float(np.std(test_cov[m, s])),
-                    test_best_coverage=[float(c) for c in test_cov[m, s]],  # test map i's, i = 0..n_test_maps-1
-                    pretrain_best_coverage=float(res.train_best_coverage[m, s]), **t,
-                ))
+                records.append(
+                    dict(
+                        method="dqn_zero_shot",
+                        n_obstacles=n,
+                        K=k,
+                        seed=s,
+                        final_coverage=float(fixed_res.final_coverage[m, s]),
+                        best_coverage=float(fixed_res.best_coverage[m, s]),
+                        final_overlap=float(fixed_res.final_overlap[m, s]),
+                        test_best_coverage_mean=float(np.mean(test_cov[m, s])),
+                        test_best_coverage_std=float(np.std(test_cov[m, s])),
+                        test_best_coverage=[float(c) for c in test_cov[m, s]],  # test map i's, i = 0..n_test_maps-1
+                        pretrain_best_coverage=float(res.train_best_coverage[m, s]),
+                        **t,
+                    )
+                )
         _notify(on_k, k)
     return records
 
@@ -382,6 +504,7 @@ def _zero_shot_eval(env, config):
     """Frozen greedy rollouts, one vmap over [fixed map, test maps...]: the fixed map from the
     run's start poses and evaluation stream (as every other method), test map i from the keys of
     :func:`~jaxlidar.learners.keys.extra_map_keys` (its own start, its own rollout noise)."""
+
     def one(key, net_params, maps):
         keys = split_run_key(key)
         n_test = maps.n_free.shape[0] - 1
@@ -390,7 +513,9 @@ def _zero_shot_eval(env, config):
         eval_keys = jnp.concatenate([keys.eval[None], test_rollout])
 
         def on_map(params, k_s, k_e):
-            return dqn.evaluate(env, config, net_params, params, env.sample_start(k_s, params), k_e).replace(net_params=None)
+            return dqn.evaluate(env, config, net_params, params, env.sample_start(k_s, params), k_e).replace(
+                net_params=None
+            )
 
         res = jax.vmap(on_map)(maps, start_keys, eval_keys)
         return jax.tree.map(lambda x: x[0], res), res.best_coverage[1:]

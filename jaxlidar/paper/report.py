@@ -9,13 +9,29 @@ import numpy as np
 
 from jaxlidar.paper import reported
 
-HEADLINE = {"greedy": "coverage", "iql": "train_best_coverage", "dqn_map": "train_best_coverage", "dqn_zero_shot": "best_coverage",
-            "vdn": "train_best_coverage", "optimum": "coverage"}
+HEADLINE = {
+    "greedy": "coverage",
+    "iql": "train_best_coverage",
+    "dqn_map": "train_best_coverage",
+    "dqn_zero_shot": "best_coverage",
+    "vdn": "train_best_coverage",
+    "optimum": "coverage",
+}
 GREEDY_POLICY = {"iql": "final_coverage", "dqn_map": "final_coverage", "vdn": "final_coverage"}
-LABELS = {"greedy": "Greedy", "iql": "IQL", "dqn_map": "DQN(map-specific)", "dqn_zero_shot": "DQN(zero-shot)",
-          "vdn": "VDN(map-specific)", "optimum": "Best known"}
+LABELS = {
+    "greedy": "Greedy",
+    "iql": "IQL",
+    "dqn_map": "DQN(map-specific)",
+    "dqn_zero_shot": "DQN(zero-shot)",
+    "vdn": "VDN(map-specific)",
+    "optimum": "Best known",
+}
 # Columns the "optimum" records add (jaxlidar.optimum.records): field, label.
-OPTIMUM_COLUMNS = (("coverage", "Best known"), ("upper_bound", "Proven upper bound"), ("greedy_swap", "Greedy + 1-swap"))
+OPTIMUM_COLUMNS = (
+    ("coverage", "Best known"),
+    ("upper_bound", "Proven upper bound"),
+    ("greedy_swap", "Greedy + 1-swap"),
+)
 
 
 def stats(records, method, field=None, **where):
@@ -35,8 +51,11 @@ def best_known(records) -> dict:
 def fraction_of_best(records, method, best, field=None, **where):
     """(mean %, std %) of the method's coverage as a percentage of the best known on each run's (map, K)."""
     field = field or HEADLINE[method]
-    vals = [100 * r[field] / best[(r["n_obstacles"], r["K"])] for r in records
-            if r["method"] == method and all(r[k] == v for k, v in where.items()) and (r["n_obstacles"], r["K"]) in best]
+    vals = [
+        100 * r[field] / best[(r["n_obstacles"], r["K"])]
+        for r in records
+        if r["method"] == method and all(r[k] == v for k, v in where.items()) and (r["n_obstacles"], r["K"]) in best
+    ]
     if not vals:
         return None
     return float(np.mean(vals)), float(np.std(vals))
@@ -67,7 +86,7 @@ def table_by_k(records, methods, paper_table, ks=(1, 2, 3, 4, 5)):
     for k in list(ks) + ["Average"]:
         where = {} if k == "Average" else {"K": k}
         row = [str(k)]
-        for m, field, label in columns:
+        for m, field, _ in columns:
             if field is None:
                 row.append(fmt(paper_table.get(m, {}).get(k if k != "Average" else "average")))
             else:
@@ -87,8 +106,11 @@ def table_by_k_vs_optimum(records, methods, ks=(1, 2, 3, 4, 5)):
     rows = []
     for k in list(ks) + ["Average"]:
         where = {} if k == "Average" else {"K": k}
-        rows.append([str(k)] + [fmt(stats(records, "optimum", field, **where)) for field, _ in OPTIMUM_COLUMNS]
-                    + [fmt(fraction_of_best(records, m, best, **where)) for m in methods])
+        rows.append(
+            [str(k)]
+            + [fmt(stats(records, "optimum", field, **where)) for field, _ in OPTIMUM_COLUMNS]
+            + [fmt(fraction_of_best(records, m, best, **where)) for m in methods]
+        )
     return header, rows
 
 
@@ -101,17 +123,27 @@ def table_by_obstacles(records, methods, obstacles=(1, 2, 4)):
         if m in GREEDY_POLICY:
             fields.append((GREEDY_POLICY[m], f"{LABELS[m]} ours, greedy policy"))
         for field, label in fields:
-            rows.append([label] + [fmt(stats(records, m, field, n_obstacles=n)) for n in obstacles] + [fmt(stats(records, m, field))])
+            rows.append(
+                [label]
+                + [fmt(stats(records, m, field, n_obstacles=n)) for n in obstacles]
+                + [fmt(stats(records, m, field))]
+            )
         ref = reported.TABLE_I.get(m, {})
         rows.append([f"{LABELS[m]} paper"] + [fmt(ref.get(n)) for n in obstacles] + [fmt(ref.get("overall"))])
     best = best_known(records)
     if best:
         for field, label in OPTIMUM_COLUMNS:
-            rows.append([label] + [fmt(stats(records, "optimum", field, n_obstacles=n)) for n in obstacles]
-                        + [fmt(stats(records, "optimum", field))])
+            rows.append(
+                [label]
+                + [fmt(stats(records, "optimum", field, n_obstacles=n)) for n in obstacles]
+                + [fmt(stats(records, "optimum", field))]
+            )
         for m in methods:
-            rows.append([f"{LABELS[m]} ours, % of best known"] + [fmt(fraction_of_best(records, m, best, n_obstacles=n)) for n in obstacles]
-                        + [fmt(fraction_of_best(records, m, best))])
+            rows.append(
+                [f"{LABELS[m]} ours, % of best known"]
+                + [fmt(fraction_of_best(records, m, best, n_obstacles=n)) for n in obstacles]
+                + [fmt(fraction_of_best(records, m, best))]
+            )
     return header, rows
 
 

@@ -110,7 +110,9 @@ def score_matrix(records, measure: Measure, best: dict, tasks=None, normalise: b
     if normalise:
         missing = [t for t in tasks if t not in best]
         if missing:
-            raise ValueError(f"no best known coverage for {task_names(missing)}: give the optimum records of these maps")
+            raise ValueError(
+                f"no best known coverage for {task_names(missing)}: give the optimum records of these maps"
+            )
     seeds = sorted(set.intersection(*(set(by_task[t]) for t in tasks)))
     if not seeds:
         raise ValueError(f"{measure.label}: no seed ran on every task")
@@ -132,5 +134,5 @@ def common_tasks(records, measures, best) -> tuple[tuple[str, int], ...]:
 
 
 def task_names(tasks) -> str:
-    """"paper:1 K=1, paper:1 K=2, ..." for error messages and reports."""
+    """ "paper:1 K=1, paper:1 K=2, ..." for error messages and reports."""
     return ", ".join(f"{m} K={k}" for m, k in tasks)

@@ -88,7 +88,9 @@ def compiled_bytes(compiled) -> int:
     return int(m.argument_size_in_bytes + m.output_size_in_bytes + m.temp_size_in_bytes - m.alias_size_in_bytes)
 
 
-def plan_chunks(compile_for, n_runs: int, max_chunk: int, budget_bytes: int, n_devices: int) -> tuple[ChunkPlan, object]:
+def plan_chunks(
+    compile_for, n_runs: int, max_chunk: int, budget_bytes: int, n_devices: int
+) -> tuple[ChunkPlan, object]:
     """The largest chunk (<= max_chunk, a multiple of the device count, halving from there) whose
     compiled program fits ``budget_bytes`` per device; ``compile_for(chunk)`` returns the compiled
     executable for ``chunk`` runs. Returns the plan and that executable. Raises ValueError when
@@ -102,8 +104,10 @@ def plan_chunks(compile_for, n_runs: int, max_chunk: int, budget_bytes: int, n_d
         if used <= budget_bytes:
             return ChunkPlan(chunk, n_devices, used, budget_bytes), compiled
         if chunk == n_devices:
-            raise ValueError(f"memory budget {budget_bytes / 2**20:.0f} MiB per device is too small: one run per device "
-                             f"needs {used / 2**20:.0f} MiB; raise --memory-budget-mb")
+            raise ValueError(
+                f"memory budget {budget_bytes / 2**20:.0f} MiB per device is too small: one run per device "
+                f"needs {used / 2**20:.0f} MiB; raise --memory-budget-mb"
+            )
         chunk = max(n_devices, chunk // 2 // n_devices * n_devices)
 
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import zlib
-from typing import Callable, Mapping
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
@@ -51,6 +51,7 @@ class Interval:
 
 # ---------------------------------------------------------------------------------------------
 # Aggregates of a score matrix [runs, tasks]
+
 
 def iqm(scores) -> float:
     """Interquartile mean over all runs and tasks: the mean of the middle 50% of the pooled scores,
@@ -103,6 +104,7 @@ def probability_of_improvement(x, y) -> float:
 # ---------------------------------------------------------------------------------------------
 # Seeded stratified bootstraps (rliable's, drawing from their own generator)
 
+
 @functools.cache
 def _bootstrap_types() -> tuple[type, type]:
     """rliable's two stratified bootstraps with our index draws. Imported on first use: rliable
@@ -139,7 +141,9 @@ def _generator(seed: int, name: str) -> np.random.Generator:
 def _check_scores(scores, name: str) -> np.ndarray:
     arr = np.asarray(scores, float)
     if arr.ndim != 2 or min(arr.shape) < 1:
-        raise ValueError(f"{name} must be a [runs, tasks] score matrix with at least one of each, got shape {arr.shape}")
+        raise ValueError(
+            f"{name} must be a [runs, tasks] score matrix with at least one of each, got shape {arr.shape}"
+        )
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} holds NaN or infinite scores")
     return arr
@@ -156,8 +160,15 @@ def _percentile_interval(bs, fn, reps, confidence=CONFIDENCE) -> np.ndarray:
     return bs.conf_int(lambda *a: np.atleast_1d(fn(*a)), reps=_check_reps(reps), size=confidence, method="percentile")
 
 
-def interval(scores, statistic: Callable[[np.ndarray], float], reps: int = DEFAULT_REPS, seed: int = 0,
-             name: str = "", confidence: float = CONFIDENCE, on_resamples: Callable | None = None) -> Interval:
+def interval(
+    scores,
+    statistic: Callable[[np.ndarray], float],
+    reps: int = DEFAULT_REPS,
+    seed: int = 0,
+    name: str = "",
+    confidence: float = CONFIDENCE,
+    on_resamples: Callable | None = None,
+) -> Interval:
     """``statistic(scores)`` and its stratified-bootstrap percentile interval, of
     ``on_resamples`` (default: ``statistic``) over the resamples."""
     scores = _check_scores(scores, "scores")
@@ -166,8 +177,9 @@ def interval(scores, statistic: Callable[[np.ndarray], float], reps: int = DEFAU
     return Interval(float(statistic(scores)), float(low), float(high))
 
 
-def aggregate_intervals(scores: Mapping[str, np.ndarray], reps: int = DEFAULT_REPS, seed: int = 0,
-                        aggregates=AGGREGATES) -> dict[str, dict[str, Interval]]:
+def aggregate_intervals(
+    scores: Mapping[str, np.ndarray], reps: int = DEFAULT_REPS, seed: int = 0, aggregates=AGGREGATES
+) -> dict[str, dict[str, Interval]]:
     """{method: {aggregate name: Interval}} for every score matrix in ``scores``."""
     return {m: {a: interval(s, fn, reps, seed, f"{m}/{a}") for a, fn in aggregates.items()} for m, s in scores.items()}
 
@@ -181,8 +193,16 @@ def improvement_interval(x, y, reps: int = DEFAULT_REPS, seed: int = 0, name: st
     return Interval(probability_of_improvement(x, y), float(low), float(high))
 
 
-def difference_interval(x, y, statistic: Callable[[np.ndarray], float] = mean, reps: int = DEFAULT_REPS, seed: int = 0,
-                        name: str = "", confidence: float = CONFIDENCE, on_resamples: Callable | None = None) -> Interval:
+def difference_interval(
+    x,
+    y,
+    statistic: Callable[[np.ndarray], float] = mean,
+    reps: int = DEFAULT_REPS,
+    seed: int = 0,
+    name: str = "",
+    confidence: float = CONFIDENCE,
+    on_resamples: Callable | None = None,
+) -> Interval:
     """statistic(Y) - statistic(X) and its interval (X and Y resampled independently within
     tasks; ``confidence`` and ``on_resamples`` as in :func:`interval`)."""
     x, y = _check_scores(x, "x"), _check_scores(y, "y")
@@ -198,8 +218,9 @@ def score_distribution(scores, taus=PROFILE_TAUS) -> np.ndarray:
     return (flat[None, :] > np.asarray(taus, float)[:, None]).mean(axis=1)
 
 
-def performance_profiles(scores: Mapping[str, np.ndarray], taus=PROFILE_TAUS, reps: int = DEFAULT_REPS,
-                         seed: int = 0) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+def performance_profiles(
+    scores: Mapping[str, np.ndarray], taus=PROFILE_TAUS, reps: int = DEFAULT_REPS, seed: int = 0
+) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """{method: (profile, low, high)} over ``taus``, with pointwise stratified-bootstrap intervals."""
     taus = np.asarray(taus, float)
     out = {}

@@ -63,5 +63,7 @@ class ReferenceEnv:
         reward = ref_reward.team_reward(cov - self.coverage, ov, moved, rotated, invalid, collided, cells, self.w)
         self.poses, self.coverage, self.overlap = new, cov, ov
         self.t += 1
-        info = dict(coverage=cov, overlap=ov, covered=covered, multi=multi, n_invalid=sum(invalid), n_colliding_pairs=pairs)
+        info = dict(
+            coverage=cov, overlap=ov, covered=covered, multi=multi, n_invalid=sum(invalid), n_colliding_pairs=pairs
+        )
         return list(new), reward, self.t >= self.episode_len, info

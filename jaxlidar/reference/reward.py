@@ -39,10 +39,13 @@ def proximity(positions, d_min) -> float:
 def team_reward(delta_c, overlap, moved, rotated, invalid, collided, positions, w) -> float:
     """Eq. 8 with the penalty indicators per agent (lists of bools) and weights dict ``w``."""
     k = len(moved)
-    pen = sum(
-        w["w_move"] * m + w["w_rot"] * r + w["w_invalid"] * i + w["w_collide"] * c
-        for m, r, i, c in zip(moved, rotated, invalid, collided)
-    ) / k
+    pen = (
+        sum(
+            w["w_move"] * m + w["w_rot"] * r + w["w_invalid"] * i + w["w_collide"] * c
+            for m, r, i, c in zip(moved, rotated, invalid, collided)
+        )
+        / k
+    )
     out = delta_c - pen
     if k >= 2:
         out += band(overlap, w["band_low"], w["band_high"], w["band_under"], w["band_in"], w["band_over"])

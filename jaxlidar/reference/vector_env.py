@@ -60,7 +60,12 @@ class NumpyVectorEnv:
         cov, ov = self.measure(new)
         same = np.all(rc[:, :, None] == rc[:, None, :], axis=-1) & ~np.eye(k, dtype=bool)
         collided = same.any(-1)
-        pen = (self.w["w_move"] * valid + self.w["w_rot"] * rotated + self.w["w_invalid"] * invalid + self.w["w_collide"] * collided).mean(-1)
+        pen = (
+            self.w["w_move"] * valid
+            + self.w["w_rot"] * rotated
+            + self.w["w_invalid"] * invalid
+            + self.w["w_collide"] * collided
+        ).mean(-1)
         reward = cov - coverage - pen
         if k >= 2:
             diff = (rc[:, :, None] - rc[:, None, :]).astype(np.float64)

@@ -47,8 +47,15 @@ def in_fov(p, q, d: int, n_dirs: int, fov_deg: float) -> bool:
     return abs(diff) <= math.radians(fov_deg) / 2.0 + FOV_TOLERANCE_RAD
 
 
-def visible_mask(grid: np.ndarray, pose, n_dirs: int = 24, fov_deg: float = 70.4, max_range=None, los_cache=None,
-                 min_range: float = 0.0) -> np.ndarray:
+def visible_mask(
+    grid: np.ndarray,
+    pose,
+    n_dirs: int = 24,
+    fov_deg: float = 70.4,
+    max_range=None,
+    los_cache=None,
+    min_range: float = 0.0,
+) -> np.ndarray:
     """bool[H, W]: the visible set of pose (r, c, d), cell by cell.
 
     ``los_cache`` (a dict) memoises line-of-sight answers across calls on the same grid.
@@ -81,7 +88,9 @@ def visible_mask(grid: np.ndarray, pose, n_dirs: int = 24, fov_deg: float = 70.4
     return out
 
 
-def visibility_table(grid: np.ndarray, n_dirs: int = 24, fov_deg: float = 70.4, max_range=None, min_range: float = 0.0) -> np.ndarray:
+def visibility_table(
+    grid: np.ndarray, n_dirs: int = 24, fov_deg: float = 70.4, max_range=None, min_range: float = 0.0
+) -> np.ndarray:
     """bool[H * W * n_dirs, H * W]: every pose's visible set, rows in pose_index order."""
     grid = np.asarray(grid, bool)
     h, w = grid.shape
@@ -112,8 +121,9 @@ def ray_interval(p, phi: float, cell):
     return (lo, hi) if hi - lo > 1e-9 * max(1.0, hi) else None
 
 
-def beam_visible_mask(grid: np.ndarray, pose, n_dirs: int, fov_deg: float, step_deg: float, max_range=None,
-                      min_range: float = 0.0) -> np.ndarray:
+def beam_visible_mask(
+    grid: np.ndarray, pose, n_dirs: int, fov_deg: float, step_deg: float, max_range=None, min_range: float = 0.0
+) -> np.ndarray:
     """bool[H, W]: the beam model, cell by cell. Beams point every ``step_deg`` degrees (angle
     j * step_deg); heading d uses those within fov/2 (+1e-9 degrees) of d * 360 / n_dirs. A free
     cell is seen if a beam enters it before the beam enters any obstacle, and its centre is within
@@ -131,8 +141,12 @@ def beam_visible_mask(grid: np.ndarray, pose, n_dirs: int, fov_deg: float, step_
         if abs((angle - theta + 180.0) % 360.0 - 180.0) > fov_deg / 2.0 + 1e-9:
             continue
         phi = math.radians(angle)
-        hits = [(iv[0], (i, k)) for i in range(h) for k in range(w) if (i, k) != (r, c)
-                and (iv := ray_interval((r, c), phi, (i, k))) is not None]
+        hits = [
+            (iv[0], (i, k))
+            for i in range(h)
+            for k in range(w)
+            if (i, k) != (r, c) and (iv := ray_interval((r, c), phi, (i, k))) is not None
+        ]
         block = min((t for t, cell in hits if grid[cell]), default=math.inf)
         for t, cell in hits:
             if t < block and not grid[cell]:

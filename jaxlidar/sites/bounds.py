@@ -31,7 +31,8 @@ from jaxlidar.visibility.bits import np_pack_bits, np_popcount, np_unpack_bits
 def partition_bound(problem, search, targets, placed_rows, time_limit, max_nonzeros: int = 150_000) -> tuple[int, str]:
     """(a proven bound in residual cells, how it was proven) for a placement not yet proven
     optimal (any number of models): the max-coverage MILP with one budget per model (spacing and
-    one sensor per cell relaxed), over each model's poses reduced exactly *within* the model (a duplicate, or a pose dominated by one of the same
+    one sensor per cell relaxed), over each model's poses reduced exactly *within* the model (a duplicate, or a pose
+    dominated by one of the same
     model, can be swapped for it without breaking a budget; across models it could not) and
     target cells grouped by who sees them. HiGHS does not always keep to its time limit (a
     670,000-nonzero instance ran 78 s against a 3 s limit), so above ``max_nonzeros`` the bound is
@@ -44,7 +45,9 @@ def partition_bound(problem, search, targets, placed_rows, time_limit, max_nonze
     # model's table in full; skip it, rather than risk the memory, where they would not fit
     need = len(search.rows) * (n_cells + 2 * int(targets.sum())) + n_cells * n_dirs * search.source.words * 4
     if need > memory_budget_bytes():
-        return int(targets.sum()), f"trivial (the bound's refinement would need {need / 2**30:.1f} GiB, over the memory budget)"
+        return int(
+            targets.sum()
+        ), f"trivial (the bound's refinement would need {need / 2**30:.1f} GiB, over the memory budget)"
     keep = np.zeros(len(search.rows), bool)
     for m in range(len(search.quota)):
         idx = np.flatnonzero(search.model == m)
@@ -66,10 +69,16 @@ def partition_bound(problem, search, targets, placed_rows, time_limit, max_nonze
         cells, _, message = milp_upper_bound(incidence, weights, budgets, time_limit)
         return cells, f"MILP with a budget per model over the reduced instance ({message})"
     uncovered = ~np_unpack_bits(search.cover(placed_rows), n_cells)[targets]  # per residual target cell
-    start = np.bincount(group_of.ravel(), weights=uncovered, minlength=len(weights))  # the submodular bound's multipliers
-    cells, iterations = lagrangian_bound(incidence, weights, budgets, lower=search.cells(placed_rows), start=start, time_limit=time_limit)
-    return cells, (f"Lagrangian relaxation with a budget per model over the reduced instance ({incidence.shape[1]} poses, "
-                   f"{incidence.shape[0]} cell groups, {iterations} subgradient steps)")
+    start = np.bincount(
+        group_of.ravel(), weights=uncovered, minlength=len(weights)
+    )  # the submodular bound's multipliers
+    cells, iterations = lagrangian_bound(
+        incidence, weights, budgets, lower=search.cells(placed_rows), start=start, time_limit=time_limit
+    )
+    return cells, (
+        f"Lagrangian relaxation with a budget per model over the reduced instance ({incidence.shape[1]} poses, "
+        f"{incidence.shape[0]} cell groups, {iterations} subgradient steps)"
+    )
 
 
 def streamed_bound(search, targets, placed_rows, time_limit) -> tuple[int, str, np.ndarray, str]:
@@ -103,37 +112,76 @@ def streamed_bound(search, targets, placed_rows, time_limit) -> tuple[int, str, 
 
     budgets = [(search.model == m, int(q)) for m, q in enumerate(search.quota)]
     t0, lower, shape = time.perf_counter(), search.cells(placed_rows), (len(search.rows), n_cells)
-    how = (f"Lagrangian relaxation with a budget per model over the streamed sets ({len(search.rows):,} poses, "
-           f"{int(targets.sum()):,} cells): ")
+    how = (
+        f"Lagrangian relaxation with a budget per model over the streamed sets ({len(search.rows):,} poses, "
+        f"{int(targets.sum()):,} cells): "
+    )
     room = max(memory_budget_bytes() - src.los.nbytes - CG_RESERVE_BYTES, 2**20)
     left = time_limit - (time.perf_counter() - t0)
     if left <= 0:  # counting the placement took what was left: the trivial bound, so the caller's stands
         return int(targets.sum()), "trivial (no time left for the Lagrangian bound)", placed_rows, ""
-    cg = column_generation_bound(values, cells_of, len(search.rows), weights, budgets,
-                                 [search.index[int(r)] for r in placed_rows], start=uncovered.astype(np.float64),
-                                 time_limit=left, max_bytes=room, lower=lower, open_limit=CG_SHARE * left)
+    cg = column_generation_bound(
+        values,
+        cells_of,
+        len(search.rows),
+        weights,
+        budgets,
+        [search.index[int(r)] for r in placed_rows],
+        start=uncovered.astype(np.float64),
+        time_limit=left,
+        max_bytes=room,
+        lower=lower,
+        open_limit=CG_SHARE * left,
+    )
     cells, steps, rows, found, swap_bound = cg.bound, 0, placed_rows, "", int(targets.sum())
     left = time_limit - (time.perf_counter() - t0)
     # only where the LP over the last working set is a cell or more above the placement: below
     # that, no placement among the working poses is better
     if cells > lower and len(cg.support) and left > 0 and cg.relaxation_at_least >= lower + 1 - 1e-3:
-        rows, lower, swap_bound, found = _support_placement(search, cells_of, targets, placed_rows, lower,
-                                                            cg.support[:SUPPORT_MAX], time.perf_counter() + SUPPORT_SHARE * left)
+        rows, lower, swap_bound, found = _support_placement(
+            search,
+            cells_of,
+            targets,
+            placed_rows,
+            lower,
+            cg.support[:SUPPORT_MAX],
+            time.perf_counter() + SUPPORT_SHARE * left,
+        )
     left = time_limit - (time.perf_counter() - t0)
     if min(cells, swap_bound) > lower and left > 0:
-        more, steps = descend(values, seen_by, shape, weights, budgets, lower=lower, start=cg.lam, time_limit=left,
-                              target=cg.relaxation_at_least)
+        more, steps = descend(
+            values,
+            seen_by,
+            shape,
+            weights,
+            budgets,
+            lower=lower,
+            start=cg.lam,
+            time_limit=left,
+            target=cg.relaxation_at_least,
+        )
         cells = min(cells, more)
-    lp = (f"; the LP over its last working set reached {cg.relaxation_at_least:,.0f} cells, so no bound of this kind "
-          f"can fall below that" if cg.rounds else "")
-    how += (f"{cg.rounds} rounds of column generation ({cg.working:,} working poses; stopped: "
-            f"{STOPS[cg.stop]}), then {steps} subgradient steps, {time.perf_counter() - t0:.0f} s{lp}")
+    lp = (
+        f"; the LP over its last working set reached {cg.relaxation_at_least:,.0f} cells, so no bound of this kind "
+        f"can fall below that"
+        if cg.rounds
+        else ""
+    )
+    how += (
+        f"{cg.rounds} rounds of column generation ({cg.working:,} working poses; stopped: "
+        f"{STOPS[cg.stop]}), then {steps} subgradient steps, {time.perf_counter() - t0:.0f} s{lp}"
+    )
     if swap_bound < cells:  # the submodular bound at a placement the last 1-swap visited is the least
-        cells, how = swap_bound, f"submodular, at a placement 1-swap visited after the support search (the Lagrangian: {how})"
+        cells, how = (
+            swap_bound,
+            f"submodular, at a placement 1-swap visited after the support search (the Lagrangian: {how})",
+        )
     return cells, how, rows, found
 
 
-def _support_placement(search, cells_of, targets, placed_rows, before, support, deadline) -> tuple[np.ndarray, int, int, str]:
+def _support_placement(
+    search, cells_of, targets, placed_rows, before, support, deadline
+) -> tuple[np.ndarray, int, int, str]:
     """(a placement at least as good as ``placed_rows`` (which covers ``before`` cells), the
     cells it covers, the least submodular bound its 1-swap visited (the number of target cells
     where none ran), what was done): the pair swap and kicks of
@@ -151,9 +199,15 @@ def _support_placement(search, cells_of, targets, placed_rows, before, support, 
     left = deadline - time.perf_counter()
     if left <= 0:
         return unchanged
-    picks, cells = support_swap([cells_of(int(p)) for p in candidates], targets.shape[0], targets.astype(np.int64),
-                            [int(np.searchsorted(candidates, i)) for i in start], search.model[candidates], allowed,
-                            time_limit=left)
+    picks, cells = support_swap(
+        [cells_of(int(p)) for p in candidates],
+        targets.shape[0],
+        targets.astype(np.int64),
+        [int(np.searchsorted(candidates, i)) for i in start],
+        search.model[candidates],
+        allowed,
+        time_limit=left,
+    )
     if cells <= before:  # its coverage in target cells (weight 1 each): the placement's own
         return unchanged
     rows, bound, swapped = search.rows[candidates[picks]], int(targets.sum()), ""
@@ -162,16 +216,25 @@ def _support_placement(search, cells_of, targets, placed_rows, before, support, 
         cells, swapped = search.cells(rows), ", then 1-swap"
     if not search.feasible(rows):
         raise RuntimeError("the placement from the LP's support breaks the rules")
-    return rows, cells, bound, f"a pair swap and kicks over the LP's support ({len(candidates):,} poses){swapped}: +{cells - before:,} cells"
+    return (
+        rows,
+        cells,
+        bound,
+        f"a pair swap and kicks over the LP's support ({len(candidates):,} poses){swapped}: +{cells - before:,} cells",
+    )
 
 
-SUPPORT_SHARE = 0.1  # of the bound's time left after the rounds, at most, for the pair swap and kicks over the LP's support
+SUPPORT_SHARE = (
+    0.1  # of the bound's time left after the rounds, at most, for the pair swap and kicks over the LP's support
+)
 
 
 SUPPORT_MAX = 1200  # poses of the support it searches at most (those of largest x): the search's memory is their cells
 
 
-CG_SHARE = 0.8  # of the bound's time, for the rounds once the LP is above the placement (the search and steps: the rest)
+CG_SHARE = (
+    0.8  # of the bound's time, for the rounds once the LP is above the placement (the search and steps: the rest)
+)
 
 
 CG_RESERVE_BYTES = 2**30  # the process itself (Python, NumPy, the search's arrays) beside the column generation's
@@ -186,7 +249,7 @@ def robust_swap(search, full: np.ndarray, fixed: np.ndarray, picks: list, max_ro
     for _ in range(max_rounds):
         improved = False
         for s in range(len(picks)):
-            others = picks[:s] + picks[s + 1:]
+            others = picks[:s] + picks[s + 1 :]
             sets = np.concatenate([fixed, full[others]]) if len(fixed) else full[others]
             if len(sets) == 0:
                 continue
@@ -200,7 +263,9 @@ def robust_swap(search, full: np.ndarray, fixed: np.ndarray, picks: list, max_ro
                 worst = np.minimum(worst, int(np_popcount(left)) + np_popcount(full & ~left))
             cover = n_base + np_popcount(full & ~base)
             score = worst * (n_cells + 1) + cover
-            cand = (search.model == search.model[picks[s]]) & search.far(np.concatenate([search.fixed_rc, search.rc[others]]))
+            cand = (search.model == search.model[picks[s]]) & search.far(
+                np.concatenate([search.fixed_rc, search.rc[others]])
+            )
             cand[others] = False
             i = int(np.argmax(np.where(cand, score, -1)))
             if score[i] > score[picks[s]]:

@@ -32,14 +32,24 @@ def draw(width_m, height_m, resolution, walls) -> Site:
 
 
 def border(width_m, height_m, t):
-    return [(0, 0, width_m, t), (0, height_m - t, width_m, height_m), (0, 0, t, height_m), (width_m - t, 0, width_m, height_m)]
+    return [
+        (0, 0, width_m, t),
+        (0, height_m - t, width_m, height_m),
+        (0, 0, t, height_m),
+        (width_m - t, 0, width_m, height_m),
+    ]
 
 
 def office() -> Site:
     t = 0.1  # 10 cm walls, two pixels at 5 cm
     walls = border(10.0, 6.0, t)
-    walls += [(0, 2.5, 4.0, 2.5 + t), (5.0, 2.5, 10.0, 2.5 + t),  # corridor, south side, a 1 m opening at 4-5 m
-              (0, 3.5, 1.5, 3.5 + t), (2.5, 3.5, 6.0, 3.5 + t), (7.0, 3.5, 10.0, 3.5 + t)]  # north side, two doors
+    walls += [
+        (0, 2.5, 4.0, 2.5 + t),
+        (5.0, 2.5, 10.0, 2.5 + t),  # corridor, south side, a 1 m opening at 4-5 m
+        (0, 3.5, 1.5, 3.5 + t),
+        (2.5, 3.5, 6.0, 3.5 + t),
+        (7.0, 3.5, 10.0, 3.5 + t),
+    ]  # north side, two doors
     walls += [(5.0, 0, 5.0 + t, 2.5), (4.0, 3.5, 4.0 + t, 6.0)]  # room partitions
     walls += [(1.0, 0.8, 2.2, 1.4), (6.5, 0.8, 8.0, 1.4), (7.5, 4.5, 8.7, 5.1)]  # desks and a cabinet
     return draw(10.0, 6.0, 0.05, walls)
@@ -60,7 +70,12 @@ def intersection() -> Site:
         walls.append((x0, y0, x0 + 6.0, y0 + 6.0))
     walls += [(7.4, 7.4, 8.6, 8.6)]  # a kiosk in the middle of the crossing
     walls += [(6.6, 1.0, 7.0, 4.5), (9.0, 11.5, 9.4, 15.0), (1.0, 9.0, 4.5, 9.4), (11.5, 6.6, 15.0, 7.0)]  # parked vans
-    walls += [(6.2, 6.2, 6.5, 6.5), (9.5, 6.2, 9.8, 6.5), (6.2, 9.5, 6.5, 9.8), (9.5, 9.5, 9.8, 9.8)]  # poles at the corners
+    walls += [
+        (6.2, 6.2, 6.5, 6.5),
+        (9.5, 6.2, 9.8, 6.5),
+        (6.2, 9.5, 6.5, 9.8),
+        (9.5, 9.5, 9.8, 9.8),
+    ]  # poles at the corners
     return draw(16.0, 16.0, 0.10, walls)
 
 
@@ -81,7 +96,9 @@ class Rules:
         """The ``jaxlidar place`` options that say the same."""
         out = [f"--sensor {name}:{n}" for name, n in self.sensors]
         out += [f"--cell {self.cell:g}"] if self.cell is not None else []
-        out += [f"--mount near-walls:{self.near_walls:g}"] + ([f"--min-spacing {self.min_spacing:g}"] if self.min_spacing else [])
+        out += [f"--mount near-walls:{self.near_walls:g}"] + (
+            [f"--min-spacing {self.min_spacing:g}"] if self.min_spacing else []
+        )
         return " ".join(out)
 
 
@@ -106,5 +123,10 @@ def problem(name: str, n_dirs: int = 24):
         site = site_map.resample(site, rules.cell)
     res = site.frame.resolution
     mount = mount_near_walls(site.obstacles(), rules.near_walls / res)
-    return make_problem(site, [(preset(s), n) for s, n in rules.sensors], mount=mount,
-                                  min_spacing=rules.min_spacing / res, n_dirs=n_dirs)
+    return make_problem(
+        site,
+        [(preset(s), n) for s, n in rules.sensors],
+        mount=mount,
+        min_spacing=rules.min_spacing / res,
+        n_dirs=n_dirs,
+    )

@@ -37,8 +37,16 @@ def agent_models(problem) -> np.ndarray:
     return np.repeat(np.arange(len(problem.sensors)), [n for _, n in problem.sensors]).astype(np.int32)
 
 
-def site_env(problem, residual: np.ndarray, targets: np.ndarray, *, obs_kind: str = "pose",
-             episode_len: int = EPISODE_LEN, reward=None, **overrides) -> tuple[LidarEnv, EnvParams]:
+def site_env(
+    problem,
+    residual: np.ndarray,
+    targets: np.ndarray,
+    *,
+    obs_kind: str = "pose",
+    episode_len: int = EPISODE_LEN,
+    reward=None,
+    **overrides,
+) -> tuple[LidarEnv, EnvParams]:
     """(env, params) of the site: ``residual`` the problem's table cut to what the pre-placed
     sensors leave (uint32[H W M n_dirs, words]), ``targets`` bool[H W] the target cells they leave
     (:func:`jaxlidar.sites.visible_sets.residual_table`). ``obs_kind`` "pose" (IQL) or "rich" (DQN, pooled
@@ -46,11 +54,25 @@ def site_env(problem, residual: np.ndarray, targets: np.ndarray, *, obs_kind: st
     :class:`EnvConfig` fields (``start``, ``obs_pool``); ``reward`` a RewardParams."""
     h, w = problem.grid.shape
     overrides.setdefault("obs_pool", min(OBS_POOL, max(h, w)))
-    config = EnvConfig(height=h, width=w, n_agents=problem.k, sensor=SensorConfig(n_dirs=problem.n_dirs),
-                       episode_len=episode_len, obs_kind=obs_kind, n_models=len(problem.sensors), **overrides)
+    config = EnvConfig(
+        height=h,
+        width=w,
+        n_agents=problem.k,
+        sensor=SensorConfig(n_dirs=problem.n_dirs),
+        episode_len=episode_len,
+        obs_kind=obs_kind,
+        n_models=len(problem.sensors),
+        **overrides,
+    )
     env = LidarEnv(config)
-    params = env.make_params(problem.grid, table=residual, mount=problem.mount, target=targets.reshape(h, w),
-                             agent_model=agent_models(problem), **({} if reward is None else {"reward": reward}))
+    params = env.make_params(
+        problem.grid,
+        table=residual,
+        mount=problem.mount,
+        target=targets.reshape(h, w),
+        agent_model=agent_models(problem),
+        **({} if reward is None else {"reward": reward}),
+    )
     return env, params
 
 
@@ -72,9 +94,11 @@ def check_memory(problem, method: str, config=None) -> None:
     """ValueError before any compute if a run would not fit the memory budget."""
     need, budget = learner_bytes(problem, method, config), memory_budget_bytes()
     if need > budget:
-        raise ValueError(f"--method {method} on this site needs about {need / 2**20:,.0f} MiB besides the table, over the memory "
-                         f"budget of {budget / 2**20:,.0f} MiB: use a coarser cell, fewer headings, a larger budget "
-                         f"(--memory-budget-mb), or --method optimum / greedy")
+        raise ValueError(
+            f"--method {method} on this site needs about {need / 2**20:,.0f} MiB besides the table, over the memory "
+            f"budget of {budget / 2**20:,.0f} MiB: use a coarser cell, fewer headings, a larger budget "
+            f"(--memory-budget-mb), or --method optimum / greedy"
+        )
 
 
 def check_config(method: str, config, episode_len: int):
@@ -87,13 +111,22 @@ def check_config(method: str, config, episode_len: int):
     return config, check_int(episode_len, "episode_len", 1)
 
 
-def train(problem, method: str, residual: np.ndarray, targets: np.ndarray, seed: int, config=None,
-          episode_len: int = EPISODE_LEN) -> tuple[np.ndarray, dict]:
+def train(
+    problem,
+    method: str,
+    residual: np.ndarray,
+    targets: np.ndarray,
+    seed: int,
+    config=None,
+    episode_len: int = EPISODE_LEN,
+) -> tuple[np.ndarray, dict]:
     """(the global table rows int64[K] of the placement the run found, facts about the run).
     ``config``: an :class:`~jaxlidar.learners.iql.IQLConfig` / :class:`~jaxlidar.learners.dqn.DQNConfig`
     (default the paper's), ``episode_len`` T."""
     config, episode_len = check_config(method, config, episode_len)
-    env, params = site_env(problem, residual, targets, obs_kind="pose" if method == "iql" else "rich", episode_len=episode_len)
+    env, params = site_env(
+        problem, residual, targets, obs_kind="pose" if method == "iql" else "rich", episode_len=episode_len
+    )
     key = jax.random.key(seed)
     if method == "iql":
         result = jax.jit(iql.make_train(env, config))(key, params)
@@ -101,8 +134,10 @@ def train(problem, method: str, residual: np.ndarray, targets: np.ndarray, seed:
     else:
         result = jax.jit(dqn.make_train(env, config))(key, stack_maps([params])[0])
         steps = config.iterations * config.n_envs
-    found = {"training": (float(result.train_best_coverage), np.asarray(result.train_best_pose)),
-             "greedy rollout": (float(result.best_coverage), np.asarray(result.best_pose))}
+    found = {
+        "training": (float(result.train_best_coverage), np.asarray(result.train_best_pose)),
+        "greedy rollout": (float(result.best_coverage), np.asarray(result.best_pose)),
+    }
     reading = max(found, key=lambda name: found[name][0])  # training first on a tie
     pose = found[reading][1].astype(np.int64)
     m, n_dirs = len(problem.sensors), problem.n_dirs

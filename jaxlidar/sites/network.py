@@ -27,24 +27,35 @@ def check_network(problem: SiteProblem, network) -> None:
     sensor model, with the network's headings and field of view."""
     sensor = network.sensor
     if network.config.n_dirs != sensor.n_dirs:
-        raise ValueError(f"the network scores {network.config.n_dirs} headings but was trained for a sensor of {sensor.n_dirs}")
+        raise ValueError(
+            f"the network scores {network.config.n_dirs} headings but was trained for a sensor of {sensor.n_dirs}"
+        )
     if len(problem.sensors) != 1:
-        raise ValueError(f"--method learned places one sensor model (the network scores one kind of sensor), got "
-                         f"{len(problem.sensors)}: {', '.join(m.name for m in problem.models)}")
+        raise ValueError(
+            f"--method learned places one sensor model (the network scores one kind of sensor), got "
+            f"{len(problem.sensors)}: {', '.join(m.name for m in problem.models)}"
+        )
     if problem.n_dirs != sensor.n_dirs:
-        raise ValueError(f"--method learned: the network scores {sensor.n_dirs} headings; give --n-dirs {sensor.n_dirs} "
-                         f"(got {problem.n_dirs})")
+        raise ValueError(
+            f"--method learned: the network scores {sensor.n_dirs} headings; give --n-dirs {sensor.n_dirs} "
+            f"(got {problem.n_dirs})"
+        )
     cfg = problem.models[0].config(problem.site.frame.resolution, problem.n_dirs)
     if not math.isclose(cfg.fov_deg, sensor.fov_deg, rel_tol=0, abs_tol=1e-9):
         fits = [m.name for m in PRESETS.values() if math.isclose(m.fov_deg, sensor.fov_deg, rel_tol=0, abs_tol=1e-9)]
-        raise ValueError(f"--method learned: the network was trained for a {sensor.fov_deg:g} degree field of view"
-                         f"{' (' + ', '.join(fits) + ')' if fits else ''}; {problem.models[0].name} has {cfg.fov_deg:g} degrees")
+        raise ValueError(
+            f"--method learned: the network was trained for a {sensor.fov_deg:g} degree field of view"
+            f"{' (' + ', '.join(fits) + ')' if fits else ''}; {problem.models[0].name} has {cfg.fov_deg:g} degrees"
+        )
     if cfg.beam_step_deg != sensor.beam_step_deg:
+
         def cast(step):
             return f"{step:g} degree beams" if step else "exact line of sight"
 
-        raise ValueError(f"--method learned: the network was trained for {cast(sensor.beam_step_deg)}; "
-                         f"{problem.models[0].name} is cast with {cast(cfg.beam_step_deg)}")
+        raise ValueError(
+            f"--method learned: the network was trained for {cast(sensor.beam_step_deg)}; "
+            f"{problem.models[0].name} is cast with {cast(cfg.beam_step_deg)}"
+        )
 
 
 def place_by_network(problem: SiteProblem, network=None, verify: int = VERIFY):
@@ -72,9 +83,13 @@ def _place_by_network(problem, network, verify, targets):
     from jaxlidar import gain
 
     h, w = problem.grid.shape
-    rules = gain.SiteRules(mount=problem.mount, target=targets.reshape(h, w), fixed_cover=np.zeros(n_words(h * w), np.uint32),
-                                 fixed_rc=np.array([f.pose[:2] for f in problem.fixed], np.int64).reshape(-1, 2),
-                                 min_spacing=float(problem.min_spacing))
+    rules = gain.SiteRules(
+        mount=problem.mount,
+        target=targets.reshape(h, w),
+        fixed_cover=np.zeros(n_words(h * w), np.uint32),
+        fixed_rc=np.array([f.pose[:2] for f in problem.fixed], np.int64).reshape(-1, 2),
+        min_spacing=float(problem.min_spacing),
+    )
     cfg = problem.models[0].config(problem.site.frame.resolution, problem.n_dirs)
     gain.score_map(network.net_params, network.config, problem.grid, problem.grid)  # compiled for the shape
     visibility_rows(problem.grid, cfg, np.argwhere(problem.mount)[:1])  # and the line-of-sight kernel
@@ -90,6 +105,8 @@ def learned_rows(problem, network, verify, targets, search) -> tuple[np.ndarray,
     rows = pose_index(placed.poses, w, problem.n_dirs, height=h)
     if not search.feasible(rows):  # the constructor keeps the rules: a placement that does not is a bug
         raise RuntimeError(f"the gain network's placement {placed.poses.tolist()} breaks the site's rules")
-    how = (f"gain network ({'alone' if verify == 0 else f'its {verify} best positions checked a step'}), "
-           f"placed in {1000 * placed.seconds:.0f} ms after {compile_s:.1f} s compiling for the map's shape")
+    how = (
+        f"gain network ({'alone' if verify == 0 else f'its {verify} best positions checked a step'}), "
+        f"placed in {1000 * placed.seconds:.0f} ms after {compile_s:.1f} s compiling for the map's shape"
+    )
     return rows, how

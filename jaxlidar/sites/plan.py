@@ -34,7 +34,8 @@ class Plan:
     (upper_bound - coverage) / upper_bound; robustness_min / robustness_mean the coverage left when
     one sensor fails (the worst and the average over every sensor, pre-placed ones included; 0
     with a single sensor); objective what the search maximised ("coverage" or "worst-failure");
-    robust_upper_bound, with "worst-failure", a proven bound on robustness_min; status how the bound was proven; seconds the solve's wall time."""
+    robust_upper_bound, with "worst-failure", a proven bound on robustness_min; status how the bound was proven;
+    seconds the solve's wall time."""
 
     sensors: tuple[PlacedSensor, ...]
     n_target: int
@@ -71,17 +72,37 @@ def make_plan(problem, fixed, rows, placed, bound_cells, method, status, seconds
     pose = pose_of(np.asarray(rows, np.int64), w, m * n_dirs, height=h)
     frame = problem.site.frame
     sensors = [placed_sensor(frame, f.model.name, f.pose, n_dirs, True) for f in problem.fixed]
-    sensors += [placed_sensor(frame, problem.models[int(p[2]) // n_dirs].name, (p[0], p[1], int(p[2]) % n_dirs), n_dirs, False)
-                for p in pose]
-    return Plan(sensors=tuple(sensors), n_target=n_target, covered=covered, coverage=covered / n_target,
-                overlap=float((counts >= 2).sum()) / covered if covered else 0.0, upper_bound=ub / n_target,
-                gap=(ub - covered) / ub if ub else 0.0, proven_optimal=covered == ub,
-                robustness_min=min(left) / n_target, robustness_mean=float(np.mean(left)) / n_target,
-                method=method, status=status, seconds=seconds)
+    sensors += [
+        placed_sensor(frame, problem.models[int(p[2]) // n_dirs].name, (p[0], p[1], int(p[2]) % n_dirs), n_dirs, False)
+        for p in pose
+    ]
+    return Plan(
+        sensors=tuple(sensors),
+        n_target=n_target,
+        covered=covered,
+        coverage=covered / n_target,
+        overlap=float((counts >= 2).sum()) / covered if covered else 0.0,
+        upper_bound=ub / n_target,
+        gap=(ub - covered) / ub if ub else 0.0,
+        proven_optimal=covered == ub,
+        robustness_min=min(left) / n_target,
+        robustness_mean=float(np.mean(left)) / n_target,
+        method=method,
+        status=status,
+        seconds=seconds,
+    )
 
 
 def placed_sensor(frame, model, pose, n_dirs, fixed) -> PlacedSensor:
     r, c, d = (int(v) for v in pose)
     x, y = frame.centre_of(r, c)
-    return PlacedSensor(model=model, r=r, c=c, d=d, x=float(x), y=float(y), yaw_deg=float(frame.yaw_deg(d * 360.0 / n_dirs)),
-                        fixed=fixed)
+    return PlacedSensor(
+        model=model,
+        r=r,
+        c=c,
+        d=d,
+        x=float(x),
+        y=float(y),
+        yaw_deg=float(frame.yaw_deg(d * 360.0 / n_dirs)),
+        fixed=fixed,
+    )

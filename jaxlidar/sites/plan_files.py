@@ -21,8 +21,18 @@ from jaxlidar.visibility.bits import np_unpack_bits
 def sensor_entries(problem: SiteProblem, plan: Plan) -> list[dict]:
     """One dict per sensor: model, label, x and y (m), yaw (degrees, map frame), cell [r, c, d], fixed."""
     models = problem.models_by_name
-    return [dict(model=s.model, label=models[s.model].label, x=round(s.x, 6), y=round(s.y, 6), yaw_deg=round(s.yaw_deg, 6),
-                 cell=[s.r, s.c, s.d], fixed=s.fixed) for s in plan.sensors]
+    return [
+        dict(
+            model=s.model,
+            label=models[s.model].label,
+            x=round(s.x, 6),
+            y=round(s.y, 6),
+            yaw_deg=round(s.yaw_deg, 6),
+            cell=[s.r, s.c, s.d],
+            fixed=s.fixed,
+        )
+        for s in plan.sensors
+    ]
 
 
 def plan_dict(problem: SiteProblem, plan: Plan) -> dict:
@@ -31,17 +41,30 @@ def plan_dict(problem: SiteProblem, plan: Plan) -> dict:
     res = frame.resolution
     return dict(
         sensors=sensor_entries(problem, plan),
-        coverage=plan.coverage, overlap=plan.overlap, upper_bound=plan.upper_bound, gap=plan.gap,
+        coverage=plan.coverage,
+        overlap=plan.overlap,
+        upper_bound=plan.upper_bound,
+        gap=plan.gap,
         proven_optimal=plan.proven_optimal,
-        robustness=dict(min_coverage_one_failed=plan.robustness_min, mean_coverage_one_failed=plan.robustness_mean,
-                        min_coverage_one_failed_upper_bound=plan.robust_upper_bound),
+        robustness=dict(
+            min_coverage_one_failed=plan.robustness_min,
+            mean_coverage_one_failed=plan.robustness_mean,
+            min_coverage_one_failed_upper_bound=plan.robust_upper_bound,
+        ),
         objective=plan.objective,
-        covered_cells=plan.covered, target_cells=plan.n_target, method=plan.method, status=plan.status,
+        covered_cells=plan.covered,
+        target_cells=plan.n_target,
+        method=plan.method,
+        status=plan.status,
         seconds=round(plan.seconds, 3),
         site=dict(shape=list(problem.grid.shape), resolution=res, origin=list(frame.origin)),
-        rules=dict(mountable_cells=int(problem.mount.sum()), target_cells=int(problem.target.sum()),
-                   min_spacing_m=problem.min_spacing * res, n_dirs=problem.n_dirs,
-                   sensors={m.name: n for m, n in problem.sensors}),
+        rules=dict(
+            mountable_cells=int(problem.mount.sum()),
+            target_cells=int(problem.target.sum()),
+            min_spacing_m=problem.min_spacing * res,
+            n_dirs=problem.n_dirs,
+            sensors={m.name: n for m, n in problem.sensors},
+        ),
     )
 
 
@@ -64,11 +87,15 @@ def write_plan(folder, problem: SiteProblem, plan: Plan, title: str | None = Non
     entries = sensor_entries(problem, plan)
     paths = [folder / "plan.yaml", folder / "plan.json", folder / "plan.png"]
     frame = problem.site.frame
-    doc = dict(frame=dict(resolution=frame.resolution, origin=list(frame.origin)),
-               sensors=[{k: e[k] for k in ("model", "x", "y", "yaw_deg", "cell", "fixed")} for e in entries])
+    doc = dict(
+        frame=dict(resolution=frame.resolution, origin=list(frame.origin)),
+        sensors=[{k: e[k] for k in ("model", "x", "y", "yaw_deg", "cell", "fixed")} for e in entries],
+    )
     models = problem.models_by_name
-    title = title or (f"coverage {100 * plan.coverage:.1f}% (bound {100 * plan.upper_bound:.1f}%), "
-                      f"overlap {100 * plan.overlap:.1f}%, one failed: >= {100 * plan.robustness_min:.1f}%")
+    title = title or (
+        f"coverage {100 * plan.coverage:.1f}% (bound {100 * plan.upper_bound:.1f}%), "
+        f"overlap {100 * plan.overlap:.1f}%, one failed: >= {100 * plan.robustness_min:.1f}%"
+    )
     ax = site_plan(problem.site, problem.target, visible_sets(problem, plan), plan.sensors, models, title=title)
     buf = io.BytesIO()
     ax.figure.savefig(buf, format="png", dpi=120, bbox_inches="tight")
@@ -79,5 +106,3 @@ def write_plan(folder, problem: SiteProblem, plan: Plan, title: str | None = Non
     atomic_write_text(paths[1], text)
     atomic_write_bytes(paths[2], buf.getvalue())
     return paths
-
-

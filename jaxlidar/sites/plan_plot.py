@@ -12,8 +12,14 @@ from matplotlib.patches import Patch, Wedge
 
 from jaxlidar.sites.site_map import OCCUPIED, UNKNOWN
 
-SITE_COLORS = {"free": (1.0, 1.0, 1.0), "ignored": (0.93, 0.93, 0.90), "covered": (0.70, 0.85, 1.00),
-               "overlap": (0.30, 0.55, 0.95), "occupied": (0.15, 0.15, 0.15), "unknown": (0.55, 0.55, 0.55)}
+SITE_COLORS = {
+    "free": (1.0, 1.0, 1.0),
+    "ignored": (0.93, 0.93, 0.90),
+    "covered": (0.70, 0.85, 1.00),
+    "overlap": (0.30, 0.55, 0.95),
+    "occupied": (0.15, 0.15, 0.15),
+    "unknown": (0.55, 0.55, 0.55),
+}
 
 
 def site_plan(site, target, masks, sensors, models, title=None, ax=None):
@@ -49,17 +55,29 @@ def site_plan(site, target, masks, sensors, models, title=None, ax=None):
         color = palette(names.index(s.model) % 10)
         yaw = s.yaw_deg - math.degrees(site.frame.origin[2])  # drawn in the map's own axes
         x, y = x0 + (s.c + 0.5) * res, y0 + (s.r + 0.5) * res  # the cell centre in those axes (s.x, s.y turn with yaw)
-        ax.add_patch(Wedge((x, y), fan, yaw - model.fov_deg / 2, yaw + model.fov_deg / 2, alpha=0.55, color=color, lw=0))
+        ax.add_patch(
+            Wedge((x, y), fan, yaw - model.fov_deg / 2, yaw + model.fov_deg / 2, alpha=0.55, color=color, lw=0)
+        )
         ax.plot(x, y, marker="s" if s.fixed else "o", ms=7, mec="k", mfc=color)
         ax.annotate(str(i + 1), (x, y), xytext=(4, 4), textcoords="offset points", fontsize=8)
     ax.set_xlim(x0, x0 + w * res)
     ax.set_ylim(y0, y0 + h * res)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    handles = [Patch(color=SITE_COLORS[k], label=lbl) for k, lbl in (("covered", "covered"), ("overlap", "seen by 2+"),
-                                                                       ("ignored", "not a target"), ("occupied", "obstacle"),
-                                                                       ("unknown", "unknown"))]
-    handles += [Line2D([], [], marker="o", ls="", mec="k", mfc=palette(j % 10), label=models[n].label) for j, n in enumerate(names)]
+    handles = [
+        Patch(color=SITE_COLORS[k], label=lbl)
+        for k, lbl in (
+            ("covered", "covered"),
+            ("overlap", "seen by 2+"),
+            ("ignored", "not a target"),
+            ("occupied", "obstacle"),
+            ("unknown", "unknown"),
+        )
+    ]
+    handles += [
+        Line2D([], [], marker="o", ls="", mec="k", mfc=palette(j % 10), label=models[n].label)
+        for j, n in enumerate(names)
+    ]
     if any(s.fixed for s in sensors):
         handles.append(Line2D([], [], marker="s", ls="", mec="k", mfc="w", label="pre-placed"))
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)

@@ -74,8 +74,17 @@ def mount_near_walls(grid, distance_cells: float) -> np.ndarray:
     return ~grid & (ndi.distance_transform_edt(~grid) <= distance_cells + 1e-9)
 
 
-def make_problem(site: Site, sensors, *, mount=None, target=None, fixed=(), min_spacing: float = 0.0,
-                 n_dirs: int = 24, unknown: str = "opaque") -> SiteProblem:
+def make_problem(
+    site: Site,
+    sensors,
+    *,
+    mount=None,
+    target=None,
+    fixed=(),
+    min_spacing: float = 0.0,
+    n_dirs: int = 24,
+    unknown: str = "opaque",
+) -> SiteProblem:
     """A :class:`SiteProblem`, every input checked (ValueError naming it): ``sensors`` a list of
     (SensorModel, count >= 1) with no model twice; ``mount``/``target`` bool[H, W] or None (every
     free cell), cut to the free cells, each leaving at least one; ``fixed`` FixedSensors on free
@@ -114,7 +123,10 @@ def make_problem(site: Site, sensors, *, mount=None, target=None, fixed=(), min_
         check_type(f, FixedSensor, f"fixed[{i}]")
         check_type(f.model, SensorModel, f"fixed[{i}].model")
         if by_name.setdefault(f.model.name, f.model) != f.model:
-            raise ValueError(f"fixed[{i}] is a {f.model.name!r} unlike the model of that name it is placed with; give them different names")
+            raise ValueError(
+                f"fixed[{i}] is a {f.model.name!r} unlike the model of that name it is placed with; give them "
+                "different names"
+            )
         check_pose(np.asarray(f.pose), n_dirs, h, w, name=f"fixed[{i}] pose")
         if grid[f.pose[0], f.pose[1]]:
             raise ValueError(f"fixed[{i}] pose {tuple(f.pose)} stands on an obstacle")
@@ -128,15 +140,29 @@ def make_problem(site: Site, sensors, *, mount=None, target=None, fixed=(), min_
     if n_mount == 0:
         raise ValueError("no mountable cell: the pre-placed sensors take every cell the mount rule leaves")
     if k > n_mount:
-        raise ValueError(f"{k} sensors but only {n_mount} mountable cells; place at most {n_mount} (one sensor per cell)")
+        raise ValueError(
+            f"{k} sensors but only {n_mount} mountable cells; place at most {n_mount} (one sensor per cell)"
+        )
     diagonal = math.hypot(h, w)
-    min_spacing = check_real(min_spacing, "min_spacing", 0.0, diagonal)  # (cells) beyond the diagonal no two sensors fit
-    return SiteProblem(site=site, grid=grid, sensors=sensors, mount=mount, target=target, fixed=fixed,
-                       min_spacing=min_spacing, n_dirs=n_dirs)
+    min_spacing = check_real(
+        min_spacing, "min_spacing", 0.0, diagonal
+    )  # (cells) beyond the diagonal no two sensors fit
+    return SiteProblem(
+        site=site,
+        grid=grid,
+        sensors=sensors,
+        mount=mount,
+        target=target,
+        fixed=fixed,
+        min_spacing=min_spacing,
+        n_dirs=n_dirs,
+    )
 
 
 def _mask(mask, name, shape) -> np.ndarray:
     arr = np.asarray(mask)
     if arr.shape != shape or arr.dtype != np.bool_:
-        raise ValueError(f"{name} must be a bool[{shape[0]}, {shape[1]}] mask of the site's cells, got {arr.dtype}{arr.shape}")
+        raise ValueError(
+            f"{name} must be a bool[{shape[0]}, {shape[1]}] mask of the site's cells, got {arr.dtype}{arr.shape}"
+        )
     return arr

@@ -66,13 +66,17 @@ class MapFrame:
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self):
-        object.__setattr__(self, "resolution", check_real(self.resolution, "resolution", 0.0, MAX_RESOLUTION_M, low_open=True))
+        object.__setattr__(
+            self, "resolution", check_real(self.resolution, "resolution", 0.0, MAX_RESOLUTION_M, low_open=True)
+        )
         origin = _check_origin(self.origin, "origin")
         object.__setattr__(self, "origin", origin)
 
     def centre_of(self, r, c) -> tuple[np.ndarray, np.ndarray]:
         """(x, y) in metres of the centres of cells (r, c) (arrays or numbers)."""
-        return self._to_map((np.asarray(c, np.float64) + 0.5) * self.resolution, (np.asarray(r, np.float64) + 0.5) * self.resolution)
+        return self._to_map(
+            (np.asarray(c, np.float64) + 0.5) * self.resolution, (np.asarray(r, np.float64) + 0.5) * self.resolution
+        )
 
     def cell_of(self, x, y) -> tuple[np.ndarray, np.ndarray]:
         """int64 (r, c) of the cells that contain the map-frame points (x, y) (a point on a
@@ -118,10 +122,15 @@ class Site:
         if cells.ndim != 2 or cells.shape[0] < 1 or cells.shape[1] < 1:
             raise ValueError(f"cells must be a 2-D array (H, W) with H, W >= 1, got shape {cells.shape}")
         if not np.issubdtype(cells.dtype, np.integer) or cells.dtype == np.bool_:
-            raise ValueError(f"cells must be integers (FREE={FREE}, OCCUPIED={OCCUPIED}, UNKNOWN={UNKNOWN}), got dtype {cells.dtype}")
+            raise ValueError(
+                f"cells must be integers (FREE={FREE}, OCCUPIED={OCCUPIED}, UNKNOWN={UNKNOWN}), got dtype {cells.dtype}"
+            )
         bad = ~np.isin(cells, (FREE, OCCUPIED, UNKNOWN))
         if bad.any():
-            raise ValueError(f"cells must hold only FREE={FREE}, OCCUPIED={OCCUPIED} or UNKNOWN={UNKNOWN}, got {np.unique(cells[bad])[:5].tolist()}")
+            raise ValueError(
+                f"cells must hold only FREE={FREE}, OCCUPIED={OCCUPIED} or UNKNOWN={UNKNOWN}, got "
+                f"{np.unique(cells[bad])[:5].tolist()}"
+            )
         check_type(self.frame, MapFrame, "frame")
         cells = cells.astype(np.uint8)
         cells.setflags(write=False)
@@ -153,7 +162,10 @@ class Site:
 
     def counts(self) -> dict:
         """Number of cells of each kind: {"free", "occupied", "unknown"}."""
-        return {name: int(np.count_nonzero(self.cells == v)) for name, v in (("free", FREE), ("occupied", OCCUPIED), ("unknown", UNKNOWN))}
+        return {
+            name: int(np.count_nonzero(self.cells == v))
+            for name, v in (("free", FREE), ("occupied", OCCUPIED), ("unknown", UNKNOWN))
+        }
 
 
 # ---------------------------------------------------------------- reading pixels
@@ -195,8 +207,10 @@ def _read_pixels(path: Path, name: str) -> tuple[np.ndarray, bool]:
                 if mode == "LA":
                     img = img.convert("RGBA")
                 elif mode not in ("L", "P", "RGB", "RGBA"):
-                    raise ValueError(f"{name} {path} has pixel mode {mode}; 8-bit grey, grey+alpha, palette, RGB or RGBA "
-                                     f"images are read (as map_server reads them); convert it to 8-bit grey")
+                    raise ValueError(
+                        f"{name} {path} has pixel mode {mode}; 8-bit grey, grey+alpha, palette, RGB or RGBA "
+                        f"images are read (as map_server reads them); convert it to 8-bit grey"
+                    )
                 arr = np.asarray(img, np.uint8)  # a palette image: its indices
                 has_alpha = img.mode == "RGBA"
     except (Image.DecompressionBombError, Image.DecompressionBombWarning) as exc:
@@ -210,8 +224,9 @@ def _read_pixels(path: Path, name: str) -> tuple[np.ndarray, bool]:
     return arr, has_alpha
 
 
-def occupancy_classes(pixels: np.ndarray, has_alpha: bool, *, mode: str, negate: bool, occupied_thresh: float,
-                      free_thresh: float) -> np.ndarray:
+def occupancy_classes(
+    pixels: np.ndarray, has_alpha: bool, *, mode: str, negate: bool, occupied_thresh: float, free_thresh: float
+) -> np.ndarray:
     """uint8[H, W] FREE / OCCUPIED / UNKNOWN of uint8[H, W, C] pixels by map_server's rule (module
     docstring), in the pixels' own row order."""
     pixels = np.asarray(pixels)
@@ -263,10 +278,14 @@ def read_ros_yaml(path) -> RosMapMeta:
     except OSError as exc:
         raise ValueError(f"map YAML {path} cannot be read: {exc.strerror or exc}") from None
     if not isinstance(doc, dict):
-        raise ValueError(f"map YAML {path} must be a mapping of fields ({', '.join(REQUIRED_YAML_KEYS)}), got {type(doc).__name__}")
+        raise ValueError(
+            f"map YAML {path} must be a mapping of fields ({', '.join(REQUIRED_YAML_KEYS)}), got {type(doc).__name__}"
+        )
     missing = [k for k in REQUIRED_YAML_KEYS if k not in doc]
     if missing:
-        raise ValueError(f"map YAML {path} lacks {', '.join(missing)} (map_server needs {', '.join(REQUIRED_YAML_KEYS)})")
+        raise ValueError(
+            f"map YAML {path} lacks {', '.join(missing)} (map_server needs {', '.join(REQUIRED_YAML_KEYS)})"
+        )
     try:
         image = doc["image"]
         if not isinstance(image, str) or not image:
@@ -281,7 +300,9 @@ def read_ros_yaml(path) -> RosMapMeta:
         occupied = check_real(_number(doc["occupied_thresh"]), "occupied_thresh", 0.0, 1.0)
         free = check_real(_number(doc["free_thresh"]), "free_thresh", 0.0, 1.0)
         if free > occupied:
-            raise ValueError(f"free_thresh must be <= occupied_thresh, got free_thresh {free} > occupied_thresh {occupied}")
+            raise ValueError(
+                f"free_thresh must be <= occupied_thresh, got free_thresh {free} > occupied_thresh {occupied}"
+            )
         mode = doc.get("mode", "trinary")
         if mode not in MODES:
             raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
@@ -295,13 +316,18 @@ def load_ros_map(path) -> Site:
     """A ROS map_server map (its YAML file, which names the PGM/PNG image) as a :class:`Site`."""
     meta = read_ros_yaml(path)
     pixels, has_alpha = _read_pixels(meta.image, f"the map image named in {path}:")
-    classes = occupancy_classes(pixels, has_alpha, mode=meta.mode, negate=meta.negate,
-                                occupied_thresh=meta.occupied_thresh, free_thresh=meta.free_thresh)
+    classes = occupancy_classes(
+        pixels,
+        has_alpha,
+        mode=meta.mode,
+        negate=meta.negate,
+        occupied_thresh=meta.occupied_thresh,
+        free_thresh=meta.free_thresh,
+    )
     return Site(classes[::-1], MapFrame(meta.resolution, meta.origin))
 
 
-def load_image_map(path, resolution, *, threshold: float = 0.5, negate: bool = False,
-                   origin=(0.0, 0.0, 0.0)) -> Site:
+def load_image_map(path, resolution, *, threshold: float = 0.5, negate: bool = False, origin=(0.0, 0.0, 0.0)) -> Site:
     """A floor-plan image (PNG, JPG, PGM, ...) as a :class:`Site` of ``resolution`` m/pixel:
     darkness ``p = (255 - mean of the colour channels) / 255`` (``negate``: ``p = mean / 255``) above
     ``threshold`` is a wall, the rest free; fully transparent pixels are unknown. The image's top
@@ -311,7 +337,9 @@ def load_image_map(path, resolution, *, threshold: float = 0.5, negate: bool = F
     negate = check_bool(negate, "negate")
     frame = MapFrame(resolution, origin)
     pixels, has_alpha = _read_pixels(path, "image")
-    classes = occupancy_classes(pixels, has_alpha, mode="scale", negate=negate, occupied_thresh=threshold, free_thresh=threshold)
+    classes = occupancy_classes(
+        pixels, has_alpha, mode="scale", negate=negate, occupied_thresh=threshold, free_thresh=threshold
+    )
     classes[classes == UNKNOWN] = FREE  # p == threshold exactly: not darker than it
     if has_alpha:
         classes[pixels[:, :, -1] == 0] = UNKNOWN
@@ -335,8 +363,15 @@ def save_ros_map(path, site: Site) -> None:
     pixels = lut[site.cells[::-1]]
     h, w = site.shape
     atomic_write_bytes(image, f"P5\n{w} {h}\n255\n".encode() + pixels.tobytes())
-    doc = dict(image=image.name, mode="trinary", resolution=site.frame.resolution, origin=list(site.frame.origin),
-               negate=0, occupied_thresh=SAVE_OCCUPIED_THRESH, free_thresh=SAVE_FREE_THRESH)
+    doc = dict(
+        image=image.name,
+        mode="trinary",
+        resolution=site.frame.resolution,
+        origin=list(site.frame.origin),
+        negate=0,
+        occupied_thresh=SAVE_OCCUPIED_THRESH,
+        free_thresh=SAVE_FREE_THRESH,
+    )
     atomic_write_text(path, yaml.safe_dump(doc, sort_keys=False, default_flow_style=None))
 
 
@@ -359,7 +394,9 @@ def resample(site: Site, cell_size) -> Site:
     res = site.frame.resolution
     cell_size = check_real(cell_size, "cell_size", 0.0, math.inf, low_open=True, high_open=True)
     if cell_size < res * (1 - 1e-9):
-        raise ValueError(f"cell_size must be >= the map's resolution {res} m (resampling only coarsens), got {cell_size}")
+        raise ValueError(
+            f"cell_size must be >= the map's resolution {res} m (resampling only coarsens), got {cell_size}"
+        )
     f = cell_size / res  # output cell side in input cells
     if abs(f - round(f)) < 1e-9 * f:
         f = float(round(f))

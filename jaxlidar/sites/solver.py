@@ -60,9 +60,19 @@ from jaxlidar.visibility.bits import n_words, np_pack_bits
 # ---------------------------------------------------------------- the plan
 
 
-def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.0, table=None,
-          objective: str = "coverage", seed: int = 0, learner_config=None, episode_len: int = 800, sets=None,
-          network=None, verify: int = VERIFY) -> Plan:
+def solve(
+    problem: SiteProblem,
+    method: str = "optimum",
+    time_limit: float = 60.0,
+    table=None,
+    objective: str = "coverage",
+    seed: int = 0,
+    learner_config=None,
+    episode_len: int = 800,
+    sets=None,
+    network=None,
+    verify: int = VERIFY,
+) -> Plan:
     """The best placement found for ``problem`` by ``method`` (see the module docstring), with its
     bound. ``table``: :func:`build_table` of this problem if already built, or ``sets``: its
     :func:`build_sets` (the streamed path); neither: whichever :func:`visibility_plan` picks for
@@ -77,7 +87,9 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
     seed = check_int(seed, "seed", 0, 2**31 - 1)
     if method == "learned":
         if objective != "coverage":
-            raise ValueError(f"method 'learned' places for coverage; objective {objective!r} needs --method optimum or greedy")
+            raise ValueError(
+                f"method 'learned' places for coverage; objective {objective!r} needs --method optimum or greedy"
+            )
         network, verify = network_inputs(problem, network, verify)
     if method in TABLE_LEARNERS:
         from jaxlidar.sites import learners
@@ -97,12 +109,18 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
         table, sets = (build_table(problem), None) if kind == "table" else (None, build_sets(problem))
     elif sets is not None:
         h, w = problem.grid.shape
-        if not (isinstance(sets, los_sets.LosSets) and sets.shape == (h, w) and sets.n_dirs == problem.n_dirs
-                and np.array_equal(sets.positions, np.argwhere(problem.mount))
-                and np.array_equal(sets.target, np_pack_bits(residual_cover(problem, fixed)[1]))
-                and np.array_equal(sets.masks, los_sets.model_masks(problem.grid.shape, model_configs(problem)))):
-            raise ValueError("sets must be build_sets(problem): the line-of-sight sets of its mountable cells, cut to its "
-                             "target cells, with its models' fields of view")
+        if not (
+            isinstance(sets, los_sets.LosSets)
+            and sets.shape == (h, w)
+            and sets.n_dirs == problem.n_dirs
+            and np.array_equal(sets.positions, np.argwhere(problem.mount))
+            and np.array_equal(sets.target, np_pack_bits(residual_cover(problem, fixed)[1]))
+            and np.array_equal(sets.masks, los_sets.model_masks(problem.grid.shape, model_configs(problem)))
+        ):
+            raise ValueError(
+                "sets must be build_sets(problem): the line-of-sight sets of its mountable cells, cut to its "
+                "target cells, with its models' fields of view"
+            )
     else:
         h, w = problem.grid.shape
         shape = (h * w * len(problem.sensors) * problem.n_dirs, n_words(h * w))
@@ -119,7 +137,12 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
         residual, targets = residual_table(problem, table, fixed)
         search = search_of(problem, TableRows(residual, mountable_rows(problem)))
     n_res = int(targets.sum())
-    exact = residual is not None and method == "optimum" and len(problem.sensors) == 1 and problem.k <= n_res * problem.n_dirs
+    exact = (
+        residual is not None
+        and method == "optimum"
+        and len(problem.sensors) == 1
+        and problem.k <= n_res * problem.n_dirs
+    )
     try:
         rows, bound = search.greedy()
     except ValueError:  # greedy could not keep the spacing: the network may still (its bound is then its own)
@@ -127,18 +150,25 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
             raise
         rows, bound = None, None
     if n_res == 0 or not search.sizes.any():
-        status = ("the pre-placed sensors cover every target cell" if n_res == 0 else
-                  "no mountable pose sees a target cell the pre-placed sensors leave uncovered")
+        status = (
+            "the pre-placed sensors cover every target cell"
+            if n_res == 0
+            else "no mountable pose sees a target cell the pre-placed sensors leave uncovered"
+        )
     else:
         placed_by, bound_by, late = "greedy", "submodular", ""
         if method in TABLE_LEARNERS:
             learners.check_memory(problem, method, learner_config)
             found, facts = learners.train(problem, method, residual, targets, seed, learner_config, episode_len)
-            label = (f"{learners.LABELS[method]}, the best state of its {facts['reading']} (seed {seed}, "
-                     f"{facts['env_steps']:,} env steps)")
+            label = (
+                f"{learners.LABELS[method]}, the best state of its {facts['reading']} (seed {seed}, "
+                f"{facts['env_steps']:,} env steps)"
+            )
             try:
                 rows, replaced = search.keep_rules(found)
-                placed_by = label + (f", {replaced} sensor(s) placed again by greedy to keep the rules" if replaced else "")
+                placed_by = label + (
+                    f", {replaced} sensor(s) placed again by greedy to keep the rules" if replaced else ""
+                )
             except ValueError:  # the sensors it kept leave no room at the spacing: greedy's placement keeps the rules
                 placed_by = f"greedy ({label} could not be repaired under the spacing rule)"
             bound = min(bound, search.bound_at(rows))
@@ -163,7 +193,9 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
             if residual is not None:
                 cells, how = partition_bound(problem, search, targets, rows, time_limit)
             elif time.perf_counter() - t0 < time_limit:  # in what is left of the time limit
-                cells, how, better, found = streamed_bound(search, targets, rows, time_limit - (time.perf_counter() - t0))
+                cells, how, better, found = streamed_bound(
+                    search, targets, rows, time_limit - (time.perf_counter() - t0)
+                )
                 if found:
                     rows, placed_by = better, f"{placed_by}, then {found}"
             else:
@@ -180,12 +212,12 @@ def solve(problem: SiteProblem, method: str = "optimum", time_limit: float = 60.
         rows = search.rows[robust_swap(search, full, fixed, [search.index[int(r)] for r in rows])]
         worst_failure_bound = robust_bound(problem, search, residual, targets, fixed, time_limit, exact)
         status += "; then 1-swap for the worst single failure"
-    plan = make_plan(problem, fixed, rows, placed_sets(problem, table, rows), bound, method, status, time.perf_counter() - t0)
+    plan = make_plan(
+        problem, fixed, rows, placed_sets(problem, table, rows), bound, method, status, time.perf_counter() - t0
+    )
     if worst_failure_bound is None:
         return plan
     ub = min(plan.n_target, worst_failure_bound)
     if ub < round(plan.robustness_min * plan.n_target):
         raise RuntimeError(f"worst-failure bound {ub} cells is below the placement's")
     return dataclasses.replace(plan, objective=objective, robust_upper_bound=ub / plan.n_target)
-
-

@@ -36,10 +36,13 @@ def check_table_memory(problem: SiteProblem) -> None:
     the memory budget (:func:`~jaxlidar.visibility.memory_budget_bytes`)."""
     need, budget = table_need(problem), memory_budget_bytes()
     if need > budget:
-        raise ValueError(f"the site's table needs about {need / 2**20:,.0f} MiB with the solvers' copies (a {problem.grid.shape[0]} x "
-                         f"{problem.grid.shape[1]} map, {len(problem.sensors)} model(s) x {problem.n_dirs} headings), over the "
-                         f"memory budget of {budget / 2**20:,.0f} MiB: use a coarser cell, fewer headings or a larger budget "
-                         f"(--memory-budget-mb, JAXLIDAR_MEMORY_BUDGET_MB)")
+        raise ValueError(
+            f"the site's table needs about {need / 2**20:,.0f} MiB with the solvers' copies (a {problem.grid.shape[0]} "
+            "x "
+            f"{problem.grid.shape[1]} map, {len(problem.sensors)} model(s) x {problem.n_dirs} headings), over the "
+            f"memory budget of {budget / 2**20:,.0f} MiB: use a coarser cell, fewer headings or a larger budget "
+            f"(--memory-budget-mb, JAXLIDAR_MEMORY_BUDGET_MB)"
+        )
 
 
 def table_need(problem: SiteProblem) -> int:
@@ -68,7 +71,10 @@ def _sets_plan(problem: SiteProblem, target: np.ndarray) -> tuple[int, int]:
 def _sets_fixed_bytes(problem: SiteProblem) -> int:
     # what the streamed path takes whatever the cells in sight: 8 bytes a run of them come on top
     n_mount, m = int(problem.mount.sum()), len(problem.sensors)
-    return los_sets.build_bytes(problem.grid.shape, n_mount, 0, m, problem.n_dirs) + SEARCH_BYTES_PER_POSE * n_mount * m * problem.n_dirs
+    return (
+        los_sets.build_bytes(problem.grid.shape, n_mount, 0, m, problem.n_dirs)
+        + SEARCH_BYTES_PER_POSE * n_mount * m * problem.n_dirs
+    )
 
 
 def residual_target(problem: SiteProblem) -> np.ndarray:
@@ -87,13 +93,17 @@ def visibility_plan(problem: SiteProblem, method: str = "optimum", objective: st
     budget = memory_budget_bytes()
     if table_need(problem) <= budget:
         return "table", table_need(problem)
-    needs_table = ([f"--method {method}"] if method in TABLE_LEARNERS else []) + ([f"--objective {objective}"] if objective != "coverage"
-                                                                           else [])
+    needs_table = ([f"--method {method}"] if method in TABLE_LEARNERS else []) + (
+        [f"--objective {objective}"] if objective != "coverage" else []
+    )
     if needs_table:
-        raise ValueError(f"{' with '.join(needs_table)} needs the site's dense table, about {table_need(problem) / 2**20:,.0f} MiB with "
-                         f"the solvers' copies, over the memory budget of {budget / 2**20:,.0f} MiB: use a coarser cell, fewer "
-                         f"headings or a larger budget (--memory-budget-mb, JAXLIDAR_MEMORY_BUDGET_MB); the coverage objective "
-                         f"with --method greedy or optimum streams the visible sets instead")
+        raise ValueError(
+            f"{' with '.join(needs_table)} needs the site's dense table, about {table_need(problem) / 2**20:,.0f} MiB "
+            "with "
+            f"the solvers' copies, over the memory budget of {budget / 2**20:,.0f} MiB: use a coarser cell, fewer "
+            f"headings or a larger budget (--memory-budget-mb, JAXLIDAR_MEMORY_BUDGET_MB); the coverage objective "
+            f"with --method greedy or optimum streams the visible sets instead"
+        )
     return "streamed", check_sets_memory(problem)[1]
 
 
@@ -101,12 +111,18 @@ def check_sets_memory(problem: SiteProblem, target: np.ndarray | None = None) ->
     """(the estimated runs of cells in sight, :func:`sets_bytes`) of the problem, whose
     :func:`residual_target` ``target`` is if given; ValueError if the bytes would not fit the
     memory budget."""
-    (n_spans, need), budget = _sets_plan(problem, residual_target(problem) if target is None else target), memory_budget_bytes()
+    (n_spans, need), budget = (
+        _sets_plan(problem, residual_target(problem) if target is None else target),
+        memory_budget_bytes(),
+    )
     if need > budget:
-        raise ValueError(f"the site's visible sets need about {need / 2**20:,.0f} MiB even streamed (one line-of-sight set per "
-                         f"mountable cell: {int(problem.mount.sum()):,} of them on {problem.grid.shape[0]} x {problem.grid.shape[1]} "
-                         f"cells), over the memory budget of {budget / 2**20:,.0f} MiB: use a coarser cell, a tighter mount rule "
-                         f"or a larger budget (--memory-budget-mb, JAXLIDAR_MEMORY_BUDGET_MB)")
+        raise ValueError(
+            f"the site's visible sets need about {need / 2**20:,.0f} MiB even streamed (one line-of-sight set per "
+            f"mountable cell: {int(problem.mount.sum()):,} of them on {problem.grid.shape[0]} x "
+            f"{problem.grid.shape[1]} "
+            f"cells), over the memory budget of {budget / 2**20:,.0f} MiB: use a coarser cell, a tighter mount rule "
+            f"or a larger budget (--memory-budget-mb, JAXLIDAR_MEMORY_BUDGET_MB)"
+        )
     return n_spans, need
 
 
@@ -119,9 +135,18 @@ def build_sets(problem: SiteProblem, on_swept=None) -> los_sets.LosSets:
     ``on_swept(n)``: called as the mountable cells' lines of sight are swept (n done so far)."""
     target = residual_target(problem)
     n_spans, need = check_sets_memory(problem, target)
-    most = (memory_budget_bytes() - need) // 8 + n_spans  # the runs the budget holds (need counts 8 bytes a planned run)
-    return los_sets.build(problem.grid, model_configs(problem), np.argwhere(problem.mount), target=target,
-                          capacity=n_spans, max_spans=most, on_swept=on_swept)
+    most = (
+        memory_budget_bytes() - need
+    ) // 8 + n_spans  # the runs the budget holds (need counts 8 bytes a planned run)
+    return los_sets.build(
+        problem.grid,
+        model_configs(problem),
+        np.argwhere(problem.mount),
+        target=target,
+        capacity=n_spans,
+        max_spans=most,
+        on_swept=on_swept,
+    )
 
 
 def model_configs(problem: SiteProblem) -> list:
@@ -163,7 +188,9 @@ def fixed_rows(problem: SiteProblem) -> np.ndarray:
     return sensor_rows(problem, [(f.model, f.pose) for f in problem.fixed])
 
 
-def residual_table(problem: SiteProblem, table: np.ndarray, fixed: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def residual_table(
+    problem: SiteProblem, table: np.ndarray, fixed: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """(``table`` cut to what the pre-placed sensors leave uncovered: what a placed sensor can
     still add, bool[H W] the target cells they leave). ``fixed``: :func:`fixed_rows` if built."""
     cover, targets = residual_cover(problem, fixed_rows(problem) if fixed is None else fixed)
@@ -191,12 +218,21 @@ def placed_sets(problem, table, rows) -> np.ndarray:
     if table is not None:
         return table[rows]
     pose = pose_of(rows, problem.grid.shape[1], len(problem.sensors) * problem.n_dirs, height=problem.grid.shape[0])
-    return sensor_rows(problem, [(problem.models[int(d) // problem.n_dirs], (r, c, int(d) % problem.n_dirs)) for r, c, d in pose])
+    return sensor_rows(
+        problem, [(problem.models[int(d) // problem.n_dirs], (r, c, int(d) % problem.n_dirs)) for r, c, d in pose]
+    )
 
 
 def search_of(problem: SiteProblem, source) -> Search:
     """The rule-keeping search (:class:`~jaxlidar.optimum.search.Search`) of ``problem`` over the
     rows source ``source`` of its mountable poses (:func:`mountable_rows`)."""
-    return Search(source, mountable_rows(problem), shape=problem.grid.shape, n_models=len(problem.sensors),
-                  n_dirs=problem.n_dirs, quota=[n for _, n in problem.sensors], min_spacing=problem.min_spacing,
-                  fixed_rc=[f.pose[:2] for f in problem.fixed])
+    return Search(
+        source,
+        mountable_rows(problem),
+        shape=problem.grid.shape,
+        n_models=len(problem.sensors),
+        n_dirs=problem.n_dirs,
+        quota=[n for _, n in problem.sensors],
+        min_spacing=problem.min_spacing,
+        fixed_rc=[f.pose[:2] for f in problem.fixed],
+    )

@@ -112,7 +112,9 @@ def range_admits(d2, max_range: float | None, min_range: float = 0.0):
 
 
 @functools.lru_cache(maxsize=16)
-def heading_masks(height: int, width: int, n_dirs: int, fov_deg: float, max_range: float | None, min_range: float = 0.0):
+def heading_masks(
+    height: int, width: int, n_dirs: int, fov_deg: float, max_range: float | None, min_range: float = 0.0
+):
     """uint32[n_dir_words, 2H-1, 2W-1]: bit d of word d // 32 set iff heading d admits the offset.
 
     Admission = field of view and range (squared distance in [min_range**2, max_range**2]); the

@@ -73,11 +73,14 @@ def build(grid, cfg: SensorConfig, mount=None, target=None) -> LosRuns:
     need = base + per_run * estimate
     _check_int32(estimate, len(positions), "about ")
     if need > budget:
-        raise ValueError(f"the runs-backed env's line-of-sight sets of {len(positions):,} mountable cells need about "
-                         f"{need / 2**30:,.2f} GiB, over the memory budget of {budget / 2**30:,.2f} GiB "
-                         f"(JAXLIDAR_MEMORY_BUDGET_MB); use a larger budget, a coarser cell or fewer mountable cells")
-    sets = los_sets.build(grid, cfg, positions, target=target, capacity=estimate,
-                          max_spans=max(1, (budget - base) // per_run))
+        raise ValueError(
+            f"the runs-backed env's line-of-sight sets of {len(positions):,} mountable cells need about "
+            f"{need / 2**30:,.2f} GiB, over the memory budget of {budget / 2**30:,.2f} GiB "
+            f"(JAXLIDAR_MEMORY_BUDGET_MB); use a larger budget, a coarser cell or fewer mountable cells"
+        )
+    sets = los_sets.build(
+        grid, cfg, positions, target=target, capacity=estimate, max_spans=max(1, (budget - base) // per_run)
+    )
     per_position = np.diff(sets.start)
     per_cell = np.zeros(h * w, np.int64)
     per_cell[positions[:, 0] * w + positions[:, 1]] = per_position
@@ -86,9 +89,13 @@ def build(grid, cfg: SensorConfig, mount=None, target=None) -> LosRuns:
     _check_int32(int(start[-1]) + max_runs, len(positions))
     first = np.concatenate([sets.span_first, np.full(max_runs, h * w, np.int32)])
     length = np.concatenate([sets.span_len, np.zeros(max_runs, np.int32)])
-    return LosRuns(first=jnp.asarray(first, jnp.int32), length=jnp.asarray(length, jnp.int32),
-                   start=jnp.asarray(start, jnp.int32), heading_rows=jnp.asarray(_heading_rows(sets.masks[0], cfg.n_dirs)),
-                   max_runs=max_runs)
+    return LosRuns(
+        first=jnp.asarray(first, jnp.int32),
+        length=jnp.asarray(length, jnp.int32),
+        start=jnp.asarray(start, jnp.int32),
+        heading_rows=jnp.asarray(_heading_rows(sets.masks[0], cfg.n_dirs)),
+        max_runs=max_runs,
+    )
 
 
 def _heading_rows(masks: np.ndarray, n_dirs: int) -> np.ndarray:
@@ -103,8 +110,10 @@ def _heading_rows(masks: np.ndarray, n_dirs: int) -> np.ndarray:
 def _check_int32(n_runs: int, n_positions: int, about: str = "") -> None:
     """The step indexes the runs (and their padding) in int32."""
     if n_runs >= 2**31:
-        raise ValueError(f"the runs-backed env holds at most 2^31 - 1 runs of cells in sight; these {n_positions:,} mountable "
-                         f"cells have {about}{n_runs:,}: use a coarser cell or fewer mountable cells")
+        raise ValueError(
+            f"the runs-backed env holds at most 2^31 - 1 runs of cells in sight; these {n_positions:,} mountable "
+            f"cells have {about}{n_runs:,}: use a coarser cell or fewer mountable cells"
+        )
 
 
 def visible_masks(los: LosRuns, pose: jax.Array, shape: tuple[int, int]) -> jax.Array:
@@ -125,8 +134,11 @@ def _visible(los: LosRuns, pose: jax.Array, shape) -> jax.Array:
     # bit is toggled twice and adding is OR), then the prefix XOR of the toggles
     ends = jnp.concatenate([first, first + length])
     ok = jnp.concatenate([mine, mine])
-    toggles = jnp.zeros(n_cells_words + 1, jnp.uint32).at[jnp.where(ok, ends >> 5, n_cells_words)].add(
-        jnp.where(ok, jnp.uint32(1) << (ends & 31).astype(jnp.uint32), jnp.uint32(0)))[:n_cells_words]
+    toggles = (
+        jnp.zeros(n_cells_words + 1, jnp.uint32)
+        .at[jnp.where(ok, ends >> 5, n_cells_words)]
+        .add(jnp.where(ok, jnp.uint32(1) << (ends & 31).astype(jnp.uint32), jnp.uint32(0)))[:n_cells_words]
+    )
     in_word = toggles
     for shift in (1, 2, 4, 8, 16):  # bit i: the XOR of the word's bits 0..i
         in_word = in_word ^ (in_word << shift)
@@ -144,7 +156,9 @@ def _visible(los: LosRuns, pose: jax.Array, shape) -> jax.Array:
     hi = jnp.take_along_axis(heading, jnp.broadcast_to(word + 1, (h, row_words)), axis=1)
     bits = jnp.where(shift == 0, lo, (lo >> shift) | (hi << ((32 - shift) & 31)))
     tail = w - 32 * (row_words - 1)  # the row's bits in its last word
-    bits = bits & jnp.where(q == row_words - 1, jnp.uint32((1 << tail) - 1 if tail < 32 else 0xFFFFFFFF), jnp.uint32(0xFFFFFFFF))
+    bits = bits & jnp.where(
+        q == row_words - 1, jnp.uint32((1 << tail) - 1 if tail < 32 else 0xFFFFFFFF), jnp.uint32(0xFFFFFFFF)
+    )
     flat = y * w + 32 * q  # the cell of each piece's first bit
     word, shift = (flat >> 5).reshape(-1), (flat & 31).astype(jnp.uint32).reshape(-1)
     bits = bits.reshape(-1)

@@ -38,8 +38,14 @@ class LosSets:
 
     @property
     def nbytes(self) -> int:
-        return (self.span_first.nbytes + self.span_len.nbytes + self.start.nbytes + self.masks.nbytes + self.first.nbytes
-                + self.count.nbytes)
+        return (
+            self.span_first.nbytes
+            + self.span_len.nbytes
+            + self.start.nbytes
+            + self.masks.nbytes
+            + self.first.nbytes
+            + self.count.nbytes
+        )
 
     @property
     def words(self) -> int:
@@ -100,8 +106,13 @@ def build_bytes(shape, n_positions: int, n_spans: int, n_models: int = 1, n_dirs
     h, w = shape
     offsets = (2 * h - 1) * (2 * w - 1)
     chunk = _chunk(shape, n_positions) if n_positions else 0
-    return (8 * n_spans + 16 * (n_positions + 1) + 2 * chunk * n_words(h * w) * 4
-            + n_models * (-(-n_dirs // 32) + 2) * offsets * 4 + 64 * offsets)
+    return (
+        8 * n_spans
+        + 16 * (n_positions + 1)
+        + 2 * chunk * n_words(h * w) * 4
+        + n_models * (-(-n_dirs // 32) + 2) * offsets * 4
+        + 64 * offsets
+    )
 
 
 @nb.njit(cache=True, parallel=True)
@@ -110,8 +121,17 @@ def _build(blocked, target_bits, positions, reach, out):
     cap = interval_capacity(blocked, reach)
     for i in nb.prange(positions.shape[0]):
         seen = np.zeros((h, w), np.bool_)
-        sweep_source(blocked, positions[i, 0], positions[i, 1], reach, seen, np.empty(cap, np.int64), np.empty(cap, np.int64),
-                     np.empty(cap, np.int64), np.empty(cap, np.int64))
+        sweep_source(
+            blocked,
+            positions[i, 0],
+            positions[i, 1],
+            reach,
+            seen,
+            np.empty(cap, np.int64),
+            np.empty(cap, np.int64),
+            np.empty(cap, np.int64),
+            np.empty(cap, np.int64),
+        )
         for r in range(h):
             for c in range(w):
                 if seen[r, c]:
@@ -143,8 +163,9 @@ def _spans(bits, offsets, first, length, counts, fill):
         counts[i] = t + 1 - offsets[i]
 
 
-def build(grid, cfg, positions, target=None, capacity: int | None = None, max_spans: int | None = None,
-          on_swept=None) -> LosSets:
+def build(
+    grid, cfg, positions, target=None, capacity: int | None = None, max_spans: int | None = None, on_swept=None
+) -> LosSets:
     """The :class:`LosSets` of ``positions`` int[n, 2] on ``grid`` for sensor ``cfg`` (a
     SensorConfig, or a list of them with one n_dirs: several models; exact line of sight, no beam
     model), cut to ``target`` bool[H, W] (default every free cell). Line of sight does not depend
@@ -161,8 +182,18 @@ def build(grid, cfg, positions, target=None, capacity: int | None = None, max_sp
     span_first, span_len, start = _sweep(grid, cfgs, positions, target_bits, capacity, max_spans, on_swept)
     masks = model_masks(grid.shape, cfgs)
     first, count = heading_runs(masks, cfgs[0].n_dirs)
-    return LosSets(positions=positions, span_first=span_first, span_len=span_len, start=start, shape=grid.shape,
-                   n_dirs=cfgs[0].n_dirs, masks=masks, first=first, count=count, target=target_bits)
+    return LosSets(
+        positions=positions,
+        span_first=span_first,
+        span_len=span_len,
+        start=start,
+        shape=grid.shape,
+        n_dirs=cfgs[0].n_dirs,
+        masks=masks,
+        first=first,
+        count=count,
+        target=target_bits,
+    )
 
 
 def _target_bits(grid, target) -> np.ndarray:
@@ -202,9 +233,12 @@ def _sweep(grid, cfgs, positions, target_bits, capacity=None, max_spans=None, on
         _spans(part, np.zeros(len(part), np.int64), no_runs, no_runs, counts[: len(part)], False)
         n = int(counts[: len(part)].sum())
         if total + n > limit:
-            raise ValueError(f"the line-of-sight sets outgrow the memory budget: {total + n:,} runs of cells in sight after "
-                             f"{lo + len(part):,} of {len(positions):,} positions, over the {limit:,} it holds (the plan's estimate, "
-                             f"from a sample of positions, was lower); use a larger budget, a coarser cell or a tighter mount rule")
+            raise ValueError(
+                f"the line-of-sight sets outgrow the memory budget: {total + n:,} runs of cells in sight after "
+                f"{lo + len(part):,} of {len(positions):,} positions, over the {limit:,} it holds (the plan's "
+                "estimate, "
+                f"from a sample of positions, was lower); use a larger budget, a coarser cell or a tighter mount rule"
+            )
         if total + n > len(span_first):
             size = min(limit, max(total + n, len(span_first) * 3 // 2))
             span_first = np.concatenate([span_first[:total], np.empty(size - total, np.int32)])
@@ -221,8 +255,9 @@ def _sweep(grid, cfgs, positions, target_bits, capacity=None, max_spans=None, on
 def model_masks(shape, cfgs) -> np.ndarray:
     """uint32[M, n_dir_words, 2H-1, 2W-1]: each model's per-offset heading masks."""
     h, w = shape
-    return np.ascontiguousarray(np.stack([geometry.heading_masks(h, w, c.n_dirs, c.fov_deg, c.max_range, c.min_range)
-                                          for c in cfgs]))
+    return np.ascontiguousarray(
+        np.stack([geometry.heading_masks(h, w, c.n_dirs, c.fov_deg, c.max_range, c.min_range) for c in cfgs])
+    )
 
 
 def heading_runs(masks: np.ndarray, n_dirs: int) -> tuple[np.ndarray, np.ndarray]:

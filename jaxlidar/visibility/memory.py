@@ -44,7 +44,11 @@ def table_build_bytes(shape: tuple[int, int], cfg: SensorConfig) -> int:
     above each (1.10, 2.18 and 4.88 GB)."""
     h, w = shape
     los = (2 * h - 1) * (2 * w - 1) * h * n_words(w) * 4
-    return 2 * table_bytes(shape, cfg.n_dirs) + 2 * los + table_rows_per_chunk(shape, cfg) * _chunk_bytes_per_row(shape, cfg)
+    return (
+        2 * table_bytes(shape, cfg.n_dirs)
+        + 2 * los
+        + table_rows_per_chunk(shape, cfg) * _chunk_bytes_per_row(shape, cfg)
+    )
 
 
 _BUDGET = contextvars.ContextVar("jaxlidar_memory_budget", default=None)
@@ -86,7 +90,9 @@ def check_table_memory(shape: tuple[int, int], cfg: SensorConfig) -> None:
         side = int((8 * budget / cfg.n_dirs) ** 0.25) + 1  # the table alone is (side^2)^2 n_dirs / 8 bytes
         while side > 1 and table_build_bytes((side, side), cfg) > budget:  # the largest square map that fits
             side -= 1
-        raise ValueError(f"the visibility table of a {shape[0]} x {shape[1]} map needs about {need / 2**30:,.1f} GiB to build, "
-                         f"over the memory budget of {budget / 2**30:,.1f} GiB (JAXLIDAR_MEMORY_BUDGET_MB); maps up to about "
-                         f"{side} x {side} cells fit, or read each sensor's line of sight from runs of cells "
-                         f"(EnvConfig(use_table=False, los_runs=True))")
+        raise ValueError(
+            f"the visibility table of a {shape[0]} x {shape[1]} map needs about {need / 2**30:,.1f} GiB to build, "
+            f"over the memory budget of {budget / 2**30:,.1f} GiB (JAXLIDAR_MEMORY_BUDGET_MB); maps up to about "
+            f"{side} x {side} cells fit, or read each sensor's line of sight from runs of cells "
+            f"(EnvConfig(use_table=False, los_runs=True))"
+        )

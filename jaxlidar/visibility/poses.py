@@ -54,8 +54,10 @@ def table_n_dirs(table, shape: tuple[int, int]) -> int:
     h, w = shape
     rows, words = (tuple(np.shape(table)) + (0, 0))[:2] if np.ndim(table) == 2 else (-1, -1)
     if rows < h * w or rows % (h * w) or words != n_words(h * w):
-        raise ValueError(f"table must have shape (H * W * n_dirs, {n_words(h * w)}) = (a multiple of {h * w}, "
-                         f"{n_words(h * w)}) for a {h}x{w} grid, got {np.shape(table)}")
+        raise ValueError(
+            f"table must have shape (H * W * n_dirs, {n_words(h * w)}) = (a multiple of {h * w}, "
+            f"{n_words(h * w)}) for a {h}x{w} grid, got {np.shape(table)}"
+        )
     return rows // (h * w)
 
 
@@ -83,9 +85,16 @@ def check_pose(pose, n_dirs: int, height: int | None = None, width: int | None =
         raise ValueError(f"{name} must be integers (row, column, heading), got dtype {p.dtype}")
     if not p.size:
         return
-    for j, (what, hi) in enumerate((("row", None if height is None else height - 1),
-                                    ("column", None if width is None else width - 1), ("heading", n_dirs - 1))):
+    for j, (what, hi) in enumerate(
+        (
+            ("row", None if height is None else height - 1),
+            ("column", None if width is None else width - 1),
+            ("heading", n_dirs - 1),
+        )
+    ):
         v = p[..., j]
         if v.min() < 0 or (hi is not None and v.max() > hi):
-            raise ValueError(f"{name} {what}s must be in [0, {'H - 1' if hi is None else hi}], "
-                             f"got {v.tolist() if v.size <= 8 else f'values from {v.min()} to {v.max()}'}")
+            raise ValueError(
+                f"{name} {what}s must be in [0, {'H - 1' if hi is None else hi}], "
+                f"got {v.tolist() if v.size <= 8 else f'values from {v.min()} to {v.max()}'}"
+            )

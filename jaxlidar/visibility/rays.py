@@ -107,8 +107,12 @@ def los_by_offset(free: jax.Array) -> jax.Array:
     out = jnp.zeros((n_off,) + shifted.shape[1:], jnp.uint32)
     for off_ids, ids in buckets:
         ids = jnp.asarray(ids)
-        anded = jax.lax.fori_loop(0, ids.shape[1], lambda j, acc, ids=ids: acc & shifted[ids[:, j]],
-                                  jnp.full((ids.shape[0],) + shifted.shape[1:], 0xFFFFFFFF, jnp.uint32))
+        anded = jax.lax.fori_loop(
+            0,
+            ids.shape[1],
+            lambda j, acc, ids=ids: acc & shifted[ids[:, j]],
+            jnp.full((ids.shape[0],) + shifted.shape[1:], 0xFFFFFFFF, jnp.uint32),
+        )
         out = out.at[jnp.asarray(off_ids)].set(anded)
     return out
 
@@ -142,10 +146,13 @@ def beam_rows(grid: jax.Array, positions: jax.Array, cfg: SensorConfig) -> jax.A
         beams = jnp.zeros((n_beams, words), jnp.uint32).at[beam_ids, cell // 32].add(bit)  # a beam enters a cell once
         table = jnp.concatenate([beams, beams])  # the circle unrolled twice: every fan is contiguous
         for k in range(level):
-            table = table[: table.shape[0] - 2**k] | table[2**k:]
+            table = table[: table.shape[0] - 2**k] | table[2**k :]
         fans = table[lo] | table[lo + n_w - 2**level]
-        own = jnp.zeros((words,), jnp.uint32).at[(r * w + c) // 32].set(
-            jnp.left_shift(jnp.uint32(1), ((r * w + c) % 32).astype(jnp.uint32)))
+        own = (
+            jnp.zeros((words,), jnp.uint32)
+            .at[(r * w + c) // 32]
+            .set(jnp.left_shift(jnp.uint32(1), ((r * w + c) % 32).astype(jnp.uint32)))
+        )
         return fans | jnp.where(own_seen & free[r * w + c], own, jnp.uint32(0))[None]
 
     return jax.vmap(one)(positions)

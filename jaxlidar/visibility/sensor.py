@@ -36,18 +36,26 @@ class SensorConfig:
         object.__setattr__(self, "fov_deg", check_real(self.fov_deg, "fov_deg", 0.0, 360.0, low_open=True))
         if self.max_range is not None:
             object.__setattr__(
-                self, "max_range", check_real(self.max_range, "max_range", 0.0, float("inf"), low_open=True, high_open=True)
+                self,
+                "max_range",
+                check_real(self.max_range, "max_range", 0.0, float("inf"), low_open=True, high_open=True),
             )
-        object.__setattr__(self, "min_range", check_real(self.min_range, "min_range", 0.0, float("inf"), high_open=True))
+        object.__setattr__(
+            self, "min_range", check_real(self.min_range, "min_range", 0.0, float("inf"), high_open=True)
+        )
         if self.max_range is not None and self.min_range >= self.max_range:
-            raise ValueError(f"min_range must be < max_range, got min_range {self.min_range} >= max_range {self.max_range}")
+            raise ValueError(
+                f"min_range must be < max_range, got min_range {self.min_range} >= max_range {self.max_range}"
+            )
         if self.beam_step_deg is not None:
             step = check_real(self.beam_step_deg, "beam_step_deg", 0.0, 360.0 / self.n_dirs, low_open=True)
             per_heading = 360.0 / self.n_dirs / step
             # the count first: a step of 1e-300 degrees makes per_heading infinite, which round() refuses
             if per_heading * self.n_dirs > 36_000.5 or abs(per_heading - round(per_heading)) > 1e-9 * per_heading:
-                raise ValueError(f"beam_step_deg must divide the heading step 360 / n_dirs = {360.0 / self.n_dirs:g} degrees "
-                                 f"into at most {36_000 // self.n_dirs} beams (e.g. 1, 0.5 or 0.25), got {self.beam_step_deg}")
+                raise ValueError(
+                    f"beam_step_deg must divide the heading step 360 / n_dirs = {360.0 / self.n_dirs:g} degrees "
+                    f"into at most {36_000 // self.n_dirs} beams (e.g. 1, 0.5 or 0.25), got {self.beam_step_deg}"
+                )
             object.__setattr__(self, "beam_step_deg", step)
 
 

@@ -58,8 +58,12 @@ def visibility_rows(grid, cfg: SensorConfig, positions, chunk: int = 64) -> np.n
     if positions.ndim != 2 or positions.shape[1] != 2:
         raise ValueError(f"positions must be int[n, 2] = (row, column), got shape {positions.shape}")
     if len(positions):
-        check_pose(np.concatenate([positions, np.zeros((len(positions), 1), positions.dtype)], axis=1), cfg.n_dirs, *grid.shape,
-                   name="positions")
+        check_pose(
+            np.concatenate([positions, np.zeros((len(positions), 1), positions.dtype)], axis=1),
+            cfg.n_dirs,
+            *grid.shape,
+            name="positions",
+        )
     words = n_words(grid.size)
     if not len(positions):
         return np.zeros((0, words), np.uint32)
@@ -100,8 +104,10 @@ def check_table_sees_free_cells_only(table, grid) -> None:
     outside[:n_cells] = grid.reshape(-1)
     bad = np_unpack_bits(seen[None], outside.size)[0] & outside
     if bad.any():
-        raise ValueError(f"table rows see {int(bad[:n_cells].sum())} obstacle cell(s) and {int(bad[n_cells:].sum())} "
-                         f"padding bit(s); a visibility table of this grid sees neither (was it built for another map?)")
+        raise ValueError(
+            f"table rows see {int(bad[:n_cells].sum())} obstacle cell(s) and {int(bad[n_cells:].sum())} "
+            f"padding bit(s); a visibility table of this grid sees neither (was it built for another map?)"
+        )
 
 
 @functools.partial(jax.jit, static_argnums=(1, 2))

@@ -2,4 +2,3 @@
 ``ParallelEnv`` (:mod:`~jaxlidar.wrappers.pettingzoo_env`) and a JaxMARL ``MultiAgentEnv``
 (:mod:`~jaxlidar.wrappers.jaxmarl_env`).
 """
-

@@ -66,8 +66,10 @@ class LidarMARLEnv(MultiAgentEnv):
         if not isinstance(env, LidarEnv):
             raise ValueError(f"env must be a LidarEnv, got {type(env).__name__}")
         if env.config.obs_kind != "rich":
-            raise ValueError(f"the JaxMARL adapter observes the rich observation: make the env with obs_kind='rich', "
-                             f"got {env.config.obs_kind!r}")
+            raise ValueError(
+                f"the JaxMARL adapter observes the rich observation: make the env with obs_kind='rich', "
+                f"got {env.config.obs_kind!r}"
+            )
         if obs_kind not in OBS_KINDS:
             raise ValueError(f"obs_kind must be one of {OBS_KINDS}, got {obs_kind!r}")
         if not isinstance(world_state, bool):
@@ -79,20 +81,36 @@ class LidarMARLEnv(MultiAgentEnv):
         # one agent's share of the env's own spaces (the one source of shapes and bounds)
         own = observation_space(env.config).spaces
         image, vector = own["image"], own["vector"]
-        image_low, image_high = (np.broadcast_to(np.asarray(b, np.float32), image.shape[1:]) for b in (image.low, image.high))
-        vector_low, vector_high = (np.broadcast_to(np.asarray(b, np.float32), vector.shape[1:]) for b in (vector.low, vector.high))
+        image_low, image_high = (
+            np.broadcast_to(np.asarray(b, np.float32), image.shape[1:]) for b in (image.low, image.high)
+        )
+        vector_low, vector_high = (
+            np.broadcast_to(np.asarray(b, np.float32), vector.shape[1:]) for b in (vector.low, vector.high)
+        )
         flat_low = np.concatenate([image_low.reshape(-1), vector_low])
         flat_high = np.concatenate([image_high.reshape(-1), vector_high])
         self.obs_dim = flat_low.size
         if obs_kind == "flat":
             space = jm_spaces.Box(flat_low, flat_high, (self.obs_dim,), jnp.float32)
         else:
-            space = jm_spaces.Dict({"image": jm_spaces.Box(image_low, image_high, image.shape[1:], jnp.float32),
-                                    "vector": jm_spaces.Box(vector_low, vector_high, vector.shape[1:], jnp.float32)})
+            space = jm_spaces.Dict(
+                {
+                    "image": jm_spaces.Box(image_low, image_high, image.shape[1:], jnp.float32),
+                    "vector": jm_spaces.Box(vector_low, vector_high, vector.shape[1:], jnp.float32),
+                }
+            )
         self.observation_spaces = {a: space for a in self.agents}
         self.action_spaces = {a: jm_spaces.Discrete(N_ACTIONS) for a in self.agents}
-        self.world_state_space = (jm_spaces.Box(np.tile(flat_low, self.num_agents), np.tile(flat_high, self.num_agents),
-                                                (self.num_agents * self.obs_dim,), jnp.float32) if world_state else None)
+        self.world_state_space = (
+            jm_spaces.Box(
+                np.tile(flat_low, self.num_agents),
+                np.tile(flat_high, self.num_agents),
+                (self.num_agents * self.obs_dim,),
+                jnp.float32,
+            )
+            if world_state
+            else None
+        )
 
     @property
     def name(self) -> str:
@@ -136,8 +154,9 @@ class LidarMARLEnv(MultiAgentEnv):
         pose = state.env_state.pose
         blocked, n_dirs = ~self.params.mount, self.env.config.sensor.n_dirs
         # every agent tries every action (one at a time: availability is per agent)
-        invalid = jax.vmap(lambda a: apply_actions(pose, jnp.full((self.num_agents,), a, jnp.int32), blocked, n_dirs).invalid)(
-            jnp.arange(N_ACTIONS))  # bool[11, K]
+        invalid = jax.vmap(
+            lambda a: apply_actions(pose, jnp.full((self.num_agents,), a, jnp.int32), blocked, n_dirs).invalid
+        )(jnp.arange(N_ACTIONS))  # bool[11, K]
         return {a: ~invalid[:, i] for i, a in enumerate(self.agents)}
 
 

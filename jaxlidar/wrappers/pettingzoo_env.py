@@ -49,15 +49,33 @@ def _box(space: jl_spaces.Box) -> spaces.Box:
 class LidarParallelEnv(ParallelEnv):
     metadata = {"render_modes": ["rgb_array"], "name": "jaxlidar_v0", "is_parallelizable": True}
 
-    def __init__(self, grid, n_agents: int = 4, episode_len: int = 800, obs_kind: str = "pose", obs_pool: int = 6,
-                 sensor: SensorConfig = SensorConfig(), reward: RewardParams = RewardParams(), render_mode: str | None = None):
+    def __init__(
+        self,
+        grid,
+        n_agents: int = 4,
+        episode_len: int = 800,
+        obs_kind: str = "pose",
+        obs_pool: int = 6,
+        sensor: SensorConfig = SensorConfig(),
+        reward: RewardParams = RewardParams(),
+        render_mode: str | None = None,
+    ):
         grid = check_grid(grid)
         check_int(n_agents, "n_agents", 1)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         h, w = grid.shape
-        self.env = LidarEnv(EnvConfig(height=h, width=w, n_agents=n_agents, episode_len=episode_len, sensor=sensor,
-                                      obs_kind=obs_kind, obs_pool=obs_pool))
+        self.env = LidarEnv(
+            EnvConfig(
+                height=h,
+                width=w,
+                n_agents=n_agents,
+                episode_len=episode_len,
+                sensor=sensor,
+                obs_kind=obs_kind,
+                obs_pool=obs_pool,
+            )
+        )
         self.params = self.env.make_params(grid, reward=reward)
         self.render_mode = render_mode
         self.possible_agents = [f"lidar_{i}" for i in range(n_agents)]
@@ -67,14 +85,14 @@ class LidarParallelEnv(ParallelEnv):
         self._key = None
         self._state = None
 
-    @functools.lru_cache(maxsize=None)
+    @functools.cache
     def observation_space(self, agent):
         own = jl_spaces.per_agent(self.env.observation_space(self.params)).spaces
         if self.env.config.obs_kind == "pose":
             return spaces.MultiDiscrete(np.asarray(own["pose"].high, np.int64) + 1)
         return spaces.Dict({name: _box(own[name]) for name in ("image", "vector")})
 
-    @functools.lru_cache(maxsize=None)
+    @functools.cache
     def action_space(self, agent):
         return spaces.Discrete(jl_spaces.per_agent(self.env.action_space(self.params)).n)
 
@@ -104,8 +122,9 @@ class LidarParallelEnv(ParallelEnv):
         missing = [a for a in self.agents if a not in actions]
         unknown = [a for a in actions if a not in self.agents]
         if missing or unknown:
-            raise ValueError(f"actions must hold one action per live agent {self.agents}; "
-                             f"missing {missing}, unknown {unknown}")
+            raise ValueError(
+                f"actions must hold one action per live agent {self.agents}; missing {missing}, unknown {unknown}"
+            )
         for name in self.possible_agents:  # one at a time: in one array a bool or a float would be cast
             v = np.asarray(actions[name])
             if v.shape != () or v.dtype == np.bool_ or not np.issubdtype(v.dtype, np.integer):
@@ -116,8 +135,13 @@ class LidarParallelEnv(ParallelEnv):
         obs, self._state, reward, terminated, truncated, info = self._step(None, self._state, a, self.params)
         agents = self.agents
         info = {k: float(v) for k, v in info.items()}
-        out = (self._observations(obs), {n: float(reward) for n in agents}, {n: bool(terminated) for n in agents},
-               {n: bool(truncated) for n in agents}, {n: dict(info) for n in agents})
+        out = (
+            self._observations(obs),
+            {n: float(reward) for n in agents},
+            {n: bool(terminated) for n in agents},
+            {n: bool(truncated) for n in agents},
+            {n: dict(info) for n in agents},
+        )
         if bool(terminated) or bool(truncated):
             self.agents = []
         return out

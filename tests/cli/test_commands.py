@@ -17,8 +17,13 @@ from jaxlidar.reference.visibility import visible_mask
 from jaxlidar.sites import FREE, OCCUPIED, MapFrame, Site
 
 # The presets' datasheet figures, typed here rather than read from jaxlidar.sites.sensors (fov, max, min in m)
-DATASHEET = {"sick-tim571": (270.0, 25.0, 0.05), "livox-mid70": (70.4, 90.0, 0.05), "vlp16": (360.0, 100.0, 1.0),
-             "ouster-os1": (360.0, 40.0, 0.8), "livox-avia": (70.4, 190.0, 0.0)}
+DATASHEET = {
+    "sick-tim571": (270.0, 25.0, 0.05),
+    "livox-mid70": (70.4, 90.0, 0.05),
+    "vlp16": (360.0, 100.0, 1.0),
+    "ouster-os1": (360.0, 40.0, 0.8),
+    "livox-avia": (70.4, 190.0, 0.0),
+}
 
 
 def room(tmp_path, name="room", shape=(8, 10)):
@@ -59,28 +64,66 @@ def place(argv, capsys, err=False):
 
 def test_place_writes_a_plan_whose_coverage_an_independent_path_recomputes(tmp_path, capsys):
     out = tmp_path / "plan"
-    printed = place(["--map", room(tmp_path), "--sensor", "sick-tim571:2", "--fixed", "vlp16@0.75,2.75,0",
-                     "--n-dirs", "4", "--out", out], capsys)
+    printed = place(
+        [
+            "--map",
+            room(tmp_path),
+            "--sensor",
+            "sick-tim571:2",
+            "--fixed",
+            "vlp16@0.75,2.75,0",
+            "--n-dirs",
+            "4",
+            "--out",
+            out,
+        ],
+        capsys,
+    )
     assert "placed 2 sensor(s) on 8 x 10 cells of 0.5 m" in printed
     assert "memory plan: the table and the solvers' copies, about 0.00 GiB of a 4.00 GiB budget" in printed
     saved = json.loads((out / "plan.json").read_text())
     coverage, plan = recompute(out, tmp_path / "room.yaml", 4)
     assert saved["coverage"] == pytest.approx(coverage, abs=1e-12)
-    assert [s["model"] for s in plan["sensors"]] == ["vlp16", "sick-tim571", "sick-tim571"] and plan["sensors"][0]["fixed"]
+    assert [s["model"] for s in plan["sensors"]] == ["vlp16", "sick-tim571", "sick-tim571"] and plan["sensors"][0][
+        "fixed"
+    ]
     assert saved["coverage"] <= saved["upper_bound"] and 0 <= saved["gap"] < 1 and saved["target_cells"] == 43
-    assert {"min_coverage_one_failed", "mean_coverage_one_failed"} <= set(saved["robustness"]) and saved["objective"] == "coverage"
+    assert {"min_coverage_one_failed", "mean_coverage_one_failed"} <= set(saved["robustness"]) and saved[
+        "objective"
+    ] == "coverage"
     assert (out / "plan.png").read_bytes()[:4] == b"\x89PNG"
 
 
 def test_place_with_a_learner_writes_a_plan_that_keeps_the_spacing_and_recounts(tmp_path, capsys):
     out = tmp_path / "plan"
-    printed = place(["--map", room(tmp_path), "--sensor", "sick-tim571:2", "--n-dirs", "4", "--method", "iql", "--seed", "1",
-                     "--min-spacing", "1.0", "--out", out], capsys)
+    printed = place(
+        [
+            "--map",
+            room(tmp_path),
+            "--sensor",
+            "sick-tim571:2",
+            "--n-dirs",
+            "4",
+            "--method",
+            "iql",
+            "--seed",
+            "1",
+            "--min-spacing",
+            "1.0",
+            "--out",
+            out,
+        ],
+        capsys,
+    )
     assert "placed 2 sensor(s) on 8 x 10 cells of 0.5 m" in printed
     saved = json.loads((out / "plan.json").read_text())
     coverage, plan = recompute(out, tmp_path / "room.yaml", 4)
     assert saved["coverage"] == pytest.approx(coverage, abs=1e-12) and coverage > 0
-    assert saved["method"] == "iql" and "IQL, the best state of its" in saved["status"] and "(seed 1, 40,000 env steps" in saved["status"]
+    assert (
+        saved["method"] == "iql"
+        and "IQL, the best state of its" in saved["status"]
+        and "(seed 1, 40,000 env steps" in saved["status"]
+    )
     (a, b) = [s["cell"][:2] for s in plan["sensors"]]
     assert (a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 >= 2**2  # 1.0 m = 2 cells
     assert saved["coverage"] <= saved["upper_bound"]
@@ -92,18 +135,43 @@ def test_place_with_the_gain_network_keeps_the_rules_and_recounts(tmp_path, caps
     map_yaml = tmp_path / "office.yaml"
     sites.save_ros_map(map_yaml, make_examples.EXAMPLES["office"]())
     out = tmp_path / "plan"
-    printed = place(["--map", map_yaml, "--cell", "0.25", "--sensor", "livox-mid70:3", "--mount", "near-walls:0.5",
-                     "--min-spacing", "1.5", "--method", "learned", "--verify", "8", "--out", out], capsys)
+    printed = place(
+        [
+            "--map",
+            map_yaml,
+            "--cell",
+            "0.25",
+            "--sensor",
+            "livox-mid70:3",
+            "--mount",
+            "near-walls:0.5",
+            "--min-spacing",
+            "1.5",
+            "--method",
+            "learned",
+            "--verify",
+            "8",
+            "--out",
+            out,
+        ],
+        capsys,
+    )
     saved = json.loads((out / "plan.json").read_text())
     coverage, plan = recompute(out, map_yaml, 24, cell=0.25)
-    assert saved["method"] == "learned" and "gain network (its 8 best positions checked a step), placed in" in saved["status"]
+    assert (
+        saved["method"] == "learned"
+        and "gain network (its 8 best positions checked a step), placed in" in saved["status"]
+    )
     assert saved["coverage"] == pytest.approx(coverage, abs=1e-12) and 0.3 < coverage <= saved["upper_bound"]
     cells = [s["cell"][:2] for s in plan["sensors"]]
     grid = sites.resample(sites.load_ros_map(map_yaml), 0.25).obstacles()
     from scipy import ndimage
+
     near = ndimage.distance_transform_edt(~grid) <= 0.5 / 0.25 + 1e-9  # within 0.5 m of a wall cell's centre
     assert all(near[r, c] and not grid[r, c] for r, c in cells)
-    assert all((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 >= 6**2 for i, a in enumerate(cells) for b in cells[i + 1:])  # 1.5 m
+    assert all(
+        (a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 >= 6**2 for i, a in enumerate(cells) for b in cells[i + 1 :]
+    )  # 1.5 m
     assert "placed 3 sensor(s)" in printed
 
 
@@ -118,19 +186,41 @@ def test_the_gain_network_places_where_greedy_cannot_keep_the_spacing(tmp_path, 
     place(argv + ["--method", "learned", "--out", tmp_path / "learned"], capsys)
     saved = json.loads((tmp_path / "learned" / "plan.json").read_text())
     cells = [s["cell"][:2] for s in saved["sensors"]]
-    assert len(cells) == 3 and all((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 >= 10**2 for i, a in enumerate(cells) for b in cells[i + 1:])
+    assert len(cells) == 3 and all(
+        (a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 >= 10**2 for i, a in enumerate(cells) for b in cells[i + 1 :]
+    )
     assert 0 < saved["coverage"] <= saved["upper_bound"] and "placement: gain network" in saved["status"]
 
 
-@pytest.mark.parametrize("name,sensors", [("office", ["livox-mid70:2", "vlp16:1"]), ("warehouse", ["sick-tim571:3"]),
-                                          ("intersection", ["ouster-os1:1", "livox-avia:2"])])
+@pytest.mark.parametrize(
+    "name,sensors",
+    [
+        ("office", ["livox-mid70:2", "vlp16:1"]),
+        ("warehouse", ["sick-tim571:3"]),
+        ("intersection", ["ouster-os1:1", "livox-avia:2"]),
+    ],
+)
 def test_place_works_on_the_three_examples(tmp_path, capsys, name, sensors):
     map_yaml = tmp_path / f"{name}.yaml"
     sites.save_ros_map(map_yaml, make_examples.EXAMPLES[name]())  # the committed files are this, regenerated
     assert (make_examples.HERE / f"{name}.yaml").exists()
     out = tmp_path / "plan"
-    argv = ["--map", map_yaml, "--cell", "0.25", "--n-dirs", "8", "--mount", "near-walls:0.5", "--min-spacing", "1.0", "--time-limit", "3",
-            "--out", out]
+    argv = [
+        "--map",
+        map_yaml,
+        "--cell",
+        "0.25",
+        "--n-dirs",
+        "8",
+        "--mount",
+        "near-walls:0.5",
+        "--min-spacing",
+        "1.0",
+        "--time-limit",
+        "3",
+        "--out",
+        out,
+    ]
     place(argv + [x for s in sensors for x in ("--sensor", s)], capsys)
     saved = json.loads((out / "plan.json").read_text())
     assert saved["coverage"] == pytest.approx(recompute(out, map_yaml, 8, cell=0.25)[0], abs=1e-12)
@@ -145,10 +235,13 @@ def test_the_committed_examples_are_what_the_script_draws():
 def bad_inputs(tmp_path):
     good = room(tmp_path)
     (tmp_path / "bomb.pgm").write_bytes(b"P5\n100000 100000\n255\n")  # a header claiming 10^10 pixels
-    (tmp_path / "bomb.yaml").write_text("image: bomb.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\n"
-                                        "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
-    (tmp_path / "far.yaml").write_text("image: room.pgm\nresolution: 1.0e+308\norigin: [0, 0, 0]\nnegate: 0\n"
-                                       "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    (tmp_path / "bomb.yaml").write_text(
+        "image: bomb.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n"
+    )
+    (tmp_path / "far.yaml").write_text(
+        "image: room.pgm\nresolution: 1.0e+308\norigin: [0, 0, 0]\nnegate: 0\n"
+        "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
+    )
     (tmp_path / "broken.yaml").write_text("image: [\n")
     walls = tmp_path / "walls.yaml"
     sites.save_ros_map(walls, Site(np.full((3, 3), OCCUPIED, np.uint8), MapFrame(0.5)))
@@ -157,21 +250,36 @@ def bad_inputs(tmp_path):
     yield ["--map", tmp_path / "broken.yaml"] + base, "is not valid YAML"
     yield ["--map", walls] + base, "the map has no free cell"
     yield ["--map", good, "--mount", "near-walls:0.1", "--cell", "0.5"] + base, "no mountable cell"
-    yield ["--map", good, "--sensor", "velodyne", "--out", tmp_path / "o"], "unknown sensor 'velodyne'; presets: livox-mid70"
+    yield (
+        ["--map", good, "--sensor", "velodyne", "--out", tmp_path / "o"],
+        "unknown sensor 'velodyne'; presets: livox-mid70",
+    )
     yield ["--map", good, "--sensor", "vlp16:100", "--out", tmp_path / "o"], "100 sensors but only 43 mountable cells"
     yield ["--map", good, "--cell", "0.25"] + base, r"--cell 0.25 m is smaller than the map's resolution 0.5 m"
     yield ["--map", good, "--min-spacing", "-1"] + base, "--min-spacing must be >= 0 metres"
-    yield ["--map", good, "--sensor", "vlp16:two", "--out", tmp_path / "o"], "the count after ':' must be a whole number"
-    yield ["--map", good, "--mount", "walls"] + base, "--mount must be 'all', 'near-walls:D' \\(metres\\) or 'mask:IMAGE'"
+    yield (
+        ["--map", good, "--sensor", "vlp16:two", "--out", tmp_path / "o"],
+        "the count after ':' must be a whole number",
+    )
+    yield (
+        ["--map", good, "--mount", "walls"] + base,
+        "--mount must be 'all', 'near-walls:D' \\(metres\\) or 'mask:IMAGE'",
+    )
     yield ["--map", good, "--fixed", "vlp16@99,0,0"] + base, r"point \(x=99.0, y=0.0\) m is off the map"
     yield ["--map", good, "--resolution", "0.1"] + base, "--resolution is for plain image maps"
     yield ["--map", good, "--threshold", "0.3"] + base, "--threshold is for plain image maps"
     yield ["--map", good, "--sensor", "vlp16:", "--out", tmp_path / "o"], "the count after ':' must be a whole number"
-    yield ["--map", good, "--fixed", "vlp16@-0.75,2.25,0"] + base, r"--fixed vlp16@-0.75,2.25,0: \(-0.75, 2.25\) m is on a wall"
+    yield (
+        ["--map", good, "--fixed", "vlp16@-0.75,2.25,0"] + base,
+        r"--fixed vlp16@-0.75,2.25,0: \(-0.75, 2.25\) m is on a wall",
+    )
     yield ["--map", good, "--fixed", "vlp16@1e300,1,0"] + base, r"--fixed vlp16@1e300,1,0: point .* is off the map"
     yield ["--map", good, "--min-spacing", "1e300"] + base, "--min-spacing 1e\\+300 m is longer than the map's diagonal"
     yield ["--map", good, "--n-dirs", "100000"] + base, r"--n-dirs must be in \[1, 360\]"
-    yield ["--map", good, "--sensor", "vlp16:\u00b2", "--out", tmp_path / "o"], "the count after ':' must be a whole number"
+    yield (
+        ["--map", good, "--sensor", "vlp16:\u00b2", "--out", tmp_path / "o"],
+        "the count after ':' must be a whole number",
+    )
     yield ["--map", good, "--sensor", "vlp16", "--out", ""], "--out must be a folder path"
     yield ["--map", tmp_path / "bomb.yaml"] + base, "has too many pixels for a site map"
     yield ["--map", tmp_path / "far.yaml"] + base, r"resolution must be in \(0.0, 1000.0\]"
@@ -179,33 +287,98 @@ def bad_inputs(tmp_path):
     yield ["--map", good, "--seed", "-1"] + base, r"--seed must be in \[0, 2147483647\]"
     yield ["--map", good, "--method", "qmix"] + base, "argument --method: invalid choice: 'qmix'"
     # DQN's replay: 20,000 steps x 2 x (a 2 x 2 x 4 image + 6 floats) = 1.6 MB, over 1 MiB
-    yield ["--map", good, "--method", "dqn", "--memory-budget-mb", "1"] + base, "--method dqn on this site needs about 2 MiB besides the table"
+    yield (
+        ["--map", good, "--method", "dqn", "--memory-budget-mb", "1"] + base,
+        "--method dqn on this site needs about 2 MiB besides the table",
+    )
     # 80 cells x 360 headings x 3 words x 4 B = 345,600 B, six copies 2 MiB: over 1 MiB; IQL trains on that table
-    yield (["--map", good, "--n-dirs", "360", "--method", "iql", "--memory-budget-mb", "1"] + base,
-           "--method iql needs the site's dense table, about 2 MiB .* over the memory budget of 1 MiB")
+    yield (
+        ["--map", good, "--n-dirs", "360", "--method", "iql", "--memory-budget-mb", "1"] + base,
+        "--method iql needs the site's dense table, about 2 MiB .* over the memory budget of 1 MiB",
+    )
     # streamed: 3,359 free cells x 360 headings x 128 B of the search's arrays (148 MiB), the sets' build (one chunk of
     # bit sets and their counts, 3 MiB; the runs) and the masks: 154 MiB, over 10 MiB
     big = room(tmp_path, "big", (60, 60))
-    yield (["--map", big, "--n-dirs", "360", "--memory-budget-mb", "10"] + base,
-           "the site's visible sets need about 154 MiB even streamed .* over the memory budget of 10 MiB")
+    yield (
+        ["--map", big, "--n-dirs", "360", "--memory-budget-mb", "10"] + base,
+        "the site's visible sets need about 154 MiB even streamed .* over the memory budget of 10 MiB",
+    )
     # the gain network scores one model of its 24 headings and 70.4 degree field of view
-    yield ["--map", good, "--method", "learned", "--n-dirs", "8", "--sensor", "livox-mid70", "--out", tmp_path / "o"], "give --n-dirs 24"
-    yield ["--map", good, "--method", "learned"] + base, "trained for a 70.4 degree field of view .* vlp16 has 360 degrees"
-    yield (["--map", good, "--method", "learned", "--sensor", "livox-mid70", "--sensor", "livox-avia", "--out", tmp_path / "o"],
-           "places one sensor model")
-    yield (["--map", good, "--method", "learned", "--objective", "worst-failure", "--sensor", "livox-mid70", "--out", tmp_path / "o"],
-           "--method learned places for coverage")
+    yield (
+        ["--map", good, "--method", "learned", "--n-dirs", "8", "--sensor", "livox-mid70", "--out", tmp_path / "o"],
+        "give --n-dirs 24",
+    )
+    yield (
+        ["--map", good, "--method", "learned"] + base,
+        "trained for a 70.4 degree field of view .* vlp16 has 360 degrees",
+    )
+    yield (
+        [
+            "--map",
+            good,
+            "--method",
+            "learned",
+            "--sensor",
+            "livox-mid70",
+            "--sensor",
+            "livox-avia",
+            "--out",
+            tmp_path / "o",
+        ],
+        "places one sensor model",
+    )
+    yield (
+        [
+            "--map",
+            good,
+            "--method",
+            "learned",
+            "--objective",
+            "worst-failure",
+            "--sensor",
+            "livox-mid70",
+            "--out",
+            tmp_path / "o",
+        ],
+        "--method learned places for coverage",
+    )
     yield ["--map", good, "--verify", "3"] + base, "--verify is for --method learned, not --method optimum"
     yield ["--map", good, "--method", "iql", "--network", "n.npz"] + base, "--network is for --method learned"
-    yield (["--map", good, "--method", "learned", "--sensor", "livox-mid70", "--verify", "-1", "--out", tmp_path / "o"],
-           r"--verify must be in \[0, \d+\]")
-    yield (["--map", good, "--method", "learned", "--sensor", "livox-mid70", "--network", tmp_path / "none.npz", "--out", tmp_path / "o"],
-           "none.npz' does not exist")
+    yield (
+        ["--map", good, "--method", "learned", "--sensor", "livox-mid70", "--verify", "-1", "--out", tmp_path / "o"],
+        r"--verify must be in \[0, \d+\]",
+    )
+    yield (
+        [
+            "--map",
+            good,
+            "--method",
+            "learned",
+            "--sensor",
+            "livox-mid70",
+            "--network",
+            tmp_path / "none.npz",
+            "--out",
+            tmp_path / "o",
+        ],
+        "none.npz' does not exist",
+    )
 
 
 def test_the_environment_s_memory_budget_holds_unless_the_flag_says_otherwise(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("JAXLIDAR_MEMORY_BUDGET_MB", "1")  # the 360-heading room's table is 2 MiB with its copies
-    argv = ["--map", room(tmp_path), "--sensor", "vlp16", "--n-dirs", "360", "--objective", "worst-failure", "--out", tmp_path / "out"]
+    argv = [
+        "--map",
+        room(tmp_path),
+        "--sensor",
+        "vlp16",
+        "--n-dirs",
+        "360",
+        "--objective",
+        "worst-failure",
+        "--out",
+        tmp_path / "out",
+    ]
     with pytest.raises(SystemExit):
         place(argv, capsys)
     assert "over the memory budget of 1 MiB" in capsys.readouterr().err
@@ -218,19 +391,54 @@ def test_a_site_whose_table_would_not_fit_is_placed_from_streamed_sets(tmp_path,
     placement as the table's, a bound from the streamed Lagrangian, recounted independently."""
     room_yaml = room(tmp_path, shape=(24, 30))
     out, dense_out = tmp_path / "plan", tmp_path / "dense"
-    argv = ["--map", room_yaml, "--sensor", "sick-tim571:2", "--n-dirs", "360", "--method", "greedy", "--min-spacing", "1.0"]
+    argv = [
+        "--map",
+        room_yaml,
+        "--sensor",
+        "sick-tim571:2",
+        "--n-dirs",
+        "360",
+        "--method",
+        "greedy",
+        "--min-spacing",
+        "1.0",
+    ]
     printed, bar = place(argv + ["--memory-budget-mb", "64", "--out", out], capsys, err=True)
     assert "memory plan: the streamed visible sets (the dense table would not fit" in printed
     # the progress bar, on standard error: the sweep chunk by chunk, then the solve
-    assert "jaxlidar place:" in bar and re.search(r"visibility: ([\d,]+) of \1 mountable cells swept", bar) and "solving (greedy)" in bar
+    assert (
+        "jaxlidar place:" in bar
+        and re.search(r"visibility: ([\d,]+) of \1 mountable cells swept", bar)
+        and "solving (greedy)" in bar
+    )
     assert "the bound's LP" not in printed  # --method greedy: no LP
     place(argv + ["--out", dense_out], capsys)
     saved, dense = (json.loads((o / "plan.json").read_text()) for o in (out, dense_out))
     assert saved["coverage"] == pytest.approx(recompute(out, room_yaml, 360)[0], abs=1e-12)
     assert saved["sensors"] == dense["sensors"] and saved["upper_bound"] == dense["upper_bound"]
-    printed = place(["--map", room_yaml, "--sensor", "sick-tim571:2", "--sensor", "vlp16:1", "--n-dirs", "360",
-                     "--time-limit", "2", "--memory-budget-mb", "128", "--out", tmp_path / "opt"], capsys)  # the table: 287 MiB
-    assert "of a 0.12 GiB budget (--memory-budget-mb); the bound's LP may then take the rest of the budget, less 1 GiB" in printed
+    printed = place(
+        [
+            "--map",
+            room_yaml,
+            "--sensor",
+            "sick-tim571:2",
+            "--sensor",
+            "vlp16:1",
+            "--n-dirs",
+            "360",
+            "--time-limit",
+            "2",
+            "--memory-budget-mb",
+            "128",
+            "--out",
+            tmp_path / "opt",
+        ],
+        capsys,
+    )  # the table: 287 MiB
+    assert (
+        "of a 0.12 GiB budget (--memory-budget-mb); the bound's LP may then take the rest of the budget, less 1 GiB"
+        in printed
+    )
     saved = json.loads((tmp_path / "opt" / "plan.json").read_text())
     assert saved["coverage"] == pytest.approx(recompute(tmp_path / "opt", room_yaml, 360)[0], abs=1e-12)
     assert "greedy + 1-swap under the rules" in saved["status"] and saved["coverage"] <= saved["upper_bound"]
@@ -273,15 +481,32 @@ def test_mount_and_target_masks_from_images_of_the_map_s_size(tmp_path, capsys):
     target[1:4, :] = 0  # grid rows 4-6, where free: what must be seen
     Image.fromarray(target).save(tmp_path / "target.png")
     out = tmp_path / "plan"
-    place(["--map", map_yaml, "--sensor", "sick-tim571:2", "--n-dirs", "4", "--mount", f"mask:{tmp_path / 'mount.png'}",
-           "--target", f"mask:{tmp_path / 'target.png'}", "--out", out], capsys)
+    place(
+        [
+            "--map",
+            map_yaml,
+            "--sensor",
+            "sick-tim571:2",
+            "--n-dirs",
+            "4",
+            "--mount",
+            f"mask:{tmp_path / 'mount.png'}",
+            "--target",
+            f"mask:{tmp_path / 'target.png'}",
+            "--out",
+            out,
+        ],
+        capsys,
+    )
     saved = json.loads((out / "plan.json").read_text())
     assert {tuple(s["cell"][:2]) for s in saved["sensors"]} <= {(1, 1), (1, 2), (1, 3)}
     free = ~sites.load_ros_map(map_yaml).obstacles()
     assert saved["target_cells"] == int(free[4:7].sum()) == saved["rules"]["target_cells"]
     Image.fromarray(paint[:4]).save(tmp_path / "small.png")
     with pytest.raises(SystemExit):
-        place(["--map", map_yaml, "--sensor", "vlp16", "--mount", f"mask:{tmp_path / 'small.png'}", "--out", out], capsys)
+        place(
+            ["--map", map_yaml, "--sensor", "vlp16", "--mount", f"mask:{tmp_path / 'small.png'}", "--out", out], capsys
+        )
     assert "the mask image is 10 x 4 pixels, the map's 10 x 8" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         place(["--map", map_yaml, "--sensor", "vlp16", "--target", "near-walls:1", "--out", out], capsys)
@@ -290,8 +515,21 @@ def test_mount_and_target_masks_from_images_of_the_map_s_size(tmp_path, capsys):
 
 def test_place_for_the_worst_single_failure(tmp_path, capsys):
     out = tmp_path / "plan"
-    printed = place(["--map", room(tmp_path), "--sensor", "sick-tim571:3", "--n-dirs", "4", "--objective", "worst-failure",
-                     "--out", out], capsys)
+    printed = place(
+        [
+            "--map",
+            room(tmp_path),
+            "--sensor",
+            "sick-tim571:3",
+            "--n-dirs",
+            "4",
+            "--objective",
+            "worst-failure",
+            "--out",
+            out,
+        ],
+        capsys,
+    )
     saved = json.loads((out / "plan.json").read_text())
     rob = saved["robustness"]
     assert saved["objective"] == "worst-failure" and "one sensor failed: >= " in printed and "(proven bound" in printed
@@ -305,11 +543,35 @@ def test_the_benchmark_s_sites_are_what_place_solves_on_their_written_maps(tmp_p
     from experiments import bench_sites
 
     argv = bench_sites.place_argv("office", tmp_path)
-    assert argv == ["--map", str(tmp_path / "office.yaml"), "--sensor=livox-mid70:2", "--sensor=vlp16:1", "--sensor=sick-tim571:1",
-                    "--mount", "near-walls:0.3", "--min-spacing", "1.5", "--time-limit", "55", "--out", str(tmp_path / "office-plan")]
-    assert bench_sites.place_argv("256", tmp_path, time_limit=7)[-5:] == ["all", "--time-limit", "7", "--out", str(tmp_path / "256-plan")]
+    assert argv == [
+        "--map",
+        str(tmp_path / "office.yaml"),
+        "--sensor=livox-mid70:2",
+        "--sensor=vlp16:1",
+        "--sensor=sick-tim571:1",
+        "--mount",
+        "near-walls:0.3",
+        "--min-spacing",
+        "1.5",
+        "--time-limit",
+        "55",
+        "--out",
+        str(tmp_path / "office-plan"),
+    ]
+    assert bench_sites.place_argv("256", tmp_path, time_limit=7)[-5:] == [
+        "all",
+        "--time-limit",
+        "7",
+        "--out",
+        str(tmp_path / "256-plan"),
+    ]
     for name in bench_sites.SITES:
         ours, placed = bench_sites.site_problem(name), commands.place_problem(bench_sites.place_argv(name, tmp_path))
         assert np.array_equal(placed.grid, ours.grid) and np.array_equal(placed.mount, ours.mount), name
         assert np.array_equal(placed.target, ours.target) and placed.site.frame == ours.site.frame, name
-        assert (placed.sensors, placed.min_spacing, placed.n_dirs, placed.fixed) == (ours.sensors, ours.min_spacing, 24, ()), name
+        assert (placed.sensors, placed.min_spacing, placed.n_dirs, placed.fixed) == (
+            ours.sensors,
+            ours.min_spacing,
+            24,
+            (),
+        ), name

@@ -68,7 +68,9 @@ def test_an_unusable_default_folder_means_no_cache_with_a_warning_not_a_failure(
     assert compile_cache.cache_dir() == tmp_path / "rel"  # stripped, and made absolute
 
 
-def test_a_folder_that_cannot_be_is_one_line_and_exit_2_before_the_script_runs(monkeypatch, tmp_path, capsys, no_jax_cache):
+def test_a_folder_that_cannot_be_is_one_line_and_exit_2_before_the_script_runs(
+    monkeypatch, tmp_path, capsys, no_jax_cache
+):
     (tmp_path / "file").write_text("")
     monkeypatch.setenv("JAXLIDAR_CACHE", str(tmp_path / "file" / "xla"))
     ran = []
@@ -93,13 +95,40 @@ def test_records_are_the_same_with_the_cache_cold_and_warm(tmp_path):
     env.update(JAXLIDAR_CACHE=str(tmp_path / "xla"), PYTHONPATH=str(ROOT))
     records = []
     for run in ("cold", "warm"):
-        out = subprocess.run([sys.executable, "-m", "experiments.sweep", "--method", "iql", "--maps", "paper:1", "--ks", "2",
-                              "--seeds", "2", "--episodes", "2", "--episode-len", "20", "--out", str(tmp_path / f"{run}.jsonl")],
-                             env=env, cwd=ROOT, capture_output=True, text=True, timeout=300)
+        out = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "experiments.sweep",
+                "--method",
+                "iql",
+                "--maps",
+                "paper:1",
+                "--ks",
+                "2",
+                "--seeds",
+                "2",
+                "--episodes",
+                "2",
+                "--episode-len",
+                "20",
+                "--out",
+                str(tmp_path / f"{run}.jsonl"),
+            ],
+            env=env,
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         assert out.returncode == 0, out.stderr
         if run == "cold":
             stored = {p.name.split("-")[0] for p in (tmp_path / "xla").iterdir()}
             assert "jit_batch" in stored  # the learner's program
-        records.append([{k: v for k, v in json.loads(line).items() if k != "wall_s"}
-                        for line in (tmp_path / f"{run}.jsonl").read_text().splitlines()])
+        records.append(
+            [
+                {k: v for k, v in json.loads(line).items() if k != "wall_s"}
+                for line in (tmp_path / f"{run}.jsonl").read_text().splitlines()
+            ]
+        )
     assert records[0] == records[1] and len(records[0]) == 2

@@ -31,15 +31,18 @@ def test_output_paths_are_checked_before_any_compute(tmp_path):
         cli.check_unique([1, 2, 2], "--ks")
 
 
-@pytest.mark.parametrize("argv, match", [
-    (["--time-limit", "nan"], "must be a finite number"),
-    (["--time-limit", "-1"], r"--time-limit must be in \(0.0, inf\)"),
-    (["--ks", "1", "1"], "more than once"),
-    (["--ks", "0"], "--ks must be in"),
-    (["--ks", "100000"], "--ks must be in"),
-    (["--band", "0.5", "0.4"], "LOW <= HIGH"),
-    (["--radius", "-1"], "--radius must be >= 0"),
-])
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["--time-limit", "nan"], "must be a finite number"),
+        (["--time-limit", "-1"], r"--time-limit must be in \(0.0, inf\)"),
+        (["--ks", "1", "1"], "more than once"),
+        (["--ks", "0"], "--ks must be in"),
+        (["--ks", "100000"], "--ks must be in"),
+        (["--band", "0.5", "0.4"], "LOW <= HIGH"),
+        (["--radius", "-1"], "--radius must be >= 0"),
+    ],
+)
 def test_optimum_cli_refuses_bad_arguments(tmp_path, argv, match, capsys):
     with pytest.raises((ValueError, SystemExit)) as info:
         optimum.main(["--out", str(tmp_path / "o"), *argv])
@@ -55,8 +58,9 @@ def test_optimum_cli_refuses_bad_arguments(tmp_path, argv, match, capsys):
 def test_optimum_cli_keeps_records_of_other_settings(tmp_path):
     out = tmp_path / "o"
     out.mkdir()
-    (out / "optimum.json").write_text(json.dumps(dict(settings=dict(extend_top=8, time_limit=1.0, radius=1, band=None),
-                                                      wall_s=None, records=[])))
+    (out / "optimum.json").write_text(
+        json.dumps(dict(settings=dict(extend_top=8, time_limit=1.0, radius=1, band=None), wall_s=None, records=[]))
+    )
     with pytest.raises(ValueError, match="holds records computed with other settings"):
         optimum.main(["--out", str(out), "--maps", "1", "--ks", "1"])
     (out / "optimum.json").write_text("{torn")
@@ -75,8 +79,11 @@ def test_reproduce_refuses_to_overwrite_records_of_other_settings(tmp_path):
         reproduce.main(["--quick", "--out", str(tmp_path / "results"), "--methods", "iql"])
     assert (records / "iql.json").read_bytes() == before
     quick = reproduce.describe(reproduce.settings(quick=True))
-    for bad in ("[1, 2]", json.dumps(dict(settings=quick, wall_s=1.0, records=[])),  # empty: was "done earlier, 0 runs"
-                json.dumps(dict(settings=quick, wall_s=1.0, records=[{"foo": 1}]))):
+    for bad in (
+        "[1, 2]",
+        json.dumps(dict(settings=quick, wall_s=1.0, records=[])),  # empty: was "done earlier, 0 runs"
+        json.dumps(dict(settings=quick, wall_s=1.0, records=[{"foo": 1}])),
+    ):
         (records / "iql.json").write_text(bad)
         with pytest.raises(ValueError, match="is not a records file"):
             reproduce.main(["--quick", "--out", str(tmp_path / "results"), "--methods", "iql"])
@@ -87,18 +94,26 @@ def test_reproduce_refuses_to_overwrite_records_of_other_settings(tmp_path):
 def test_a_cli_run_as_a_module_prints_one_line_and_exits_2(tmp_path):
     """The real entry point once (``python -m``, a fresh process); the other CLIs in process below."""
     module = "experiments.reproduce"
-    proc = subprocess.run([sys.executable, "-m", module, "--out", str(tmp_path / "o"), "--seeds", "0"], cwd=ROOT,
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", module, "--out", str(tmp_path / "o"), "--seeds", "0"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode == 2 and len(lines) == 1 and lines[0].startswith(f"{module}: error:"), proc.stderr
     assert "--seeds must be in [1, 200]" in lines[0]
 
 
-@pytest.mark.parametrize("module, argv, match", [
-    ("experiments.optimum", ["--time-limit", "nan"], "must be a finite number"),
-    ("experiments.reproduce", ["--methods", "nope"], "invalid choice"),
-    ("experiments.stats", ["no-such-results"], "no such file or folder"),
-])
+@pytest.mark.parametrize(
+    "module, argv, match",
+    [
+        ("experiments.optimum", ["--time-limit", "nan"], "must be a finite number"),
+        ("experiments.reproduce", ["--methods", "nope"], "invalid choice"),
+        ("experiments.stats", ["no-such-results"], "no such file or folder"),
+    ],
+)
 def test_clis_print_one_line_and_exit_2(tmp_path, module, argv, match, monkeypatch, capsys):
     import importlib
 
@@ -109,7 +124,9 @@ def test_clis_print_one_line_and_exit_2(tmp_path, module, argv, match, monkeypat
     with pytest.raises(SystemExit) as exit_:
         cli.run(main, module, compile_cache=False)
     lines = capsys.readouterr().err.strip().splitlines()
-    assert exit_.value.code == 2 and len(lines) == 1 and lines[0].startswith(f"{module}: error:") and match in lines[0], lines
+    assert (
+        exit_.value.code == 2 and len(lines) == 1 and lines[0].startswith(f"{module}: error:") and match in lines[0]
+    ), lines
 
 
 def test_bench_compile_refuses_a_count_below_one():
@@ -122,5 +139,7 @@ def test_bench_compile_refuses_a_count_below_one():
 def test_beam_study_refuses_a_step_that_does_not_divide_the_heading_step():
     from experiments import beam_study
 
-    with pytest.raises(ValueError, match=r"--steps 2: beam_step_deg must divide the heading step 360 / n_dirs = 15 degrees"):
+    with pytest.raises(
+        ValueError, match=r"--steps 2: beam_step_deg must divide the heading step 360 / n_dirs = 15 degrees"
+    ):
         beam_study.main(["--steps", "2"])

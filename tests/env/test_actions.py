@@ -36,8 +36,12 @@ def test_every_pose_and_action_on_a_small_floor_follows_the_rule(rng):
     pose = jnp.asarray(np.array(poses, np.int32).reshape(-1, 3, 3))
     action = jnp.asarray(np.array(actions, np.int32).reshape(-1, 3))
     mv = jax.jit(jax.vmap(lambda p, a: apply_actions(p, a, jnp.asarray(blocked), n_dirs)))(pose, action)
-    got = zip(np.asarray(mv.pose).reshape(-1, 3).tolist(), np.asarray(mv.moved).reshape(-1).tolist(),
-              np.asarray(mv.rotated).reshape(-1).tolist(), np.asarray(mv.invalid).reshape(-1).tolist())
+    got = zip(
+        np.asarray(mv.pose).reshape(-1, 3).tolist(),
+        np.asarray(mv.moved).reshape(-1).tolist(),
+        np.asarray(mv.rotated).reshape(-1).tolist(),
+        np.asarray(mv.invalid).reshape(-1).tolist(),
+    )
     for (p, moved, rotated, invalid), start, a in zip(got, poses, actions):
         want_pose, want_moved, want_rotated, want_invalid = expected(blocked, start, a, n_dirs)
         assert (tuple(p), moved, rotated, invalid) == (want_pose, want_moved, want_rotated, want_invalid), (start, a)

@@ -38,7 +38,9 @@ def _check_obs(space, obs, batch=None):
 
 @pytest.mark.parametrize("variant", list(VARIANTS))
 def test_env_conforms_to_its_spaces(rng, variant):
-    env = LidarEnv(EnvConfig(height=8, width=8, n_agents=3, sensor=SENSOR, episode_len=5, obs_pool=2, **VARIANTS[variant]))
+    env = LidarEnv(
+        EnvConfig(height=8, width=8, n_agents=3, sensor=SENSOR, episode_len=5, obs_pool=2, **VARIANTS[variant])
+    )
     obs_space, act_space = env.observation_space(), env.action_space()
     chex.clear_trace_counter()  # the counter is per function body, shared by the parameters
     assert isinstance(act_space, spaces.Discrete) and act_space.shape == (3,) and act_space.n == 11
@@ -102,5 +104,7 @@ def test_pettingzoo_spaces_are_the_env_spaces_per_agent(rng, obs_kind):
         assert pz.action_space("lidar_0").n == pz.env.action_space().n
         obs, *_ = pz.step({a: pz.action_space(a).sample() for a in pz.agents})
     again, _ = pz.reset(seed=1)
-    first, _ = LidarParallelEnv(grid, n_agents=2, episode_len=4, obs_kind=obs_kind, obs_pool=2, sensor=SENSOR).reset(seed=1)
+    first, _ = LidarParallelEnv(grid, n_agents=2, episode_len=4, obs_kind=obs_kind, obs_pool=2, sensor=SENSOR).reset(
+        seed=1
+    )
     jax.tree.map(np.testing.assert_array_equal, again, first)  # determinism by seed

@@ -23,14 +23,17 @@ def env_and_params(k=2, shape=(6, 6)):
     return env, env.make_params(grid)
 
 
-@pytest.mark.parametrize("pose, match", [
-    ([[100, 100, 100], [0, 0, 0]], r"pose rows must be in \[0, 5\]"),
-    ([[-1, 0, 0], [0, 0, 0]], r"pose rows must be in \[0, 5\]"),
-    ([[0, 0, 4], [0, 1, 0]], r"pose headings must be in \[0, 3\]"),
-    ([[0, 0, 0], [0, 1, 0], [0, 2, 0]], r"pose must have shape \(2, 3\)"),
-    ([[2, 2, 0], [0, 1, 0]], "pose must lie on free cells; sensors \\[0\\] are on obstacles"),
-    ([[0.5, 0, 0], [0, 1, 0]], "pose must be integers"),
-])
+@pytest.mark.parametrize(
+    "pose, match",
+    [
+        ([[100, 100, 100], [0, 0, 0]], r"pose rows must be in \[0, 5\]"),
+        ([[-1, 0, 0], [0, 0, 0]], r"pose rows must be in \[0, 5\]"),
+        ([[0, 0, 4], [0, 1, 0]], r"pose headings must be in \[0, 3\]"),
+        ([[0, 0, 0], [0, 1, 0], [0, 2, 0]], r"pose must have shape \(2, 3\)"),
+        ([[2, 2, 0], [0, 1, 0]], "pose must lie on free cells; sensors \\[0\\] are on obstacles"),
+        ([[0.5, 0, 0], [0, 1, 0]], "pose must be integers"),
+    ],
+)
 def test_state_from_pose_refuses_bad_poses(pose, match):
     env, params = env_and_params()
     with pytest.raises(ValueError, match=match):
@@ -73,14 +76,17 @@ def test_a_table_that_sees_obstacles_or_padding_is_refused():
     env.make_params(grid, table=params.table)  # the env's own table passes
 
 
-@pytest.mark.parametrize("actions, match", [
-    (np.array([2.7, 0.0]), "actions must be integers"),
-    (np.array([np.nan, 0.0]), "actions must be integers"),
-    (np.array([True, False]), "actions must be integers"),
-    (np.array([11, 0]), r"actions must be in \[0, 10\]"),
-    (np.array([-1, 0]), r"actions must be in \[0, 10\]"),
-    (np.array([0, 0, 0]), r"actions must have shape \(2,\)"),
-])
+@pytest.mark.parametrize(
+    "actions, match",
+    [
+        (np.array([2.7, 0.0]), "actions must be integers"),
+        (np.array([np.nan, 0.0]), "actions must be integers"),
+        (np.array([True, False]), "actions must be integers"),
+        (np.array([11, 0]), r"actions must be in \[0, 10\]"),
+        (np.array([-1, 0]), r"actions must be in \[0, 10\]"),
+        (np.array([0, 0, 0]), r"actions must have shape \(2,\)"),
+    ],
+)
 def test_non_integer_or_out_of_range_actions_are_refused(actions, match):
     env, params = env_and_params()
     _, state = env.reset(jax.random.key(0), params)

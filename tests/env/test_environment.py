@@ -23,16 +23,30 @@ SHAPE = (7, 8)
 
 
 def make(k, use_table=True, obs_kind="pose"):
-    env = LidarEnv(EnvConfig(height=SHAPE[0], width=SHAPE[1], n_agents=k, sensor=SENSOR, episode_len=20,
-                             use_table=use_table, obs_kind=obs_kind))
+    env = LidarEnv(
+        EnvConfig(
+            height=SHAPE[0],
+            width=SHAPE[1],
+            n_agents=k,
+            sensor=SENSOR,
+            episode_len=20,
+            use_table=use_table,
+            obs_kind=obs_kind,
+        )
+    )
     return env
 
 
 def reference_for(env, grid, params):
     cfg = env.config.sensor
     cache = {}
-    return ReferenceEnv(grid, lambda p: ref_vis.visible_mask(grid, p, cfg.n_dirs, cfg.fov_deg, cfg.max_range, cache),
-                        cfg.n_dirs, dataclasses.asdict(params.reward), env.config.episode_len)
+    return ReferenceEnv(
+        grid,
+        lambda p: ref_vis.visible_mask(grid, p, cfg.n_dirs, cfg.fov_deg, cfg.max_range, cache),
+        cfg.n_dirs,
+        dataclasses.asdict(params.reward),
+        env.config.episode_len,
+    )
 
 
 @pytest.mark.parametrize("k, use_table", [(1, True), (3, True), (4, False), (5, True)])
@@ -89,7 +103,10 @@ def test_a_step_s_reward_is_the_same_alone_and_inside_a_batch(k):
     actions = jax.random.randint(jax.random.key(1), (2048, k), 0, N_ACTIONS)
     batched = np.asarray(jax.jit(jax.vmap(env.step, (None, 0, 0, None)))(jax.random.key(0), state, actions, params)[2])
     alone = jax.jit(env.step)
-    got = [np.float32(alone(jax.random.key(0), jax.tree.map(lambda x: x[i], state), actions[i], params)[2]) for i in range(n)]
+    got = [
+        np.float32(alone(jax.random.key(0), jax.tree.map(lambda x: x[i], state), actions[i], params)[2])
+        for i in range(n)
+    ]
     np.testing.assert_array_equal(np.array(got).view(np.uint32), batched[:n].view(np.uint32))
 
 
@@ -106,7 +123,9 @@ def test_invalid_moves_and_collisions_by_hand():
     # agent 0 moves down-right onto agent 1: a valid move and a collision for both.
     _, s2, r, _, _, info = env.step(None, s1, jnp.array([1, 10]), params)
     assert np.asarray(s2.pose)[:, :2].tolist() == [[1, 1], [1, 1]] and int(info["n_colliding_pairs"]) == 1
-    expected = float(s2.coverage - s1.coverage) - (0.01 + 0.02 + 0.02) / 2 + float(rw.band_reward(s2.overlap, params.reward))
+    expected = (
+        float(s2.coverage - s1.coverage) - (0.01 + 0.02 + 0.02) / 2 + float(rw.band_reward(s2.overlap, params.reward))
+    )
     assert float(r) == pytest.approx(expected, abs=1e-6)
     # rotations wrap around
     _, s3, _, _, _, _ = env.step(None, s2, jnp.array([9, 8]), params)
@@ -254,7 +273,7 @@ def site_case(rng, k):
     mount = free & (rng.random(SHAPE) < 0.6)
     target = free & (rng.random(SHAPE) < 0.7)
     for mask in (mount, target):  # enough cells to start and to count
-        mask[np.unravel_index(np.flatnonzero(free)[:k + 1], SHAPE)] = True
+        mask[np.unravel_index(np.flatnonzero(free)[: k + 1], SHAPE)] = True
     h, w = SHAPE
     caches = [{} for _ in MODELS]
 
@@ -275,7 +294,9 @@ def site_case(rng, k):
 
 @pytest.mark.parametrize("k", [1, 3])
 def test_mixed_models_mount_and_target_match_the_reference_env(rng, k):
-    env = LidarEnv(EnvConfig(height=SHAPE[0], width=SHAPE[1], n_agents=k, sensor=SENSOR, episode_len=30, n_models=len(MODELS)))
+    env = LidarEnv(
+        EnvConfig(height=SHAPE[0], width=SHAPE[1], n_agents=k, sensor=SENSOR, episode_len=30, n_models=len(MODELS))
+    )
     step, reset = jax.jit(env.step), jax.jit(env.reset)
     for episode in range(2):
         grid, mount, target, agent_model, table, visible = site_case(rng, k)
@@ -283,8 +304,15 @@ def test_mixed_models_mount_and_target_match_the_reference_env(rng, k):
         obs, state = reset(jax.random.key(episode), params)
         start = np.asarray(state.pose)
         assert mount[start[:, 0], start[:, 1]].all() and len({(r, c) for r, c, _ in start}) == k
-        ref = ReferenceEnv(grid, [lambda p, m=m: visible(m, p) for m in agent_model], 8, dataclasses.asdict(params.reward),
-                           env.config.episode_len, mount=mount, target=target)
+        ref = ReferenceEnv(
+            grid,
+            [lambda p, m=m: visible(m, p) for m in agent_model],
+            8,
+            dataclasses.asdict(params.reward),
+            env.config.episode_len,
+            mount=mount,
+            target=target,
+        )
         ref.reset(start)
         assert float(state.coverage) == pytest.approx(ref.coverage, abs=1e-6)
         n_invalid = 0
@@ -310,12 +338,17 @@ def test_static_greedy_keeps_each_sensors_model_and_the_mount_mask(rng):
     env = LidarEnv(EnvConfig(height=SHAPE[0], width=SHAPE[1], n_agents=k, sensor=SENSOR, n_models=len(MODELS)))
     for _ in range(3):
         grid, mount, target, agent_model, table, _ = site_case(rng, k)
-        res = static_greedy(env, env.make_params(grid, table=table, mount=mount, target=target, agent_model=agent_model))
+        res = static_greedy(
+            env, env.make_params(grid, table=table, mount=mount, target=target, agent_model=agent_model)
+        )
         # plain greedy: sensor i takes the lowest row of its own model on a mountable cell that adds the most
         covered, want = np.zeros(table.shape[1], np.uint32), []
         for m in agent_model:
-            best = max((int(np_popcount(table[row] & ~covered)), -row) for row in range(len(table))
-                       if mount.reshape(-1)[row // 16] and (row // 8) % 2 == m)
+            best = max(
+                (int(np_popcount(table[row] & ~covered)), -row)
+                for row in range(len(table))
+                if mount.reshape(-1)[row // 16] and (row // 8) % 2 == m
+            )
             row = -best[1]
             covered |= table[row]
             want.append((row // 16 // SHAPE[1], row // 16 % SHAPE[1], row % 8))
@@ -340,7 +373,9 @@ def test_site_rules_are_checked_before_any_compute(rng):
     ]
     off_mount = np.argwhere(~grid & ~mount)
     if len(off_mount):
-        cases.append((dict(start=np.array([[*off_mount[0], 0], [*np.argwhere(mount)[0], 0]])), "must lie on mountable cells"))
+        cases.append(
+            (dict(start=np.array([[*off_mount[0], 0], [*np.argwhere(mount)[0], 0]])), "must lie on mountable cells")
+        )
     for change, match in cases:
         with pytest.raises(ValueError, match=match):
             env.make_params(grid, **(good | change))
@@ -349,4 +384,9 @@ def test_site_rules_are_checked_before_any_compute(rng):
     params = env.make_params(grid, **good)
     state = env.state_from_pose(np.array([[*np.argwhere(mount)[0], 0], [*np.argwhere(mount)[1], 0]]), params)
     with pytest.raises(ValueError, match="on obstacles"):
-        env.step(jax.random.key(0), state.replace(pose=state.pose.at[0, :2].set(jnp.asarray(obstacle))), jnp.zeros(2, jnp.int32), params)
+        env.step(
+            jax.random.key(0),
+            state.replace(pose=state.pose.at[0, :2].set(jnp.asarray(obstacle))),
+            jnp.zeros(2, jnp.int32),
+            params,
+        )

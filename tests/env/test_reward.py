@@ -135,7 +135,9 @@ def test_team_reward_hand_case():
 
 
 def test_reward_params_vmap_over_band():
-    ps = jax.tree.map(lambda *x: jnp.stack(x), *[dataclasses.replace(P, band_low=lo, band_high=lo + 0.1) for lo in (0.1, 0.3, 0.5)])
+    ps = jax.tree.map(
+        lambda *x: jnp.stack(x), *[dataclasses.replace(P, band_low=lo, band_high=lo + 0.1) for lo in (0.1, 0.3, 0.5)]
+    )
     vals = jax.vmap(rw.band_reward, in_axes=(None, 0))(jnp.float32(0.35), ps)
     assert np.allclose(np.asarray(vals), [ref.band(0.35, lo, lo + 0.1) for lo in (0.1, 0.3, 0.5)], atol=1e-6)
 
@@ -161,7 +163,9 @@ def test_batched_reward_params_are_validated_and_one_run_vmaps_over_them(rng):
     from jaxlidar.visibility import SensorConfig
     from tests.helpers import random_grid
 
-    env = LidarEnv(EnvConfig(height=6, width=6, n_agents=2, sensor=SensorConfig(n_dirs=8, fov_deg=90.0), episode_len=15))
+    env = LidarEnv(
+        EnvConfig(height=6, width=6, n_agents=2, sensor=SensorConfig(n_dirs=8, fov_deg=90.0), episode_len=15)
+    )
     grid = random_grid(rng, (6, 6), 0.2)
     settings = [rw.RewardParams(band_low=0.0, band_high=0.1), rw.RewardParams(band_low=0.6, band_high=0.7)]
     params = env.make_params(grid, reward=rw.stack(settings))  # batched weights are accepted and checked

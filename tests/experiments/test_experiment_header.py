@@ -17,4 +17,8 @@ def test_huge_pages_are_on_only_with_the_tunable_and_the_kernel_s_huge_pages(mon
         assert with_tunable.startswith("off (") and other_value == unset == with_tunable
     else:
         assert with_tunable == "on"
-        assert other_value == unset == "off (start the process with GLIBC_TUNABLES=glibc.malloc.hugetlb=1, as the Makefile does)"
+        assert (
+            other_value
+            == unset
+            == "off (start the process with GLIBC_TUNABLES=glibc.malloc.hugetlb=1, as the Makefile does)"
+        )

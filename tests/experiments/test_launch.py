@@ -20,12 +20,23 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_two_processes_killed_and_rerun_end_with_the_one_process_records(iql_sweep, tmp_path):
     map_file, clean = iql_sweep  # 12 runs, one process with 2 devices
     out, err = tmp_path / "runs.jsonl", tmp_path / "launch.err"
-    cmd = [sys.executable, "-m", "experiments.launch", "--processes", "2", "--devices-per-process", "1", "--",
-           *iql_sweep_args(map_file, out, chunk=2)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "experiments.launch",
+        "--processes",
+        "2",
+        "--devices-per-process",
+        "1",
+        "--",
+        *iql_sweep_args(map_file, out, chunk=2),
+    ]
     with open(err, "w") as f:
         proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=f)
     deadline = time.time() + 240
-    while time.time() < deadline and proc.poll() is None and (not out.exists() or len(out.read_text().splitlines()) < 2):
+    while (
+        time.time() < deadline and proc.poll() is None and (not out.exists() or len(out.read_text().splitlines()) < 2)
+    ):
         time.sleep(0.05)
     assert proc.poll() is None, err.read_text()[-2000:]  # the launcher still running, part-way
     pids = [int(p) for p in re.search(r"pids (\d+) (\d+)", err.read_text()).groups()]
@@ -43,15 +54,18 @@ def test_two_processes_killed_and_rerun_end_with_the_one_process_records(iql_swe
     assert sweep_records(out) == clean
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["--processes", "2"], "after --"),
-    (["--processes", "0", "--"], "--processes must be in [1, 64]"),
-    (["--processes", "2", "--coordinator", "h:1", "--"], "--coordinator and --process-id go together"),
-    (["--processes", "2", "--coordinator", "h", "--process-id", "0", "--"], "HOST:PORT"),
-    (["--processes", "2", "--coordinator", "h:1", "--process-id", "2", "--"], "--process-id must be in [0, 1]"),
-    (["--processes", "2", "--port", "70000", "--"], "--port must be in [1, 65535]"),
-    (["--processes", "2", "--", "--method", "iql", "--seeds", "0", "--out", "x.jsonl"], "--seeds must be"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--processes", "2"], "after --"),
+        (["--processes", "0", "--"], "--processes must be in [1, 64]"),
+        (["--processes", "2", "--coordinator", "h:1", "--"], "--coordinator and --process-id go together"),
+        (["--processes", "2", "--coordinator", "h", "--process-id", "0", "--"], "HOST:PORT"),
+        (["--processes", "2", "--coordinator", "h:1", "--process-id", "2", "--"], "--process-id must be in [0, 1]"),
+        (["--processes", "2", "--port", "70000", "--"], "--port must be in [1, 65535]"),
+        (["--processes", "2", "--", "--method", "iql", "--seeds", "0", "--out", "x.jsonl"], "--seeds must be"),
+    ],
+)
 def test_bad_arguments_are_refused_before_any_process_starts(argv, message, monkeypatch):
     started = []
     monkeypatch.setattr(launch.subprocess, "Popen", lambda *a, **k: started.append(a))

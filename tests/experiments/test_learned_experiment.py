@@ -18,12 +18,29 @@ def test_the_one_command_writes_every_step_and_the_table_and_resumes(tmp_path, c
 
     out = tmp_path / "learned"
     learned_all.main(["--quick", "--out", str(out)])
-    for name in ("learned_placement.md", "learned_placement.csv", "learned_placement.png", "records.json", "gain_net.npz",
-                 "network.npz", "records_dqn.json", "records_iql.json", "learned_baselines.md", "records_large.json",
-                 "learned_large.md", "learned_large.csv", "learned_all.md", "learned_all.csv", "learned_all.png", "timings.json"):
+    for name in (
+        "learned_placement.md",
+        "learned_placement.csv",
+        "learned_placement.png",
+        "records.json",
+        "gain_net.npz",
+        "network.npz",
+        "records_dqn.json",
+        "records_iql.json",
+        "learned_baselines.md",
+        "records_large.json",
+        "learned_large.md",
+        "learned_large.csv",
+        "learned_all.md",
+        "learned_all.csv",
+        "learned_all.png",
+        "timings.json",
+    ):
         assert (out / name).is_file(), name
     records = json.loads((out / "records.json").read_text())["records"]
-    assert {(r["set"], r["K"]) for r in records} == {(s, k) for s in ("random-1", "random-2", "random-4", "paper") for k in (1, 2)}
+    assert {(r["set"], r["K"]) for r in records} == {
+        (s, k) for s in ("random-1", "random-2", "random-4", "paper") for k in (1, 2)
+    }
     for r in records:
         assert r["optimum"] <= r["bound"] <= r["n_free"]
         for m in learned.METHODS:
@@ -37,17 +54,24 @@ def test_the_one_command_writes_every_step_and_the_table_and_resumes(tmp_path, c
     # the baselines: IQL trained on each of the 4 test maps, K = 1; zero-shot DQN on the same maps
     optimum = {(r["set"], r["map"], r["K"]): r["optimum"] / r["n_free"] for r in records}
     iql = json.loads((out / "records_iql.json").read_text())["records"]
-    assert sorted((r["set"], r["map"]) for r in iql) == sorted({(r["set"], r["map"]) for r in records}) and {r["K"] for r in iql} == {1}
+    assert sorted((r["set"], r["map"]) for r in iql) == sorted({(r["set"], r["map"]) for r in records}) and {
+        r["K"] for r in iql
+    } == {1}
     for r in iql:
         assert 0 < r["best_coverage"] <= optimum[(r["set"], r["map"], 1)] + 1e-6
         assert 0 < r["train_best_coverage"] <= optimum[(r["set"], r["map"], 1)] + 1e-6
         assert r["table_s"] > 0 and r["run_s"] > 0
     dqn = json.loads((out / "records_dqn.json").read_text())
-    assert {r["n_obstacles"] for r in dqn["records"]} == {1, 2, 4} and all(len(r["test_best_coverage"]) == 1 for r in dqn["records"])
+    assert {r["n_obstacles"] for r in dqn["records"]} == {1, 2, 4} and all(
+        len(r["test_best_coverage"]) == 1 for r in dqn["records"]
+    )
     assert set(dqn["rollout_s"]) == {"1"} and len(dqn["table_s"]) == 4
 
     large = json.loads((out / "records_large.json").read_text())
-    assert {(r["set"], r["map"], r["K"]) for r in large["records"]} == {("(c) random rooms", "rooms-0", 2), ("(d) example sites", "office", 2)}
+    assert {(r["set"], r["map"], r["K"]) for r in large["records"]} == {
+        ("(c) random rooms", "rooms-0", 2),
+        ("(d) example sites", "office", 2),
+    }
     assert large["settings"]["network"] == gain.digest(gain.load_network(out / "network.npz"))  # (a)-(b)'s network
     for r in large["records"]:
         assert 0 < r["greedy"] <= r["bound"] <= r["n_target"] and r["optimum"] <= r["bound"]
@@ -59,20 +83,31 @@ def test_the_one_command_writes_every_step_and_the_table_and_resumes(tmp_path, c
 
     # the combined table: every test set x method
     combined = (out / "learned_all.md").read_text()
-    labels = list(learned.LABELS.values()) + list(learned_baselines.LABELS.values()) + list(learned_large.LABELS.values())
+    labels = (
+        list(learned.LABELS.values()) + list(learned_baselines.LABELS.values()) + list(learned_large.LABELS.values())
+    )
     assert all(label in combined for label in labels)
     csv = (out / "learned_all.csv").read_text().splitlines()
     assert len(csv) == 1 + 2 * (len(learned.METHODS) + len(learned_baselines.LABELS)) + 2 * len(learned_large.METHODS)
-    assert [line.split(",")[0] for line in csv[1:]] == sorted([line.split(",")[0] for line in csv[1:]])  # grouped by test set
+    assert [line.split(",")[0] for line in csv[1:]] == sorted(
+        [line.split(",")[0] for line in csv[1:]]
+    )  # grouped by test set
     timed = json.loads((out / "timings.json").read_text())
     assert timed["ks"] == [1, 2] and all(len(v) == 2 and min(v) > 0 for v in timed["median_ms"].values())
     swap_rows = [line.split(",") for line in csv[1:] if line.split(",")[1] == "greedy_swap"]
-    assert len(swap_rows) == 2 and all(abs(float(r[-1]) - np.median(timed["median_ms"]["greedy_swap"])) <= 0.005 for r in swap_rows)
+    assert len(swap_rows) == 2 and all(
+        abs(float(r[-1]) - np.median(timed["median_ms"]["greedy_swap"])) <= 0.005 for r in swap_rows
+    )
     assert all(line.split(",")[-1] for line in csv[1:])  # every method's time, measured
 
     capsys.readouterr()
-    for module, name in [(learned, "evaluate_map"), (protocol.gain, "training_maps"), (learned_large, "evaluate"),
-                         (learned_baselines.protocol, "run_iql_per_map"), (learned_baselines.protocol, "run_dqn_zero_shot")]:
+    for module, name in [
+        (learned, "evaluate_map"),
+        (protocol.gain, "training_maps"),
+        (learned_large, "evaluate"),
+        (learned_baselines.protocol, "run_iql_per_map"),
+        (learned_baselines.protocol, "run_dqn_zero_shot"),
+    ]:
         monkeypatch.setattr(module, name, lambda *a, name=name, **k: pytest.fail(f"{name} ran again"))
     learned_all.main(["--quick", "--out", str(out)])  # everything done: loads the networks and every record
     assert "trained earlier" in capsys.readouterr().out
@@ -86,15 +121,26 @@ def test_the_one_command_writes_every_step_and_the_table_and_resumes(tmp_path, c
 
 
 def test_scores_use_the_bound_where_the_optimum_is_not_proven():
-    recs = [dict(K=1, optimum=80, bound=100, proven_optimal=False, net=[50]),
-            dict(K=1, optimum=80, bound=80, proven_optimal=True, net=[40])]
+    recs = [
+        dict(K=1, optimum=80, bound=100, proven_optimal=False, net=[50]),
+        dict(K=1, optimum=80, bound=80, proven_optimal=True, net=[40]),
+    ]
     np.testing.assert_allclose(learned.scores_of(recs, "net", [1]), [[0.5], [0.5]])
 
 
-@pytest.mark.parametrize("argv, name", [(["--ks", "0"], "--ks"), (["--ks", "9"], "--ks"), (["--seeds", "0"], "--seeds"),
-                                        (["--test-maps", "0"], "--test-maps"), (["--time-limit", "0"], "--time-limit"),
-                                        (["--ks", "2", "2"], "--ks"), (["--seeds", "17"], "--seeds"),
-                                        (["--quick", "--steps", "0"], "--steps")])
+@pytest.mark.parametrize(
+    "argv, name",
+    [
+        (["--ks", "0"], "--ks"),
+        (["--ks", "9"], "--ks"),
+        (["--seeds", "0"], "--seeds"),
+        (["--test-maps", "0"], "--test-maps"),
+        (["--time-limit", "0"], "--time-limit"),
+        (["--ks", "2", "2"], "--ks"),
+        (["--seeds", "17"], "--seeds"),
+        (["--quick", "--steps", "0"], "--steps"),
+    ],
+)
 def test_bad_arguments_are_refused_before_any_compute(tmp_path, argv, name):
     with pytest.raises(ValueError, match=name):
         learned.parse_args(argv + ["--out", str(tmp_path)])
@@ -114,7 +160,10 @@ def test_quick_keeps_the_flags_given_and_other_records_are_refused_before_traini
 
 
 def test_package_must_be_a_new_npz_file(tmp_path):
-    for target, message in [(tmp_path / "net.txt", "must name a .npz file"), (tmp_path / "gain_net.npz", "the training's own checkpoint")]:
+    for target, message in [
+        (tmp_path / "net.txt", "must name a .npz file"),
+        (tmp_path / "gain_net.npz", "the training's own checkpoint"),
+    ]:
         with pytest.raises(ValueError, match=message):
             learned.parse_args(["--package", str(target), "--out", str(tmp_path)])
     (tmp_path / "dir.npz").mkdir()
@@ -128,18 +177,24 @@ def test_the_baselines_are_scored_against_the_gain_network_s_optima(tmp_path):
     map); hand-worked records."""
     from experiments import learned_baselines
 
-    learned_records = dict(settings=dict(ks=[1]), records=[
-        dict(set="random-1", map=0, K=1, n_free=100, optimum=80, bound=80, proven_optimal=True),
-        dict(set="random-1", map=1, K=1, n_free=200, optimum=100, bound=125, proven_optimal=False),
-        dict(set="paper", map=1, K=1, n_free=50, optimum=40, bound=40, proven_optimal=True)])
+    learned_records = dict(
+        settings=dict(ks=[1]),
+        records=[
+            dict(set="random-1", map=0, K=1, n_free=100, optimum=80, bound=80, proven_optimal=True),
+            dict(set="random-1", map=1, K=1, n_free=200, optimum=100, bound=125, proven_optimal=False),
+            dict(set="paper", map=1, K=1, n_free=50, optimum=40, bound=40, proven_optimal=True),
+        ],
+    )
     a, b = learned_baselines.GROUPS
     dqn_records = [dict(K=1, n_obstacles=1, test_best_coverage=[0.4, 0.5], best_coverage=0.6)]
     s = learned_baselines.scores(learned_records, dqn_records, [1])
     np.testing.assert_allclose(s[a], [[0.5], [0.8]])  # 0.4 / 0.8, 0.5 / (125 / 200)
     np.testing.assert_allclose(s[b], [[0.75]])  # 0.6 / (40 / 50)
-    iql_records = [dict(set="random-1", map=1, K=1, best_coverage=0.25, train_best_coverage=0.5),
-                   dict(set="paper", map=1, K=1, best_coverage=0.4, train_best_coverage=0.7),
-                   dict(set="random-1", map=0, K=1, best_coverage=0.6, train_best_coverage=0.7)]
+    iql_records = [
+        dict(set="random-1", map=1, K=1, best_coverage=0.25, train_best_coverage=0.5),
+        dict(set="paper", map=1, K=1, best_coverage=0.4, train_best_coverage=0.7),
+        dict(set="random-1", map=0, K=1, best_coverage=0.6, train_best_coverage=0.7),
+    ]
     policy = learned_baselines.iql_scores(learned_records, iql_records, [1], "best_coverage")
     np.testing.assert_allclose(policy[a], [[0.4], [0.75]])  # 0.25 / 0.625, 0.6 / 0.8
     np.testing.assert_allclose(policy[b], [[0.5]])
@@ -152,14 +207,22 @@ def test_the_baselines_are_scored_against_the_gain_network_s_optima(tmp_path):
     with pytest.raises(ValueError, match="is not experiments.learned's records file"):
         learned_baselines.parse_args(["--quick", "--out", str(tmp_path)])
     cells = [dict(set=s, map=m, K=1) for s, m in [("random-1", 0), ("random-2", 0), ("random-4", 0), ("paper", 1)]]
-    (tmp_path / "records.json").write_text(json.dumps(dict(settings=dict(ks=[1], test_maps=1, quick=True), records=cells[:3])))
+    (tmp_path / "records.json").write_text(
+        json.dumps(dict(settings=dict(ks=[1], test_maps=1, quick=True), records=cells[:3]))
+    )
     with pytest.raises(ValueError, match="holds 3 of its 4 .map, K. cells"):
         learned_baselines.parse_args(["--quick", "--out", str(tmp_path)])
-    (tmp_path / "records.json").write_text(json.dumps(dict(settings=dict(ks=[1], test_maps=1, quick=True), records=cells)))
+    (tmp_path / "records.json").write_text(
+        json.dumps(dict(settings=dict(ks=[1], test_maps=1, quick=True), records=cells))
+    )
     assert learned_baselines.parse_args(["--quick", "--out", str(tmp_path)]).learned["records"] == cells
     with pytest.raises(ValueError, match="holds a --quick run"):
         learned_baselines.parse_args(["--out", str(tmp_path)])
-    for argv, name in [(["--seeds", "0"], "--seeds"), (["--seeds", "17"], "--seeds"), (["--methods", "iql", "iql"], "--methods")]:
+    for argv, name in [
+        (["--seeds", "0"], "--seeds"),
+        (["--seeds", "17"], "--seeds"),
+        (["--methods", "iql", "iql"], "--methods"),
+    ]:
         with pytest.raises(ValueError, match=name):
             learned_baselines.parse_args(argv + ["--out", str(tmp_path)])
 

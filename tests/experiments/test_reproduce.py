@@ -15,8 +15,14 @@ def test_quick_reproduction_writes_everything_and_resumes(quick_results, capsys)
         assert (out / f"{name}.csv").stat().st_size > 0
         md = (out / f"{name}.md").read_text()
         assert "paper" in md and "±" in md
-    for fig in ("fig1_placement_1obs_1lidar", "fig2_placement_4obs_4lidar", "fig3_coverage_by_k", "learning_curves",
-                "aggregate_metrics", "performance_profile"):
+    for fig in (
+        "fig1_placement_1obs_1lidar",
+        "fig2_placement_4obs_4lidar",
+        "fig3_coverage_by_k",
+        "learning_curves",
+        "aggregate_metrics",
+        "performance_profile",
+    ):
         assert (out / f"{fig}.png").read_bytes()[:4] == b"\x89PNG"
     readme = (out / "README.md").read_text()
     assert "git revision" in readme and "jax" in readme and "--seeds" not in readme
@@ -27,14 +33,20 @@ def test_quick_reproduction_writes_everything_and_resumes(quick_results, capsys)
     vs_optimum = (out / "table2_vs_optimum.md").read_text()
     assert "Best known" in vs_optimum and "IQL % of best known" in vs_optimum and "Greedy + 1-swap" in vs_optimum
     assert "DQN(zero-shot) % of best known" in (out / "table3_vs_optimum.md").read_text()
-    assert not (out / "records" / "vdn.json").exists() and not (out / "beyond_the_paper.md").exists()  # only with --beyond
+    assert (
+        not (out / "records" / "vdn.json").exists() and not (out / "beyond_the_paper.md").exists()
+    )  # only with --beyond
     opt = json.loads((out / "records" / "optimum.json").read_text())["records"]
     assert {(r["n_obstacles"], r["K"]) for r in opt} == {(n, k) for n in (1, 2, 4) for k in (1, 4)}
     assert all(r["greedy"] <= r["greedy_swap"] <= r["coverage"] <= r["upper_bound"] for r in opt)
     saved = json.loads((out / "records" / "iql.json").read_text())
     assert len(saved["records"]) == 3 * 2 * 2  # maps x K x seeds
-    for r in json.loads((out / "records" / "dqn_zero_shot.json").read_text())["records"]:  # each test map's, and their mean
-        assert len(r["test_best_coverage"]) == 2 and np.mean(r["test_best_coverage"]) == pytest.approx(r["test_best_coverage_mean"])
+    for r in json.loads((out / "records" / "dqn_zero_shot.json").read_text())[
+        "records"
+    ]:  # each test map's, and their mean
+        assert len(r["test_best_coverage"]) == 2 and np.mean(r["test_best_coverage"]) == pytest.approx(
+            r["test_best_coverage_mean"]
+        )
     capsys.readouterr()
     reproduce.main(["--quick", "--out", str(out)])  # a rerun resumes: nothing recomputed
     printed = capsys.readouterr().out
@@ -68,8 +80,10 @@ def test_summary_line_gives_our_overall_numbers():
 
 def test_learning_curves_use_each_method_s_own_budget():
     st = reproduce.settings(quick=True)  # IQL: 4 episodes of 40 steps; DQN: 640 steps in 4 points
-    records = [dict(method="iql", K=1, train_curve=[0.1] * st["iql"].n_episodes),
-               dict(method="dqn_map", K=1, train_curve=[0.2] * st["dqn"].curve_points)]
+    records = [
+        dict(method="iql", K=1, train_curve=[0.1] * st["iql"].n_episodes),
+        dict(method="dqn_map", K=1, train_curve=[0.2] * st["dqn"].curve_points),
+    ]
     series = reproduce.learning_curve_series(records, st)
     assert list(series) == [1]  # a panel per K
     (iql_step, iql), (dqn_step, dqn) = series[1]["IQL"], series[1]["DQN(map-specific)"]

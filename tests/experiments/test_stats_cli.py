@@ -28,11 +28,19 @@ def test_report_of_the_quick_reproduction(quick_results, tmp_path, capsys):
 
 
 def sweep_lines(map_spec, grid, values, method="greedy", **settings):
-    base = dict(method=method, base_seed=0, learner={"max_sweeps": 800}, env={"episode_len": 800},
-                map_shape=list(grid.shape), map_digest=digest(grid))
+    base = dict(
+        method=method,
+        base_seed=0,
+        learner={"max_sweeps": 800},
+        env={"episode_len": 800},
+        map_shape=list(grid.shape),
+        map_digest=digest(grid),
+    )
     base.update(settings)
-    return [json.dumps(dict(method=method, map=map_spec, K=k, seed=s, wall_s=0.5, settings=base, coverage=v))
-            for (k, s), v in values.items()]
+    return [
+        json.dumps(dict(method=method, map=map_spec, K=k, seed=s, wall_s=0.5, settings=base, coverage=v))
+        for (k, s), v in values.items()
+    ]
 
 
 def test_a_sweep_on_a_map_file_is_certified_here_once(tmp_path, capsys):
@@ -72,8 +80,17 @@ def test_bad_inputs_are_refused_before_any_compute(tmp_path):
     (tmp_path / "b.jsonl").write_text("\n".join(sweep_lines("paper:2", grid, {(1, 0): 0.5}, base_seed=7)) + "\n")
     (tmp_path / "torn.jsonl").write_text(good[0] + "\n" + good[0][:20])
     (tmp_path / "junk.json").write_text("[1, 2]")
-    (tmp_path / "opt.json").write_text(json.dumps(dict(records=[dict(method="optimum", n_obstacles=1, K=1, seed=0,
-                                                                     coverage=0.9, upper_bound=0.9, proven_optimal=True)])))
+    (tmp_path / "opt.json").write_text(
+        json.dumps(
+            dict(
+                records=[
+                    dict(
+                        method="optimum", n_obstacles=1, K=1, seed=0, coverage=0.9, upper_bound=0.9, proven_optimal=True
+                    )
+                ]
+            )
+        )
+    )
     out = str(tmp_path / "o")
     cases = [
         ([str(tmp_path / "nope.jsonl")], "no such file or folder"),
@@ -92,8 +109,24 @@ def test_bad_inputs_are_refused_before_any_compute(tmp_path):
     (tmp_path / "twice.jsonl").write_text("\n".join(good + good) + "\n")
     (tmp_path / "nofield.jsonl").write_text(good[0].replace('"coverage": 0.5', '"coverage": null') + "\n")
     (tmp_path / "unknown.jsonl").write_text(good[0].replace('"method": "greedy"', '"method": "qmix"') + "\n")
-    (tmp_path / "oldopt.json").write_text(json.dumps(dict(records=[dict(method="optimum", map="paper:1", K=1, seed=0, coverage=0.9,
-                                                                        upper_bound=0.9, proven_optimal=True, map_digest="0" * 16)])))
+    (tmp_path / "oldopt.json").write_text(
+        json.dumps(
+            dict(
+                records=[
+                    dict(
+                        method="optimum",
+                        map="paper:1",
+                        K=1,
+                        seed=0,
+                        coverage=0.9,
+                        upper_bound=0.9,
+                        proven_optimal=True,
+                        map_digest="0" * 16,
+                    )
+                ]
+            )
+        )
+    )
     (tmp_path / "empty").mkdir()
     for argv, match in cases:
         with pytest.raises(ValueError, match=match):

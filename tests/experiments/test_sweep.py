@@ -22,8 +22,12 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_kill_and_resume_gives_the_uninterrupted_result(iql_sweep, tmp_path):
     map_file, clean = iql_sweep
     out = tmp_path / "killed.jsonl"
-    proc = subprocess.Popen([sys.executable, "-m", "experiments.sweep", *iql_sweep_args(map_file, out, chunk=2)], cwd=ROOT,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "experiments.sweep", *iql_sweep_args(map_file, out, chunk=2)],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.time() + 240
     while time.time() < deadline and (not out.exists() or len(out.read_text().splitlines()) < 2):
         time.sleep(0.05)
@@ -41,10 +45,15 @@ def test_results_do_not_depend_on_the_device_count(iql_sweep, tmp_path):
     # 4 devices, 3 runs per chunk padded to 4 (one padding run dropped), against 2 devices, 6 per chunk
     map_file, clean = iql_sweep
     out = tmp_path / "dev4.jsonl"
-    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=4",
-               JAX_PLATFORMS="cpu")
-    proc = subprocess.run([sys.executable, "-m", "experiments.sweep", *iql_sweep_args(map_file, out, chunk=3)], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=600)
+    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=4", JAX_PLATFORMS="cpu")
+    proc = subprocess.run(
+        [sys.executable, "-m", "experiments.sweep", *iql_sweep_args(map_file, out, chunk=3)],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "over 4 device(s)" in proc.stdout + proc.stderr
     assert sweep_records(out) == clean
@@ -60,15 +69,32 @@ def test_memory_budget_shrinks_the_chunk_or_fails_clearly(tmp_path, capsys):
     assert 1 <= chunk < 6
     assert len(sweep_records(tmp_path / "fits.jsonl")) == 6
     with pytest.raises(ValueError, match="its visibility table would take 2 MiB, over --memory-budget-mb 1"):
-        sweep.main(iql_sweep_args(map_file, tmp_path / "tiny.jsonl", chunk=6) + ["--ks", "2", "--memory-budget-mb", "1"])
+        sweep.main(
+            iql_sweep_args(map_file, tmp_path / "tiny.jsonl", chunk=6) + ["--ks", "2", "--memory-budget-mb", "1"]
+        )
     # the table (2.4 MiB) fits 3 MiB, a batch of one run (the table and 1.9 MB of Q-tables) does not
     with pytest.raises(ValueError, match="memory budget 3 MiB per device is too small"):
-        sweep.main(iql_sweep_args(map_file, tmp_path / "tiny.jsonl", chunk=2) + ["--ks", "2", "--memory-budget-mb", "3"])
+        sweep.main(
+            iql_sweep_args(map_file, tmp_path / "tiny.jsonl", chunk=2) + ["--ks", "2", "--memory-budget-mb", "3"]
+        )
 
 
 def greedy_args(map_file, out, *extra):
-    return ["--method", "greedy", "--maps", f"file:{map_file}", "--ks", "1", "--seeds", "2", "--episode-len", "4",
-            "--out", str(out), *extra]
+    return [
+        "--method",
+        "greedy",
+        "--maps",
+        f"file:{map_file}",
+        "--ks",
+        "1",
+        "--seeds",
+        "2",
+        "--episode-len",
+        "4",
+        "--out",
+        str(out),
+        *extra,
+    ]
 
 
 GREEDY_FILES = (Path("room.txt"), Path("greedy.jsonl"))  # relative: a run's key depends on its map spec
@@ -123,7 +149,9 @@ def test_beside_writes_a_run_with_other_settings_next_to_the_file(greedy_file, t
     sweep.main(greedy_args(map_file, out, "--base-seed", "7", "--beside"))
     (beside,) = [p for p in tmp_path.glob("greedy.*.jsonl")]
     sweep.main(greedy_args(map_file, tmp_path / "fresh.jsonl", "--base-seed", "7"))
-    assert sweep_records(beside) == sweep_records(tmp_path / "fresh.jsonl")  # the same as a fresh file with those settings
+    assert sweep_records(beside) == sweep_records(
+        tmp_path / "fresh.jsonl"
+    )  # the same as a fresh file with those settings
     assert sweep_records(beside) != sweep_records(out)
 
 
@@ -167,21 +195,24 @@ def test_a_file_with_maps_of_other_sizes_resumes(greedy_file, tmp_path):
     assert out.read_bytes() == before
 
 
-@pytest.mark.parametrize("argv, match", [
-    (["--maps", "paper:x"], "map spec 'paper:x': N must be an integer"),
-    (["--maps", "paper:3"], r"N must be one of \[1, 2, 4\]"),
-    (["--maps", "random-train:2"], "must be random-train:N_OBS:I"),
-    (["--maps", "random-train:-1:0"], r"N_OBS must be in \[0, 64\]"),
-    (["--maps", "random-test:1:99999999999999999999"], r"I must be in \[0, 2147483647\]"),
-    (["--maps", "file:"], "give a path"),
-    (["--ks", "1", "1"], r"--ks lists \[1\] more than once"),
-    (["--ks", "6"], r"--ks must be in \[1, 5\]"),
-    (["--seeds", "0"], "--seeds must be >= 1"),
-    (["--method", "gain_net", "--ks", "9"], r"--ks must be in \[1, 8\]"),
-    (["--method", "gain_net", "--train-steps", "0"], "--train-steps must be >= 1"),
-    (["--method", "gain_net", "--train-maps", "0"], "--train-maps must be >= 1"),
-    (["--method", "gain_net", "--verify", "0"], "--verify must be >= 1"),
-])
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["--maps", "paper:x"], "map spec 'paper:x': N must be an integer"),
+        (["--maps", "paper:3"], r"N must be one of \[1, 2, 4\]"),
+        (["--maps", "random-train:2"], "must be random-train:N_OBS:I"),
+        (["--maps", "random-train:-1:0"], r"N_OBS must be in \[0, 64\]"),
+        (["--maps", "random-test:1:99999999999999999999"], r"I must be in \[0, 2147483647\]"),
+        (["--maps", "file:"], "give a path"),
+        (["--ks", "1", "1"], r"--ks lists \[1\] more than once"),
+        (["--ks", "6"], r"--ks must be in \[1, 5\]"),
+        (["--seeds", "0"], "--seeds must be >= 1"),
+        (["--method", "gain_net", "--ks", "9"], r"--ks must be in \[1, 8\]"),
+        (["--method", "gain_net", "--train-steps", "0"], "--train-steps must be >= 1"),
+        (["--method", "gain_net", "--train-maps", "0"], "--train-maps must be >= 1"),
+        (["--method", "gain_net", "--verify", "0"], "--verify must be >= 1"),
+    ],
+)
 def test_bad_arguments_are_refused_before_any_compute(tmp_path, argv, match):
     base = {"--method": "greedy", "--maps": "paper:1", "--out": str(tmp_path / "x.jsonl")}
     flags = [a for a in argv if a.startswith("--")]
@@ -202,12 +233,26 @@ def test_the_cli_prints_one_line_and_exits_2(tmp_path, monkeypatch, capsys):
         with pytest.raises(SystemExit) as stop:
             cli.run(sweep.main, "experiments.sweep")
         lines = capsys.readouterr().err.strip().splitlines()
-        assert stop.value.code == 2 and len(lines) == 1 and lines[0].startswith("experiments.sweep: error:") and match in lines[0]
-    proc = subprocess.run([sys.executable, "-m", "experiments.sweep", *base, "--maps", f"file:{big}"], cwd=ROOT,
-                          capture_output=True, text=True, timeout=120)
+        assert (
+            stop.value.code == 2
+            and len(lines) == 1
+            and lines[0].startswith("experiments.sweep: error:")
+            and match in lines[0]
+        )
+    proc = subprocess.run(
+        [sys.executable, "-m", "experiments.sweep", *base, "--maps", f"file:{big}"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("experiments.sweep: error:") and "its visibility table would take 4,578 MiB" in lines[0], proc.stderr
+    assert (
+        len(lines) == 1
+        and lines[0].startswith("experiments.sweep: error:")
+        and "its visibility table would take 4,578 MiB" in lines[0]
+    ), proc.stderr
 
 
 def test_a_vdn_sweep_is_its_runs_one_by_one_and_feeds_the_report(tmp_path, capsys):
@@ -225,8 +270,26 @@ def test_a_vdn_sweep_is_its_runs_one_by_one_and_feeds_the_report(tmp_path, capsy
     map_file = tmp_path / "room.txt"
     save_map(map_file, grid)
     out = tmp_path / "vdn.jsonl"
-    sweep.main(["--method", "vdn", "--maps", f"file:{map_file}", "--ks", "2", "--seeds", "3", "--steps", "1600", "--episode-len",
-                "10", "--obs-pool", "4", "--out", str(out)])
+    sweep.main(
+        [
+            "--method",
+            "vdn",
+            "--maps",
+            f"file:{map_file}",
+            "--ks",
+            "2",
+            "--seeds",
+            "3",
+            "--steps",
+            "1600",
+            "--episode-len",
+            "10",
+            "--obs-pool",
+            "4",
+            "--out",
+            str(out),
+        ]
+    )
     records = sweep_records(out)
     assert [(r["method"], r["K"], r["seed"]) for r in records] == [("vdn", 2, s) for s in range(3)]
     env = LidarEnv(EnvConfig(height=8, width=8, n_agents=2, episode_len=10, obs_kind="rich", obs_pool=4))
@@ -257,8 +320,25 @@ def test_a_gain_net_sweep_keeps_its_networks_and_places_as_the_protocol(tmp_path
     map_file = tmp_path / "room.txt"
     save_map(map_file, grid)
     out = tmp_path / "gain.jsonl"
-    argv = ["--method", "gain_net", "--maps", f"file:{map_file}", "--ks", "1", "2", "--seeds", "2", "--train-maps", "2",
-            "--train-steps", "2", "--chunk", "2", "--out", str(out)]
+    argv = [
+        "--method",
+        "gain_net",
+        "--maps",
+        f"file:{map_file}",
+        "--ks",
+        "1",
+        "2",
+        "--seeds",
+        "2",
+        "--train-maps",
+        "2",
+        "--train-steps",
+        "2",
+        "--chunk",
+        "2",
+        "--out",
+        str(out),
+    ]
     sweep.main(argv)  # both networks in one chunk: the protocol's training below, the same program
     records = sweep_records(out)
     assert [(r["K"], r["seed"]) for r in records] == [(1, 0), (1, 1), (2, 0), (2, 1)]
@@ -272,7 +352,11 @@ def test_a_gain_net_sweep_keeps_its_networks_and_places_as_the_protocol(tmp_path
     for r, e in zip(records, expected):
         assert (r["K"], r["seed"]) == (e["K"], e["seed"])
         assert (r["coverage"], r["checked_coverage"], r["pose"], r["checked_pose"]) == (
-            e["coverage"], e["checked_coverage"], e["pose"], e["checked_pose"])
+            e["coverage"],
+            e["checked_coverage"],
+            e["pose"],
+            e["checked_pose"],
+        )
         assert e["network"] == gain.digest(nets[e["seed"]])
         assert 0 < r["coverage"] <= 1 and 0 < r["checked_coverage"] <= 1
         for field, poses in (("coverage", r["pose"]), ("checked_coverage", r["checked_pose"])):  # recounted apart

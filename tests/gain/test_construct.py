@@ -41,8 +41,10 @@ def _reference_greedy(grid, mount, target, fixed, spacing, k):
         best = None
         for r in range(h):
             for c in range(w):
-                if not mount[r, c] or any((r - a) ** 2 + (c - b) ** 2 == 0 or (r - a) ** 2 + (c - b) ** 2 < spacing**2 - 1e-9
-                                          for a, b in taken):
+                if not mount[r, c] or any(
+                    (r - a) ** 2 + (c - b) ** 2 == 0 or (r - a) ** 2 + (c - b) ** 2 < spacing**2 - 1e-9
+                    for a, b in taken
+                ):
                     continue
                 for d in range(SENSOR.n_dirs):
                     gain = int((row(r, c, d) & ~covered).sum())
@@ -63,13 +65,20 @@ def test_checking_every_mountable_cell_is_greedy_under_the_rules(rng, spacing):
     mount, target, fixed, spacing = _site(rng, grid, spacing)
     h, w = grid.shape
     fixed_row = np.asarray(visibility_table(grid, SENSOR))[(fixed[0] * w + fixed[1]) * SENSOR.n_dirs + fixed[2]]
-    rules = gain.SiteRules(mount=mount, target=target, fixed_cover=fixed_row, fixed_rc=np.array([fixed[:2]]),
-                                 min_spacing=spacing)
+    rules = gain.SiteRules(
+        mount=mount, target=target, fixed_cover=fixed_row, fixed_rc=np.array([fixed[:2]]), min_spacing=spacing
+    )
     placed = gain.place(params, TINY, grid, 3, SENSOR, verify=int(mount.sum()), site=rules)
     poses, cells = _reference_greedy(grid, mount, target, fixed, spacing, 3)
     assert [tuple(p) for p in placed.poses.tolist()] == poses
-    fixed_cells = int((ref_vis.visibility_table(grid, SENSOR.n_dirs, SENSOR.fov_deg, SENSOR.max_range, SENSOR.min_range)
-                       [(fixed[0] * w + fixed[1]) * SENSOR.n_dirs + fixed[2]] & target.reshape(-1)).sum())
+    fixed_cells = int(
+        (
+            ref_vis.visibility_table(grid, SENSOR.n_dirs, SENSOR.fov_deg, SENSOR.max_range, SENSOR.min_range)[
+                (fixed[0] * w + fixed[1]) * SENSOR.n_dirs + fixed[2]
+            ]
+            & target.reshape(-1)
+        ).sum()
+    )
     assert placed.covered == cells - fixed_cells  # what the placed sensors add
 
 
@@ -83,15 +92,24 @@ def test_the_network_alone_takes_its_best_allowed_score_given_what_counts(rng):
     h, w = grid.shape
     table = ref_vis.visibility_table(grid, SENSOR.n_dirs, SENSOR.fov_deg, SENSOR.max_range, SENSOR.min_range)
     row = lambda p: table[(p[0] * w + p[1]) * SENSOR.n_dirs + p[2]] & target.reshape(-1)  # noqa: E731
-    rules = gain.SiteRules(mount=mount, target=target, fixed_cover=np_pack_bits(row(fixed)), fixed_rc=np.array([fixed[:2]]),
-                                 min_spacing=spacing)
+    rules = gain.SiteRules(
+        mount=mount,
+        target=target,
+        fixed_cover=np_pack_bits(row(fixed)),
+        fixed_rc=np.array([fixed[:2]]),
+        min_spacing=spacing,
+    )
     placed = gain.place(params, TINY, grid, 3, SENSOR, verify=0, site=rules)
     covered, taken = row(fixed).copy(), [fixed[:2]]
     for pose in placed.poses:
         dead = (covered | ~target.reshape(-1)).reshape(h, w)
         s = np.asarray(gain.scores(params, TINY, grid, dead))
-        allowed = np.array([[mount[r, c] and all(0 < (r - a) ** 2 + (c - b) ** 2 >= spacing**2 for a, b in taken)
-                             for c in range(w)] for r in range(h)])
+        allowed = np.array(
+            [
+                [mount[r, c] and all(0 < (r - a) ** 2 + (c - b) ** 2 >= spacing**2 for a, b in taken) for c in range(w)]
+                for r in range(h)
+            ]
+        )
         s = np.where(allowed[..., None], s, -np.inf)
         assert tuple(pose) == np.unravel_index(int(np.argmax(s)), s.shape)
         covered |= row(pose)
@@ -101,10 +119,17 @@ def test_the_network_alone_takes_its_best_allowed_score_given_what_counts(rng):
 def test_site_rules_that_do_not_fit_are_refused(rng):
     params = gain.init_net(jax.random.key(0), TINY)
     grid = np.zeros((6, 7), bool)
-    ok = dict(mount=~grid, target=~grid, fixed_cover=np.zeros(2, np.uint32), fixed_rc=np.zeros((0, 2), int), min_spacing=0.0)
-    for bad, name in [(dict(mount=np.ones((6, 6), bool)), "site.mount"), (dict(target=np.ones((6, 7))), "site.target"),
-                      (dict(fixed_cover=np.zeros(3, np.uint32)), "site.fixed_cover"), (dict(fixed_rc=np.array([[6, 0]])), "site.fixed_rc"),
-                      (dict(min_spacing=-1.0), "site.min_spacing"), (dict(mount=np.zeros((6, 7), bool)), "no cell may hold")]:
+    ok = dict(
+        mount=~grid, target=~grid, fixed_cover=np.zeros(2, np.uint32), fixed_rc=np.zeros((0, 2), int), min_spacing=0.0
+    )
+    for bad, name in [
+        (dict(mount=np.ones((6, 6), bool)), "site.mount"),
+        (dict(target=np.ones((6, 7))), "site.target"),
+        (dict(fixed_cover=np.zeros(3, np.uint32)), "site.fixed_cover"),
+        (dict(fixed_rc=np.array([[6, 0]])), "site.fixed_rc"),
+        (dict(min_spacing=-1.0), "site.min_spacing"),
+        (dict(mount=np.zeros((6, 7), bool)), "no cell may hold"),
+    ]:
         with pytest.raises(ValueError, match=name):
             gain.place(params, TINY, grid, 1, SENSOR, site=gain.SiteRules(**(ok | bad)))
     crowded = gain.SiteRules(**(ok | dict(min_spacing=10.0)))
@@ -152,9 +177,15 @@ def test_a_packaged_network_round_trips_and_bad_files_are_refused(tmp_path):
         gain.save_network(path, params, None, SENSOR)
     with pytest.raises(ValueError, match="is a folder"):
         gain.load_network(tmp_path)
-    foreign = [([1, 2], "not a JSON object"), (dict(meta, config="tiny"), "no config record"),
-               (dict(meta, sensor=dataclasses.asdict(dataclasses.replace(SENSOR, n_dirs=4))), "scores 8 headings, its sensor has 4"),
-               (dict(meta, config=dict(meta["config"], widths=[100_000, 100_000])), "claims a network of widths")]
+    foreign = [
+        ([1, 2], "not a JSON object"),
+        (dict(meta, config="tiny"), "no config record"),
+        (
+            dict(meta, sensor=dataclasses.asdict(dataclasses.replace(SENSOR, n_dirs=4))),
+            "scores 8 headings, its sensor has 4",
+        ),
+        (dict(meta, config=dict(meta["config"], widths=[100_000, 100_000])), "claims a network of widths"),
+    ]
     for i, (bad_meta, message) in enumerate(foreign):
         checkpoint.save(tmp_path / f"foreign{i}.npz", params, bad_meta)
         with pytest.raises(ValueError, match=message):

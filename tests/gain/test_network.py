@@ -58,8 +58,8 @@ def test_greedy_states_follow_static_greedy(rng):
     table = ref_vis.visibility_table(grid, SENSOR.n_dirs, SENSOR.fov_deg)
     picks, gains, _ = ref_greedy.static_greedy(table, int((~grid).sum()), 4)
     _, states = gain.map_states(grid, 4, 0, np.random.default_rng(0), SENSOR)
-    assert [int(s.max()) for s in states] == gains[:len(states)]
-    assert [int(np.argmax(s)) for s in states] == picks[:len(states)]
+    assert [int(s.max()) for s in states] == gains[: len(states)]
+    assert [int(np.argmax(s)) for s in states] == picks[: len(states)]
 
 
 def test_build_scales_each_state_by_its_largest_gain(rng):
@@ -117,7 +117,7 @@ def test_patches_is_a_3x3_neighbourhood():
     padded = np.pad(np.asarray(x), ((1, 1), (1, 1), (0, 0)))
     for r in range(5):
         for c in range(3):
-            np.testing.assert_array_equal(p[r, c], padded[r:r + 3, c:c + 3].reshape(-1))
+            np.testing.assert_array_equal(p[r, c], padded[r : r + 3, c : c + 3].reshape(-1))
     np.testing.assert_array_equal(np.asarray(gain.patches(x, stride=2)), p[::2, ::2])
 
 
@@ -195,12 +195,18 @@ def test_each_checked_step_takes_the_best_exact_pose_of_the_best_scored_position
     h, w = grid.shape
     table = np_unpack_bits(np.asarray(visibility_table(grid, SENSOR)), h * w)
     rank = rng.random((h, w))
-    placed = construct._construct(grid, 4, SENSOR, 5, lambda covered: np.repeat(rank[..., None], SENSOR.n_dirs, axis=-1))
+    placed = construct._construct(
+        grid, 4, SENSOR, 5, lambda covered: np.repeat(rank[..., None], SENSOR.n_dirs, axis=-1)
+    )
     covered = np.zeros(h * w, bool)
     free = [(r, c) for r in range(h) for c in range(w) if not grid[r, c]]
     top = sorted(sorted(free, key=lambda p: -rank[p])[:5])
     for pose in placed.poses:
-        gains = {(r, c, d): int((table[(r * w + c) * SENSOR.n_dirs + d] & ~covered).sum()) for r, c in top for d in range(SENSOR.n_dirs)}
+        gains = {
+            (r, c, d): int((table[(r * w + c) * SENSOR.n_dirs + d] & ~covered).sum())
+            for r, c in top
+            for d in range(SENSOR.n_dirs)
+        }
         best = max(gains.values())
         assert tuple(pose) == min(p for p, g in gains.items() if g == best)
         covered |= table[(pose[0] * w + pose[1]) * SENSOR.n_dirs + pose[2]]
@@ -228,7 +234,12 @@ def test_placement_refuses_scores_that_are_not_finite():
 
 def test_bad_data_and_params_are_refused(rng):
     grid = np.zeros((6, 6), bool)
-    for kwargs, name in [(dict(n_states=0), "n_states"), (dict(n_random=-1), "n_random"), (dict(rng=0), "rng"), (dict(cfg=None), "cfg")]:
+    for kwargs, name in [
+        (dict(n_states=0), "n_states"),
+        (dict(n_random=-1), "n_random"),
+        (dict(rng=0), "rng"),
+        (dict(cfg=None), "cfg"),
+    ]:
         args = dict(grid=grid, n_states=2, n_random=0, rng=np.random.default_rng(0), cfg=SENSOR) | kwargs
         with pytest.raises(ValueError, match=name):
             gain.map_states(**args)
@@ -236,8 +247,14 @@ def test_bad_data_and_params_are_refused(rng):
         gain.build(np.zeros((0, 6, 6), bool), cfg=SENSOR)
     data = _tiny_data(rng)
     train = gain.make_train(TINY)
-    for bad, name in [(data.replace(gains=data.gains[..., :1]), "data.gains"), (data.replace(covered=data.covered[:, :4]), "data.covered"),
-                      (data.replace(grids=data.grids[:, :, :5], covered=data.covered[:, :, :5], gains=data.gains[:, :, :5]), "square")]:
+    for bad, name in [
+        (data.replace(gains=data.gains[..., :1]), "data.gains"),
+        (data.replace(covered=data.covered[:, :4]), "data.covered"),
+        (
+            data.replace(grids=data.grids[:, :, :5], covered=data.covered[:, :, :5], gains=data.gains[:, :, :5]),
+            "square",
+        ),
+    ]:
         with pytest.raises(ValueError, match=name):
             train(jax.random.key(0), bad)
     other = gain.init_net(jax.random.key(0), dataclasses.replace(TINY, widths=(4, 4)))

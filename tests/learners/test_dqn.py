@@ -15,11 +15,25 @@ GRID[2:5, 3:5] = True
 
 
 def tiny_env(k=1, episode_len=40):
-    return LidarEnv(EnvConfig(height=8, width=8, n_agents=k, sensor=SENSOR, episode_len=episode_len, obs_kind="rich", obs_pool=2))
+    return LidarEnv(
+        EnvConfig(height=8, width=8, n_agents=k, sensor=SENSOR, episode_len=episode_len, obs_kind="rich", obs_pool=2)
+    )
 
 
-SMALL = DQNConfig(hidden=(32,), total_steps=8_000, n_envs=4, learning_starts=200, train_every=1, target_every=50,
-                  batch_size=32, buffer_size=4_000, lr=2e-3, gamma=0.9, eps_fraction=0.3, curve_points=10)
+SMALL = DQNConfig(
+    hidden=(32,),
+    total_steps=8_000,
+    n_envs=4,
+    learning_starts=200,
+    train_every=1,
+    target_every=50,
+    batch_size=32,
+    buffer_size=4_000,
+    lr=2e-3,
+    gamma=0.9,
+    eps_fraction=0.3,
+    curve_points=10,
+)
 
 
 def random_policy_coverage(env, params, keys, steps):
@@ -78,7 +92,9 @@ def test_fixed_start_refuses_several_maps():
     # the default train_start="fixed" would train on map 0 only: refused, with the way out named
     env = tiny_env(k=1, episode_len=20)
     maps, _ = stack_maps([env.make_params(GRID), env.make_params(GRID.T.copy())])
-    cfg = DQNConfig(hidden=(8,), total_steps=160, n_envs=2, learning_starts=20, batch_size=8, buffer_size=160, curve_points=2)
+    cfg = DQNConfig(
+        hidden=(8,), total_steps=160, n_envs=2, learning_starts=20, batch_size=8, buffer_size=160, curve_points=2
+    )
     with pytest.raises(ValueError, match='train_start="random"'):
         make_train(env, cfg)(jax.random.key(0), maps)
 
@@ -90,8 +106,16 @@ def test_multi_map_training_is_deterministic_and_records_the_best_pose_with_its_
     grids = [GRID, np.roll(GRID, 3, axis=1)]
     params = [env.make_params(g) for g in grids]
     maps, _ = stack_maps(params)
-    cfg = DQNConfig(hidden=(8,), total_steps=320, n_envs=4, learning_starts=40, batch_size=8, buffer_size=320,
-                    curve_points=2, train_start="random")
+    cfg = DQNConfig(
+        hidden=(8,),
+        total_steps=320,
+        n_envs=4,
+        learning_starts=40,
+        batch_size=8,
+        buffer_size=320,
+        curve_points=2,
+        train_start="random",
+    )
     train = jax.jit(jax.vmap(make_train(env, cfg, evaluate_after=False), in_axes=(0, None)))
     keys = jax.random.split(jax.random.key(7), 6)
     res, again = train(keys, maps), train(keys, maps)
@@ -115,8 +139,13 @@ def test_configs_that_could_never_train_or_sample_are_refused():
     with pytest.raises(ValueError, match=r"learning_starts must be in \[0, 639\], got 640"):
         DQNConfig(total_steps=640, n_envs=4, learning_starts=640, buffer_size=640, curve_points=4)  # would never train
     with pytest.raises(ValueError, match=r"learning_starts must be in \[0, 639\]"):
-        DQNConfig(total_steps=642, n_envs=4, learning_starts=640, buffer_size=640, curve_points=4)  # 160 iterations: steps 0-639
-    for bad, match in ((dict(hidden=64), "hidden must be a tuple"), (dict(double="no"), "double must be True or False")):
+        DQNConfig(
+            total_steps=642, n_envs=4, learning_starts=640, buffer_size=640, curve_points=4
+        )  # 160 iterations: steps 0-639
+    for bad, match in (
+        (dict(hidden=64), "hidden must be a tuple"),
+        (dict(double="no"), "double must be True or False"),
+    ):
         with pytest.raises(ValueError, match=match):
             DQNConfig(**bad)
     env = LidarEnv(EnvConfig(height=6, width=6, n_agents=1, obs_kind="rich", obs_pool=3))

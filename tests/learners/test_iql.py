@@ -100,7 +100,10 @@ def test_q_tables_over_the_memory_budget_are_refused_before_anything_is_traced()
     from jaxlidar.visibility import memory_budget
 
     big = LidarEnv(EnvConfig(height=1000, width=1000, n_agents=8, use_table=False, los_runs=True))
-    with memory_budget(8 * 2**30), pytest.raises(ValueError, match=r"7\.87 GiB a copy .* 3 copies a run, over the memory budget of 8\.00 GiB"):
+    with (
+        memory_budget(8 * 2**30),
+        pytest.raises(ValueError, match=r"7\.87 GiB a copy .* 3 copies a run, over the memory budget of 8\.00 GiB"),
+    ):
         make_train(big)
     paper = LidarEnv(EnvConfig(n_agents=4))
     with memory_budget(43 * 2**20), pytest.raises(ValueError, match="3 copies a run, over the memory budget"):
@@ -156,7 +159,10 @@ def test_same_key_same_result_finite_and_multi_start_changes_training(rng):
 
 
 def test_unchecked_fields_and_wrong_types_are_refused():
-    for bad, match in ((dict(unroll=0), "unroll must be >= 1"), (dict(return_q="no"), "return_q must be True or False")):
+    for bad, match in (
+        (dict(unroll=0), "unroll must be >= 1"),
+        (dict(return_q="no"), "return_q must be True or False"),
+    ):
         with pytest.raises(ValueError, match=match):
             IQLConfig(**bad)
     with pytest.raises(ValueError, match="config must be an IQLConfig, got str"):
@@ -181,4 +187,6 @@ def test_a_nan_reward_weight_inside_jit_shows_in_every_float_the_run_returns():
     assert np.isfinite(float(good.train_best_coverage)) and np.isfinite(np.asarray(good.train_curve)).all()
     np.testing.assert_array_equal(np.asarray(bad.train_best_pose).shape, (2, 3))  # integers are left as they are
     solve = jax.jit(make_solve(env, LocalSearchConfig(max_sweeps=3)))
-    assert np.isnan(float(solve(jax.random.key(0), nan).coverage)) and np.isfinite(float(solve(jax.random.key(0), params).coverage))
+    assert np.isnan(float(solve(jax.random.key(0), nan).coverage)) and np.isfinite(
+        float(solve(jax.random.key(0), params).coverage)
+    )

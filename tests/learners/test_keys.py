@@ -10,7 +10,9 @@ from jaxlidar.learners.keys import extra_map_keys, split_run_key
 def test_greedy_iql_and_dqn_start_from_the_same_poses(golden, golden_iql, golden_dqn):
     env, params, keys = golden.pose_env, golden.params, golden.keys
     runs = {
-        "greedy": jax.jit(jax.vmap(greedy.make_solve(env, greedy.LocalSearchConfig(max_sweeps=2)), in_axes=(0, None)))(keys, params),
+        "greedy": jax.jit(jax.vmap(greedy.make_solve(env, greedy.LocalSearchConfig(max_sweeps=2)), in_axes=(0, None)))(
+            keys, params
+        ),
         "iql": golden_iql,  # the runs of the golden setting (conftest.py), on the same keys
         "dqn": golden_dqn,
     }

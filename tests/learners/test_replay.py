@@ -32,11 +32,18 @@ def test_fields_of_every_shape_and_dtype_come_back_bit_for_bit(rng):
     # uint8 images packed four bytes to a word, a uint8 field that does not pack, floats with NaN
     # and -0.0, ints, bools, under vmap over runs as DQN holds it
     def item(i):
-        return dict(img=jnp.asarray(rng.integers(0, 256, (3, 2, 4, 2)), jnp.uint8), odd=jnp.asarray(rng.integers(0, 256, (3,)), jnp.uint8),
-                    f=jnp.asarray(rng.normal(size=(2, 3)), jnp.float32).at[0, 0].set(jnp.nan).at[1, 2].set(-0.0),
-                    a=jnp.asarray(rng.integers(-5, 5, (4,)), jnp.int32), b=jnp.asarray(rng.random(2) < 0.5))
+        return dict(
+            img=jnp.asarray(rng.integers(0, 256, (3, 2, 4, 2)), jnp.uint8),
+            odd=jnp.asarray(rng.integers(0, 256, (3,)), jnp.uint8),
+            f=jnp.asarray(rng.normal(size=(2, 3)), jnp.float32).at[0, 0].set(jnp.nan).at[1, 2].set(-0.0),
+            a=jnp.asarray(rng.integers(-5, 5, (4,)), jnp.int32),
+            b=jnp.asarray(rng.random(2) < 0.5),
+        )
+
     runs = [[item(i) for i in range(6)] for _ in range(2)]
-    batches = jax.tree.map(lambda *x: jnp.stack(x), *[jax.tree.map(lambda *x: jnp.stack(x), *r) for r in runs])  # [run, n, ...]
+    batches = jax.tree.map(
+        lambda *x: jnp.stack(x), *[jax.tree.map(lambda *x: jnp.stack(x), *r) for r in runs]
+    )  # [run, n, ...]
     example = jax.tree.map(lambda x: x[0, 0], batches)
     bufs = jax.vmap(lambda _: replay.init(example, capacity=4))(jnp.arange(2))
     bufs = jax.jit(jax.vmap(replay.add))(bufs, jax.tree.map(lambda x: x[:, :3], batches))

@@ -14,13 +14,32 @@ GRID = np.zeros((8, 8), bool)
 GRID[2:5, 3:5] = True
 
 # a budget that trains (learning starts at step 100 of 960) and compiles fast
-TINY = DQNConfig(hidden=(16,), total_steps=960, n_envs=4, learning_starts=100, target_every=20, batch_size=16,
-                 buffer_size=480, lr=2e-3, gamma=0.9, curve_points=4)
+TINY = DQNConfig(
+    hidden=(16,),
+    total_steps=960,
+    n_envs=4,
+    learning_starts=100,
+    target_every=20,
+    batch_size=16,
+    buffer_size=480,
+    lr=2e-3,
+    gamma=0.9,
+    curve_points=4,
+)
 
 
 def tiny_env(k=1):
-    return LidarEnv(EnvConfig(height=8, width=8, n_agents=k, sensor=SensorConfig(n_dirs=8, fov_deg=90.0), episode_len=40,
-                              obs_kind="rich", obs_pool=2))
+    return LidarEnv(
+        EnvConfig(
+            height=8,
+            width=8,
+            n_agents=k,
+            sensor=SensorConfig(n_dirs=8, fov_deg=90.0),
+            episode_len=40,
+            obs_kind="rich",
+            obs_pool=2,
+        )
+    )
 
 
 def test_team_td_loss_by_hand():
@@ -62,7 +81,7 @@ def test_two_sensors_learn_from_the_team_error_deterministically_and_vmap_equals
         np.testing.assert_array_equal(x[0], x[2])
     one = jax.jit(vdn.make_train(env, TINY))(keys[1], maps)
     for x, y in zip(leaves, jax.tree.leaves(one)):  # poses and coverages exactly; the networks' matmuls
-        if x.dtype.kind == "f":                       # may round apart in the last bit per batch shape
+        if x.dtype.kind == "f":  # may round apart in the last bit per batch shape
             np.testing.assert_allclose(x[1], np.asarray(y), rtol=1e-5, atol=1e-7)
         else:
             np.testing.assert_array_equal(x[1], np.asarray(y))

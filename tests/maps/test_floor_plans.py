@@ -8,8 +8,14 @@ import scipy.ndimage as ndi
 from jaxlidar.maps.floor_plans import random_rooms, warehouse_racks
 
 
-@pytest.mark.parametrize("shape, kw", [((40, 60), dict(min_room=10, door=3)), ((96, 64), dict(min_room=12, door=4, wall=2)),
-                                       ((30, 30), dict(min_room=20, door=4, max_boxes=0))])
+@pytest.mark.parametrize(
+    "shape, kw",
+    [
+        ((40, 60), dict(min_room=10, door=3)),
+        ((96, 64), dict(min_room=12, door=4, wall=2)),
+        ((30, 30), dict(min_room=20, door=4, max_boxes=0)),
+    ],
+)
 def test_rooms_are_walled_reachable_and_repeat_by_seed(shape, kw):
     for seed in range(6):
         grid = random_rooms(shape, seed, **kw)
@@ -32,7 +38,12 @@ def test_a_region_too_small_to_divide_is_one_room_and_boxes_keep_off_its_walls()
     for seed in range(10):
         boxed = random_rooms((25, 25), seed, min_room=12, max_boxes=3)
         boxes += int(boxed[2:-2, 2:-2].sum())
-        assert not boxed[1, 1:-1].any() and not boxed[-2, 1:-1].any() and not boxed[1:-1, 1].any() and not boxed[1:-1, -2].any()
+        assert (
+            not boxed[1, 1:-1].any()
+            and not boxed[-2, 1:-1].any()
+            and not boxed[1:-1, 1].any()
+            and not boxed[1:-1, -2].any()
+        )
     assert boxes > 0
 
 
@@ -48,15 +59,18 @@ def test_a_region_with_room_for_exactly_two_rooms_gets_one_wall_with_one_door_of
         np.testing.assert_array_equal(grid, expected)
 
 
-@pytest.mark.parametrize("kw, message", [
-    (dict(shape=(10,), seed=0), r"shape must be \(height, width\)"),
-    (dict(shape=(10, 40), seed=0), "height must be >= 22"),
-    (dict(shape=(40, 40), seed=-1), r"seed must be in \[0, "),
-    (dict(shape=(40, 40), seed=0, door=19), r"door must be in \[1, 18\]"),
-    (dict(shape=(40, 40), seed=0, min_room=2), "min_room must be >= 3"),
-    (dict(shape=(40, 40), seed=0, wall=0), "wall must be >= 1"),
-    (dict(shape=(40, 40), seed=0, max_boxes=-1), "max_boxes must be >= 0"),
-])
+@pytest.mark.parametrize(
+    "kw, message",
+    [
+        (dict(shape=(10,), seed=0), r"shape must be \(height, width\)"),
+        (dict(shape=(10, 40), seed=0), "height must be >= 22"),
+        (dict(shape=(40, 40), seed=-1), r"seed must be in \[0, "),
+        (dict(shape=(40, 40), seed=0, door=19), r"door must be in \[1, 18\]"),
+        (dict(shape=(40, 40), seed=0, min_room=2), "min_room must be >= 3"),
+        (dict(shape=(40, 40), seed=0, wall=0), "wall must be >= 1"),
+        (dict(shape=(40, 40), seed=0, max_boxes=-1), "max_boxes must be >= 0"),
+    ],
+)
 def test_bad_arguments_are_refused_by_name(kw, message):
     with pytest.raises(ValueError, match=message):
         random_rooms(**kw)
@@ -80,8 +94,9 @@ def test_warehouse_racks_by_hand_and_reachable():
         assert runs.min() >= 10 and len(runs) >= 2
         assert not grid[1:-1, 1:9].any()  # the dock
         assert ndi.label(~grid)[1] == 1
-        np.testing.assert_array_equal(grid, warehouse_racks((30, 60), seed, rack_depth=2, aisle=5, dock=8, cross_aisle=4,
-                                                            min_run=10, wall=1))
+        np.testing.assert_array_equal(
+            grid, warehouse_racks((30, 60), seed, rack_depth=2, aisle=5, dock=8, cross_aisle=4, min_run=10, wall=1)
+        )
     with pytest.raises(ValueError, match="height must be >= 14"):  # two walls, two aisles, one rack
         warehouse_racks((10, 60), 0, rack_depth=2, aisle=5, wall=1)
     with pytest.raises(ValueError, match="cross_aisle must be >= 1"):

@@ -154,8 +154,13 @@ def test_map_files_check_their_suffix_and_every_read_error_names_the_file(tmp_pa
     (tmp_path / "latin.txt").write_bytes("#.\xe9\n".encode("latin-1"))
     (tmp_path / "ragged.txt").write_text("#..\n#.\n")
     (tmp_path / "folder.txt").mkdir()
-    for name, match in (("empty.npy", "is not a plain .npy array"), ("latin.txt", "is not UTF-8 text"),
-                        ("ragged.txt", "ragged.txt: map text row 1 has length 2"), ("folder.txt", "is a folder"),
-                        ("missing.txt", "does not exist"), ("plan.csv", "must end in one of")):
+    for name, match in (
+        ("empty.npy", "is not a plain .npy array"),
+        ("latin.txt", "is not UTF-8 text"),
+        ("ragged.txt", "ragged.txt: map text row 1 has length 2"),
+        ("folder.txt", "is a folder"),
+        ("missing.txt", "does not exist"),
+        ("plan.csv", "must end in one of"),
+    ):
         with pytest.raises(ValueError, match=f"map file .*{match}" if "map text" not in match else match):
             load_map(tmp_path / name)

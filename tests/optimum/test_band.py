@@ -23,12 +23,18 @@ def brute_force_band(table, grid, k):
     integer bitmask per pose (<= 64 cells)."""
     assert grid.size <= 64 and k in (2, 3)
     bools = np_unpack_bits(table, grid.size)
-    v = (bools[bools.any(axis=1)].astype(np.uint64) << np.arange(grid.size, dtype=np.uint64)).sum(axis=1, dtype=np.uint64)
+    v = (bools[bools.any(axis=1)].astype(np.uint64) << np.arange(grid.size, dtype=np.uint64)).sum(
+        axis=1, dtype=np.uint64
+    )
     a, b = v[:, None], v[None, :]
     best = 0
     for i in range(len(v) if k == 3 else 1):
         if k == 2:
-            cells, multi, valid = np.bitwise_count(a | b), np.bitwise_count(a & b), np.triu(np.ones((len(v),) * 2, bool), 1)
+            cells, multi, valid = (
+                np.bitwise_count(a | b),
+                np.bitwise_count(a & b),
+                np.triu(np.ones((len(v),) * 2, bool), 1),
+            )
         else:
             c = v[i]
             cells = np.bitwise_count(a | b | c)

@@ -1,6 +1,5 @@
 """Certified max coverage: reductions keep the optimum, the MILP equals brute force, bounds hold."""
 
-
 import numpy as np
 import pytest
 
@@ -124,17 +123,22 @@ def test_heuristic_path_without_milp_is_bounded_and_beats_greedy(rng):
     assert "trivial bound" in off.status
 
 
-@pytest.mark.parametrize("grid", [
-    np.array([[False]]),  # one free cell: every pose is a duplicate of one
-    np.array([[False, True], [True, True]]),
-    np.array([[False, False]]),
-    np.array([[False, True, False], [False, False, False]]),
-], ids=["one-cell", "one-free-of-four", "1x2", "2x3"])
+@pytest.mark.parametrize(
+    "grid",
+    [
+        np.array([[False]]),  # one free cell: every pose is a duplicate of one
+        np.array([[False, True], [True, True]]),
+        np.array([[False, False]]),
+        np.array([[False, True, False], [False, False, False]]),
+    ],
+    ids=["one-cell", "one-free-of-four", "1x2", "2x3"],
+)
 @pytest.mark.parametrize("k", [1, 2, 3, 4])
 def test_any_k_on_tiny_maps_gives_the_brute_force_optimum_with_k_distinct_free_poses(grid, k):
     cfg = SensorConfig(n_dirs=4, fov_deg=90.0)
-    table = np.asarray(LidarEnv(EnvConfig(height=grid.shape[0], width=grid.shape[1], n_agents=1, sensor=cfg))
-                       .make_params(grid).table)
+    table = np.asarray(
+        LidarEnv(EnvConfig(height=grid.shape[0], width=grid.shape[1], n_agents=1, sensor=cfg)).make_params(grid).table
+    )
     n_free = int((~grid).sum())
     inst = reduce_instance(table, grid)
     if k > n_free * cfg.n_dirs:
@@ -175,6 +179,7 @@ def test_inputs_from_another_map_are_refused_not_certified(rng):
         max_coverage(table, flipped, 2, inst)  # same table, another grid: the table sees the new obstacle
     with pytest.raises(ValueError, match=r"table rows see \d+ obstacle cell"):
         reduce_instance(other_table, grid)  # another map's table with this grid
-    res = max_coverage(table, grid, 2, inst, pairs=best_pairs(table, grid, inst),
-                       heuristic=greedy_then_swap(table, 2))  # the matching inputs are accepted
+    res = max_coverage(
+        table, grid, 2, inst, pairs=best_pairs(table, grid, inst), heuristic=greedy_then_swap(table, 2)
+    )  # the matching inputs are accepted
     assert res.proven_optimal and round(res.coverage * inst.n_free) == brute_force(table, 2)

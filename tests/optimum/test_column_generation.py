@@ -31,13 +31,17 @@ def test_never_below_the_optimum_and_down_to_the_lp(seed):
     values, cells_of = oracles(a)
     res = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=2, time_limit=30)
     assert opt <= res.bound  # valid
-    assert res.converged and res.stop == "converged" and res.rounds >= 2  # two poses a round: the working set had to grow
+    assert (
+        res.converged and res.stop == "converged" and res.rounds >= 2
+    )  # two poses a round: the working set had to grow
     assert res.relaxation_at_least <= lp + 1e-6  # the master is the LP over fewer poses
     # converged: the LP's own value, up to lambda's rounding to 1/1024 (30 cells, each off by < 1/1024)
     assert np.floor(lp + 1e-9) <= res.bound <= lp + 30 / 1024 + 1e-9
     assert res.lam.shape == w.shape and np.all((0 <= res.lam) & (res.lam <= w))
     # given the optimum's value it stops there, never below it
-    at = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=2, time_limit=30, lower=opt)
+    at = column_generation_bound(
+        values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=2, time_limit=30, lower=opt
+    )
     assert opt <= at.bound and at.rounds <= res.rounds
     assert at.stop == ("optimal" if at.bound == opt else "converged")
     # a placement's value at the start's own bound: proven at once, no master
@@ -62,7 +66,9 @@ def test_the_start_multipliers_are_the_first_bound_and_a_run_cut_short_still_bou
     hurried = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[], time_limit=1e-6)
     assert (hurried.bound, hurried.rounds, hurried.stop) == (by_hand, 0, "time")
     # room for one small master only: it stops when the next would not fit, with a valid bound
-    tight = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[], add=1, max_bytes=4 * 4 * 40)
+    tight = column_generation_bound(
+        values, cells_of, a.shape[1], w, budgets, start_poses=[], add=1, max_bytes=4 * 4 * 40
+    )
     full = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[], add=1, time_limit=30)
     assert tight.rounds >= 1 and tight.working < full.working and not tight.converged and full.converged
     assert tight.stop == "memory"
@@ -77,7 +83,9 @@ def test_poses_in_no_part_are_unconstrained():
     w = np.array([1, 2])
     values, cells_of = oracles(a)
     # pose 1 is in no part: taken freely, it sees both cells: the optimum and the bound are 3
-    res = column_generation_bound(values, cells_of, 2, w, [(np.array([True, False]), 0)], start_poses=[0], time_limit=10)
+    res = column_generation_bound(
+        values, cells_of, 2, w, [(np.array([True, False]), 0)], start_poses=[0], time_limit=10
+    )
     assert res.bound == 3
 
 
@@ -108,9 +116,12 @@ def test_the_open_limit_stops_the_rounds_only_once_the_lp_is_above_the_placement
     a, w, budgets, opt, lp = gapped_instance(seed)
     assert (lp >= opt + 1 - 1e-6) == gapped and (gapped or lp == pytest.approx(opt + 0.5))
     values, cells_of = oracles(a)
-    full = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=1, time_limit=30, lower=opt)
-    short = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=1, time_limit=30,
-                                    lower=opt, open_limit=1e-9)
+    full = column_generation_bound(
+        values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=1, time_limit=30, lower=opt
+    )
+    short = column_generation_bound(
+        values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=1, time_limit=30, lower=opt, open_limit=1e-9
+    )
     assert full.stop == ("converged" if gapped else "optimal") and opt <= full.bound <= short.bound  # valid either way
     if gapped:  # rounds until a master passed the optimum by a cell, and none after that one
         assert short.stop == "share" and short.relaxation_at_least >= opt + 1 - 1e-6
@@ -118,8 +129,9 @@ def test_the_open_limit_stops_the_rounds_only_once_the_lp_is_above_the_placement
     else:
         assert (short.stop, short.rounds, short.bound) == ("optimal", full.rounds, full.bound)
     # an open limit at or past the time limit changes nothing
-    late = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=1, time_limit=30,
-                                   lower=opt, open_limit=30)
+    late = column_generation_bound(
+        values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=1, time_limit=30, lower=opt, open_limit=30
+    )
     assert (late.stop, late.rounds, late.bound) == (full.stop, full.rounds, full.bound)
 
 
@@ -132,8 +144,9 @@ def test_a_master_the_solver_did_not_finish_ends_the_rounds_with_the_bound_so_fa
 
     a, w, budgets, opt, _ = gapped_instance(0)
     values, cells_of = oracles(a)
-    one = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=1, time_limit=30,
-                                  lower=opt)
+    one = column_generation_bound(
+        values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=1, time_limit=30, lower=opt
+    )
     calls, real = [], cg.linprog
 
     def failing(*args, **kwargs):
@@ -144,8 +157,18 @@ def test_a_master_the_solver_did_not_finish_ends_the_rounds_with_the_bound_so_fa
         return res
 
     monkeypatch.setattr(cg, "linprog", failing)
-    res = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=1, time_limit=30,
-                                  lower=opt, open_limit=29 if share else None)
+    res = column_generation_bound(
+        values,
+        cells_of,
+        a.shape[1],
+        w,
+        budgets,
+        start_poses=[0],
+        add=1,
+        time_limit=30,
+        lower=opt,
+        open_limit=29 if share else None,
+    )
     assert (res.rounds, res.stop) == (len(calls) - 1, stop) and res.rounds < one.rounds and opt <= res.bound
     assert res.rounds == 1 if not share else calls[-2] >= opt + 1 - 1e-6 > max(calls[:-2], default=0)
 
@@ -168,7 +191,9 @@ def test_dropping_poses_outside_the_support_keeps_the_masters_rising_and_still_c
         return out
 
     monkeypatch.setattr(cg, "_master", recorded)
-    res = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=1, keep=3, time_limit=60)
+    res = column_generation_bound(
+        values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=1, keep=3, time_limit=60
+    )
     assert res.converged and np.floor(lp + 1e-9) <= res.bound <= lp + 40 / 1024 + 1e-9  # the LP of every pose
     optima = [v for _, v in masters]
     assert all(later >= earlier - 1e-6 for earlier, later in zip(optima, optima[1:]))  # the support kept: never falls
@@ -181,12 +206,16 @@ def test_dropping_poses_outside_the_support_keeps_the_masters_rising_and_still_c
     alone = lp_value(a[:, support], w, [(np.asarray(p)[support], k) for p, k in budgets])
     assert alone == pytest.approx(res.relaxation_at_least, abs=1e-6) and alone == pytest.approx(lp, abs=1e-6)
     # without dropping: the same LP, the working set only growing
-    grown = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=1, keep=None, time_limit=60)
+    grown = column_generation_bound(
+        values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=1, keep=None, time_limit=60
+    )
     assert grown.converged and grown.relaxation_at_least == pytest.approx(lp, abs=1e-6)
-    later = [ws for ws, _ in masters[len(optima):]]
+    later = [ws for ws, _ in masters[len(optima) :]]
     assert all(before <= after for before, after in zip(later, later[1:]))
     # keep 1, below any support here (three sensors): the support alone is kept, and it converges the same
-    least = column_generation_bound(values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=1, keep=1, time_limit=60)
+    least = column_generation_bound(
+        values, cells_of, a.shape[1], w, budgets, start_poses=[0], add=1, keep=1, time_limit=60
+    )
     assert least.converged and least.relaxation_at_least == pytest.approx(lp, abs=1e-6) and len(least.support) > 1
     with pytest.raises(ValueError, match="keep"):
         column_generation_bound(values, cells_of, a.shape[1], w, budgets, [0], keep=0)

@@ -27,7 +27,9 @@ def test_lazy_greedy_picks_what_static_greedy_picks(rng, k):
     for batch in (1, 5, 64):
         env, params, table = small(rng, k)
         rows, covered, evaluations = lazy_greedy(table, k, batch=batch)
-        expected = pose_index(static_greedy(env, params).pose, env.config.width, SENSOR.n_dirs, height=env.config.height)
+        expected = pose_index(
+            static_greedy(env, params).pose, env.config.width, SENSOR.n_dirs, height=env.config.height
+        )
         assert rows.tolist() == np.asarray(expected).tolist()
         assert covered == int(np.bitwise_count(np.bitwise_or.reduce(table[rows], axis=0)).sum())
         assert len(table) <= evaluations

@@ -33,8 +33,13 @@ def lp_value(a, w, budgets):
     g, p = a.shape
     cover = sp.hstack([-a.astype(float), sp.identity(g)], format="csr")
     parts = sp.csr_matrix(np.stack([np.r_[np.asarray(part, float), np.zeros(g)] for part, _ in budgets]))
-    res = so.linprog(np.r_[np.zeros(p), -w.astype(float)], A_ub=sp.vstack([cover, parts]),
-                     b_ub=np.r_[np.zeros(g), [k for _, k in budgets]], bounds=(0, 1), method="highs")
+    res = so.linprog(
+        np.r_[np.zeros(p), -w.astype(float)],
+        A_ub=sp.vstack([cover, parts]),
+        b_ub=np.r_[np.zeros(g), [k for _, k in budgets]],
+        bounds=(0, 1),
+        method="highs",
+    )
     return -res.fun
 
 
@@ -130,8 +135,9 @@ def test_a_target_only_steers_the_steps(seed):
     # a level at or above the start's own bound: nothing to step towards, the start's bound comes back
     assert descend(values, seen_by, shape, w, budgets, lower=opt, iterations=100, target=by_hand) == (by_hand, 1)
     # a target below the placement's value (and a fraction): the placement's value is the level, as without one
-    assert (descend(values, seen_by, shape, w, budgets, lower=opt, iterations=50, target=opt - 0.5)
-            == descend(values, seen_by, shape, w, budgets, lower=opt, iterations=50))
+    assert descend(values, seen_by, shape, w, budgets, lower=opt, iterations=50, target=opt - 0.5) == descend(
+        values, seen_by, shape, w, budgets, lower=opt, iterations=50
+    )
 
 
 def test_the_descent_stops_at_the_targets_floor():

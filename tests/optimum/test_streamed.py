@@ -12,8 +12,11 @@ from jaxlidar.visibility import SensorConfig, los_sets, visibility_table
 from jaxlidar.visibility.bits import np_pack_bits, np_popcount
 from tests.helpers import random_grid
 
-CONFIGS = [SensorConfig(n_dirs=8, fov_deg=90.0), SensorConfig(n_dirs=24, fov_deg=70.4, max_range=4.5, min_range=1.0),
-           SensorConfig(n_dirs=36, fov_deg=360.0, max_range=3.0)]
+CONFIGS = [
+    SensorConfig(n_dirs=8, fov_deg=90.0),
+    SensorConfig(n_dirs=24, fov_deg=70.4, max_range=4.5, min_range=1.0),
+    SensorConfig(n_dirs=36, fov_deg=360.0, max_range=3.0),
+]
 
 
 @pytest.mark.parametrize("cfg", CONFIGS, ids=lambda c: f"{c.n_dirs}dirs-{c.fov_deg}-{c.max_range}")
@@ -25,7 +28,9 @@ def test_gains_and_greedy_are_the_dense_table_s(rng, cfg):
         target = ~grid & (rng.random(shape) < 0.8)
         chosen = free[np.sort(rng.permutation(len(free))[: max(3, len(free) // 2)])]  # a "mount mask", row-major
         sets = los_sets.build(grid, cfg, chosen, target=target)
-        rows = (chosen[:, 0] * shape[1] + chosen[:, 1])[:, None] * cfg.n_dirs + np.arange(cfg.n_dirs)  # their table rows
+        rows = (chosen[:, 0] * shape[1] + chosen[:, 1])[:, None] * cfg.n_dirs + np.arange(
+            cfg.n_dirs
+        )  # their table rows
         dense = table[rows.reshape(-1)] & np_pack_bits(target.reshape(-1))
         covered = np.bitwise_or.reduce(dense[rng.integers(0, len(dense), 2)], axis=0)
         np.testing.assert_array_equal(streamed.gains(sets, covered).reshape(-1), np_popcount(dense & ~covered))
@@ -50,8 +55,10 @@ def test_the_bound_holds_against_brute_force(rng):
         free = np.argwhere(~grid)
         sets = los_sets.build(grid, cfg, free)
         poses = [pose for pose in itertools.product(range(len(free)), range(4))]
-        best = max(int(np_popcount(np.bitwise_or.reduce([streamed.pose_set(sets, *p) for p in combo], axis=0)).sum())
-                   for combo in itertools.combinations(poses, 2))
+        best = max(
+            int(np_popcount(np.bitwise_or.reduce([streamed.pose_set(sets, *p) for p in combo], axis=0)).sum())
+            for combo in itertools.combinations(poses, 2)
+        )
         res = streamed.greedy(sets, 2)
         assert res.covered <= best <= res.bound
 
@@ -70,7 +77,11 @@ def test_bad_input_is_refused():
         streamed.greedy(los_sets.build(grid, SensorConfig(), [[0, 0]]), 25)
     sets = los_sets.build(grid, SensorConfig(), [[0, 0], [1, 2]])
     zero = np.zeros(1, np.uint32)
-    for covered in (np.zeros(2, np.uint32), np.zeros(1, np.int64), np.zeros((1, 1), np.uint32)):  # read unchecked by Numba
+    for covered in (
+        np.zeros(2, np.uint32),
+        np.zeros(1, np.int64),
+        np.zeros((1, 1), np.uint32),
+    ):  # read unchecked by Numba
         with pytest.raises(ValueError, match=r"covered must be uint32\[1\]"):
             streamed.gains(sets, covered)
     for idx in ([2], [-1], [0.5], [[0]]):
@@ -85,8 +96,11 @@ def test_bad_input_is_refused():
 def test_several_models_share_a_position_s_set_and_count_as_their_own_tables():
     rng = np.random.default_rng(3)
     grid = rng.random((9, 11)) < 0.15
-    cfgs = [SensorConfig(n_dirs=40, fov_deg=70.4, max_range=3.5), SensorConfig(n_dirs=40, fov_deg=360.0, min_range=1.5),
-            SensorConfig(n_dirs=40, fov_deg=10.0)]
+    cfgs = [
+        SensorConfig(n_dirs=40, fov_deg=70.4, max_range=3.5),
+        SensorConfig(n_dirs=40, fov_deg=360.0, min_range=1.5),
+        SensorConfig(n_dirs=40, fov_deg=10.0),
+    ]
     free = np.argwhere(~grid)
     sets = los_sets.build(grid, cfgs, free)
     covered = np_pack_bits(rng.random(grid.size) < 0.3)
@@ -95,11 +109,13 @@ def test_several_models_share_a_position_s_set_and_count_as_their_own_tables():
     weighted = streamed.weighted_gains(sets, lam)
     cells = np.arange(grid.size)
     for m, cfg in enumerate(cfgs):
-        dense = np.asarray(visibility_table(grid, cfg)).reshape(grid.size, cfg.n_dirs, -1)[free[:, 0] * grid.shape[1] + free[:, 1]]
+        dense = np.asarray(visibility_table(grid, cfg)).reshape(grid.size, cfg.n_dirs, -1)[
+            free[:, 0] * grid.shape[1] + free[:, 1]
+        ]
         dense &= np_pack_bits(~grid.reshape(-1))
-        np.testing.assert_array_equal(gains[:, m * 40:(m + 1) * 40], np_popcount(dense & ~covered))
-        seen = np.unpackbits(dense.view(np.uint8), axis=-1, bitorder="little")[..., :grid.size].astype(bool)
-        np.testing.assert_array_equal(weighted[:, m * 40:(m + 1) * 40], (seen * lam[cells]).sum(axis=-1))
+        np.testing.assert_array_equal(gains[:, m * 40 : (m + 1) * 40], np_popcount(dense & ~covered))
+        seen = np.unpackbits(dense.view(np.uint8), axis=-1, bitorder="little")[..., : grid.size].astype(bool)
+        np.testing.assert_array_equal(weighted[:, m * 40 : (m + 1) * 40], (seen * lam[cells]).sum(axis=-1))
 
 
 def test_the_runs_do_not_depend_on_the_chunks_or_the_reservation_and_the_budget_stops_the_build(rng, monkeypatch):
@@ -118,7 +134,9 @@ def test_the_runs_do_not_depend_on_the_chunks_or_the_reservation_and_the_budget_
         cells = np.flatnonzero(np.unpackbits(union.view(np.uint8), bitorder="little")[: grid.size])
         runs = np.split(cells, np.flatnonzero(np.diff(cells) > 1) + 1) if len(cells) else []  # maximal runs, by hand
         t = slice(whole.start[i], whole.start[i + 1])
-        assert whole.span_first[t].tolist() == [int(r[0]) for r in runs] and whole.span_len[t].tolist() == [len(r) for r in runs]
+        assert whole.span_first[t].tolist() == [int(r[0]) for r in runs] and whole.span_len[t].tolist() == [
+            len(r) for r in runs
+        ]
         assert whole.in_sight()[i] == len(cells) and not grid.reshape(-1)[cells].any()
     n_spans = int(whole.start[-1])
     monkeypatch.setattr(los_sets, "CHUNK_BYTES", 4 * whole.words * 5)  # 5 positions a chunk, the last one short

@@ -59,8 +59,7 @@ def random_case(seed):
 
 
 def keeps_rules(picks, model, site, start):
-    return (len(set(site[picks])) == len(picks)
-            and sorted(model[picks].tolist()) == sorted(model[start].tolist()))
+    return len(set(site[picks])) == len(picks) and sorted(model[picks].tolist()) == sorted(model[start].tolist())
 
 
 @pytest.mark.parametrize("seed", range(8))
@@ -73,12 +72,15 @@ def test_random_candidates_against_brute_force(seed):
     assert keeps_rules(picks, model, site, start)
     # no single swap (same model, keeping the rules) raises it: a 1-swap local optimum
     for s, j in itertools.product(range(len(picks)), range(len(cells_of))):
-        trial = picks[:s] + [j] + picks[s + 1:]
+        trial = picks[:s] + [j] + picks[s + 1 :]
         if j not in picks and model[j] == model[picks[s]] and keeps_rules(trial, model, site, start):
             assert covered(cells_of, w, trial) <= value
     # and never above the best placement that keeps the rules (brute force)
-    best = max(covered(cells_of, w, list(c)) for c in itertools.combinations(range(len(cells_of)), len(start))
-               if keeps_rules(list(c), model, site, start))
+    best = max(
+        covered(cells_of, w, list(c))
+        for c in itertools.combinations(range(len(cells_of)), len(start))
+        if keeps_rules(list(c), model, site, start)
+    )
     assert value <= best
     assert support_swap(cells_of, n_cells, w, start, model, allowed, kicks=100) == (picks, value)  # deterministic
 
@@ -119,8 +121,11 @@ def test_kicks_reach_the_optimum_where_the_pair_swap_stops_short(models, seed):
     start = list(range(k))
     site[start] = np.arange(k)
     allowed = asked_only_of_placements_that_keep_the_rules(site, model, start)
-    best = max(covered(cells_of, w, list(c)) for c in itertools.combinations(range(n), k)
-               if keeps_rules(list(c), model, site, start))
+    best = max(
+        covered(cells_of, w, list(c))
+        for c in itertools.combinations(range(n), k)
+        if keeps_rules(list(c), model, site, start)
+    )
     _, pair_only = support_swap(cells_of, n_cells, w, start, model, allowed, kicks=0)
     picks, value = support_swap(cells_of, n_cells, w, start, model, allowed, kicks=50)
     assert pair_only < best
@@ -133,13 +138,22 @@ def test_a_tiny_time_limit_returns_a_placement_no_worse_and_bad_input_is_refused
     picks, value = support_swap(cells_of, n_cells, w, start, model, allowed, time_limit=1e-9)
     assert value == covered(cells_of, w, picks) >= covered(cells_of, w, start)
     ok = dict(cells_of=cells_of, n_cells=n_cells, weights=w, start=start, model=model, allowed=allowed)
-    for name, bad, match in [("weights", w[:-1], "weights must be"), ("weights", -w, "weights must be"), ("weights", w + 0.5, "weights must be"),
-                             ("weights", np.array(["a"] * n_cells), "weights must be"),
-                             ("cells_of", [*cells_of[:-1], [n_cells]], "cells_of must list"),
-                             ("model", model[:-1], "model must be"), ("start", [start[0], start[0]], "start must be"),
-                             ("start", [len(cells_of)], "start must be"), ("n_cells", 0, "n_cells"),
-                             ("width", 0, "width"), ("time_limit", 0, "time_limit"), ("kicks", -1, "kicks"),
-                             ("seed", -1, "seed"), ("kicks", 1.5, "kicks")]:
+    for name, bad, match in [
+        ("weights", w[:-1], "weights must be"),
+        ("weights", -w, "weights must be"),
+        ("weights", w + 0.5, "weights must be"),
+        ("weights", np.array(["a"] * n_cells), "weights must be"),
+        ("cells_of", [*cells_of[:-1], [n_cells]], "cells_of must list"),
+        ("model", model[:-1], "model must be"),
+        ("start", [start[0], start[0]], "start must be"),
+        ("start", [len(cells_of)], "start must be"),
+        ("n_cells", 0, "n_cells"),
+        ("width", 0, "width"),
+        ("time_limit", 0, "time_limit"),
+        ("kicks", -1, "kicks"),
+        ("seed", -1, "seed"),
+        ("kicks", 1.5, "kicks"),
+    ]:
         with pytest.raises(ValueError, match=match):
             support_swap(**{**ok, name: bad})
     # a candidate that sees nothing of weight: no group, the start stands

@@ -36,7 +36,12 @@ def test_every_module_is_named_in_its_folder_s_docstring():
 
 def test_sources_do_not_refer_to_issue_numbers():
     # an issue number means nothing to a reader of the code; say what the thing is instead
-    hits = [f"{p.relative_to(ROOT)}:{i + 1}" for folder in ("jaxlidar", "experiments", "tests", "notebooks")
-            for p in sorted((ROOT / folder).rglob("*")) if p.suffix in (".py", ".ipynb")
-            for i, line in enumerate(p.read_text().splitlines()) if re.search(r"\bissue \d", line, re.I) and p.name != "test_docs.py"]
+    hits = [
+        f"{p.relative_to(ROOT)}:{i + 1}"
+        for folder in ("jaxlidar", "experiments", "tests", "notebooks")
+        for p in sorted((ROOT / folder).rglob("*"))
+        if p.suffix in (".py", ".ipynb")
+        for i, line in enumerate(p.read_text().splitlines())
+        if re.search(r"\bissue \d", line, re.I) and p.name != "test_docs.py"
+    ]
     assert not hits, hits

@@ -9,12 +9,22 @@ PACKAGE = Path(__file__).resolve().parents[2] / "jaxlidar"
 # each part of the package and its floor: a module may import its own part and the parts of a
 # lower floor, never one of its own floor or above
 FLOORS = {
-    "validation": 0, "fp": 0, "io": 0, "checkpoint": 1, "reference": 0,
+    "validation": 0,
+    "fp": 0,
+    "io": 0,
+    "checkpoint": 1,
+    "reference": 0,
     "visibility": 2,
-    "maps": 3, "env": 3,
-    "optimum": 4, "learners": 4, "gain": 4,
-    "sites": 5, "paper": 5,
-    "registry": 6, "cli": 7, "wrappers": 7,
+    "maps": 3,
+    "env": 3,
+    "optimum": 4,
+    "learners": 4,
+    "gain": 4,
+    "sites": 5,
+    "paper": 5,
+    "registry": 6,
+    "cli": 7,
+    "wrappers": 7,
 }
 
 
@@ -33,7 +43,12 @@ def imports_of(path: Path, known: set[str]) -> set[str]:
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
             out |= {a.name for a in node.names if a.name.split(".")[0] == "jaxlidar"}
-        elif isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "jaxlidar" and not node.level:
+        elif (
+            isinstance(node, ast.ImportFrom)
+            and node.module
+            and node.module.split(".")[0] == "jaxlidar"
+            and not node.level
+        ):
             subs = {f"{node.module}.{a.name}" for a in node.names} & known
             out |= subs or {node.module}
             if len(subs) < len(node.names):
@@ -63,7 +78,9 @@ def graph() -> dict[str, set[str]]:
 
 def test_every_part_has_a_floor():
     parts = {part(m) for m in modules()} - {""}
-    assert parts == set(FLOORS), f"parts without a floor: {sorted(parts - set(FLOORS))}, floors of no part: {sorted(set(FLOORS) - parts)}"
+    assert parts == set(FLOORS), (
+        f"parts without a floor: {sorted(parts - set(FLOORS))}, floors of no part: {sorted(set(FLOORS) - parts)}"
+    )
 
 
 def test_the_import_graph_has_no_cycle():
@@ -75,7 +92,7 @@ def test_the_import_graph_has_no_cycle():
         stack.append(m)
         for t in sorted(edges[m]):
             if state.get(t) == "open":
-                cycles.append(stack[stack.index(t):] + [t])
+                cycles.append(stack[stack.index(t) :] + [t])
             elif t not in state:
                 visit(t)
         stack.pop()

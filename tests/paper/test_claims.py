@@ -11,8 +11,19 @@ KS = (1, 2, 3)
 
 
 def optimum_records(best=lambda n, k: 0.5 + 0.1 * k):
-    return [dict(method="optimum", n_obstacles=n, K=k, seed=0, coverage=best(n, k), upper_bound=best(n, k),
-                 proven_optimal=True) for n in MAPS for k in KS]
+    return [
+        dict(
+            method="optimum",
+            n_obstacles=n,
+            K=k,
+            seed=0,
+            coverage=best(n, k),
+            upper_bound=best(n, k),
+            proven_optimal=True,
+        )
+        for n in MAPS
+        for k in KS
+    ]
 
 
 def method_records(method, fields, n_seeds, value, rng):
@@ -42,7 +53,9 @@ def test_score_matrix_normalises_by_the_task_optimum():
 
 def test_score_matrix_keeps_the_seeds_every_task_has():
     recs = optimum_records() + method_records("greedy", ("coverage",), 4, lambda *a: 0.5, None)
-    recs = [r for r in recs if not (r["method"] == "greedy" and r["n_obstacles"] == 2 and r["K"] == 3 and r["seed"] == 1)]
+    recs = [
+        r for r in recs if not (r["method"] == "greedy" and r["n_obstacles"] == 2 and r["K"] == 3 and r["seed"] == 1)
+    ]
     m = scores.score_matrix(recs, scores.MEASURES[0], scores.optima(recs))
     assert m.seeds == (0, 2, 3) and m.dropped == 8  # seed 1 of the 8 other tasks
 
@@ -65,12 +78,18 @@ def by_verdict(result):
 
 def test_claims_hold_where_the_records_say_so():
     rng = np.random.default_rng(0)
-    recs = (optimum_records()
-            + method_records("iql", LEARNED, 12, lambda n, k, s, r: 0.95 + 0.005 * r.standard_normal(), rng)
-            + method_records("greedy", ("coverage",), 12, lambda n, k, s, r: 0.6 + 0.1 * r.standard_normal(), rng)
-            # DQN: coverage falls from K = 2 to K = 3 (irregular scaling)
-            + method_records("dqn_map", LEARNED, 12, lambda n, k, s, r: (0.8 if k < 3 else 0.5) + 0.05 * r.standard_normal(), rng)
-            + method_records("dqn_zero_shot", ("best_coverage",), 12, lambda n, k, s, r: 0.3 + 0.05 * r.standard_normal(), rng))
+    recs = (
+        optimum_records()
+        + method_records("iql", LEARNED, 12, lambda n, k, s, r: 0.95 + 0.005 * r.standard_normal(), rng)
+        + method_records("greedy", ("coverage",), 12, lambda n, k, s, r: 0.6 + 0.1 * r.standard_normal(), rng)
+        # DQN: coverage falls from K = 2 to K = 3 (irregular scaling)
+        + method_records(
+            "dqn_map", LEARNED, 12, lambda n, k, s, r: (0.8 if k < 3 else 0.5) + 0.05 * r.standard_normal(), rng
+        )
+        + method_records(
+            "dqn_zero_shot", ("best_coverage",), 12, lambda n, k, s, r: 0.3 + 0.05 * r.standard_normal(), rng
+        )
+    )
     verdicts = by_verdict(claims.check(recs, scores.optima(recs), reps=300))
     assert set(verdicts.values()) == {claims.HOLDS}, verdicts
     assert len(verdicts) == 6
@@ -80,10 +99,12 @@ def test_claims_hold_where_the_records_say_so():
 
 def test_claims_fail_where_the_records_contradict_them():
     rng = np.random.default_rng(1)
-    recs = (optimum_records()
-            + method_records("iql", LEARNED, 12, lambda n, k, s, r: 0.6 + 0.1 * r.standard_normal(), rng)
-            + method_records("greedy", ("coverage",), 12, lambda n, k, s, r: 0.95 + 0.005 * r.standard_normal(), rng)
-            + method_records("dqn_map", LEARNED, 12, lambda n, k, s, r: 0.97 + 0.005 * r.standard_normal(), rng))
+    recs = (
+        optimum_records()
+        + method_records("iql", LEARNED, 12, lambda n, k, s, r: 0.6 + 0.1 * r.standard_normal(), rng)
+        + method_records("greedy", ("coverage",), 12, lambda n, k, s, r: 0.95 + 0.005 * r.standard_normal(), rng)
+        + method_records("dqn_map", LEARNED, 12, lambda n, k, s, r: 0.97 + 0.005 * r.standard_normal(), rng)
+    )
     # zero-shot exactly as good as map-specific (the same numbers): P(improvement) = 0.5
     recs += [dict(r, method="dqn_zero_shot") for r in recs if r["method"] == "dqn_map"]
     verdicts = by_verdict(claims.check(recs, scores.optima(recs), reps=300))
@@ -101,7 +122,11 @@ def test_a_claim_split_by_measure_says_which_holds():
     iql = method_records("iql", LEARNED, 10, lambda n, k, s, r: 0.95 + 0.005 * r.standard_normal(), rng)
     for r in iql:
         r["final_coverage"] *= 0.5  # the policy is poor, the best visited good
-    recs = optimum_records() + iql + method_records("greedy", ("coverage",), 10, lambda n, k, s, r: 0.7 + 0.01 * r.standard_normal(), rng)
+    recs = (
+        optimum_records()
+        + iql
+        + method_records("greedy", ("coverage",), 10, lambda n, k, s, r: 0.7 + 0.01 * r.standard_normal(), rng)
+    )
     verdicts = by_verdict(claims.check(recs, scores.optima(recs), reps=300))
     assert verdicts["IQL outperforms the Greedy baseline"] == "holds (best visited); does not hold (policy)"
     assert "DQN exhibits irregular scaling with the number of LiDARs" not in verdicts  # no DQN records
@@ -109,15 +134,19 @@ def test_a_claim_split_by_measure_says_which_holds():
 
 def test_too_few_seeds_or_other_tasks_give_no_false_verdict():
     rng = np.random.default_rng(3)
-    few = (optimum_records()
-           + method_records("iql", LEARNED, 3, lambda n, k, s, r: 0.95 + 0.005 * r.standard_normal(), rng)
-           + method_records("greedy", ("coverage",), 3, lambda n, k, s, r: 0.6 + 0.01 * r.standard_normal(), rng))
+    few = (
+        optimum_records()
+        + method_records("iql", LEARNED, 3, lambda n, k, s, r: 0.95 + 0.005 * r.standard_normal(), rng)
+        + method_records("greedy", ("coverage",), 3, lambda n, k, s, r: 0.6 + 0.01 * r.standard_normal(), rng)
+    )
     assert set(by_verdict(claims.check(few, scores.optima(few), reps=300)).values()) == {claims.OPEN}  # 3 < MIN_SEEDS
     # Greedy also ran K = 1 on an extra map: the comparison stays on the tasks both ran
-    recs = (optimum_records() + [dict(method="optimum", map="file:x", K=1, seed=0, coverage=0.5, upper_bound=0.5,
-                                      proven_optimal=True)]
-            + method_records("iql", LEARNED, 8, lambda n, k, s, r: 0.95 + 0.005 * r.standard_normal(), rng)
-            + method_records("greedy", ("coverage",), 8, lambda n, k, s, r: 0.6 + 0.01 * r.standard_normal(), rng)
-            + [dict(method="greedy", map="file:x", K=1, seed=s, coverage=0.5) for s in range(8)])
+    recs = (
+        optimum_records()
+        + [dict(method="optimum", map="file:x", K=1, seed=0, coverage=0.5, upper_bound=0.5, proven_optimal=True)]
+        + method_records("iql", LEARNED, 8, lambda n, k, s, r: 0.95 + 0.005 * r.standard_normal(), rng)
+        + method_records("greedy", ("coverage",), 8, lambda n, k, s, r: 0.6 + 0.01 * r.standard_normal(), rng)
+        + [dict(method="greedy", map="file:x", K=1, seed=s, coverage=0.5) for s in range(8)]
+    )
     verdicts = by_verdict(claims.check(recs, scores.optima(recs), reps=300))
     assert verdicts["IQL outperforms the Greedy baseline"] == claims.HOLDS

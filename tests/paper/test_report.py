@@ -26,12 +26,13 @@ def test_fraction_of_best_is_per_run_percent_of_the_best_known():
 def test_the_optimum_table_exists_only_when_optimum_records_do():
     header, rows = report.table_by_k_vs_optimum(RECORDS, ["iql"], ks=(2,))
     assert header == ["LiDARs", "Best known", "Proven upper bound", "Greedy + 1-swap", "IQL % of best known"]
-    assert rows == [["2", "80.0 ± 0.0", "90.0 ± 0.0", "60.0 ± 0.0", "75.0 ± 12.5"],
-                    ["Average", "80.0 ± 0.0", "90.0 ± 0.0", "60.0 ± 0.0", "75.0 ± 12.5"]]
+    assert rows == [
+        ["2", "80.0 ± 0.0", "90.0 ± 0.0", "60.0 ± 0.0", "75.0 ± 12.5"],
+        ["Average", "80.0 ± 0.0", "90.0 ± 0.0", "60.0 ± 0.0", "75.0 ± 12.5"],
+    ]
     assert report.table_by_k_vs_optimum(RECORDS[:2], ["iql"], ks=(2,)) is None
     header, rows = report.table_by_k(RECORDS, ["iql"], {"iql": {2: (69.0, 6.2)}}, ks=(2,))  # beside the paper only
     assert header == ["LiDARs", "IQL ours", "IQL ours, greedy policy", "IQL paper"]
     assert rows[0] == ["2", "60.0 ± 10.0", "40.0 ± 0.0", "69.0 ± 6.2"]
     _, rows = report.table_by_obstacles(RECORDS, ["iql"], obstacles=(1,))
     assert ["IQL ours, % of best known", "75.0 ± 12.5", "75.0 ± 12.5"] in rows
-

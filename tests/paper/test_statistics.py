@@ -111,14 +111,19 @@ def test_performance_profile_by_hand_and_against_rliable():
     x = np.random.default_rng(6).random((10, 3))
     taus = np.linspace(0, 1, 11)
     np.testing.assert_allclose(st.score_distribution(x, taus), rly.score_distributions(x, taus), atol=1e-15)
-    (profile, low, high), = st.performance_profiles({"m": x}, taus, reps=200).values()
+    ((profile, low, high),) = st.performance_profiles({"m": x}, taus, reps=200).values()
     assert np.all(low <= profile + 1e-12) and np.all(profile <= high + 1e-12)
     assert np.all(np.diff(profile) <= 0)
 
 
-@pytest.mark.parametrize("scores, match", [
-    (np.zeros(5), "runs, tasks"), (np.zeros((0, 3)), "at least one"), (np.array([[0.5, np.nan]]), "NaN"),
-])
+@pytest.mark.parametrize(
+    "scores, match",
+    [
+        (np.zeros(5), "runs, tasks"),
+        (np.zeros((0, 3)), "at least one"),
+        (np.array([[0.5, np.nan]]), "NaN"),
+    ],
+)
 def test_bad_scores_are_refused(scores, match):
     with pytest.raises(ValueError, match=match):
         st.interval(scores, st.mean, 200)

@@ -23,8 +23,14 @@ def test_the_site_env_counts_what_the_reference_sees_for_mixed_models_and_pre_pl
     target = free & (rng.random(free.shape) < 0.8)
     target[tuple(np.argwhere(free)[-1])] = True
     r, c = np.argwhere(free & ~mount)[0] if (free & ~mount).any() else np.argwhere(free)[-1]
-    problem = make_problem(site, [(NARROW, 2), (WIDE, 1)], mount=mount, target=target, n_dirs=N_DIRS,
-                           fixed=[FixedSensor(WIDE, (int(r), int(c), 0))])
+    problem = make_problem(
+        site,
+        [(NARROW, 2), (WIDE, 1)],
+        mount=mount,
+        target=target,
+        n_dirs=N_DIRS,
+        fixed=[FixedSensor(WIDE, (int(r), int(c), 0))],
+    )
     env, params = learners.site_env(problem, *residual_of(problem))
     assert env.config.n_models == 2 and np.asarray(params.agent_model).tolist() == [0, 0, 1]
     cells = np.argwhere(problem.mount)
@@ -53,7 +59,11 @@ def test_learned_plans_keep_the_rules_recount_exactly_and_repeat_by_seed(rng, me
     problem = make_problem(site, [(NARROW, 2), (WIDE, 1)], mount=mount, n_dirs=N_DIRS, min_spacing=1.5)
     plan = solve(problem, method, seed=3)
     check_plan(problem, plan)  # counts per model, mount cells, one per cell, spacing; coverage by the reference
-    assert plan.method == method and f"{method.upper()}, the best state of its" in plan.status and "seed 3, 40,000 env steps" in plan.status
+    assert (
+        plan.method == method
+        and f"{method.upper()}, the best state of its" in plan.status
+        and "seed 3, 40,000 env steps" in plan.status
+    )
     assert plan.coverage <= brute_force(problem) + 1e-12 <= plan.upper_bound + 2e-12
     if method == "iql":
         again = solve(problem, method, seed=3)
@@ -90,7 +100,9 @@ def test_a_placement_that_cannot_be_repaired_under_the_spacing_falls_back_to_gre
     """A 1 x 5 corridor, 2 cells apart, 3 sensors: the learner's (patched) cells 1, 3 and 1 keep
     1 and 3, and no cell is 2 from both; greedy's placement (which keeps the rules) is the plan."""
     problem, plan = corridor_plan(monkeypatch, 5, [[0, 1, 0], [0, 3, 2], [0, 1, 2]])
-    assert plan.status.startswith("placement: greedy (IQL, the best state of its training (seed 0, 1 env steps) could not be repaired")
+    assert plan.status.startswith(
+        "placement: greedy (IQL, the best state of its training (seed 0, 1 env steps) could not be repaired"
+    )
     assert sorted(s.c for s in plan.sensors) == [0, 2, 4]
 
 
@@ -103,7 +115,10 @@ def test_learned_methods_refuse_a_site_over_the_memory_budget_before_training(mo
 
     need = learners.learner_bytes(problem, "dqn")
     assert need > learners.learner_bytes(problem, "iql") > sites.table_bytes(problem)
-    with memory_budget(need - 1), pytest.raises(ValueError, match="--method dqn on this site needs about .* over the memory budget"):
+    with (
+        memory_budget(need - 1),
+        pytest.raises(ValueError, match="--method dqn on this site needs about .* over the memory budget"),
+    ):
         solve(problem, "dqn")
     with pytest.raises(ValueError, match=r"seed must be in \[0, 2147483647\]"):
         solve(problem, "iql", seed=-1)

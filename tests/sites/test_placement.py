@@ -45,11 +45,21 @@ _SEEN = {}
 
 
 def seen(problem, model, pose):
-    key = (problem.grid.tobytes(), problem.target.tobytes(), problem.grid.shape, problem.site.frame.resolution, problem.n_dirs,
-           model.name, tuple(int(v) for v in pose))
+    key = (
+        problem.grid.tobytes(),
+        problem.target.tobytes(),
+        problem.grid.shape,
+        problem.site.frame.resolution,
+        problem.n_dirs,
+        model.name,
+        tuple(int(v) for v in pose),
+    )
     if key not in _SEEN:
         cfg = model.config(problem.site.frame.resolution, problem.n_dirs)
-        _SEEN[key] = visible_mask(problem.grid, pose, cfg.n_dirs, cfg.fov_deg, cfg.max_range, None, cfg.min_range) & problem.target
+        _SEEN[key] = (
+            visible_mask(problem.grid, pose, cfg.n_dirs, cfg.fov_deg, cfg.max_range, None, cfg.min_range)
+            & problem.target
+        )
     return _SEEN[key]
 
 
@@ -71,8 +81,9 @@ def brute_force(problem):
         rc = [p[:2] for _, p in chosen] + [tuple(f.pose[:2]) for f in problem.fixed]
         if len(set(rc)) < len(rc):
             continue
-        if problem.min_spacing > 0 and any((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 < problem.min_spacing**2
-                                           for a, b in itertools.combinations(rc, 2)):
+        if problem.min_spacing > 0 and any(
+            (a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 < problem.min_spacing**2 for a, b in itertools.combinations(rc, 2)
+        ):
             continue
         cov = coverage_of(problem, chosen)
         best = cov if best is None else max(best, cov)
@@ -87,8 +98,13 @@ def worst_failure_brute_force(problem):
     for combo in itertools.product(*[list(itertools.combinations(poses, n)) for _, n in problem.sensors]):
         chosen = [(m, p) for (m, _), group in zip(problem.sensors, combo) for p in group]
         rc = [p[:2] for _, p in chosen] + [tuple(f.pose[:2]) for f in problem.fixed]
-        if len(set(rc)) < len(rc) or (problem.min_spacing > 0 and any(
-                (a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 < problem.min_spacing**2 for a, b in itertools.combinations(rc, 2))):
+        if len(set(rc)) < len(rc) or (
+            problem.min_spacing > 0
+            and any(
+                (a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 < problem.min_spacing**2
+                for a, b in itertools.combinations(rc, 2)
+            )
+        ):
             continue
         masks = [seen(problem, f.model, f.pose) for f in problem.fixed] + [seen(problem, m, p) for m, p in chosen]
         counts = np.sum(masks, axis=0)
@@ -106,7 +122,9 @@ def check_plan(problem, plan):
     rc = [(s.r, s.c) for s in plan.sensors]
     assert len(set(rc)) == len(rc)  # one sensor per cell
     if problem.min_spacing > 0:
-        assert all((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 >= problem.min_spacing**2 for a, b in itertools.combinations(rc, 2))
+        assert all(
+            (a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 >= problem.min_spacing**2 for a, b in itertools.combinations(rc, 2)
+        )
     chosen = [(models[s.model], (s.r, s.c, s.d)) for s in placed]
     assert plan.coverage == pytest.approx(coverage_of(problem, chosen), abs=1e-12)
     masks = [seen(problem, f.model, f.pose) for f in problem.fixed] + [seen(problem, m, p) for m, p in chosen]
@@ -120,11 +138,11 @@ def check_plan(problem, plan):
 def test_placement_keeps_the_rules_and_its_bound_holds_against_brute_force(rng, case, monkeypatch):
     lagrangian = []  # the bounds (residual cells) the Lagrangian relaxation returned
     if case == "mixed-lagrangian":  # as if every instance were too large for the MILP
-        monkeypatch.setattr(solver, "partition_bound",
-                            functools.partial(bounds.partition_bound, max_nonzeros=0))
+        monkeypatch.setattr(solver, "partition_bound", functools.partial(bounds.partition_bound, max_nonzeros=0))
         bound_of = bounds.lagrangian_bound
-        monkeypatch.setattr(bounds, "lagrangian_bound", lambda *a, **k: lagrangian.append(bound_of(*a, **k)[0]) or
-                            (lagrangian[-1], 0))
+        monkeypatch.setattr(
+            bounds, "lagrangian_bound", lambda *a, **k: lagrangian.append(bound_of(*a, **k)[0]) or (lagrangian[-1], 0)
+        )
     for trial in range(2):
         site = tiny_site(rng)
         free = ~site.obstacles()
@@ -209,7 +227,10 @@ def test_bad_problems_fail_with_one_clear_error():
         (dict(sensors=[("narrow", 1)]), r"sensors must be \(SensorModel, count\) pairs"),
         (dict(sensors=[(NARROW, 1)], mount=nothing), "no mountable cell"),
         (dict(sensors=[(NARROW, 1)], target=nothing), "no target cell"),
-        (dict(sensors=[(NARROW, 10)]), "10 sensors but only 9 mountable cells; place at most 9 \\(one sensor per cell\\)"),
+        (
+            dict(sensors=[(NARROW, 10)]),
+            "10 sensors but only 9 mountable cells; place at most 9 \\(one sensor per cell\\)",
+        ),
         (dict(sensors=[(NARROW, 1)], mount=np.ones((2, 2), bool)), r"mount must be a bool\[3, 3\] mask"),
         (dict(sensors=[(NARROW, 1)], min_spacing=-1.0), "min_spacing must be in"),
         (dict(sensors=[(NARROW, 1)], fixed=[FixedSensor(NARROW, (0, 0, 9))]), "fixed\\[0\\] pose headings must be in"),
@@ -236,10 +257,14 @@ def test_bad_problems_fail_with_one_clear_error():
     with pytest.raises(ValueError, match="unlike the model of that name"):
         make_problem(site, [(NARROW, 1)], fixed=[FixedSensor(other, (0, 0, 0))], n_dirs=N_DIRS)
     with pytest.raises(ValueError, match="two pre-placed sensors share a cell"):
-        make_problem(site, [(NARROW, 1)], fixed=[FixedSensor(WIDE, (0, 0, 0)), FixedSensor(WIDE, (0, 0, 1))], n_dirs=N_DIRS)
+        make_problem(
+            site, [(NARROW, 1)], fixed=[FixedSensor(WIDE, (0, 0, 0)), FixedSensor(WIDE, (0, 0, 1))], n_dirs=N_DIRS
+        )
     with pytest.raises(ValueError, match="fixed must be a list of FixedSensor"):
         make_problem(site, [(NARROW, 1)], fixed=FixedSensor(WIDE, (0, 0, 0)), n_dirs=N_DIRS)
-    with pytest.raises(ValueError, match=r"9 sensors but only 8 mountable cells"):  # the pre-placed sensor's cell is taken
+    with pytest.raises(
+        ValueError, match=r"9 sensors but only 8 mountable cells"
+    ):  # the pre-placed sensor's cell is taken
         make_problem(site, [(NARROW, 9)], fixed=[FixedSensor(WIDE, (0, 0, 0))], n_dirs=N_DIRS)
     with pytest.raises(ValueError, match="method must be one of optimum, greedy, iql, dqn"):
         solve(make_problem(site, [(NARROW, 1)], n_dirs=N_DIRS), method="qmix")
@@ -256,7 +281,9 @@ def test_mixed_models_keep_their_counts_where_another_model_would_see_more():
     site = Site(np.zeros((7, 7), np.uint8), MapFrame(0.3))
     mount = np.zeros((7, 7), bool)
     mount[[1, 1, 3, 5, 5, 3], [1, 5, 3, 1, 5, 1]] = True
-    problem = make_problem(site, [(NARROW, 2), (WIDE, 1)], mount=mount, n_dirs=N_DIRS)  # a WIDE sees 12 cells, a NARROW fewer
+    problem = make_problem(
+        site, [(NARROW, 2), (WIDE, 1)], mount=mount, n_dirs=N_DIRS
+    )  # a WIDE sees 12 cells, a NARROW fewer
     plan = solve(problem)
     check_plan(problem, plan)
     assert plan.coverage <= brute_force(problem) + 1e-12 <= plan.upper_bound + 2e-12
@@ -286,8 +313,11 @@ def test_the_picture_puts_sensors_on_their_cells_when_the_map_is_turned():
     assert (x, y) == (1.0 + (s.c + 0.5) * 0.5, 2.0 + (s.r + 0.5) * 0.5)
 
 
-@pytest.mark.parametrize("sensors,fixed", [([(NARROW, 2)], False), ([(NARROW, 1), (WIDE, 1)], False), ([(NARROW, 2)], True)],
-                         ids=["one-model", "mixed", "pre-placed"])
+@pytest.mark.parametrize(
+    "sensors,fixed",
+    [([(NARROW, 2)], False), ([(NARROW, 1), (WIDE, 1)], False), ([(NARROW, 2)], True)],
+    ids=["one-model", "mixed", "pre-placed"],
+)
 def test_worst_failure_objective_and_its_bound_hold_against_brute_force(rng, sensors, fixed):
     site = tiny_site(rng)
     free = ~site.obstacles()
@@ -368,7 +398,10 @@ def test_streamed_sets_are_the_table_s_rows_and_their_search_keeps_the_rules_and
         best = brute_force(problem)
         for method in ("greedy", "optimum"):
             try:
-                dense, streamed = solve(problem, method, table=table, time_limit=5), solve(problem, method, sets=sets, time_limit=5)
+                dense, streamed = (
+                    solve(problem, method, table=table, time_limit=5),
+                    solve(problem, method, sets=sets, time_limit=5),
+                )
             except ValueError as exc:  # the spacing left no room on this mount mask
                 assert "could not fit" in str(exc) and best is None
                 break
@@ -379,7 +412,10 @@ def test_streamed_sets_are_the_table_s_rows_and_their_search_keeps_the_rules_and
                 assert streamed.sensors == dense.sensors
             assert streamed.coverage <= best + 1e-12 <= streamed.upper_bound + 2e-12, (case, trial, streamed.status)
         else:
-            assert "Lagrangian relaxation with a budget per model over the streamed sets" in streamed.status or streamed.proven_optimal
+            assert (
+                "Lagrangian relaxation with a budget per model over the streamed sets" in streamed.status
+                or streamed.proven_optimal
+            )
             hurried = solve(problem, "optimum", sets=sets, time_limit=1e-6)  # no time left after greedy and 1-swap
             assert hurried.proven_optimal or "no Lagrangian bound" in hurried.status
             assert hurried.coverage <= streamed.coverage <= best + 1e-12 <= hurried.upper_bound + 2e-12
@@ -400,21 +436,30 @@ def test_the_chunk_of_positions_swept_at_once_changes_no_placement_coverage_or_b
     (The sets' own runs are compared chunk by chunk in tests/optimum/test_streamed.py.)"""
     from jaxlidar.visibility import los_sets
 
-    for trial in range(2):
+    for _ in range(2):
         site = tiny_site(rng, (7, 8))
         free = ~site.obstacles()
         mount = free & (rng.random(free.shape) < 0.5)
         mount[tuple(np.argwhere(free)[0])] = True
-        problem = make_problem(site, [(NARROW, 2), (WIDE, 1)], mount=mount, target=free & (rng.random(free.shape) < 0.8),
-                               n_dirs=N_DIRS)
+        problem = make_problem(
+            site, [(NARROW, 2), (WIDE, 1)], mount=mount, target=free & (rng.random(free.shape) < 0.8), n_dirs=N_DIRS
+        )
         whole = sites.build_sets(problem)
         with monkeypatch.context() as patch:
             patch.setattr(los_sets, "CHUNK_BYTES", 4 * whole.words * 3)
             chunked = sites.build_sets(problem)
         assert len(whole.positions) > 3  # so that the chunks are several
         for method in ("greedy", "optimum"):
-            a, b = solve(problem, method, sets=whole, time_limit=20), solve(problem, method, sets=chunked, time_limit=20)
-            assert (a.sensors, a.coverage, a.upper_bound, a.proven_optimal) == (b.sensors, b.coverage, b.upper_bound, b.proven_optimal)
+            a, b = (
+                solve(problem, method, sets=whole, time_limit=20),
+                solve(problem, method, sets=chunked, time_limit=20),
+            )
+            assert (a.sensors, a.coverage, a.upper_bound, a.proven_optimal) == (
+                b.sensors,
+                b.coverage,
+                b.upper_bound,
+                b.proven_optimal,
+            )
 
 
 def keeps_rules_by_hand(problem, rows, search):
@@ -423,9 +468,14 @@ def keeps_rules_by_hand(problem, rows, search):
     idx = [search.index[int(r)] for r in rows]
     rc = [tuple(int(v) for v in search.rc[i]) for i in idx] + [tuple(int(v) for v in f.pose[:2]) for f in problem.fixed]
     counts = np.bincount(search.model[idx], minlength=len(problem.sensors))
-    return (list(counts) == [n for _, n in problem.sensors] and all(problem.mount[r, c] for r, c in rc[:len(idx)])
-            and len(set(rc)) == len(rc)
-            and all((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 >= problem.min_spacing ** 2 for a, b in itertools.combinations(rc, 2)))
+    return (
+        list(counts) == [n for _, n in problem.sensors]
+        and all(problem.mount[r, c] for r, c in rc[: len(idx)])
+        and len(set(rc)) == len(rc)
+        and all(
+            (a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 >= problem.min_spacing**2 for a, b in itertools.combinations(rc, 2)
+        )
+    )
 
 
 @pytest.mark.parametrize("case", ["mixed", "spacing", "fixed-spacing"])
@@ -437,24 +487,29 @@ def test_the_placement_from_the_lp_s_support_keeps_the_rules_and_never_loses_cov
     from jaxlidar.visibility.bits import np_unpack_bits
 
     moved = 0
-    for trial in range(4):
+    for _ in range(4):
         site = tiny_site(rng, (6, 7))
         free = ~site.obstacles()
         mount = free & (rng.random(free.shape) < 0.5)
         mount[tuple(np.argwhere(free)[0])] = True
         sensors, kw = ([(NARROW, 1), (WIDE, 1)], {}) if case == "mixed" else ([(NARROW, 3)], dict(min_spacing=1.5))
         if case == "fixed-spacing":
-            sensors, kw["fixed"] = [(NARROW, 2)], [FixedSensor(WIDE, tuple(int(v) for v in np.argwhere(free)[-1]) + (2,))]
+            sensors, kw["fixed"] = (
+                [(NARROW, 2)],
+                [FixedSensor(WIDE, tuple(int(v) for v in np.argwhere(free)[-1]) + (2,))],
+            )
         problem = make_problem(site, sensors, mount=mount, n_dirs=N_DIRS, **kw)
         sets = sites.build_sets(problem)
         search = search_of(problem, StreamedRows(sets))
         targets = sites.residual_cover(problem, sites.fixed_rows(problem))[1]
-        picks = [int(rng.choice(np.flatnonzero(search.model == m))) for m, (_, n) in enumerate(sensors) for _ in range(n)]
+        picks = [
+            int(rng.choice(np.flatnonzero(search.model == m))) for m, (_, n) in enumerate(sensors) for _ in range(n)
+        ]
         try:
             start = search.keep_rules(search.rows[picks])[0]
         except ValueError:  # no room at the spacing for a placement: nothing to search
             continue
-        support = rng.permutation(len(search.rows))[:len(search.rows) // 2]
+        support = rng.permutation(len(search.rows))[: len(search.rows) // 2]
 
         def cells_of(p):
             return np.flatnonzero(np_unpack_bits(search.source.sets([p])[0], targets.shape[0]))
@@ -463,11 +518,17 @@ def test_the_placement_from_the_lp_s_support_keeps_the_rules_and_never_loses_cov
             out = []
             for r in rows:
                 i = search.index[int(r)]
-                out.append((problem.sensors[search.model[i]][0], tuple(int(v) for v in search.rc[i]) + (int(r) % search.n_dirs,)))
+                out.append(
+                    (
+                        problem.sensors[search.model[i]][0],
+                        tuple(int(v) for v in search.rc[i]) + (int(r) % search.n_dirs,),
+                    )
+                )
             return out
 
-        rows, cells, bound, found = bounds._support_placement(search, cells_of, targets, start, search.cells(start), support,
-                                                                 time.perf_counter() + 10)
+        rows, cells, bound, found = bounds._support_placement(
+            search, cells_of, targets, start, search.cells(start), support, time.perf_counter() + 10
+        )
         assert cells == search.cells(rows)
         best, n_target = brute_force(problem), problem.target.sum()
         assert keeps_rules_by_hand(problem, start, search) and keeps_rules_by_hand(problem, rows, search)
@@ -504,9 +565,15 @@ def test_solve_takes_the_support_s_placement_where_it_is_better(rng, monkeypatch
             return self.rows[picks], int(self.source.gains(self.empty_cover()).sum())
 
         monkeypatch.setattr(Search, "greedy", poor_greedy)
-        monkeypatch.setattr(Search, "swap", lambda self, rows, max_rounds=100, deadline=np.inf:
-                            (np.asarray(rows), 10**9) if max_rounds == 100 and deadline == np.inf else
-                            real_swap(self, rows, max_rounds, deadline))
+        monkeypatch.setattr(
+            Search,
+            "swap",
+            lambda self, rows, max_rounds=100, deadline=np.inf: (
+                (np.asarray(rows), 10**9)
+                if max_rounds == 100 and deadline == np.inf
+                else real_swap(self, rows, max_rounds, deadline)
+            ),
+        )
         plan = solve(problem, "optimum", sets=sets, time_limit=10)
         monkeypatch.undo()
         check_plan(problem, plan)
@@ -537,17 +604,25 @@ def test_visibility_plan_streams_where_the_table_would_not_fit_and_refuses_what_
     with memory_budget(sites.sets_bytes(problem) - 1):
         with pytest.raises(ValueError, match="even streamed"):
             sites.visibility_plan(problem)
-        with pytest.raises(ValueError, match="even streamed"):  # built directly: refused before allocating, not a MemoryError
+        with pytest.raises(
+            ValueError, match="even streamed"
+        ):  # built directly: refused before allocating, not a MemoryError
             sites.build_sets(problem)
     with pytest.raises(ValueError, match="give table or sets, not both"):
         solve(problem, table=sites.build_table(problem), sets=sites.build_sets(problem))
-    foreign = [make_problem(site, [(NARROW, 2)], n_dirs=8), make_problem(site, [(WIDE, 2)], n_dirs=N_DIRS),  # other headings, model
-               make_problem(site, [(NARROW, 2)], n_dirs=N_DIRS, target=np.eye(40, dtype=bool)),  # another target
-               make_problem(site, [(NARROW, 2)], n_dirs=N_DIRS, fixed=[FixedSensor(WIDE, (5, 5, 0))])]  # a pre-placed sensor's cut
+    foreign = [
+        make_problem(site, [(NARROW, 2)], n_dirs=8),
+        make_problem(site, [(WIDE, 2)], n_dirs=N_DIRS),  # other headings, model
+        make_problem(site, [(NARROW, 2)], n_dirs=N_DIRS, target=np.eye(40, dtype=bool)),  # another target
+        make_problem(site, [(NARROW, 2)], n_dirs=N_DIRS, fixed=[FixedSensor(WIDE, (5, 5, 0))]),
+    ]  # a pre-placed sensor's cut
     for other in foreign:  # sets of another problem would count (and bound) the wrong sets
         with pytest.raises(ValueError, match=r"sets must be build_sets\(problem\)"):
             solve(problem, sets=sites.build_sets(other))
-    with pytest.raises(ValueError, match="--objective worst-failure needs the site's dense table"), memory_budget(table - 1):
+    with (
+        pytest.raises(ValueError, match="--objective worst-failure needs the site's dense table"),
+        memory_budget(table - 1),
+    ):
         sites.visibility_plan(problem, "greedy", "worst-failure")
 
 
@@ -561,9 +636,14 @@ def test_the_streamed_memory_plan_covers_what_the_build_and_the_search_take():
     grid = np.zeros((40, 48), bool)
     grid[10:30, 20] = grid[25, 5:40] = True
     site = Site(np.where(grid, OCCUPIED, FREE).astype(np.uint8), MapFrame(0.3))
-    for sensors, n_dirs, mount in [([(NARROW, 2), (WIDE, 1)], 24, None), ([(NARROW, 1)], 360, mount_near_walls(grid, 1.0))]:
+    for sensors, n_dirs, mount in [
+        ([(NARROW, 2), (WIDE, 1)], 24, None),
+        ([(NARROW, 1)], 360, mount_near_walls(grid, 1.0)),
+    ]:
         problem = make_problem(site, sensors, n_dirs=n_dirs, mount=mount)
-        solve(problem, "greedy", sets=sites.build_sets(problem))  # Numba's kernels loaded: their compile is not the data's
+        solve(
+            problem, "greedy", sets=sites.build_sets(problem)
+        )  # Numba's kernels loaded: their compile is not the data's
         geometry.heading_masks.cache_clear()
         tracemalloc.start()
         solve(problem, "greedy", sets=sites.build_sets(problem))
@@ -583,18 +663,29 @@ def test_the_gain_network_checking_every_mountable_cell_is_greedy_under_every_ru
     from jaxlidar.visibility import SensorConfig
 
     config = gain.GainNetConfig(widths=(4, 8), n_dirs=N_DIRS)
-    network = gain.TrainedNetwork(net_params=gain.init_net(jax.random.key(1), config), config=config,
-                                        sensor=SensorConfig(n_dirs=N_DIRS, fov_deg=NARROW.fov_deg), meta={})
+    network = gain.TrainedNetwork(
+        net_params=gain.init_net(jax.random.key(1), config),
+        config=config,
+        sensor=SensorConfig(n_dirs=N_DIRS, fov_deg=NARROW.fov_deg),
+        meta={},
+    )
     for _ in range(3):
         site = tiny_site(rng, (6, 7))
         free = ~site.obstacles()
         target = free & (rng.random(free.shape) < 0.7)
         r, c = np.argwhere(free)[0]
-        problem = make_problem(site, [(NARROW, 2)], target=target, fixed=[FixedSensor(WIDE, (int(r), int(c), 0))],
-                               min_spacing=spacing, n_dirs=N_DIRS)
+        problem = make_problem(
+            site,
+            [(NARROW, 2)],
+            target=target,
+            fixed=[FixedSensor(WIDE, (int(r), int(c), 0))],
+            min_spacing=spacing,
+            n_dirs=N_DIRS,
+        )
         learned = solve(problem, "learned", network=network, verify=int(problem.mount.sum()))
         greedy = solve(problem, "greedy")
         assert [(s.r, s.c, s.d) for s in learned.sensors] == [(s.r, s.c, s.d) for s in greedy.sensors]
         assert learned.covered == greedy.covered and learned.method == "learned"
-        assert learned.coverage == pytest.approx(coverage_of(problem, [(NARROW, (s.r, s.c, s.d)) for s in learned.sensors
-                                                                       if not s.fixed]), abs=1e-12)
+        assert learned.coverage == pytest.approx(
+            coverage_of(problem, [(NARROW, (s.r, s.c, s.d)) for s in learned.sensors if not s.fixed]), abs=1e-12
+        )

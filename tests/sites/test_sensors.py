@@ -10,10 +10,24 @@ from jaxlidar.visibility import SensorConfig
 
 
 def test_the_issue_s_seven_presets_with_their_datasheet_fields():
-    assert list(PRESETS) == ["livox-mid70", "livox-mid40", "livox-avia", "vlp16", "ouster-os1", "sick-tim571", "hokuyo-utm30lx"]
+    assert list(PRESETS) == [
+        "livox-mid70",
+        "livox-mid40",
+        "livox-avia",
+        "vlp16",
+        "ouster-os1",
+        "sick-tim571",
+        "hokuyo-utm30lx",
+    ]
     assert {m.name: m.fov_deg for m in PRESETS.values()} == {
-        "livox-mid70": 70.4, "livox-mid40": 38.4, "livox-avia": 70.4, "vlp16": 360.0, "ouster-os1": 360.0,
-        "sick-tim571": 270.0, "hokuyo-utm30lx": 270.0}
+        "livox-mid70": 70.4,
+        "livox-mid40": 38.4,
+        "livox-avia": 70.4,
+        "vlp16": 360.0,
+        "ouster-os1": 360.0,
+        "sick-tim571": 270.0,
+        "hokuyo-utm30lx": 270.0,
+    }
     assert PRESETS["sick-tim571"].max_range_m == 25.0 and PRESETS["hokuyo-utm30lx"].max_range_m == 30.0
     assert all(m.source for m in PRESETS.values())
     assert [m.rotates for m in PRESETS.values()] == [True, True, True, False, False, True, True]
@@ -41,7 +55,9 @@ def test_a_360_degree_model_sees_the_same_from_every_heading(rng):
     grid = rng.random((6, 6)) < 0.2
     grid[3, 3] = False
     cfg = sensors.preset("vlp16").config(0.5, n_dirs=6)  # 1 m = 2 cells blind, 100 m range
-    masks = [visible_mask(grid, (3, 3, d), cfg.n_dirs, cfg.fov_deg, cfg.max_range, None, cfg.min_range) for d in range(6)]
+    masks = [
+        visible_mask(grid, (3, 3, d), cfg.n_dirs, cfg.fov_deg, cfg.max_range, None, cfg.min_range) for d in range(6)
+    ]
     assert all((m == masks[0]).all() for m in masks) and not masks[0][2:5, 2:5].any()
 
 

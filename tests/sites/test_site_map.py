@@ -19,9 +19,17 @@ def write_pgm(path, rows):
     path.write_bytes(f"P5\n{rows.shape[1]} {rows.shape[0]}\n255\n".encode() + rows.tobytes())
 
 
-def write_yaml(path, image="map.pgm", resolution=0.05, origin="[0.0, 0.0, 0.0]", negate=0, occ=0.65, free=0.196, mode=None):
-    lines = [f"image: {image}", f"resolution: {resolution}", f"origin: {origin}", f"negate: {negate}",
-             f"occupied_thresh: {occ}", f"free_thresh: {free}"] + ([f"mode: {mode}"] if mode else [])
+def write_yaml(
+    path, image="map.pgm", resolution=0.05, origin="[0.0, 0.0, 0.0]", negate=0, occ=0.65, free=0.196, mode=None
+):
+    lines = [
+        f"image: {image}",
+        f"resolution: {resolution}",
+        f"origin: {origin}",
+        f"negate: {negate}",
+        f"occupied_thresh: {occ}",
+        f"free_thresh: {free}",
+    ] + ([f"mode: {mode}"] if mode else [])
     path.write_text("\n".join(lines) + "\n")
     return path
 
@@ -39,7 +47,11 @@ def reference_classes(pixels, has_alpha, mode, negate, occ_th, free_th):
                 color_avg = 255 - color_avg
             if mode == "raw":
                 value = int(color_avg)
-                kind = UNKNOWN if value > 100 else (OCCUPIED if value / 100 > occ_th else FREE if value / 100 < free_th else UNKNOWN)
+                kind = (
+                    UNKNOWN
+                    if value > 100
+                    else (OCCUPIED if value / 100 > occ_th else FREE if value / 100 < free_th else UNKNOWN)
+                )
             else:
                 occ = (255 - color_avg) / 255.0
                 kind = OCCUPIED if occ > occ_th else FREE if occ < free_th else UNKNOWN
@@ -92,7 +104,9 @@ def test_every_mode_matches_map_server_s_loop_on_random_images(tmp_path, channel
     surface = np.concatenate([pixels[:, :, :1]] * 3 + [pixels[:, :, 1:]], axis=2) if channels == "LA" else pixels
     for mode in sites.MODES:
         for negate in (0, 1):
-            site = sites.load_ros_map(write_yaml(tmp_path / "map.yaml", image="map.png", negate=negate, occ=0.55, free=0.3, mode=mode))
+            site = sites.load_ros_map(
+                write_yaml(tmp_path / "map.yaml", image="map.png", negate=negate, occ=0.55, free=0.3, mode=mode)
+            )
             np.testing.assert_array_equal(site.cells, reference_classes(surface, has_alpha, mode, negate, 0.55, 0.3))
 
 
@@ -104,7 +118,9 @@ def test_grey_alpha_walls_and_palette_indices_as_map_server_reads_them(tmp_path)
     pal.putpalette([255, 255, 255, 0, 0, 0] + [0] * 762)  # index 0 is white, 1 is black
     pal.save(tmp_path / "pal.png")
     # map_server averages the index (0 and 1: both dark), not the colour
-    assert sites.load_ros_map(write_yaml(tmp_path / "pal.yaml", image="pal.png")).cells.tolist() == [[OCCUPIED, OCCUPIED]]
+    assert sites.load_ros_map(write_yaml(tmp_path / "pal.yaml", image="pal.png")).cells.tolist() == [
+        [OCCUPIED, OCCUPIED]
+    ]
     Image.fromarray(np.array([[True, False]])).save(tmp_path / "bits.png")
     with pytest.raises(ValueError, match="has pixel mode 1"):
         sites.load_ros_map(write_yaml(tmp_path / "bits.yaml", image="bits.png"))
@@ -112,7 +128,9 @@ def test_grey_alpha_walls_and_palette_indices_as_map_server_reads_them(tmp_path)
 
 def test_numbers_in_exponent_form_read_as_yaml_cpp_reads_them(tmp_path):
     write_pgm(tmp_path / "map.pgm", [[0, 255]])
-    site = sites.load_ros_map(write_yaml(tmp_path / "map.yaml", resolution="5e-2", origin="[1e1, -2.5e0, 0]", occ="6.5e-1"))
+    site = sites.load_ros_map(
+        write_yaml(tmp_path / "map.yaml", resolution="5e-2", origin="[1e1, -2.5e0, 0]", occ="6.5e-1")
+    )
     assert site.frame == MapFrame(0.05, (10.0, -2.5, 0.0)) and site.cells.tolist() == [[OCCUPIED, FREE]]
 
 
@@ -139,7 +157,9 @@ def test_frame_hand_worked_with_and_without_yaw():
 
 def test_frame_round_trips_every_cell_centre(rng):
     for _ in range(5):
-        frame = MapFrame(float(rng.uniform(0.01, 1.0)), tuple(map(float, rng.uniform(-50, 50, 2))) + (float(rng.uniform(-4, 4)),))
+        frame = MapFrame(
+            float(rng.uniform(0.01, 1.0)), tuple(map(float, rng.uniform(-50, 50, 2))) + (float(rng.uniform(-4, 4)),)
+        )
         r, c = np.meshgrid(np.arange(20), np.arange(30), indexing="ij")
         rr, cc = frame.cell_of(*frame.centre_of(r, c))
         np.testing.assert_array_equal(rr, r)
@@ -210,7 +230,7 @@ def test_save_writes_what_map_saver_writes_and_loads_back(tmp_path, rng):
     sites.save_ros_map(tmp_path / "out" / "site.yaml", site)
     raw = (tmp_path / "out" / "site.pgm").read_bytes()
     assert raw.startswith(b"P5\n9 6\n255\n")
-    pixels = np.frombuffer(raw[len(b"P5\n9 6\n255\n"):], np.uint8).reshape(6, 9)
+    pixels = np.frombuffer(raw[len(b"P5\n9 6\n255\n") :], np.uint8).reshape(6, 9)
     np.testing.assert_array_equal(pixels[::-1], np.choose(cells, [254, 0, 205]))
     back = sites.load_ros_map(tmp_path / "out" / "site.yaml")
     np.testing.assert_array_equal(back.cells, cells)
@@ -222,7 +242,9 @@ def test_plain_image_threshold_and_transparency(tmp_path):
     Image.fromarray(rgba).save(tmp_path / "plan.png")
     site = sites.load_image_map(tmp_path / "plan.png", 0.1, threshold=0.4)
     assert site.cells.tolist() == [[OCCUPIED, FREE, OCCUPIED, UNKNOWN]]  # 128: p = 0.498 > 0.4
-    assert sites.load_image_map(tmp_path / "plan.png", 0.1, threshold=0.6).cells.tolist() == [[OCCUPIED, FREE, FREE, UNKNOWN]]
+    assert sites.load_image_map(tmp_path / "plan.png", 0.1, threshold=0.6).cells.tolist() == [
+        [OCCUPIED, FREE, FREE, UNKNOWN]
+    ]
     Image.fromarray(np.full((8, 8), 255, np.uint8)).save(tmp_path / "white.jpg")
     assert sites.load_image_map(tmp_path / "white.jpg", 0.05).counts() == {"free": 64, "occupied": 0, "unknown": 0}
 

@@ -27,8 +27,15 @@ def test_line_of_sight_equals_the_reference_segment_test_on_random_maps(rng):
             grid = random_grid(rng, shape, density=rng.uniform(0.05, 0.5))
             got = line_of_sight.line_of_sight(grid, every_cell(shape))
             for i, (r, c) in enumerate(every_cell(shape)):
-                want = np.array([[not grid[r, c] and not grid[a, b] and ref.line_of_sight(grid, (r, c), (a, b))
-                                  for b in range(shape[1])] for a in range(shape[0])])
+                want = np.array(
+                    [
+                        [
+                            not grid[r, c] and not grid[a, b] and ref.line_of_sight(grid, (r, c), (a, b))
+                            for b in range(shape[1])
+                        ]
+                        for a in range(shape[0])
+                    ]
+                )
                 np.testing.assert_array_equal(got[i], want, err_msg=f"{shape} from {(r, c)}")
 
 
@@ -37,11 +44,14 @@ def test_rows_are_the_tables_bit_for_bit(rng, cfg):
     for shape in [(6, 7), (13, 11)]:
         for _ in range(3):
             grid = random_grid(rng, shape, density=rng.uniform(0.1, 0.45))
-            np.testing.assert_array_equal(line_of_sight.visibility_rows(grid, cfg, every_cell(shape)),
-                                          np.asarray(visibility_table(grid, cfg)))
+            np.testing.assert_array_equal(
+                line_of_sight.visibility_rows(grid, cfg, every_cell(shape)), np.asarray(visibility_table(grid, cfg))
+            )
     grid = random_grid(rng, (6, 7), 0.3)  # and the reference's own table, cell by cell
     got = np_unpack_bits(line_of_sight.visibility_rows(grid, cfg, every_cell((6, 7))), 42)
-    np.testing.assert_array_equal(got, ref.visibility_table(grid, cfg.n_dirs, cfg.fov_deg, cfg.max_range, cfg.min_range))
+    np.testing.assert_array_equal(
+        got, ref.visibility_table(grid, cfg.n_dirs, cfg.fov_deg, cfg.max_range, cfg.min_range)
+    )
 
 
 def test_a_large_open_room_with_pillars_equals_the_table(rng):
@@ -51,8 +61,10 @@ def test_a_large_open_room_with_pillars_equals_the_table(rng):
     cfg = SensorConfig(n_dirs=24, fov_deg=70.4)
     positions = every_cell(grid.shape)[rng.permutation(2000)[:150]]
     table = np.asarray(visibility_table(grid, cfg)).reshape(2000, 24, -1)
-    np.testing.assert_array_equal(line_of_sight.visibility_rows(grid, cfg, positions).reshape(150, 24, -1),
-                                  table[positions[:, 0] * 50 + positions[:, 1]])
+    np.testing.assert_array_equal(
+        line_of_sight.visibility_rows(grid, cfg, positions).reshape(150, 24, -1),
+        table[positions[:, 0] * 50 + positions[:, 1]],
+    )
 
 
 def test_hand_worked_cases():
@@ -83,8 +95,15 @@ def test_hand_worked_cases():
 
 def test_positions_off_the_grid_or_not_integers_are_refused():
     grid = np.zeros((4, 4), bool)
-    for bad, match in [([[-1, 0]], r"positions must lie on the 4 x 4 grid"), ([[0, 4]], "positions must lie on the 4 x 4 grid"),
-                       ([[0.5, 1]], r"positions must be int\[n, 2\]"), ([[1, 2, 3]], r"positions must be int\[n, 2\]")]:
-        for fn in (lambda p: line_of_sight.line_of_sight(grid, p), lambda p: line_of_sight.visibility_rows(grid, SensorConfig(), p)):
+    for bad, match in [
+        ([[-1, 0]], r"positions must lie on the 4 x 4 grid"),
+        ([[0, 4]], "positions must lie on the 4 x 4 grid"),
+        ([[0.5, 1]], r"positions must be int\[n, 2\]"),
+        ([[1, 2, 3]], r"positions must be int\[n, 2\]"),
+    ]:
+        for fn in (
+            lambda p: line_of_sight.line_of_sight(grid, p),
+            lambda p: line_of_sight.visibility_rows(grid, SensorConfig(), p),
+        ):
             with pytest.raises(ValueError, match=match):
                 fn(bad)

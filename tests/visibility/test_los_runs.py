@@ -30,12 +30,18 @@ def site(rng, shape):
 
 
 def env_of(shape, cfg, k=1, **config):
-    return LidarEnv(EnvConfig(height=shape[0], width=shape[1], n_agents=k, sensor=cfg, use_table=False, los_runs=True, **config))
+    return LidarEnv(
+        EnvConfig(height=shape[0], width=shape[1], n_agents=k, sensor=cfg, use_table=False, los_runs=True, **config)
+    )
 
 
 # rows shorter than a word, one row, rows of 33 cells (words across rows) and of 64 (whole words),
 # shared out among the sensors (each shape is a compile)
-SHAPES = {"90deg-8dirs": [(9, 7), (1, 6), (3, 33)], "270deg-range-min-range": [(5, 12), (3, 33)], "paper": [(9, 7), (2, 64)]}
+SHAPES = {
+    "90deg-8dirs": [(9, 7), (1, 6), (3, 33)],
+    "270deg-range-min-range": [(5, 12), (3, 33)],
+    "paper": [(9, 7), (2, 64)],
+}
 
 
 @pytest.mark.parametrize("name", list(SENSORS))
@@ -52,8 +58,13 @@ def test_every_pose_s_set_is_the_table_s_row_and_the_reference_s(rng, name):
         np.testing.assert_array_equal(got, table[rows])
         cache = {}
         for p in poses[rng.choice(len(poses), min(len(poses), 40), replace=False)]:
-            ref = ref_vis.visible_mask(grid, tuple(p), cfg.n_dirs, cfg.fov_deg, cfg.max_range, cache, cfg.min_range) & target
-            np.testing.assert_array_equal(got[(rows == (p[0] * shape[1] + p[1]) * cfg.n_dirs + p[2])][0], np_pack_bits(ref.reshape(-1)))
+            ref = (
+                ref_vis.visible_mask(grid, tuple(p), cfg.n_dirs, cfg.fov_deg, cfg.max_range, cache, cfg.min_range)
+                & target
+            )
+            np.testing.assert_array_equal(
+                got[(rows == (p[0] * shape[1] + p[1]) * cfg.n_dirs + p[2])][0], np_pack_bits(ref.reshape(-1))
+            )
         # no runs for a cell no sensor may stand on
         assert np.all(np.diff(np.asarray(params.los.start))[~mount.reshape(-1)] == 0)
 
@@ -62,14 +73,21 @@ def test_episodes_are_the_table_backed_env_s(rng):
     cfg, shape, k = SENSORS["270deg-range-min-range"], (10, 9), 3
     grid, mount, target = site(rng, shape)
     runs = env_of(shape, cfg, k, obs_kind="rich", obs_pool=3, episode_len=12)
-    table = LidarEnv(EnvConfig(height=shape[0], width=shape[1], n_agents=k, sensor=cfg, obs_kind="rich", obs_pool=3, episode_len=12))
-    p_runs, p_table = runs.make_params(grid, mount=mount, target=target), table.make_params(grid, mount=mount, target=target)
+    table = LidarEnv(
+        EnvConfig(height=shape[0], width=shape[1], n_agents=k, sensor=cfg, obs_kind="rich", obs_pool=3, episode_len=12)
+    )
+    p_runs, p_table = (
+        runs.make_params(grid, mount=mount, target=target),
+        table.make_params(grid, mount=mount, target=target),
+    )
 
     def rollout(env, params, key):
         obs, state = env.reset(key, params)
 
         def body(state, k):
-            obs, state, reward, term, trunc, _ = env.step(k, state, jax.random.randint(k, (env.config.n_agents,), 0, 11), params)
+            obs, state, reward, term, trunc, _ = env.step(
+                k, state, jax.random.randint(k, (env.config.n_agents,), 0, 11), params
+            )
             return state, (obs, state, reward, term, trunc)
 
         return obs, jax.lax.scan(body, state, jax.random.split(key, 15))[1]

@@ -14,7 +14,9 @@ from tests.helpers import random_grid
 
 CONFIGS = [
     SensorConfig(n_dirs=8, fov_deg=90.0),
-    SensorConfig(n_dirs=24, fov_deg=70.4, max_range=3.5, min_range=np.sqrt(2.0)),  # a blind zone, boundary on a diagonal
+    SensorConfig(
+        n_dirs=24, fov_deg=70.4, max_range=3.5, min_range=np.sqrt(2.0)
+    ),  # a blind zone, boundary on a diagonal
     SensorConfig(n_dirs=5, fov_deg=360.0, max_range=np.sqrt(5.0)),
 ]
 
@@ -38,7 +40,9 @@ def test_the_table_does_not_depend_on_how_many_source_rows_a_step_builds(rng, cf
     grid = random_grid(rng, (6, 8), density=0.3)
     expected = ref_table(grid, cfg)
     for rows in (1, 2, 3, 6):  # every divisor of H = 6
-        np.testing.assert_array_equal(np_unpack_bits(np.asarray(table._table(jnp.asarray(grid), cfg, rows)), 48), expected)
+        np.testing.assert_array_equal(
+            np_unpack_bits(np.asarray(table._table(jnp.asarray(grid), cfg, rows)), 48), expected
+        )
     assert visibility.table_rows_per_chunk((60, 60), SensorConfig()) == 60  # the paper maps: one step
     assert visibility.table_rows_per_chunk((128, 128), SensorConfig()) == 4  # 128 x 128: 32 steps of 4 rows
     assert visibility.table_rows_per_chunk((127, 127), SensorConfig()) == 1  # a prime side: a row at a time
@@ -250,7 +254,9 @@ def test_one_table_builder_compiles_once_per_shape(rng, caplog):
 def test_pose_codec_round_trips_on_host_and_device():
     idx = np.arange(6 * 7 * 8)
     rcd = pose_of(idx, 7, 8, height=6)
-    assert rcd.dtype == np.int32 and ((rcd[:, 0] * 7 + rcd[:, 1]) * 8 + rcd[:, 2] == idx).all()  # by hand, not by the codec
+    assert (
+        rcd.dtype == np.int32 and ((rcd[:, 0] * 7 + rcd[:, 1]) * 8 + rcd[:, 2] == idx).all()
+    )  # by hand, not by the codec
     np.testing.assert_array_equal(pose_index(rcd, 7, 8, height=6), idx)
     dev = pose_of(jnp.asarray(idx), 7, 8, height=6)
     assert isinstance(dev, jax.Array) and dev.dtype == jnp.int32
@@ -280,8 +286,11 @@ def test_a_table_that_would_not_fit_the_memory_budget_is_refused_before_the_buil
     # (309 x 309 x 155 x 5 words x 4 B) + 155^3 x 36 B = 4,190,254,500 <= 4096 MiB = 4,294,967,296;
     # 156 (3 rows a step): 4,569,333,600
     for side in (156, 300):
-        with pytest.raises(ValueError, match=f"a {side} x {side} map needs about .* GiB to build, over the memory budget "
-                                             r"of 4.0 GiB .*maps up to about 155 x 155 cells fit"):
+        with pytest.raises(
+            ValueError,
+            match=f"a {side} x {side} map needs about .* GiB to build, over the memory budget "
+            r"of 4.0 GiB .*maps up to about 155 x 155 cells fit",
+        ):
             visibility_table(np.zeros((side, side), bool))
     monkeypatch.setenv("JAXLIDAR_MEMORY_BUDGET_MB", "lots")
     with pytest.raises(ValueError, match="JAXLIDAR_MEMORY_BUDGET_MB must be a whole number"):
@@ -328,7 +337,9 @@ def test_rows_of_chosen_positions_equal_the_table_s(rng):
     np.testing.assert_array_equal(rows, table[idx])
     many = np.argwhere(np.ones(grid.shape, bool))[rng.permutation(63)[:12]]  # >= 63 / 8 positions: from the whole table
     rows = visibility_rows(grid, cfg, many).reshape(12, 8, 2)
-    np.testing.assert_array_equal(visibility_rows(grid, cfg, many.astype(np.uint64)).reshape(12, 8, 2), rows)  # was: float indices
+    np.testing.assert_array_equal(
+        visibility_rows(grid, cfg, many.astype(np.uint64)).reshape(12, 8, 2), rows
+    )  # was: float indices
     expected = ref_table(grid, cfg).reshape(7, 9, 8, 63)[many[:, 0], many[:, 1]]
     np.testing.assert_array_equal(np_unpack_bits(rows.reshape(96, 2), 63).reshape(12, 8, 63), expected)
     assert visibility_rows(grid, cfg, np.zeros((0, 2), int)).shape == (0, 2)  # 63 cells: 2 words
@@ -338,8 +349,10 @@ def test_rows_of_chosen_positions_equal_the_table_s(rng):
 
 # ---------------------------------------------------------------- the beam model
 
-BEAMS = [SensorConfig(n_dirs=8, fov_deg=90.0, beam_step_deg=5.0),
-         SensorConfig(n_dirs=4, fov_deg=360.0, beam_step_deg=7.5, max_range=4.0, min_range=1.0)]
+BEAMS = [
+    SensorConfig(n_dirs=8, fov_deg=90.0, beam_step_deg=5.0),
+    SensorConfig(n_dirs=4, fov_deg=360.0, beam_step_deg=7.5, max_range=4.0, min_range=1.0),
+]
 
 
 @pytest.mark.parametrize("cfg", BEAMS, ids=lambda c: f"{c.n_dirs}dirs-{c.fov_deg}-step{c.beam_step_deg}")
@@ -347,14 +360,28 @@ def test_beam_table_equals_the_reference_s_cell_by_cell_clipping(rng, cfg):
     for _ in range(2):
         grid = random_grid(rng, (6, 7), 0.25)
         got = np_unpack_bits(np.asarray(visibility_table(grid, cfg)), 42)
-        want = np.stack([ref.beam_visible_mask(grid, (r, c, d), cfg.n_dirs, cfg.fov_deg, cfg.beam_step_deg, cfg.max_range,
-                                               cfg.min_range).reshape(-1) for r in range(6) for c in range(7) for d in range(cfg.n_dirs)])
+        want = np.stack(
+            [
+                ref.beam_visible_mask(
+                    grid, (r, c, d), cfg.n_dirs, cfg.fov_deg, cfg.beam_step_deg, cfg.max_range, cfg.min_range
+                ).reshape(-1)
+                for r in range(6)
+                for c in range(7)
+                for d in range(cfg.n_dirs)
+            ]
+        )
         np.testing.assert_array_equal(got, want)
     from jaxlidar.visibility import visibility_rows
 
-    np.testing.assert_array_equal(visibility_rows(grid, cfg, [[2, 3]]), np.asarray(visibility_table(grid, cfg))[
-        pose_index(np.array([[2, 3, d] for d in range(cfg.n_dirs)]), 7, cfg.n_dirs, height=6)])
-    np.testing.assert_array_equal(np.asarray(visible_mask(grid, jnp.array([2, 3, 1]), cfg)).reshape(-1), got[(2 * 7 + 3) * cfg.n_dirs + 1])
+    np.testing.assert_array_equal(
+        visibility_rows(grid, cfg, [[2, 3]]),
+        np.asarray(visibility_table(grid, cfg))[
+            pose_index(np.array([[2, 3, d] for d in range(cfg.n_dirs)]), 7, cfg.n_dirs, height=6)
+        ],
+    )
+    np.testing.assert_array_equal(
+        np.asarray(visible_mask(grid, jnp.array([2, 3, 1]), cfg)).reshape(-1), got[(2 * 7 + 3) * cfg.n_dirs + 1]
+    )
 
 
 def test_beams_see_along_themselves_and_cross_corners_diagonally():
@@ -368,7 +395,9 @@ def test_beams_see_along_themselves_and_cross_corners_diagonally():
 
 
 def vis_beams(grid, step):
-    return np.asarray(visible_mask(grid, jnp.array([2, 2, 0]), SensorConfig(n_dirs=1, fov_deg=360.0, beam_step_deg=step)))
+    return np.asarray(
+        visible_mask(grid, jnp.array([2, 2, 0]), SensorConfig(n_dirs=1, fov_deg=360.0, beam_step_deg=step))
+    )
 
 
 def test_bad_beam_steps_are_refused():

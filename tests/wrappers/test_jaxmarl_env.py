@@ -57,8 +57,14 @@ def test_random_rollout_under_log_wrapper_equals_our_env_on_the_same_keys(marl):
             k_act, k_step = jax.random.split(key)
             actions = _sample_actions(marl, k_act)
             obs, state, reward, done, info = wrapped.step(k_step, state, actions)
-            return state, (actions, reward["lidar_0"], done["__all__"], info["coverage"][0],
-                           info["returned_episode_returns"][0], state.env_state.env_state.pose)
+            return state, (
+                actions,
+                reward["lidar_0"],
+                done["__all__"],
+                info["coverage"][0],
+                info["returned_episode_returns"][0],
+                state.env_state.env_state.pose,
+            )
 
         _, out = jax.lax.scan(one, state, jax.random.split(key, n_steps))
         return out
@@ -66,7 +72,7 @@ def test_random_rollout_under_log_wrapper_equals_our_env_on_the_same_keys(marl):
     keys = jax.random.split(jax.random.key(3), n_envs)
     actions, reward, done, coverage, returned, pose = jax.jit(jax.vmap(rollout))(keys)
     np.testing.assert_array_equal(done[:, EPISODE - 1], True)
-    np.testing.assert_array_equal(done[:, :EPISODE - 1], False)
+    np.testing.assert_array_equal(done[:, : EPISODE - 1], False)
     # our env, stepped one env copy at a time with the same keys and actions (JaxMARL resets from
     # the second half of the step key's split when an episode ends)
     env, params = registry.make(ENV_ID, episode_len=EPISODE, obs_kind="rich", obs_pool=6)
@@ -125,8 +131,15 @@ def test_available_actions_are_the_moves_the_env_accepts():
     # and in general: available <=> the env does not count the action invalid
     rng = np.random.default_rng(0)
     free = np.argwhere(~grid)
-    poses = jnp.asarray(np.stack([np.concatenate([free[rng.choice(len(free), 2, replace=False)], rng.integers(0, 24, (2, 1))], 1)
-                                  for _ in range(8)]), jnp.int32)  # [8 states, 2 sensors, 3]
+    poses = jnp.asarray(
+        np.stack(
+            [
+                np.concatenate([free[rng.choice(len(free), 2, replace=False)], rng.integers(0, 24, (2, 1))], 1)
+                for _ in range(8)
+            ]
+        ),
+        jnp.int32,
+    )  # [8 states, 2 sensors, 3]
     joints = np.full((2 * N_ACTIONS, 2), STAY, np.int32)  # each agent tries each action, the other stays
     joints[np.arange(2 * N_ACTIONS), np.repeat([0, 1], N_ACTIONS)] = np.tile(np.arange(N_ACTIONS), 2)
 
@@ -134,7 +147,9 @@ def test_available_actions_are_the_moves_the_env_accepts():
     def check(pose):
         st = state.replace(env_state=env.state_from_pose(pose, marl.params))
         avail = marl.get_avail_actions(st)
-        n_invalid = jax.vmap(lambda a: env.step(None, st.env_state, a, marl.params)[5]["n_invalid"])(jnp.asarray(joints))
+        n_invalid = jax.vmap(lambda a: env.step(None, st.env_state, a, marl.params)[5]["n_invalid"])(
+            jnp.asarray(joints)
+        )
         return jnp.concatenate([avail["lidar_0"], avail["lidar_1"]]), n_invalid
 
     avail, n_invalid = jax.vmap(check)(poses)
@@ -148,8 +163,9 @@ def test_image_observations_and_world_state(marl):
     flat = jax.jit(marl.get_obs)(state)
     assert set(obs) == {"lidar_0", "lidar_1", "world_state"}
     assert obs["lidar_0"]["image"].shape == (10, 10, 4) and obs["lidar_0"]["vector"].shape == (6,)
-    np.testing.assert_array_equal(jnp.concatenate([obs["lidar_1"]["image"].reshape(-1), obs["lidar_1"]["vector"]]),
-                                  flat["lidar_1"])
+    np.testing.assert_array_equal(
+        jnp.concatenate([obs["lidar_1"]["image"].reshape(-1), obs["lidar_1"]["vector"]]), flat["lidar_1"]
+    )
     np.testing.assert_array_equal(obs["world_state"], jnp.concatenate([flat["lidar_0"], flat["lidar_1"]]))
     np.testing.assert_array_equal(obs["world_state"], flat["world_state"])
     assert bool(image.observation_space("lidar_0").contains(obs["lidar_0"]))
@@ -175,7 +191,9 @@ def test_the_ippo_example_trains_on_a_registered_id(capsys):
 
     from examples import jaxmarl_ippo
 
-    jaxmarl_ippo.main(["--env-id", "LidarPlacement-Paper1obs-K2-v0", "--timesteps", "4096", "--episode-len", "32", "--seeds", "1"])
+    jaxmarl_ippo.main(
+        ["--env-id", "LidarPlacement-Paper1obs-K2-v0", "--timesteps", "4096", "--episode-len", "32", "--seeds", "1"]
+    )
     out = capsys.readouterr().out
     m = re.search(r"seed 0: mean team return (-?[\d.]+), final coverage ([\d.]+)%", out)
     assert m and np.isfinite(float(m.group(1))) and 0.0 < float(m.group(2)) <= 100.0, out

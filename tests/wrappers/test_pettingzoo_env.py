@@ -17,8 +17,14 @@ from tests.helpers import random_grid  # noqa: E402
 
 @pytest.mark.parametrize("obs_kind", ["pose", "rich"])
 def test_parallel_api(rng, obs_kind):
-    env = LidarParallelEnv(random_grid(rng, (12, 12), 0.2), n_agents=3, episode_len=25, obs_kind=obs_kind, obs_pool=3,
-                           render_mode="rgb_array")
+    env = LidarParallelEnv(
+        random_grid(rng, (12, 12), 0.2),
+        n_agents=3,
+        episode_len=25,
+        obs_kind=obs_kind,
+        obs_pool=3,
+        render_mode="rgb_array",
+    )
     parallel_api_test(env, num_cycles=60)
 
 
@@ -76,14 +82,18 @@ def test_unknown_agents_and_non_integer_actions_are_refused(rng):
     env = LidarParallelEnv(random_grid(rng, (6, 6), 0.1), n_agents=2, episode_len=5)
     env.reset(seed=0)
     ok = {"lidar_0": 10, "lidar_1": np.int64(10)}
-    env.step({"lidar_0": jnp.int32(10), "lidar_1": jnp.argmax(jnp.arange(11))})  # a JAX policy's actions are integers too
-    for bad, match in (({**ok, "lidar_7": 0}, r"unknown \['lidar_7'\]"),
-                       ({"lidar_0": 10}, r"missing \['lidar_1'\]"),
-                       ({**ok, "lidar_0": 2.7}, "action of lidar_0 must be an integer"),
-                       ({**ok, "lidar_0": float("nan")}, "action of lidar_0 must be an integer"),
-                       ({**ok, "lidar_1": True}, "action of lidar_1 must be an integer"),
-                       ({**ok, "lidar_1": "3"}, "action of lidar_1 must be an integer"),
-                       ([10, 10], "actions must be a dict")):
+    env.step(
+        {"lidar_0": jnp.int32(10), "lidar_1": jnp.argmax(jnp.arange(11))}
+    )  # a JAX policy's actions are integers too
+    for bad, match in (
+        ({**ok, "lidar_7": 0}, r"unknown \['lidar_7'\]"),
+        ({"lidar_0": 10}, r"missing \['lidar_1'\]"),
+        ({**ok, "lidar_0": 2.7}, "action of lidar_0 must be an integer"),
+        ({**ok, "lidar_0": float("nan")}, "action of lidar_0 must be an integer"),
+        ({**ok, "lidar_1": True}, "action of lidar_1 must be an integer"),
+        ({**ok, "lidar_1": "3"}, "action of lidar_1 must be an integer"),
+        ([10, 10], "actions must be a dict"),
+    ):
         with pytest.raises(ValueError, match=match):
             env.step(bad)
     env.step(ok)  # still usable after the refusals
