@@ -62,6 +62,7 @@ def place(argv, capsys, err=False):
     return (captured.out, captured.err) if err else captured.out
 
 
+@pytest.mark.e2e
 def test_place_writes_a_plan_whose_coverage_an_independent_path_recomputes(tmp_path, capsys):
     out = tmp_path / "plan"
     printed = place(
@@ -200,6 +201,7 @@ def test_the_gain_network_places_where_greedy_cannot_keep_the_spacing(tmp_path, 
         ("intersection", ["ouster-os1:1", "livox-avia:2"]),
     ],
 )
+@pytest.mark.e2e
 def test_place_works_on_the_three_examples(tmp_path, capsys, name, sensors):
     map_yaml = tmp_path / f"{name}.yaml"
     sites.save_ros_map(map_yaml, make_examples.EXAMPLES[name]())  # the committed files are this, regenerated
@@ -385,6 +387,7 @@ def test_the_environment_s_memory_budget_holds_unless_the_flag_says_otherwise(tm
     assert "of a 0.01 GiB budget" in place(argv + ["--memory-budget-mb", "10"], capsys)
 
 
+@pytest.mark.e2e
 def test_a_site_whose_table_would_not_fit_is_placed_from_streamed_sets(tmp_path, capsys):
     """A 24 x 30 room at 360 headings: its table with the solvers' copies is 143 MiB, its
     streamed sets and search about 30 MiB. Under 64 MiB the sets are taken: the same greedy

@@ -127,6 +127,7 @@ def _tiny_data(rng):
     return jax.tree.map(jnp.asarray, d)
 
 
+@pytest.mark.e2e
 def test_training_vmapped_equals_looped_learns_and_is_deterministic_by_seed(rng):
     data = _tiny_data(rng)
     train = gain.make_train(TINY)

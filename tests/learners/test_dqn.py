@@ -52,6 +52,7 @@ def random_policy_coverage(env, params, keys, steps):
     return np.asarray(jax.jit(jax.vmap(run))(keys))
 
 
+@pytest.mark.e2e
 def test_short_training_beats_a_random_policy():
     env = tiny_env()
     params = env.make_params(GRID)
@@ -99,6 +100,7 @@ def test_fixed_start_refuses_several_maps():
         make_train(env, cfg)(jax.random.key(0), maps)
 
 
+@pytest.mark.e2e
 def test_multi_map_training_is_deterministic_and_records_the_best_pose_with_its_map():
     # two maps whose obstacles differ: the recorded best pose, recomputed on the recorded map,
     # must give the recorded coverage (on the other map it would not, for some seed)

@@ -7,6 +7,7 @@ import os
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from tests import suite_xla_flags
 from tests.learners import golden_runs
@@ -49,14 +50,17 @@ def _fields(result, method):
     return {f: getattr(result, f) for f in golden_runs.PINNED[method]}
 
 
+@pytest.mark.e2e
 def test_iql_numbers_are_bit_for_bit_those_of_the_previous_release(golden_iql):
     check_iql(_fields(golden_iql, "iql"))
 
 
+@pytest.mark.e2e
 def test_dqn_numbers_are_those_of_the_previous_release_to_four_digits(golden_dqn):
     check_dqn(_fields(golden_dqn, "dqn"))
 
 
+@pytest.mark.e2e
 def test_the_compiler_settings_of_the_experiments_give_the_same_numbers(golden):
     """The suite compiles with XLA's legacy CPU emitters (tests/suite_xla_flags.py); the
     experiments with XLA's default ones: the same runs compiled with the suite's flag undone

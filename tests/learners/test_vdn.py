@@ -64,6 +64,7 @@ def _train(module, k, keys):
     return jax.jit(jax.vmap(module.make_train(env, TINY), in_axes=(0, None)))(keys, maps), env, maps
 
 
+@pytest.mark.e2e
 def test_with_one_sensor_vdn_is_dqn_bit_for_bit():
     keys = jax.random.split(jax.random.key(7), 2)
     ours, _, _ = _train(vdn, 1, keys)
@@ -72,6 +73,7 @@ def test_with_one_sensor_vdn_is_dqn_bit_for_bit():
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
 
 
+@pytest.mark.e2e
 def test_two_sensors_learn_from_the_team_error_deterministically_and_vmap_equals_a_loop():
     keys = jnp.stack([jax.random.key(1), jax.random.key(2), jax.random.key(1)])
     res, env, maps = _train(vdn, 2, keys)

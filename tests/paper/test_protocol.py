@@ -19,6 +19,7 @@ def small_tables():
     return {n: (g, visibility_table(g)) for n, g in grids.items()}
 
 
+@pytest.mark.e2e
 def test_run_iql_on_two_devices_equals_one_device_and_in_chunks_of_maps():
     assert jax.device_count() == 2
     tables = small_tables()

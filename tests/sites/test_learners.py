@@ -50,6 +50,7 @@ def test_the_site_env_counts_what_the_reference_sees_for_mixed_models_and_pre_pl
         assert covered == pytest.approx(fixed_seen[problem.target].sum() + (counts > 0).sum())
 
 
+@pytest.mark.e2e
 @pytest.mark.parametrize("method", ["iql", "dqn"])
 def test_learned_plans_keep_the_rules_recount_exactly_and_repeat_by_seed(rng, method):
     site = tiny_site(rng, (5, 6))

@@ -184,6 +184,7 @@ def test_bad_arguments_are_refused(marl):
         make(ENV_ID, colour="red")
 
 
+@pytest.mark.e2e
 def test_the_ippo_example_trains_on_a_registered_id(capsys):
     """examples/jaxmarl_ippo.py, the JaxMARL-baseline-shaped script, on a tiny budget: two updates
     of 16 envs x 128 steps, episodes of 32 steps, so episodes end and are reported."""
