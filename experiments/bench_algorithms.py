@@ -16,49 +16,51 @@ import numpy as np
 
 import experiments.cpu_devices  # noqa: F401  (must precede jax: one XLA device per core)
 from experiments.common import print_header
-from jaxlidar.paper import protocol, report, reported
+from experiments.reproduce import settings
+from jaxlidar.paper import methods, protocol, reported
+from jaxlidar.paper.methods import METHODS
 
-HEADLINE = report.HEADLINE  # the metric each method's tables use (see README, "Which coverage is reported")
-ALSO = {**report.GREEDY_POLICY, "dqn_zero_shot": "test_best_coverage_mean"}
-RUNNERS = {
-    "greedy": protocol.run_greedy,
-    "iql": protocol.run_iql,
-    "dqn_map": protocol.run_dqn_map_specific,
-    "dqn_zero_shot": protocol.run_dqn_zero_shot,
-    "vdn": protocol.run_vdn,
-}
+# the zero-shot DQN's mean over its test maps, beside its headline
+ALSO = {"dqn_zero_shot": "test_best_coverage_mean"}
+
+
+def also(method: str) -> str | None:
+    """The field printed beside the method's headline: its trained policy's greedy rollout, if any."""
+    return METHODS[method].frozen_policy or ALSO.get(method)
 
 
 def summarise(method, records):
     print(
-        f"\n## {method}: {HEADLINE[method]}"
-        + (f" (and {ALSO[method]})" if method in ALSO else "")
+        f"\n## {method}: {METHODS[method].headline}"
+        + (f" (and {also(method)})" if also(method) else "")
         + " in %, mean +- std over maps x seeds"
     )
     ref = reported.TABLE_III.get(method) or reported.TABLE_II.get(method)
     for k in sorted({r["K"] for r in records}):
         rows = [r for r in records if r["K"] == k]
-        head = 100 * np.array([r[HEADLINE[method]] for r in rows])
+        head = 100 * np.array([r[METHODS[method].headline] for r in rows])
         line = f"K={k}: {head.mean():5.1f} +- {head.std():4.1f}"
-        if method in ALSO:
-            also = 100 * np.array([r[ALSO[method]] for r in rows])
-            line += f"   ({ALSO[method]} {also.mean():5.1f} +- {also.std():4.1f})"
+        if also(method):
+            beside = 100 * np.array([r[also(method)] for r in rows])
+            line += f"   ({also(method)} {beside.mean():5.1f} +- {beside.std():4.1f})"
         if ref:
             line += f"   paper {ref[k][0]:.1f} +- {ref[k][1]:.1f}"
         print(line)
-    head = 100 * np.array([r[HEADLINE[method]] for r in records])
+    head = 100 * np.array([r[METHODS[method].headline] for r in records])
     line = f"average: {head.mean():5.1f} +- {head.std():4.1f}"
-    if method in ALSO:
-        also = 100 * np.array([r[ALSO[method]] for r in records])
-        line += f"   ({ALSO[method]} {also.mean():5.1f} +- {also.std():4.1f})"
+    if also(method):
+        beside = 100 * np.array([r[also(method)] for r in records])
+        line += f"   ({also(method)} {beside.mean():5.1f} +- {beside.std():4.1f})"
     print(line + (f"   paper {ref['average'][0]:.1f} +- {ref['average'][1]:.1f}" if ref else ""))
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--methods", nargs="+", default=list(RUNNERS), choices=list(RUNNERS))
+    learners = methods.learners() + methods.learners(in_paper=False)
+    ap.add_argument("--methods", nargs="+", default=list(learners), choices=list(learners))
     ap.add_argument("--seeds", type=int, default=5)
     args = ap.parse_args()
+    st = settings(False, args.seeds)  # the paper's budgets
     print_header("algorithms on the paper grid: 3 maps x K=1..5")
     t0 = time.perf_counter()
     tables = protocol.paper_tables()
@@ -66,7 +68,7 @@ def main() -> None:
     table_s = time.perf_counter() - t0
     for method in args.methods:
         t0 = time.perf_counter()
-        records = RUNNERS[method](tables, n_seeds=args.seeds)
+        records = METHODS[method].run(tables, st, ks=st["ks"], n_seeds=st["n_seeds"], episode_len=st["episode_len"])
         total = time.perf_counter() - t0 + table_s
         per_k = {r["K"]: (r["compile_s"], r["run_s"]) for r in records}
         compile_s = sum(c for c, _ in per_k.values())

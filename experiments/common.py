@@ -12,6 +12,8 @@ from pathlib import Path
 import jax
 import numpy as np
 
+from jaxlidar.paper.methods import METHODS
+
 
 def cpu_name() -> str:
     try:
@@ -67,22 +69,15 @@ def time_call(fn, *args, repeats: int = 3):
     return first, best, out
 
 
-# The keys of experiments.reproduce's settings that each method's runs depend on (besides the
-# episode length, and the seeds and K values that say which runs there are).
-METHOD_SETTINGS = {
-    "greedy": ("greedy",),
-    "iql": ("iql",),
-    "dqn_map": ("dqn",),
-    "vdn": ("dqn",),
-    "dqn_zero_shot": ("dqn", "n_train_maps", "n_test_maps"),
-    "optimum": ("optimum",),
-}
-
-
 def method_settings(method: str, settings: dict, runs: bool = True) -> dict:
-    """The part of a reproduce settings dict that determines ``method``'s records; with ``runs``
+    """The part of a reproduce settings dict that determines ``method``'s records (its budgets,
+    :attr:`jaxlidar.paper.methods.Method.budget`, and the episode length); with ``runs``
     also the seed count and K values (which runs there are), else only how each run is made."""
-    keys = set(METHOD_SETTINGS.get(method, ())) | {"episode_len"} | ({"n_seeds", "ks"} if runs else set())
+    keys = (
+        set(METHODS[method].budget if method in METHODS else ())
+        | {"episode_len"}
+        | ({"n_seeds", "ks"} if runs else set())
+    )
     return {k: v for k, v in settings.items() if k in keys}
 
 

@@ -33,22 +33,22 @@ from jaxlidar.cli import compile_cache
 from jaxlidar.env.render import draw_placement
 from jaxlidar.io import atomic_write_text
 from jaxlidar.learners import dqn, greedy, iql
-from jaxlidar.optimum.records import run_optimum
-from jaxlidar.paper import figures, protocol, report, reported, scores, statistics
+from jaxlidar.paper import figures, methods, protocol, report, reported, scores, statistics
 from jaxlidar.validation import check_int
 from jaxlidar.visibility import pose_masks
 
-METHODS = ("greedy", "iql", "dqn_map", "dqn_zero_shot", "vdn", "optimum")
 # Every seed of a method runs in one vmapped batch (memory grows with the seeds: IQL's Q-tables are
 # 19 MB per run at K = 5, so 200 seeds x 3 maps take 11 GB); more seeds: experiments.sweep, which chunks.
 MAX_SEEDS = 200
 QUICK_STATS_REPS = 200  # bootstrap resamples with --quick (not a setting of the records: a rerun resumes)
-LEARNERS = ("greedy", "iql", "dqn_map", "dqn_zero_shot")  # the paper's methods; "optimum" is the certified reference
-BEYOND = ("vdn",)  # learners the paper does not have: their own table, never in Tables I-III
-# What a plain run computes: the paper's methods and the optimum, within the paper protocol's time
-# budget. `--beyond` adds BEYOND (VDN takes about as long as map-specific DQN); into a finished
-# results/ folder only the added methods run (the others resume as done).
-DEFAULT_METHODS = LEARNERS + ("optimum",)
+
+
+def default_methods() -> tuple[str, ...]:
+    """What a plain run computes: the paper's methods and the optimum, within the paper protocol's
+    time budget. ``--beyond`` adds the learners beyond the paper (VDN takes about as long as
+    map-specific DQN); into a finished results/ folder only the added methods run (the others
+    resume as done)."""
+    return methods.learners() + ("optimum",)
 
 
 def settings(quick: bool, n_seeds: int | None = None) -> dict:
@@ -87,20 +87,9 @@ def _settings(quick: bool) -> dict:
 
 
 def run_method(method, tables, st, on_k=None):
+    """The records of ``method`` (a row of :data:`jaxlidar.paper.methods.METHODS`) under settings ``st``."""
     common = dict(ks=st["ks"], n_seeds=st["n_seeds"], episode_len=st["episode_len"], on_k=on_k)
-    if method == "greedy":
-        return protocol.run_greedy(tables, config=st["greedy"], **common)
-    if method == "iql":
-        return protocol.run_iql(tables, config=st["iql"], **common)
-    if method == "dqn_map":
-        return protocol.run_dqn_map_specific(tables, config=st["dqn"], **common)
-    if method == "vdn":
-        return protocol.run_vdn(tables, config=st["dqn"], **common)
-    if method == "optimum":
-        return run_optimum(tables, ks=st["ks"], on_k=on_k, **st["optimum"])
-    return protocol.run_dqn_zero_shot(
-        tables, config=st["dqn"], n_train_maps=st["n_train_maps"], n_test_maps=st["n_test_maps"], **common
-    )
+    return methods.METHODS[method].run(tables, st, **common)
 
 
 def summary_line(name, header, rows) -> str:
@@ -120,14 +109,12 @@ def learning_curve_series(records, st) -> dict:
     """{K: {label: (env steps per point, float[runs, points])}} of the IQL, map-specific DQN and
     VDN training curves, each on its own method's budget (IQL: one point per episode; DQN and
     VDN: ``curve_points`` points over ``total_steps``)."""
-    dqn_point = st["dqn"].total_steps // st["dqn"].curve_points
-    steps_per_point = {"iql": st["episode_len"], "dqn_map": dqn_point, "vdn": dqn_point}
     curves = {}
     for k in st["ks"]:
-        for m in ("iql", "dqn_map", "vdn"):
-            c = [r["train_curve"] for r in records if r["method"] == m and r["K"] == k]
+        for m in methods.METHODS.values():
+            c = [r["train_curve"] for r in records if m.curve_steps and r["method"] == m.id and r["K"] == k]
             if c:
-                curves.setdefault(k, {})[report.LABELS[m]] = (steps_per_point[m], np.array(c))
+                curves.setdefault(k, {})[m.label] = (m.curve_steps(st), np.array(c))
     return curves
 
 
@@ -153,7 +140,7 @@ def write_figures(out: Path, records, tables, st):
         )
         figs[name] = fig
     summary = {}
-    for m in LEARNERS:
+    for m in methods.learners():
         for n in (1, 2, 4):
             by_k = {k: report.stats(records, m, K=k, n_obstacles=n) for k in st["ks"]}
             if all(v is not None for v in by_k.values()):
@@ -215,20 +202,22 @@ def main(argv=None) -> None:
         "--methods",
         nargs="+",
         default=None,
-        choices=list(METHODS),
-        help="default: " + " ".join(DEFAULT_METHODS) + " (the paper's methods and the optimum)",
+        choices=list(methods.METHODS),
+        help="default: " + " ".join(default_methods()) + " (the paper's methods and the optimum)",
     )
     ap.add_argument(
         "--beyond",
         action="store_true",
-        help="also the methods beyond the paper (" + ", ".join(BEYOND) + "): results/beyond_the_paper*.md",
+        help="also the methods beyond the paper (" + ", ".join(methods.learners(in_paper=False)) + "): "
+        "results/beyond_the_paper*.md",
     )
     args = ap.parse_args(argv)
     if args.methods is None:
-        args.methods = list(DEFAULT_METHODS)
+        args.methods = list(default_methods())
     cli.check_unique(args.methods, "--methods")
     if args.beyond:
-        args.methods = [m for m in METHODS if m in args.methods or m in BEYOND]
+        beyond = methods.learners(in_paper=False)
+        args.methods = [m for m in methods.METHODS if m in args.methods or m in beyond]
     out = Path(args.out)
     cli.check_output_dir(out)
     st = settings(args.quick, args.seeds)
@@ -258,13 +247,13 @@ def main(argv=None) -> None:
     learners = [m for m in ("greedy", "iql", "dqn_map") if m in args.methods]
     transfer = [m for m in ("iql", "dqn_map", "dqn_zero_shot") if m in args.methods]
     outputs = {
-        "table1_by_obstacles": report.table_by_obstacles(records, [m for m in LEARNERS if m in args.methods]),
+        "table1_by_obstacles": report.table_by_obstacles(records, [m for m in methods.learners() if m in args.methods]),
         "table2_by_lidars": report.table_by_k(records, learners, reported.TABLE_II, st["ks"]),
         "table2_vs_optimum": report.table_by_k_vs_optimum(records, learners, st["ks"]),
         "table3_transfer": report.table_by_k(records, transfer, reported.TABLE_III, st["ks"]),
         "table3_vs_optimum": report.table_by_k_vs_optimum(records, transfer, st["ks"]),
     }
-    beyond = [m for m in BEYOND if m in args.methods]
+    beyond = [m for m in methods.learners(in_paper=False) if m in args.methods]
     if beyond:  # beside the paper's DQN, whose loop it shares (same budget, networks and seeds)
         compared = [m for m in ("iql", "dqn_map") if m in args.methods] + beyond
         outputs["beyond_the_paper"] = report.table_by_k(records, compared, None, st["ks"])
@@ -276,7 +265,7 @@ def main(argv=None) -> None:
         if not name.endswith("_vs_optimum"):
             print(summary_line(name, header, rows))
     statistics_md, stat_figs = "", []
-    if "optimum" in args.methods and any(m in args.methods for m in LEARNERS):
+    if "optimum" in args.methods and any(m in args.methods for m in methods.learners()):
         sources = {m: dict(wall_s=walls[m]) for m in args.methods}
         stat_report = stats.build(
             records, scores.optima(records), sources, reps=QUICK_STATS_REPS if args.quick else statistics.DEFAULT_REPS

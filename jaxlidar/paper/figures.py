@@ -8,24 +8,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-METHOD_LABELS = {
-    "greedy": "Greedy",
-    "iql": "IQL",
-    "dqn_map": "DQN (map-specific)",
-    "dqn_zero_shot": "DQN (zero-shot)",
-    "vdn": "VDN (map-specific)",
-    "optimum": "Best known placement",
-}
-
-
-METHOD_COLORS = {
-    "greedy": "tab:orange",
-    "iql": "tab:blue",
-    "dqn_map": "tab:green",
-    "dqn_zero_shot": "tab:red",
-    "vdn": "tab:purple",
-    "optimum": "black",
-}
+from jaxlidar.paper.methods import METHODS
 
 
 def coverage_by_k(summary, optimum=None, title="Coverage by number of LiDARs"):
@@ -49,8 +32,8 @@ def coverage_by_k(summary, optimum=None, title="Coverage by number of LiDARs"):
                 capsize=3,
                 marker="o",
                 ms=4,
-                color=METHOD_COLORS.get(method),
-                label=METHOD_LABELS.get(method, method),
+                color=METHODS[method].color if method in METHODS else None,
+                label=METHODS[method].plot_label if method in METHODS else method,
             )
         ref = sorted((k, v) for (n, k), v in (optimum or {}).items() if n == n_obs)
         if ref:

@@ -8,24 +8,8 @@ import io
 import numpy as np
 
 from jaxlidar.paper import reported
+from jaxlidar.paper.methods import METHODS
 
-HEADLINE = {
-    "greedy": "coverage",
-    "iql": "train_best_coverage",
-    "dqn_map": "train_best_coverage",
-    "dqn_zero_shot": "best_coverage",
-    "vdn": "train_best_coverage",
-    "optimum": "coverage",
-}
-GREEDY_POLICY = {"iql": "final_coverage", "dqn_map": "final_coverage", "vdn": "final_coverage"}
-LABELS = {
-    "greedy": "Greedy",
-    "iql": "IQL",
-    "dqn_map": "DQN(map-specific)",
-    "dqn_zero_shot": "DQN(zero-shot)",
-    "vdn": "VDN(map-specific)",
-    "optimum": "Best known",
-}
 # Columns the "optimum" records add (jaxlidar.optimum.records): field, label.
 OPTIMUM_COLUMNS = (
     ("coverage", "Best known"),
@@ -36,7 +20,7 @@ OPTIMUM_COLUMNS = (
 
 def stats(records, method, field=None, **where):
     """(mean %, std %) of ``field`` (default: the method's headline) over matching records."""
-    field = field or HEADLINE[method]
+    field = field or METHODS[method].headline
     vals = [100 * r[field] for r in records if r["method"] == method and all(r[k] == v for k, v in where.items())]
     if not vals:
         return None
@@ -50,7 +34,7 @@ def best_known(records) -> dict:
 
 def fraction_of_best(records, method, best, field=None, **where):
     """(mean %, std %) of the method's coverage as a percentage of the best known on each run's (map, K)."""
-    field = field or HEADLINE[method]
+    field = field or METHODS[method].headline
     vals = [
         100 * r[field] / best[(r["n_obstacles"], r["K"])]
         for r in records
@@ -68,11 +52,12 @@ def fmt(ms) -> str:
 def _columns(methods, with_paper=True):
     cols = []
     for m in methods:
-        cols.append((m, HEADLINE[m], f"{LABELS[m]} ours"))
-        if m in GREEDY_POLICY:
-            cols.append((m, GREEDY_POLICY[m], f"{LABELS[m]} ours, greedy policy"))
+        method = METHODS[m]
+        cols.append((m, method.headline, f"{method.label} ours"))
+        if method.frozen_policy:
+            cols.append((m, method.frozen_policy, f"{method.label} ours, greedy policy"))
         if with_paper:
-            cols.append((m, None, f"{LABELS[m]} paper"))
+            cols.append((m, None, f"{METHODS[m].label} paper"))
     return cols
 
 
@@ -102,7 +87,9 @@ def table_by_k_vs_optimum(records, methods, ks=(1, 2, 3, 4, 5)):
     best = best_known(records)
     if not best:
         return None
-    header = ["LiDARs"] + [label for _, label in OPTIMUM_COLUMNS] + [f"{LABELS[m]} % of best known" for m in methods]
+    header = (
+        ["LiDARs"] + [label for _, label in OPTIMUM_COLUMNS] + [f"{METHODS[m].label} % of best known" for m in methods]
+    )
     rows = []
     for k in list(ks) + ["Average"]:
         where = {} if k == "Average" else {"K": k}
@@ -119,9 +106,10 @@ def table_by_obstacles(records, methods, obstacles=(1, 2, 4)):
     header = ["Algorithm"] + [f"{n} obstacle{'s' if n > 1 else ''}" for n in obstacles] + ["Overall"]
     rows = []
     for m in methods:
-        fields = [(HEADLINE[m], f"{LABELS[m]} ours")]
-        if m in GREEDY_POLICY:
-            fields.append((GREEDY_POLICY[m], f"{LABELS[m]} ours, greedy policy"))
+        method = METHODS[m]
+        fields = [(method.headline, f"{method.label} ours")]
+        if method.frozen_policy:
+            fields.append((method.frozen_policy, f"{method.label} ours, greedy policy"))
         for field, label in fields:
             rows.append(
                 [label]
@@ -129,7 +117,7 @@ def table_by_obstacles(records, methods, obstacles=(1, 2, 4)):
                 + [fmt(stats(records, m, field))]
             )
         ref = reported.TABLE_I.get(m, {})
-        rows.append([f"{LABELS[m]} paper"] + [fmt(ref.get(n)) for n in obstacles] + [fmt(ref.get("overall"))])
+        rows.append([f"{METHODS[m].label} paper"] + [fmt(ref.get(n)) for n in obstacles] + [fmt(ref.get("overall"))])
     best = best_known(records)
     if best:
         for field, label in OPTIMUM_COLUMNS:
@@ -140,7 +128,7 @@ def table_by_obstacles(records, methods, obstacles=(1, 2, 4)):
             )
         for m in methods:
             rows.append(
-                [f"{LABELS[m]} ours, % of best known"]
+                [f"{METHODS[m].label} ours, % of best known"]
                 + [fmt(fraction_of_best(records, m, best, n_obstacles=n)) for n in obstacles]
                 + [fmt(fraction_of_best(records, m, best))]
             )
