@@ -20,8 +20,8 @@ step reads. With ``--side`` other than 60 the map is ``experiments.bench_visibil
 (``--map room``, a room with boxes) or a floor plan of rooms at 10 cm (``--map rooms``:
 :func:`jaxlidar.maps.floor_plans.random_rooms`, seed 0, rooms of at least 3 m, 0.9 m doors), and the
 NumPy twin is skipped. ``--visibility``: the env's visible sets from the table (``table``), from
-rays cast each step (``rays``, ``EnvConfig(use_table=False)``) or from each cell's line of sight
-kept as runs (``runs``, ``EnvConfig(use_table=False, los_runs=True)``); the bandwidth limit is the
+rays cast each step (``rays``, ``EnvConfig(visibility="rays")``) or from each cell's line of sight
+kept as runs (``runs``, ``EnvConfig(visibility="runs")``); the bandwidth limit is the
 table's only.
 """
 
@@ -46,9 +46,9 @@ from jaxlidar.reference.vector_env import NumpyVectorEnv
 COPY_BYTES = 256 * 2**20
 REF_K, REF_BATCH = 4, 4096
 VISIBILITY = {
-    "table": dict(use_table=True),
-    "rays": dict(use_table=False),
-    "runs": dict(use_table=False, los_runs=True),
+    "table": dict(visibility="table"),
+    "rays": dict(visibility="rays"),
+    "runs": dict(visibility="runs"),
 }
 REPEATS = 5  # best of: the VM's speed varies from one run to the next
 

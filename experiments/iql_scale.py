@@ -12,8 +12,8 @@ greedy + 1-swap's, and the wall times (IQL: compile apart; greedy + 1-swap: afte
 The Q-table grows with the map while the step budget does not, so the share of state-actions
 IQL ever visits falls as 1 / (H W): the question is where that starts to cost coverage.
 
-``--visibility runs``: no table; IQL trains on the runs-backed env (``EnvConfig(use_table=False,
-los_runs=True)``, the same visible sets, so the same numbers where both run) with the same run
+``--visibility runs``: no table; IQL trains on the runs-backed env (``EnvConfig(visibility="runs")``, the
+same visible sets, so the same numbers where both run) with the same run
 keys as :func:`jaxlidar.paper.protocol.run_iql`, and greedy + 1-swap runs on the streamed sets
 (:func:`jaxlidar.optimum.streamed.greedy_and_swap`: the cells the table's
 :func:`~jaxlidar.optimum.heuristics.greedy_then_swap` covers, where no table fits).
@@ -46,7 +46,7 @@ MAX_SIDE = {
 
 def runs_row(grid, k: int, n_seeds: int) -> tuple[list[dict], int, float]:
     """(IQL's records as run_iql's, greedy + 1-swap's cells, its seconds) without a table."""
-    env = LidarEnv(EnvConfig(height=grid.shape[0], width=grid.shape[1], n_agents=k, use_table=False, los_runs=True))
+    env = LidarEnv(EnvConfig(height=grid.shape[0], width=grid.shape[1], n_agents=k, visibility="runs"))
     params = env.make_params(grid)
     train = jax.jit(jax.vmap(iql.make_train(env), in_axes=(0, None)))
     keys = protocol.run_keys(0, 1, n_seeds)[0]

@@ -54,7 +54,7 @@ def test_check_int_and_check_real_accept_or_raise_value_error(value, low):
 @FUZZ
 @given(
     field=st.sampled_from(
-        ["height", "n_agents", "episode_len", "obs_pool", "obs_kind", "start", "use_table", "sensor"]
+        ["height", "n_agents", "episode_len", "obs_pool", "obs_kind", "start", "visibility", "sensor"]
     ),
     value=anything,
 )

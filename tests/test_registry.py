@@ -18,7 +18,7 @@ def test_the_paper_ids_are_the_paper_maps_with_k_sensors_and_the_paper_settings(
     assert set(ids) <= set(jaxlidar.registered_environments())
     for env_id in ids:
         n, k = int(env_id.split("Paper")[1][0]), int(env_id.split("-K")[1][0])
-        env, params = jaxlidar.make(env_id, use_table=False)
+        env, params = jaxlidar.make(env_id, visibility="rays")
         np.testing.assert_array_equal(np.asarray(params.grid), paper_map(n))
         cfg = env.config
         assert (cfg.n_agents, cfg.height, cfg.width, cfg.episode_len) == (k, 60, 60, 800)
@@ -28,9 +28,9 @@ def test_the_paper_ids_are_the_paper_maps_with_k_sensors_and_the_paper_settings(
 def test_zero_shot_ids_are_the_protocol_s_test_maps():
     protocol_maps = zero_shot_maps("test", 4, 3)  # the maps the zero-shot protocol evaluates on
     for i in (0, 2):
-        _, params = jaxlidar.make("LidarPlacement-ZeroShotTest4obs-K2-v0", map_index=i, use_table=False)
+        _, params = jaxlidar.make("LidarPlacement-ZeroShotTest4obs-K2-v0", map_index=i, visibility="rays")
         np.testing.assert_array_equal(np.asarray(params.grid), protocol_maps[i])
-    _, first = jaxlidar.make("LidarPlacement-ZeroShotTest4obs-K2-v0", use_table=False)  # map_index 0 by default
+    _, first = jaxlidar.make("LidarPlacement-ZeroShotTest4obs-K2-v0", visibility="rays")  # map_index 0 by default
     np.testing.assert_array_equal(np.asarray(first.grid), protocol_maps[0])
 
 
@@ -38,7 +38,7 @@ def test_overrides_reach_the_env_and_the_params():
     band = RewardParams(band_low=0.1, band_high=0.2)
     env, params = jaxlidar.make(
         "LidarPlacement-Paper1obs-K2-v0",
-        use_table=False,
+        visibility="rays",
         obs_kind="rich",
         obs_pool=6,
         episode_len=50,
@@ -48,7 +48,7 @@ def test_overrides_reach_the_env_and_the_params():
     assert (env.config.obs_kind, env.config.obs_pool, env.config.episode_len, env.config.n_agents) == ("rich", 6, 50, 2)
     assert float(params.reward.band_low) == pytest.approx(0.1) and float(params.reward.band_high) == pytest.approx(0.2)
     env, _ = jaxlidar.make(
-        "LidarPlacement-Paper1obs-K2-v0", use_table=False, n_agents=5, sensor=SensorConfig(n_dirs=8, fov_deg=90.0)
+        "LidarPlacement-Paper1obs-K2-v0", visibility="rays", n_agents=5, sensor=SensorConfig(n_dirs=8, fov_deg=90.0)
     )
     assert env.config.n_agents == 5 and env.config.sensor.n_dirs == 8
 
@@ -93,7 +93,7 @@ def test_the_registry_is_open_and_an_id_is_never_silently_redefined(monkeypatch)
     with pytest.raises(ValueError, match=r"'Hall-K2-v0' is already registered; register a new version \(e.g. -v1\)"):
         jaxlidar.register("Hall-K2-v0", lambda: hall, EnvConfig(height=4, width=6))
     jaxlidar.register("Hall-K2-v0", lambda: hall, EnvConfig(height=4, width=6, n_agents=3), overwrite=True)
-    assert jaxlidar.make("Hall-K2-v0", use_table=False)[0].config.n_agents == 3
+    assert jaxlidar.make("Hall-K2-v0", visibility="rays")[0].config.n_agents == 3
     jaxlidar.register("Wrong-v0", lambda: hall, EnvConfig(height=5, width=6))
     with pytest.raises(ValueError, match=r"'Wrong-v0' made a \(4, 6\) map, but its config is 5 x 6"):
         jaxlidar.make("Wrong-v0")
@@ -148,7 +148,7 @@ def test_the_example_sites_are_registered_with_the_readme_s_sensors_and_mount_ru
         [[not grid[r, c] and bool((((walls - (r, c)) ** 2).sum(1) <= 4).any()) for c in range(80)] for r in range(80)]
     )
     np.testing.assert_array_equal(np.asarray(params.mount), near)
-    assert int(params.n_free) == int((~grid).sum())  # every free cell is a target
+    assert int(params.n_target) == int((~grid).sum())  # every free cell is a target
     obs, state = env.reset(jax.random.key(0), params)
     assert obs.image.shape == (3, 14, 14, 4) and near[np.asarray(state.pose)[:, 0], np.asarray(state.pose)[:, 1]].all()
     assert sites.table_bytes(example_sites.problem("intersection")) == params.table.size * 4

@@ -36,14 +36,16 @@ def check_params(config, params) -> None:
         )
     rows, words = config.table_rows, config.n_words
     t_shape = tuple(np.shape(params.table))
-    if config.use_table and (len(t_shape) != 2 or t_shape[1] != words or t_shape[0] < rows or t_shape[0] % rows):
+    if config.visibility == "table" and (
+        len(t_shape) != 2 or t_shape[1] != words or t_shape[0] < rows or t_shape[0] % rows
+    ):
         raise ValueError(f"params.table must be uint32[{rows} x n_maps, {words}] for this env, got {t_shape}")
-    if config.los_runs != (params.los is not None) or (
-        config.los_runs and tuple(np.shape(params.los.start)) != (h * w + 1,)
+    if (config.visibility == "runs") != (params.los is not None) or (
+        config.visibility == "runs" and tuple(np.shape(params.los.start)) != (h * w + 1,)
     ):
         raise ValueError(
-            f"params.los must be the {h} x {w} map's line-of-sight runs where config.los_runs, and None otherwise "
-            f"(config.los_runs={config.los_runs}): params must come from this env's make_params"
+            f"params.los must be the {h} x {w} map's line-of-sight runs where visibility is 'runs', and None otherwise "
+            f"(visibility {config.visibility!r}): params must come from this env's make_params"
         )
     for field, shape in (("mount", (h, w)), ("agent_model", (config.n_agents,))):
         if tuple(np.shape(getattr(params, field))) != shape:

@@ -45,7 +45,7 @@ from jaxlidar.visibility.bits import pack_bits
 
 def visible_masks(config: EnvConfig, pose: jax.Array, params: EnvParams) -> jax.Array:
     """uint32[K, n_words]: the bit-packed visible sets of poses int32[K, 3]."""
-    if config.use_table:
+    if config.visibility == "table":
         if config.n_models == 1:
             row = pose_index(pose, config.width, config.sensor.n_dirs, height=config.height)
         else:  # model m's headings are rows m * n_dirs .. of its cell
@@ -53,7 +53,7 @@ def visible_masks(config: EnvConfig, pose: jax.Array, params: EnvParams) -> jax.
             model_pose = pose.at[:, 2].add(params.agent_model * n_dirs)
             row = pose_index(model_pose, config.width, config.n_models * n_dirs, height=config.height)
         return params.table[row + params.table_offset]
-    if config.los_runs:
+    if config.visibility == "runs":
         return los_runs.visible_masks(params.los, pose, (config.height, config.width))
     masks = jax.vmap(lambda p: ray_cast_mask(params.grid, p, config.sensor))(pose)
     return pack_bits(masks.reshape(config.n_agents, -1))
@@ -61,7 +61,7 @@ def visible_masks(config: EnvConfig, pose: jax.Array, params: EnvParams) -> jax.
 
 def state_from_pose(config: EnvConfig, pose: jax.Array, params: EnvParams, t=0) -> EnvState:
     """The state of sensors at poses int32[K, 3] after t steps (coverage and overlap computed)."""
-    c, o = rw.coverage_and_overlap(visible_masks(config, pose, params), params.n_free)
+    c, o = rw.coverage_and_overlap(visible_masks(config, pose, params), params.n_target)
     return EnvState(pose=pose, coverage=c, overlap=o, t=jnp.asarray(t, jnp.int32))
 
 
@@ -143,7 +143,7 @@ class LidarEnv:
         target=None,
         agent_model=None,
     ) -> EnvParams:
-        """Validated params for one map. Builds the visibility table when ``use_table`` and none is
+        """Validated params for one map. Builds the visibility table when ``visibility`` is "table" and none is
         given, the line-of-sight runs when ``los_runs``. ``reward`` fields may be arrays (a batch
         of settings to vmap over, see :func:`reward_axes`); every value is checked.
 
@@ -181,11 +181,10 @@ class LidarEnv:
             raise ValueError(f"reward must be a RewardParams, got {type(reward).__name__}")
         reward.validate()
         los = None
-        if not cfg.use_table:
-            if n_target != n_free and not cfg.los_runs:
+        if cfg.visibility != "table":
+            if n_target != n_free and cfg.visibility != "runs":
                 raise ValueError(
-                    "target needs a table-backed env (use_table=True) or los_runs=True: rays cast on the fly "
-                    "count every free cell"
+                    "a target needs visibility 'table' or 'runs': rays cast on the fly count every free cell"
                 )
             table = jnp.zeros((0, cfg.n_words), jnp.uint32)
         elif table is None:
@@ -204,12 +203,12 @@ class LidarEnv:
                 raise ValueError("start poses are required when config.start == 'fixed'")
         else:
             check_pose(cfg, start, grid, "start", mount=mount)
-        if cfg.los_runs:  # last: the sweep is the costly part, after every check
+        if cfg.visibility == "runs":  # last: the sweep is the costly part, after every check
             los = los_runs.build(grid, cfg.sensor, mount=mount, target=target)
         return EnvParams(
             grid=jnp.asarray(grid),
             table=jnp.asarray(table),
-            n_free=jnp.int32(n_target),
+            n_target=jnp.int32(n_target),
             mount=jnp.asarray(mount),
             mount_cells=jnp.asarray(np.argsort(~mount.reshape(-1), kind="stable"), jnp.int32),
             n_mount=jnp.int32(n_mount),
@@ -333,7 +332,7 @@ def stack_maps(params: list[EnvParams]) -> tuple[EnvParams, EnvParams]:
     los = params[0].los
     if any(p.los is not los for p in params):  # a map's runs are as long as its own: no common shape to stack
         raise ValueError(
-            "maps of a runs-backed env (config.los_runs) cannot be stacked: one map's params, or copies of them"
+            "maps of a runs-backed env (visibility 'runs') cannot be stacked: one map's params, or copies of them"
         )
     rows = params[0].table.shape[0]
     per_map = jax.tree.map(lambda *x: jnp.stack(x), *[p.replace(table=None, los=None) for p in params])
@@ -348,7 +347,7 @@ def select_map(stacked: EnvParams, index: jax.Array) -> EnvParams:
     (JAX's indexing)."""
     if is_concrete(index):
         check_int(
-            np.asarray(index)[()] if np.ndim(index) == 0 else index, "index", 0, int(np.shape(stacked.n_free)[0]) - 1
+            np.asarray(index)[()] if np.ndim(index) == 0 else index, "index", 0, int(np.shape(stacked.n_target)[0]) - 1
         )
     one = jax.tree.map(lambda x: x[index], stacked.replace(table=None, los=None))
     return one.replace(table=stacked.table, los=stacked.los)

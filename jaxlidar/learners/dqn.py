@@ -250,12 +250,12 @@ def make_train(env: LidarEnv, config: DQNConfig = DQNConfig(), evaluate_after: b
             state = env.state_from_pose(start, params, 0)
             return env.observe(state, params), state, jnp.int32(0)
         k_map, k_reset = jax.random.split(key)
-        map_id = jax.random.randint(k_map, (), 0, maps.n_free.shape[0])
+        map_id = jax.random.randint(k_map, (), 0, maps.n_target.shape[0])
         obs, state = env.reset(k_reset, select_map(maps, map_id))
         return obs, state, map_id
 
     def train(key: jax.Array, maps: EnvParams) -> DQNResult:
-        n_maps = maps.n_free.shape[0]
+        n_maps = maps.n_target.shape[0]
         if config.train_start == "fixed" and n_maps != 1:  # a static shape: raised while tracing
             raise ValueError(
                 f'train_start="fixed" trains from the run\'s start poses on one map, got a stack of {n_maps} '

@@ -49,8 +49,8 @@ def static_greedy(env: LidarEnv, params: EnvParams) -> GreedyResult:
     its own model's headings; not a pose taken already): K rounds, ties to the lowest pose index.
     Needs a table-backed env."""
     cfg = env.config
-    if not cfg.use_table:
-        raise ValueError("static_greedy needs a table-backed env (EnvConfig(use_table=True))")
+    if cfg.visibility != "table":
+        raise ValueError("static_greedy needs a table-backed env (EnvConfig(visibility='table'))")
     table = params.table
     per_cell = cfg.n_models * cfg.sensor.n_dirs
     rows = jnp.arange(table.shape[0])
@@ -71,7 +71,7 @@ def static_greedy(env: LidarEnv, params: EnvParams) -> GreedyResult:
 
     start = (jnp.zeros((cfg.n_words,), jnp.uint32), jnp.zeros(table.shape[0], bool))
     _, picks = jax.lax.scan(pick, start, jnp.arange(cfg.n_agents))
-    c, o = rw.coverage_and_overlap(table[picks], params.n_free)
+    c, o = rw.coverage_and_overlap(table[picks], params.n_target)
     pose = pose_of(picks, cfg.width, per_cell, height=cfg.height)
     if cfg.n_models > 1:  # model m's heading d is row m * n_dirs + d of its cell
         pose = pose.at[:, 2].set(pose[:, 2] % cfg.sensor.n_dirs)

@@ -507,7 +507,7 @@ def _zero_shot_eval(env, config):
 
     def one(key, net_params, maps):
         keys = split_run_key(key)
-        n_test = maps.n_free.shape[0] - 1
+        n_test = maps.n_target.shape[0] - 1
         test_start, test_rollout = jax.vmap(lambda i: extra_map_keys(keys, i))(jnp.arange(n_test))
         start_keys = jnp.concatenate([keys.start[None], test_start])
         eval_keys = jnp.concatenate([keys.eval[None], test_rollout])

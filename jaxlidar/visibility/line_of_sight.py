@@ -5,7 +5,7 @@ cells: its work grows as (H W) x (the sum of the crossed-list lengths), about R^
 a map R cells across, which is what stops the dense table at sites of a few hundred cells a side.
 This module computes the same sets (Eq. 1 as :mod:`jaxlidar.visibility` states it: the closed
 segment between the two cell centres meets the interior of no obstacle cell) in O(cells within
-reach) per source, exactly, by the sweep below. :func:`visibility_rows` then applies the headings'
+reach) per source, exactly, by the sweep below. :func:`swept_rows` then applies the headings'
 field of view and range limits from the host-precomputed per-offset heading masks
 (:func:`jaxlidar.visibility.geometry.heading_masks`), so its rows are bit for bit those of
 :func:`jaxlidar.visibility.visibility_table`.
@@ -179,7 +179,7 @@ def line_of_sight(grid, positions) -> np.ndarray:
     return np_unpack_bits(out[:, 0], h * w).reshape(len(positions), h, w)
 
 
-def visibility_rows(grid, cfg, positions) -> np.ndarray:
+def swept_rows(grid, cfg, positions) -> np.ndarray:
     """uint32[n * n_dirs, words]: the table rows of every heading at ``positions`` int[n, 2],
     position-major, for the exact line of sight of ``cfg`` (a SensorConfig without a beam
     model); bit for bit :func:`jaxlidar.visibility.visibility_table`'s rows of those poses."""

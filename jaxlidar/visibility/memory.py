@@ -94,5 +94,5 @@ def check_table_memory(shape: tuple[int, int], cfg: SensorConfig) -> None:
             f"the visibility table of a {shape[0]} x {shape[1]} map needs about {need / 2**30:,.1f} GiB to build, "
             f"over the memory budget of {budget / 2**30:,.1f} GiB (JAXLIDAR_MEMORY_BUDGET_MB); maps up to about "
             f"{side} x {side} cells fit, or read each sensor's line of sight from runs of cells "
-            f"(EnvConfig(use_table=False, los_runs=True))"
+            "(EnvConfig(visibility='runs'))"
         )

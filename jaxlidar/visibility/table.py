@@ -70,7 +70,7 @@ def visibility_rows(grid, cfg: SensorConfig, positions, chunk: int = 64) -> np.n
     if cfg.beam_step_deg is None:  # exact line of sight: the angular sweep, O(cells in reach) a position
         from jaxlidar.visibility import line_of_sight
 
-        return line_of_sight.visibility_rows(grid, cfg, positions)
+        return line_of_sight.swept_rows(grid, cfg, positions)
     if 8 * len(positions) >= grid.size and table_build_bytes(grid.shape, cfg) <= memory_budget_bytes():
         table = np.asarray(visibility_table(grid, cfg))
         cells = positions[:, 0].astype(np.int64) * grid.shape[1] + positions[:, 1].astype(np.int64)

@@ -13,12 +13,12 @@ from tests.helpers import random_grid
 
 SENSOR = SensorConfig(n_dirs=8, fov_deg=90.0)
 VARIANTS = {
-    "pose-table": dict(obs_kind="pose", use_table=True),
-    "pose-raycast": dict(obs_kind="pose", use_table=False),
-    "rich-table": dict(obs_kind="rich", use_table=True),
-    "rich-raycast": dict(obs_kind="rich", use_table=False),
-    "pose-runs": dict(obs_kind="pose", use_table=False, los_runs=True),
-    "rich-runs": dict(obs_kind="rich", use_table=False, los_runs=True),
+    "pose-table": dict(obs_kind="pose", visibility="table"),
+    "pose-raycast": dict(obs_kind="pose", visibility="rays"),
+    "rich-table": dict(obs_kind="rich", visibility="table"),
+    "rich-raycast": dict(obs_kind="rich", visibility="rays"),
+    "pose-runs": dict(obs_kind="pose", visibility="runs"),
+    "rich-runs": dict(obs_kind="rich", visibility="runs"),
 }
 
 
@@ -60,7 +60,7 @@ def test_env_conforms_to_its_spaces(rng, variant):
 
     # a new map: same trace (not for a runs-backed env, whose arrays are as long as its map's runs:
     # one map, so its compile is paid once)
-    for m in range(1 if env.config.los_runs else 2):
+    for m in range(1 if env.config.visibility == "runs" else 2):
         params = env.make_params(random_grid(rng, (8, 8), 0.2))
         keys = jax.random.split(jax.random.key(m), 4)
         obs0, state0, (obs, state, reward, term, trunc, info) = rollout(keys, params)

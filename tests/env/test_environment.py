@@ -22,7 +22,7 @@ SENSOR = SensorConfig(n_dirs=8, fov_deg=90.0)
 SHAPE = (7, 8)
 
 
-def make(k, use_table=True, obs_kind="pose"):
+def make(k, visibility="table", obs_kind="pose"):
     env = LidarEnv(
         EnvConfig(
             height=SHAPE[0],
@@ -30,7 +30,7 @@ def make(k, use_table=True, obs_kind="pose"):
             n_agents=k,
             sensor=SENSOR,
             episode_len=20,
-            use_table=use_table,
+            visibility=visibility,
             obs_kind=obs_kind,
         )
     )
@@ -49,9 +49,9 @@ def reference_for(env, grid, params):
     )
 
 
-@pytest.mark.parametrize("k, use_table", [(1, True), (3, True), (4, False), (5, True)])
-def test_steps_match_reference_env(rng, k, use_table):
-    env = make(k, use_table)
+@pytest.mark.parametrize("k, visibility", [(1, "table"), (3, "table"), (4, "rays"), (5, "table")])
+def test_steps_match_reference_env(rng, k, visibility):
+    env = make(k, visibility)
     reward = rw.RewardParams(w_prox=0.01)  # exercise Eq. 11 too
     step = jax.jit(env.step)
     for episode in range(2):
@@ -380,7 +380,7 @@ def test_site_rules_are_checked_before_any_compute(rng):
         with pytest.raises(ValueError, match=match):
             env.make_params(grid, **(good | change))
     with pytest.raises(ValueError, match="n_models > 1 needs a table-backed env"):
-        EnvConfig(height=SHAPE[0], width=SHAPE[1], n_agents=2, sensor=SENSOR, n_models=2, use_table=False)
+        EnvConfig(height=SHAPE[0], width=SHAPE[1], n_agents=2, sensor=SENSOR, n_models=2, visibility="rays")
     params = env.make_params(grid, **good)
     state = env.state_from_pose(np.array([[*np.argwhere(mount)[0], 0], [*np.argwhere(mount)[1], 0]]), params)
     with pytest.raises(ValueError, match="on obstacles"):

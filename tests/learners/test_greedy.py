@@ -138,7 +138,7 @@ def test_paper_maps_are_calibrated_to_the_paper_figures():
 
 
 def test_static_greedy_needs_a_table():
-    env = LidarEnv(EnvConfig(height=5, width=5, n_agents=1, sensor=SENSOR, use_table=False))
+    env = LidarEnv(EnvConfig(height=5, width=5, n_agents=1, sensor=SENSOR, visibility="rays"))
     with pytest.raises(ValueError, match="table-backed"):
         static_greedy(env, env.make_params(np.zeros((5, 5), bool)))
     with pytest.raises(ValueError, match="max_sweeps"):

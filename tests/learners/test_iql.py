@@ -99,7 +99,7 @@ def test_q_tables_over_the_memory_budget_are_refused_before_anything_is_traced()
     a copy: 4 x 86,400 states x 11 actions x 4 bytes) fit 44 MiB, not 43."""
     from jaxlidar.visibility import memory_budget
 
-    big = LidarEnv(EnvConfig(height=1000, width=1000, n_agents=8, use_table=False, los_runs=True))
+    big = LidarEnv(EnvConfig(height=1000, width=1000, n_agents=8, visibility="runs"))
     with (
         memory_budget(8 * 2**30),
         pytest.raises(ValueError, match=r"7\.87 GiB a copy .* 3 copies a run, over the memory budget of 8\.00 GiB"),

@@ -45,10 +45,10 @@ def test_rows_are_the_tables_bit_for_bit(rng, cfg):
         for _ in range(3):
             grid = random_grid(rng, shape, density=rng.uniform(0.1, 0.45))
             np.testing.assert_array_equal(
-                line_of_sight.visibility_rows(grid, cfg, every_cell(shape)), np.asarray(visibility_table(grid, cfg))
+                line_of_sight.swept_rows(grid, cfg, every_cell(shape)), np.asarray(visibility_table(grid, cfg))
             )
     grid = random_grid(rng, (6, 7), 0.3)  # and the reference's own table, cell by cell
-    got = np_unpack_bits(line_of_sight.visibility_rows(grid, cfg, every_cell((6, 7))), 42)
+    got = np_unpack_bits(line_of_sight.swept_rows(grid, cfg, every_cell((6, 7))), 42)
     np.testing.assert_array_equal(
         got, ref.visibility_table(grid, cfg.n_dirs, cfg.fov_deg, cfg.max_range, cfg.min_range)
     )
@@ -62,7 +62,7 @@ def test_a_large_open_room_with_pillars_equals_the_table(rng):
     positions = every_cell(grid.shape)[rng.permutation(2000)[:150]]
     table = np.asarray(visibility_table(grid, cfg)).reshape(2000, 24, -1)
     np.testing.assert_array_equal(
-        line_of_sight.visibility_rows(grid, cfg, positions).reshape(150, 24, -1),
+        line_of_sight.swept_rows(grid, cfg, positions).reshape(150, 24, -1),
         table[positions[:, 0] * 50 + positions[:, 1]],
     )
 
@@ -103,7 +103,7 @@ def test_positions_off_the_grid_or_not_integers_are_refused():
     ]:
         for fn in (
             lambda p: line_of_sight.line_of_sight(grid, p),
-            lambda p: line_of_sight.visibility_rows(grid, SensorConfig(), p),
+            lambda p: line_of_sight.swept_rows(grid, SensorConfig(), p),
         ):
             with pytest.raises(ValueError, match=match):
                 fn(bad)

@@ -1,4 +1,4 @@
-"""The runs-backed env (EnvConfig(los_runs=True)): its visible sets are the table's rows and the
+"""The runs-backed env (EnvConfig(visibility="runs")): its visible sets are the table's rows and the
 NumPy reference's, bit for bit, and its episodes are the table-backed env's; bad input is refused
 before the sweep."""
 
@@ -30,9 +30,7 @@ def site(rng, shape):
 
 
 def env_of(shape, cfg, k=1, **config):
-    return LidarEnv(
-        EnvConfig(height=shape[0], width=shape[1], n_agents=k, sensor=cfg, use_table=False, los_runs=True, **config)
-    )
+    return LidarEnv(EnvConfig(height=shape[0], width=shape[1], n_agents=k, sensor=cfg, visibility="runs", **config))
 
 
 # rows shorter than a word, one row, rows of 33 cells (words across rows) and of 64 (whole words),
@@ -102,14 +100,14 @@ def test_episodes_are_the_table_backed_env_s(rng):
 def test_bad_input_is_refused_before_the_sweep(rng):
     cfg, shape = SENSORS["paper"], (8, 8)
     grid, mount, target = site(rng, shape)
-    with pytest.raises(ValueError, match="los_runs needs use_table=False"):
-        EnvConfig(height=8, width=8, n_agents=1, sensor=cfg, los_runs=True)
-    with pytest.raises(ValueError, match="los_runs needs use_table=False"):
-        EnvConfig(height=8, width=8, n_agents=1, sensor=SensorConfig(beam_step_deg=5.0), use_table=False, los_runs=True)
-    with pytest.raises(ValueError, match="los_runs must be True or False"):
-        EnvConfig(height=8, width=8, n_agents=1, sensor=cfg, use_table=False, los_runs=1)
+    with pytest.raises(ValueError, match="visibility must be one of"):
+        EnvConfig(height=8, width=8, n_agents=1, sensor=cfg, visibility="beams")
+    with pytest.raises(ValueError, match="visibility 'runs' needs the exact line of sight"):
+        EnvConfig(height=8, width=8, n_agents=1, sensor=SensorConfig(beam_step_deg=5.0), visibility="runs")
+    with pytest.raises(ValueError, match="visibility must be one of"):
+        EnvConfig(height=8, width=8, n_agents=1, sensor=cfg, visibility=1)
     with pytest.raises(ValueError, match="n_models > 1"):
-        EnvConfig(height=8, width=8, n_agents=1, sensor=cfg, use_table=False, los_runs=True, n_models=2)
+        EnvConfig(height=8, width=8, n_agents=1, sensor=cfg, visibility="runs", n_models=2)
     env = env_of(shape, cfg)
     with memory_budget(4096), pytest.raises(ValueError, match="over the memory budget"):
         env.make_params(grid, mount=mount)
@@ -118,12 +116,12 @@ def test_bad_input_is_refused_before_the_sweep(rng):
     params = env.make_params(grid, mount=mount, target=target)
     with pytest.raises(ValueError, match="cannot be stacked"):
         stack_maps([params, env.make_params(grid, mount=mount, target=target)])  # the same map, built twice
-    rays = LidarEnv(EnvConfig(height=8, width=8, n_agents=1, sensor=cfg, use_table=False))
+    rays = LidarEnv(EnvConfig(height=8, width=8, n_agents=1, sensor=cfg, visibility="rays"))
     with pytest.raises(ValueError, match="params.los must be"):
         rays.state_from_pose(np.array([[*np.argwhere(mount)[0], 0]]), params)
     with pytest.raises(ValueError, match="params.los must be"):
         env.state_from_pose(np.array([[*np.argwhere(mount)[0], 0]]), rays.make_params(grid))
-    with pytest.raises(ValueError, match="los_runs=True"):
+    with pytest.raises(ValueError, match="visibility 'table' or 'runs'"):
         rays.make_params(grid, target=target)
 
 
