@@ -19,7 +19,9 @@ from pathlib import Path
 from jaxlidar import sites
 from jaxlidar.cli import contract
 from jaxlidar.io import check_output_dir
+from jaxlidar.sites import assemble
 from jaxlidar.sites.bounds import CG_RESERVE_BYTES
+from jaxlidar.sites.sensors import preset
 
 DEFAULT_MEMORY_BUDGET_MB = 4096  # jaxlidar place's, where neither --memory-budget-mb nor JAXLIDAR_MEMORY_BUDGET_MB says
 
@@ -52,21 +54,8 @@ one sensor fails, the solver's status and time) and plan.png into --out.
 """
 
 
-def _sensor(text: str):
-    from jaxlidar.sites.sensors import preset
-
-    name, colon, count = text.partition(":")
-    model = preset(name)
-    if not colon:
-        return model, 1
-    if not (count.isascii() and count.isdigit()) or int(count) < 1:
-        raise ValueError(f"--sensor {text!r}: the count after ':' must be a whole number >= 1")
-    return model, int(count)
-
-
 def _fixed(text: str):
-    from jaxlidar.sites.sensors import preset
-
+    """(model name, x, y, yaw) of a --fixed MODEL@X,Y,YAW."""
     name, at, rest = text.partition("@")
     parts = rest.split(",")
     if not at or len(parts) != 3:
@@ -78,47 +67,6 @@ def _fixed(text: str):
     if not all(math.isfinite(v) for v in (x, y, yaw)):
         raise ValueError(f"--fixed {text!r}: X, Y and YAW must be finite")
     return preset(name), x, y, yaw
-
-
-def _mask_rule(text: str, flag: str, near_walls: bool):
-    """("all", None) | ("near-walls", metres) | ("mask", Path) from the text of --mount / --target."""
-    if text == "all":
-        return "all", None
-    kind, _, arg = text.partition(":")
-    if kind == "near-walls" and near_walls:
-        try:
-            d = float(arg)
-        except ValueError:
-            d = math.nan
-        if not math.isfinite(d) or d < 0:
-            raise ValueError(f"{flag} {text!r}: near-walls takes a distance in metres >= 0, e.g. near-walls:0.3")
-        return "near-walls", d
-    if kind == "mask" and arg:
-        return "mask", Path(arg)
-    kinds = "'all', 'near-walls:D' (metres) or 'mask:IMAGE'" if near_walls else "'all' or 'mask:IMAGE'"
-    raise ValueError(f"{flag} must be {kinds}, got {text!r}")
-
-
-def _mask(rule, flag: str, site, grid, map_image, cell):
-    """bool[H, W] of a --mount / --target rule on the (resampled) site, or None for "all". A mask
-    image has the map image's pixels; its dark pixels (darkness > 0.5) mark cells, and a cell is
-    marked if any of its pixels is (the resampling rule for walls)."""
-
-    kind, arg = rule
-    if kind == "all":
-        return None
-    if kind == "near-walls":
-        return sites.mount_near_walls(grid, arg / site.frame.resolution)
-    base, (h, w) = map_image
-    painted = sites.load_image_map(arg, base.frame.resolution, origin=base.frame.origin)
-    if painted.shape != (h, w):
-        raise ValueError(
-            f"{flag} {arg}: the mask image is {painted.shape[1]} x {painted.shape[0]} pixels, the map's "
-            f"{w} x {h}; draw the mask on a copy of the map image"
-        )
-    if cell is not None:
-        painted = sites.resample(painted, cell)
-    return painted.cells == sites.OCCUPIED
 
 
 def _parser() -> contract.Parser:
@@ -224,30 +172,6 @@ def _parser() -> contract.Parser:
     return ap
 
 
-def _load_site(args):
-    """(the site on --cell cells, (the site as read, its pixel shape))."""
-
-    path = Path(args.map)
-    if path.suffix.lower() in (".yaml", ".yml"):
-        for flag, value in (("--resolution", args.resolution), ("--threshold", args.threshold)):
-            if value is not None:
-                raise ValueError(f"{flag} is for plain image maps; a map YAML gives its own resolution and thresholds")
-        site = sites.load_ros_map(path)
-    else:
-        if args.resolution is None:
-            raise ValueError(f"--map {path} is an image: give its --resolution (metres per pixel), or a map YAML")
-        site = sites.load_image_map(path, args.resolution, threshold=0.5 if args.threshold is None else args.threshold)
-    read = (site, site.shape)
-    if args.cell is not None:
-        if args.cell < site.frame.resolution * (1 - 1e-9):
-            raise ValueError(
-                f"--cell {args.cell} m is smaller than the map's resolution {site.frame.resolution} m; "
-                f"cells can only be as fine as the map"
-            )
-        site = sites.resample(site, args.cell)
-    return site, read
-
-
 def _network(args, problem):
     """The gain network of --method learned, loaded and checked against the problem (None for the
     other methods, which take neither --network nor --verify)."""
@@ -318,8 +242,6 @@ def place_problem(argv: list[str]):
 def _problem_of(args):
     """(site, metres per cell, :class:`~jaxlidar.sites.SiteProblem`) of ``jaxlidar place``'s
     parsed arguments: the map read and every flag checked, nothing computed yet."""
-    import numpy as np
-
     if args.min_spacing < 0:
         raise ValueError(f"--min-spacing must be >= 0 metres, got {args.min_spacing}")
     if not args.out.strip():
@@ -332,26 +254,24 @@ def _problem_of(args):
         raise ValueError(f"--seed must be in [0, {2**31 - 1}], got {args.seed}")
     if args.memory_budget_mb is not None and args.memory_budget_mb < 1:
         raise ValueError(f"--memory-budget-mb must be >= 1 MiB, got {args.memory_budget_mb}")
-    sensors = [_sensor(s) for s in args.sensor]
+    sensors = [assemble.sensor_count(s, "--sensor") for s in args.sensor]
     contract.check_unique([m.name for m, _ in sensors], "--sensor")
     fixed_specs = [_fixed(f) for f in args.fixed]
-    mount_rule = _mask_rule(args.mount, "--mount", near_walls=True)
-    target_rule = _mask_rule(args.target, "--target", near_walls=False)
-    site, read = _load_site(args)
-    grid = site.obstacles(args.unknown)
+    mount_rule = assemble.parse_rule(args.mount, "--mount", near_walls=True)
+    target_rule = assemble.parse_rule(args.target, "--target", near_walls=False)
+    flags = {"resolution": "--resolution", "threshold": "--threshold", "cell": "--cell", "map": "--map"}
+    site, read = assemble.load_site(
+        args.map, resolution=args.resolution, threshold=args.threshold, cell=args.cell, names=flags
+    )
     res = site.frame.resolution
-    mount = _mask(mount_rule, "--mount", site, grid, read, args.cell)
-    target = _mask(target_rule, "--target", site, grid, read, args.cell)
-    fixed = []
-    for text, (model, x, y, yaw) in zip(args.fixed, fixed_specs):
-        try:
-            r, c = (int(v) for v in site.cell_of(x, y))
-        except ValueError as exc:
-            raise ValueError(f"--fixed {text}: {exc}") from None
-        if grid[r, c]:
-            raise ValueError(f"--fixed {text}: ({x:g}, {y:g}) m is on a wall or unknown cell")
-        d = int(np.round(float(site.frame.heading_deg(yaw)) * args.n_dirs / 360.0)) % args.n_dirs
-        fixed.append(sites.FixedSensor(model, (r, c, d)))
+    mount, target = (
+        assemble.rule_mask(rule, site, read, args.cell, unknown=args.unknown, name=flag)
+        for rule, flag in ((mount_rule, "--mount"), (target_rule, "--target"))
+    )
+    fixed = [
+        assemble.fixed_sensor(site, model, x, y, yaw, args.n_dirs, unknown=args.unknown, name=f"--fixed {text}")
+        for text, (model, x, y, yaw) in zip(args.fixed, fixed_specs)
+    ]
     diagonal = math.hypot(*site.shape) * res
     if args.min_spacing > diagonal:
         raise ValueError(f"--min-spacing {args.min_spacing:g} m is longer than the map's diagonal ({diagonal:.2f} m)")

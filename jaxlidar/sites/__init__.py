@@ -5,7 +5,9 @@
   coarser cell; saving as map_server files.
 * :mod:`~jaxlidar.sites.sensors`: real LiDAR models in metres (``PRESETS``, with sources).
 * :mod:`~jaxlidar.sites.problem`: the placement problem (models and counts, mount and target
-  masks, pre-placed sensors, spacing).
+  masks, pre-placed sensors, spacing), in cells.
+* :mod:`~jaxlidar.sites.assemble`: the same from a map file, sensor names and rules in metres
+  (:func:`site_problem`, what ``jaxlidar place`` reads).
 * :mod:`~jaxlidar.sites.visible_sets`: its visible sets, as a dense table or streamed, and the
   memory plan that picks which.
 * :mod:`~jaxlidar.sites.solver`: :func:`solve`, a placement that keeps the rules with a proven
@@ -18,6 +20,7 @@
   plan.json and plan.png.
 """
 
+from jaxlidar.sites.assemble import site_problem
 from jaxlidar.sites.methods import METHODS, OBJECTIVES, TABLE_LEARNERS
 from jaxlidar.sites.network import VERIFY, check_network, place_by_network
 from jaxlidar.sites.plan import PlacedSensor, Plan
@@ -78,6 +81,7 @@ __all__ = [
     "residual_table",
     "sensor_rows",
     "sets_bytes",
+    "site_problem",
     "table_bytes",
     "visibility_plan",
     "FREE",
