@@ -1,26 +1,10 @@
-"""The multi-LiDAR placement environment: pure, jittable, K agents on a leading axis.
-
-gymnax-style API::
-
-    env = LidarEnv(EnvConfig(n_agents=4))
-    params = env.make_params(paper_map(4))            # validated; builds the visibility table
-    obs, state = env.reset(key, params)
-    obs, state, reward, terminated, truncated, info = env.step(key, state, actions, params)
-    env.action_space(params), env.observation_space(params)   # shapes, dtypes, bounds
-
-Static configuration (shapes, sensor model, episode length, observation kind) lives in the
-hashable :class:`EnvConfig`; everything tunable (the map, its table, reward weights and band) is a
-traced leaf of :class:`EnvParams`, so one compiled step serves many maps/weights under ``vmap``.
-
-The pieces are module-level pure functions: :func:`visible_masks`, :func:`state_from_pose`,
-:func:`transition` (movement, :mod:`jaxlidar.env.actions`, then the new coverage), :func:`step_reward`
-(Eq. 8, :mod:`jaxlidar.env.reward`) and :func:`observe` (:mod:`jaxlidar.env.observation`); the class only
-validates input (:mod:`jaxlidar.env.checks`: shapes always, values out of jit) and composes them.
-The module-level pieces check no values of their own (only :func:`~jaxlidar.visibility.pose_index`
-range-checks concrete poses): they are what runs inside compiled programs. Sensors may share a cell; each pair that
-does is a
-collision (Xi) and each sensor in such a pair pays w_collide.
-"""
+"""The env's pieces as pure functions (:func:`visible_masks`, :func:`state_from_pose`,
+:func:`transition`, :func:`step_reward`, :func:`observe`, :func:`sample_start`), the class
+:class:`LidarEnv` that validates input and composes them (the API in :mod:`jaxlidar.env`), and
+the map stacking of :func:`stack_maps` / :func:`select_map`. The pieces check no values of their
+own (only :func:`~jaxlidar.visibility.pose_index` range-checks concrete poses): they are what runs
+inside compiled programs. Sensors may share a cell; each pair that does is a collision (Xi) and
+each sensor in such a pair pays w_collide."""
 
 from __future__ import annotations
 
