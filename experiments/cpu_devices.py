@@ -3,8 +3,8 @@
 XLA runs the loop body of one device's program mostly on one core, so a 2-core machine seen as a
 single device leaves a core idle. Split into one host device per core (at most 8: the protocol
 pads its 5 seeds to a multiple of the device count, and more devices would mostly run padding),
-the protocol and the sweep shard their runs over all of them (``jaxlidar.paper.sharding``): IQL's grid
-runs 1.5x faster on the 2-core VM (19.7 s against 29.6 s) with the same numbers. A device count
+the protocol and the sweep shard their runs over all of them (``jaxlidar.paper.sharding``): the same
+numbers, with no core idle (``python -m experiments.bench_sweep`` prints the runs a second). A device count
 the user set in XLA_FLAGS wins.
 """
 

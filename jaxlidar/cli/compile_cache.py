@@ -1,9 +1,9 @@
 """Compile once: JAX's persistent compilation cache, and how long a run spent compiling.
 
-XLA compiles every program a process meets, and our learners' programs take seconds each (IQL
-about 2 s, DQN 5 s per K on this CPU): most of a short run, a notebook or a test. JAX can keep
+XLA compiles every program a process meets, and our learners' programs take seconds each
+(``experiments.reproduce`` prints its compile time): most of a short run, a notebook or a test. JAX can keep
 the compiled executables on disk and load them in the next process instead. The experiment
-scripts (``python -m experiments.X``, through :func:`jaxlidar.contract.run`), the ``jaxlidar``
+scripts (``python -m experiments.X``, through :func:`jaxlidar.cli.run`), the ``jaxlidar``
 command and the notebooks turn it on with :func:`enable`; a library import never does.
 
 Where it lives, by ``JAXLIDAR_CACHE``:

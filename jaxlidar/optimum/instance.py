@@ -88,7 +88,7 @@ def strictly_dominated(table, shape: tuple[int, int], n_dirs: int, radius: int =
 def first_of_each_row(rows) -> np.ndarray:
     """bool[N]: row i is the first occurrence of its value in ``rows`` (uint32[N, W]); what
     ``np.unique(rows, axis=0, return_index=True)`` finds, without its lexicographic sort of whole
-    rows (2 s on a 60 x 60 table). Rows are grouped by a 64-bit hash, every row is compared with the
+    rows (slow on a table's long rows). Rows are grouped by a 64-bit hash, every row is compared with the
     first of its group, and a collision (never seen; possible in principle) falls back to np.unique."""
     rows = np.ascontiguousarray(rows, np.uint32)
     mult = np.random.default_rng(0).integers(1, 2**63, size=rows.shape[1], dtype=np.uint64) | np.uint64(1)

@@ -12,9 +12,9 @@ Two departures from calling rliable 1.2 as it stands, both tested against it:
 - its bootstraps draw their resampling indices from NumPy's *global* generator, so its
   ``random_state`` does not make an interval reproducible: ours draw from the bootstrap's own
   seeded generator (every interval here is a pure function of its inputs and ``seed``);
-- its probability of improvement runs a Mann-Whitney U test per task per resample (27 s for 2,000
-  resamples of 50 x 15 scores): ours counts the same statistic, P(X > Y) + P(X = Y) / 2 per task,
-  by broadcasting (exactly equal, under 1 s).
+- its probability of improvement runs a Mann-Whitney U test per task per resample: ours counts the
+  same statistic, P(X > Y) + P(X = Y) / 2 per task, by broadcasting (exactly equal, and a resample
+  costs one array operation instead of a test per task).
 """
 
 from __future__ import annotations

@@ -34,8 +34,8 @@ def partition_bound(problem, search, targets, placed_rows, time_limit, max_nonze
     one sensor per cell relaxed), over each model's poses reduced exactly *within* the model (a duplicate, or a pose
     dominated by one of the same
     model, can be swapped for it without breaking a budget; across models it could not) and
-    target cells grouped by who sees them. HiGHS does not always keep to its time limit (a
-    670,000-nonzero instance ran 78 s against a 3 s limit), so above ``max_nonzeros`` the bound is
+    target cells grouped by who sees them. HiGHS does not always keep to its time limit on
+    large instances (it can run many times over it), so above ``max_nonzeros`` the bound is
     the Lagrangian one of the same instance (:func:`~jaxlidar.optimum.lagrangian.lagrangian_bound`),
     started from the placement ``placed_rows`` (global) and given the same time limit."""
     h, w = problem.grid.shape

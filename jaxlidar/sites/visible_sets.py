@@ -55,8 +55,8 @@ SEARCH_BYTES_PER_POSE = 128  # the search's per-pose arrays (rows, models, cells
 
 def sets_bytes(problem: SiteProblem) -> int:
     """Bytes the streamed path takes at its peak: the sets and the models' heading masks while
-    they are built (:func:`~jaxlidar.optimum.los_sets.build_bytes`, for the runs of cells in sight
-    that :func:`~jaxlidar.optimum.los_sets.estimate_spans` estimates from a sample of the mountable
+    they are built (:func:`~jaxlidar.visibility.los_sets.build_bytes`, for the runs of cells in sight
+    that :func:`~jaxlidar.visibility.los_sets.estimate_spans` estimates from a sample of the mountable
     cells), then the search's arrays and a gain pass's temporaries (:data:`SEARCH_BYTES_PER_POSE`
     a pose)."""
     return _sets_plan(problem, residual_target(problem))[1]

@@ -38,7 +38,7 @@ def popcount(words: jax.Array) -> jax.Array:
     The per-word counts are summed by a float32 matrix-vector product with ones where that is exact
     (fewer than 2**24 bits a row): XLA's CPU backend splits an integer sum over a long axis into a
     windowed partial sum that reads the counts from memory once more, while the product runs as one
-    pass (the env step at K = 4, batch 4096: about 8% faster). HIGHEST precision keeps the product in
+    pass (``python -m experiments.bench_env`` times the env step). HIGHEST precision keeps the product in
     float32 on every backend (no TF32 or bfloat16 passes)."""
     counts = jax.lax.population_count(words)
     n = words.shape[-1]

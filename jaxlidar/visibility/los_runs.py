@@ -6,15 +6,14 @@ The dense table holds a row per pose, (H W)^2 n_dirs / 8 bytes (0.8 GB at 128 x 
 each sensor's step gathers every cell's blocking list, H W x (the longest list) indices, and the
 lists' own table is (2H - 1)(2W - 1) x max(H, W) int32s (2.1 GB at 512 x 512). Here the
 line of sight of every mountable cell, cut to the target cells, is swept once by the exact angular
-sweep (:func:`jaxlidar.optimum.los_sets.build`, the placement's streamed sets: a cell near a wall
-sees some 2,000 cells in 50-90 runs, whatever the floor's size) and kept as runs (8 bytes each);
+sweep (:func:`jaxlidar.visibility.los_sets.build`, the placement's streamed sets: a cell near a
+wall sees about a room's worth of cells in a few dozen runs, whatever the floor's size) and kept as runs (8 bytes each);
 a step builds a sensor's set a word of 32 cells at a time: its runs' ends as toggled bits, a
 prefix XOR (within each word by five shifts, across words by the words' parities) for the cells
 in sight, ANDed with its heading's admission, the W bits of each row cut from the table's own
 per-offset heading masks kept as packed rows (a funnel shift a word). So its sets are the
-table's rows bit for bit (tests/visibility/test_los_runs.py), at about 0.3 ns a cell a sensor where a cell
-at a time took 2.6-4.8 (``experiments.bench_env --visibility runs`` prints the throughput and
-XLA's scratch).
+table's rows bit for bit (tests/visibility/test_los_runs.py), 32 cells an operation
+(``experiments.bench_env --visibility runs`` prints the throughput and XLA's scratch).
 """
 
 from __future__ import annotations

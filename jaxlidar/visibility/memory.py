@@ -38,10 +38,8 @@ def table_rows_per_chunk(shape, cfg: SensorConfig) -> int:
 
 def table_build_bytes(shape: tuple[int, int], cfg: SensorConfig) -> int:
     """An upper estimate of the memory :func:`visibility_table` needs for one map: twice the table,
-    the packed line of sight by offset and its shifted free masks, and one chunk's working set.
-    Measured (the peak RSS a fresh process gained over the build): 0.60 GB at 96 x 96 (table
-    0.24 GB), 1.52 GB at 128 x 128 (0.81 GB), 3.42 GB at 160 x 160 (1.97 GB); the estimate is
-    above each (1.10, 2.18 and 4.88 GB)."""
+    the packed line of sight by offset and its shifted free masks, and one chunk's working set
+    (``python -m experiments.bench_visibility`` prints it beside the build's peak memory)."""
     h, w = shape
     los = (2 * h - 1) * (2 * w - 1) * h * n_words(w) * 4
     return (

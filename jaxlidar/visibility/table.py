@@ -46,9 +46,8 @@ def visibility_rows(grid, cfg: SensorConfig, positions, chunk: int = 64) -> np.n
     bit for bit the rows :func:`visibility_table` holds for them, in memory that grows with the
     rows asked for, not with (H W)^2. Line of sight is cast once per position and shared by its
     headings. The exact line of sight is the angular sweep of :mod:`jaxlidar.visibility.line_of_sight`
-    (O(cells within reach) a position: 0.2 ms a position in a 128 x 128 room, 0.6 ms at 256 x 256,
-    against 19 ms for the table's offset-parallel casting one chunk of positions at a time; see
-    ``python -m experiments.bench_visibility``). The beam model casts its beams in JAX, ``chunk``
+    (O(cells within reach) a position, where the table's offset-parallel casting costs O(H W) a
+    position; ``python -m experiments.bench_visibility`` times both). The beam model casts its beams in JAX, ``chunk``
     positions at a time, or, asked for an eighth of the cells or more, builds the whole table
     where that fits the memory budget (:func:`table_build_bytes`) and takes the rows from it."""
     check_sensor(cfg)
