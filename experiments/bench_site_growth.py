@@ -56,7 +56,7 @@ def one(side: int, k: int, budget_mb: int) -> dict:
             k=k,
             positions=int(problem.mount.sum()),
             need_bytes=int(need),
-            dense_bytes=int(sites.table_bytes(problem)),
+            dense_bytes=int(sites.site_table_bytes(problem)),
         )
     t0 = time.perf_counter()
     with memory_budget(budget_mb * 2**20):
@@ -80,7 +80,7 @@ def one(side: int, k: int, budget_mb: int) -> dict:
         p95_in_sight=float(np.percentile(in_sight, 95)),
         mean_runs=float(sets.start[-1] / len(sets.positions)),
         sets_bytes=int(sets.nbytes),
-        dense_bytes=int(sites.table_bytes(problem)),
+        dense_bytes=int(sites.site_table_bytes(problem)),
         peak_rss_bytes=peak,
     )
 

@@ -153,7 +153,7 @@ def main(argv=None) -> None:
             f"{name:>7} {f'{h}x{w}':>9} {n_pos:>9} {n_pos * sets.poses_per_position:>10} {problem.k:>3} "
             f"{t1 - t0:>7.1f} "
             f"{t2 - t1:>8.1f} {100 * plan.coverage:>8.2f}% {100 * plan.upper_bound:>6.2f}% {100 * plan.gap:>5.2f}% "
-            f"{sets.nbytes / 2**20:>9.0f} {sites.table_bytes(problem) / 2**30:>10.1f} {peak:>13.0f}",
+            f"{sets.nbytes / 2**20:>9.0f} {sites.site_table_bytes(problem) / 2**30:>10.1f} {peak:>13.0f}",
             flush=True,
         )
         print(f"        {plan.status}", flush=True)

@@ -151,4 +151,4 @@ def test_the_example_sites_are_registered_with_the_readme_s_sensors_and_mount_ru
     assert int(params.n_target) == int((~grid).sum())  # every free cell is a target
     obs, state = env.reset(jax.random.key(0), params)
     assert obs.image.shape == (3, 14, 14, 4) and near[np.asarray(state.pose)[:, 0], np.asarray(state.pose)[:, 1]].all()
-    assert sites.table_bytes(example_sites.problem("intersection")) == params.table.size * 4
+    assert sites.site_table_bytes(example_sites.problem("intersection")) == params.table.size * 4

@@ -34,7 +34,7 @@ from jaxlidar.fp import rounded
 from jaxlidar.learners.keys import split_run_key
 from jaxlidar.learners.rollout import Rollout, epsilon_greedy_from, greedy_rollout, keep_best, scan_with_draws
 from jaxlidar.validation import check_bool, check_int, check_real, check_type
-from jaxlidar.visibility import memory_budget_bytes
+from jaxlidar.visibility.memory import memory_budget_bytes, q_table_bytes
 
 # Q-tables a run holds at once in its loops (the episode scan's carry, the step scan's, the TD
 # update's result; XLA updates in place where it can): the bound the check below and
@@ -121,7 +121,7 @@ def make_train(env: LidarEnv, config: IQLConfig = IQLConfig()):
         )
     k = env.config.n_agents
     n_states = env.config.height * env.config.width * env.config.sensor.n_dirs
-    q_bytes, budget = 4 * k * n_states * N_ACTIONS, memory_budget_bytes()
+    q_bytes, budget = q_table_bytes(k, n_states, N_ACTIONS), memory_budget_bytes()
     if Q_COPIES * q_bytes > budget:  # before anything is traced: the Q-tables grow with the map, the budget does not
         raise ValueError(
             f"IQL's Q-tables on a {env.config.height} x {env.config.width} map with K = {k} take "

@@ -22,9 +22,11 @@ import jax
 import numpy as np
 
 from jaxlidar.env import EnvConfig, EnvParams, LidarEnv, stack_maps
+from jaxlidar.env.actions import N_ACTIONS
 from jaxlidar.learners import dqn, iql
 from jaxlidar.validation import check_int, check_type
 from jaxlidar.visibility import SensorConfig, memory_budget_bytes
+from jaxlidar.visibility.memory import q_table_bytes, table_bytes
 
 METHODS = ("iql", "dqn")
 LABELS = {"iql": "IQL", "dqn": "DQN"}
@@ -82,9 +84,9 @@ def learner_bytes(problem, method: str, config=None) -> int:
     (two pooled images and vectors per sensor and stored step) and the table's device copy for
     both."""
     h, w = problem.grid.shape
-    k, table = problem.k, h * w * len(problem.sensors) * problem.n_dirs * (-(-(h * w) // 32)) * 4
+    k, table = problem.k, table_bytes((h, w), len(problem.sensors) * problem.n_dirs)
     if method == "iql":
-        return table + iql.Q_COPIES * k * h * w * problem.n_dirs * 11 * 4
+        return table + iql.Q_COPIES * q_table_bytes(k, h * w * problem.n_dirs, N_ACTIONS)
     pool = min(OBS_POOL, max(h, w))
     image = -(-h // pool) * -(-w // pool) * 4  # uint8 block counts
     return table + 2 * (config or dqn.DQNConfig()).buffer_size * k * (image + 4 * 6)

@@ -21,17 +21,16 @@ import numpy as np
 from jaxlidar.optimum.search import Search
 from jaxlidar.sites.methods import TABLE_LEARNERS
 from jaxlidar.sites.problem import SiteProblem
-from jaxlidar.visibility import los_sets, memory_budget_bytes, pose_of, visibility_rows
-from jaxlidar.visibility import table_bytes as visibility_table_bytes
+from jaxlidar.visibility import los_sets, memory, memory_budget_bytes, pose_of, visibility_rows
 from jaxlidar.visibility.bits import n_words, np_pack_bits, np_unpack_bits
 
 
-def table_bytes(problem: SiteProblem) -> int:
+def site_table_bytes(problem: SiteProblem) -> int:
     """Bytes of the problem's table: a row per (cell, model, heading)."""
-    return visibility_table_bytes(problem.grid.shape, len(problem.sensors) * problem.n_dirs)
+    return memory.table_bytes(problem.grid.shape, len(problem.sensors) * problem.n_dirs)
 
 
-def check_table_memory(problem: SiteProblem) -> None:
+def check_site_table(problem: SiteProblem) -> None:
     """ValueError if the problem's table, with the copies the solvers make of it, would not fit
     the memory budget (:func:`~jaxlidar.visibility.memory_budget_bytes`)."""
     need, budget = table_need(problem), memory_budget_bytes()
@@ -47,17 +46,15 @@ def check_table_memory(problem: SiteProblem) -> None:
 
 def table_need(problem: SiteProblem) -> int:
     # the table, its residual, the search's rows, the optimiser's 64-bit copy (2x) and its device copy
-    return 6 * table_bytes(problem)
-
-
-SEARCH_BYTES_PER_POSE = 128  # the search's per-pose arrays (rows, models, cells, sizes) and a pass's temporaries
+    return memory.SOLVER_TABLE_COPIES * site_table_bytes(problem)
 
 
 def sets_bytes(problem: SiteProblem) -> int:
     """Bytes the streamed path takes at its peak: the sets and the models' heading masks while
-    they are built (:func:`~jaxlidar.visibility.los_sets.build_bytes`, for the runs of cells in sight
+    they are built (:func:`~jaxlidar.visibility.memory.los_sets_bytes`, for the runs of cells in sight
     that :func:`~jaxlidar.visibility.los_sets.estimate_spans` estimates from a sample of the mountable
-    cells), then the search's arrays and a gain pass's temporaries (:data:`SEARCH_BYTES_PER_POSE`
+    cells), then the search's arrays and a gain pass's temporaries
+    (:data:`~jaxlidar.visibility.memory.SEARCH_BYTES_PER_POSE`
     a pose)."""
     return _sets_plan(problem, residual_target(problem))[1]
 
@@ -72,8 +69,8 @@ def _sets_fixed_bytes(problem: SiteProblem) -> int:
     # what the streamed path takes whatever the cells in sight: 8 bytes a run of them come on top
     n_mount, m = int(problem.mount.sum()), len(problem.sensors)
     return (
-        los_sets.build_bytes(problem.grid.shape, n_mount, 0, m, problem.n_dirs)
-        + SEARCH_BYTES_PER_POSE * n_mount * m * problem.n_dirs
+        memory.los_sets_bytes(problem.grid.shape, n_mount, 0, m, problem.n_dirs)
+        + memory.SEARCH_BYTES_PER_POSE * n_mount * m * problem.n_dirs
     )
 
 
@@ -157,8 +154,8 @@ def model_configs(problem: SiteProblem) -> list:
 def build_table(problem: SiteProblem) -> np.ndarray:
     """uint32[H W M n_dirs, words]: every model's visible sets cut to the target cells, zero off
     the mount mask (the module docstring gives the layout). ValueError before building if it
-    would not fit the memory budget (:func:`check_table_memory`)."""
-    check_table_memory(problem)
+    would not fit the memory budget (:func:`check_site_table`)."""
+    check_site_table(problem)
     h, w = problem.grid.shape
     m, n_dirs = len(problem.sensors), problem.n_dirs
     words = n_words(h * w)

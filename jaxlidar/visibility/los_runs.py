@@ -26,7 +26,7 @@ from flax import struct
 from jaxlidar.validation import check_grid, check_mask
 from jaxlidar.visibility import los_sets
 from jaxlidar.visibility.bits import n_words, np_pack_bits
-from jaxlidar.visibility.memory import memory_budget_bytes
+from jaxlidar.visibility.memory import los_sets_bytes, memory_budget_bytes
 from jaxlidar.visibility.sensor import SensorConfig
 
 # copies of the runs beside the host's while the params are made: the device's, and the padded one
@@ -67,7 +67,7 @@ def build(grid, cfg: SensorConfig, mount=None, target=None) -> LosRuns:
     h, w = grid.shape
     budget = memory_budget_bytes()
     estimate = los_sets.estimate_spans(grid, cfg, positions, target=target)
-    base = los_sets.build_bytes(grid.shape, len(positions), 0, 1, cfg.n_dirs)
+    base = los_sets_bytes(grid.shape, len(positions), 0, 1, cfg.n_dirs)
     per_run = 8 * (1 + DEVICE_COPIES)  # the host's runs (first, length) and their device copies
     need = base + per_run * estimate
     _check_int32(estimate, len(positions), "about ")

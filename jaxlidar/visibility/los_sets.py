@@ -11,6 +11,7 @@ from jaxlidar.validation import check_grid, check_mask
 from jaxlidar.visibility import geometry
 from jaxlidar.visibility.bits import n_words, np_pack_bits
 from jaxlidar.visibility.line_of_sight import check_positions, interval_capacity, reach, sweep_source
+from jaxlidar.visibility.memory import los_sets_chunk
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -70,17 +71,10 @@ class LosSets:
         return self.masks.shape[0] * self.n_dirs
 
 
-CHUNK_BYTES = 32 * 2**20  # the bit sets of one chunk of positions, swept together before their runs are listed
-
-
 SAMPLE = 256  # positions swept to estimate the runs (evenly spaced in the given order)
 
 
 MARGIN_PERCENT = 125  # the estimate's margin (the build itself stops with a ValueError if the sets outgrow the budget)
-
-
-def _chunk(shape, n_positions: int) -> int:
-    return max(1, min(n_positions, CHUNK_BYTES // (4 * n_words(shape[0] * shape[1]))))
 
 
 def estimate_spans(grid, cfg, positions, target=None) -> int:
@@ -94,25 +88,6 @@ def estimate_spans(grid, cfg, positions, target=None) -> int:
     sample = positions[np.unique(np.linspace(0, len(positions) - 1, min(SAMPLE, len(positions))).astype(np.int64))]
     _, _, start = _sweep(grid, _configs(cfg), sample, _target_bits(grid, target))
     return -(-MARGIN_PERCENT * int(start[-1]) * len(positions) // (100 * len(sample)))
-
-
-def build_bytes(shape, n_positions: int, n_spans: int, n_models: int = 1, n_dirs: int = 24) -> int:
-    """Peak bytes of :func:`build` for ``n_positions`` positions on a map of ``shape`` with
-    ``n_spans`` runs of cells in sight in all (:func:`estimate_spans`), for ``n_models`` models of
-    ``n_dirs`` headings: the runs, the starts, one chunk's bit sets and their counts, the
-    models' heading masks and runs, and the masks' construction, one
-    heading at a time (``geometry.heading_masks``: offsets, bearings and one heading's admission;
-    then :func:`heading_runs`): measured 51 bytes an offset whatever n_dirs, bounded here by 64."""
-    h, w = shape
-    offsets = (2 * h - 1) * (2 * w - 1)
-    chunk = _chunk(shape, n_positions) if n_positions else 0
-    return (
-        8 * n_spans
-        + 16 * (n_positions + 1)
-        + 2 * chunk * n_words(h * w) * 4
-        + n_models * (-(-n_dirs // 32) + 2) * offsets * 4
-        + 64 * offsets
-    )
 
 
 @nb.njit(cache=True, parallel=True)
@@ -170,7 +145,8 @@ def build(
     SensorConfig, or a list of them with one n_dirs: several models; exact line of sight, no beam
     model), cut to ``target`` bool[H, W] (default every free cell). Line of sight does not depend
     on the model: it is swept once per position, out to the longest range of the models, a chunk
-    of positions at a time (:data:`CHUNK_BYTES` of bit sets), each chunk then listed as runs.
+    of positions at a time (:data:`~jaxlidar.visibility.memory.LOS_SETS_CHUNK_BYTES` of bit sets), each chunk then
+    listed as runs.
     ``capacity``: the runs to reserve room for (the memory plan's :func:`estimate_spans`; the
     lists grow past it if they must); ``max_spans``: the most runs the sets may hold in all (what
     the memory budget holds): a ValueError stops the build as soon as a chunk would pass it.
@@ -219,7 +195,7 @@ def _sweep(grid, cfgs, positions, target_bits, capacity=None, max_spans=None, on
     the sweep a chunk of positions at a time, each chunk's runs counted, then listed."""
     h, w = grid.shape
     blocked, far = np.ascontiguousarray(grid), max(reach(grid.shape, c) for c in cfgs)
-    chunk = _chunk((h, w), len(positions))
+    chunk = los_sets_chunk((h, w), len(positions))
     bits = np.zeros((chunk, n_words(h * w)), np.uint32)
     start, total = np.zeros(len(positions) + 1, np.int64), 0
     limit = max_spans if max_spans is not None else np.iinfo(np.int64).max

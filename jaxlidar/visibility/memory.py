@@ -1,4 +1,7 @@
-"""Byte estimates and the memory budget: what a table or a build needs, checked before it starts."""
+"""The memory module every builder, command and learner asks: the budget in force
+(:func:`memory_budget`, ``JAXLIDAR_MEMORY_BUDGET_MB``) and the byte estimates checked against it
+before any compute: the dense table and its build, the streamed line-of-sight sets, a site
+search's arrays and the solvers' copies of a table, and IQL's Q-tables."""
 
 from __future__ import annotations
 
@@ -94,3 +97,41 @@ def check_table_memory(shape: tuple[int, int], cfg: SensorConfig) -> None:
             f"{side} x {side} cells fit, or read each sensor's line of sight from runs of cells "
             "(EnvConfig(visibility='runs'))"
         )
+
+
+LOS_SETS_CHUNK_BYTES = 32 * 2**20  # the bit sets of one chunk of positions, swept together before their runs are listed
+SEARCH_BYTES_PER_POSE = 128  # a site search's per-pose arrays (rows, models, cells, sizes) and a pass's temporaries
+# a site's table, its residual, the search's rows, the optimiser's 64-bit copy (2x) and its device copy
+SOLVER_TABLE_COPIES = 6
+
+
+def los_sets_chunk(shape, n_positions: int) -> int:
+    """Positions swept together by :func:`~jaxlidar.visibility.los_sets.build`: as many bit sets
+    of the map as :data:`LOS_SETS_CHUNK_BYTES` holds (at least 1)."""
+    return max(1, min(n_positions, LOS_SETS_CHUNK_BYTES // (4 * n_words(shape[0] * shape[1]))))
+
+
+def los_sets_bytes(shape, n_positions: int, n_spans: int, n_models: int = 1, n_dirs: int = 24) -> int:
+    """Peak bytes of :func:`~jaxlidar.visibility.los_sets.build` for ``n_positions`` positions on a
+    map of ``shape`` with ``n_spans`` runs of cells in sight in all
+    (:func:`~jaxlidar.visibility.los_sets.estimate_spans`), for ``n_models`` models of ``n_dirs``
+    headings: the runs, the starts, one chunk's bit sets and their counts, the models' heading
+    masks and runs, and the masks' construction, one heading at a time (``geometry.heading_masks``:
+    offsets, bearings and one heading's admission; then
+    :func:`~jaxlidar.visibility.los_sets.heading_runs`): 64 bytes an offset, above the 51 that
+    construction takes whatever n_dirs."""
+    h, w = shape
+    offsets = (2 * h - 1) * (2 * w - 1)
+    chunk = los_sets_chunk(shape, n_positions) if n_positions else 0
+    return (
+        8 * n_spans
+        + 16 * (n_positions + 1)
+        + 2 * chunk * n_words(h * w) * 4
+        + n_models * (-(-n_dirs // 32) + 2) * offsets * 4
+        + 64 * offsets
+    )
+
+
+def q_table_bytes(k: int, n_states: int, n_actions: int) -> int:
+    """Bytes of one copy of K float32 Q-tables of ``n_states`` x ``n_actions`` (IQL's)."""
+    return 4 * k * n_states * n_actions

@@ -8,7 +8,7 @@ import pytest
 
 from jaxlidar.optimum import streamed
 from jaxlidar.optimum.heuristics import greedy_then_swap, lazy_greedy
-from jaxlidar.visibility import SensorConfig, los_sets, visibility_table
+from jaxlidar.visibility import SensorConfig, los_sets, memory, visibility_table
 from jaxlidar.visibility.bits import np_pack_bits, np_popcount
 from tests.helpers import random_grid
 
@@ -139,7 +139,7 @@ def test_the_runs_do_not_depend_on_the_chunks_or_the_reservation_and_the_budget_
         ]
         assert whole.in_sight()[i] == len(cells) and not grid.reshape(-1)[cells].any()
     n_spans = int(whole.start[-1])
-    monkeypatch.setattr(los_sets, "CHUNK_BYTES", 4 * whole.words * 5)  # 5 positions a chunk, the last one short
+    monkeypatch.setattr(memory, "LOS_SETS_CHUNK_BYTES", 4 * whole.words * 5)  # 5 positions a chunk, the last one short
     for capacity in (None, 1, n_spans):  # grown from one run, or reserved exactly
         swept = []
         other = los_sets.build(grid, cfg, positions, capacity=capacity, max_spans=n_spans, on_swept=swept.append)

@@ -115,7 +115,7 @@ def test_learned_methods_refuse_a_site_over_the_memory_budget_before_training(mo
     from jaxlidar.visibility import memory_budget
 
     need = learners.learner_bytes(problem, "dqn")
-    assert need > learners.learner_bytes(problem, "iql") > sites.table_bytes(problem)
+    assert need > learners.learner_bytes(problem, "iql") > sites.site_table_bytes(problem)
     with (
         memory_budget(need - 1),
         pytest.raises(ValueError, match="--method dqn on this site needs about .* over the memory budget"),

@@ -28,6 +28,7 @@ from jaxlidar.sites import (
 )
 from jaxlidar.sites.sensors import SensorModel
 from jaxlidar.sites.visible_sets import search_of
+from jaxlidar.visibility import memory
 
 NARROW = SensorModel("narrow", "Narrow", 90.0, 0.9, 0.0)  # 0.9 m = 3 cells of 0.3 m, 4 headings
 WIDE = SensorModel("wide", "Wide", 360.0, 0.6, 0.3)  # 2 cells, blind at distance < 1
@@ -434,7 +435,6 @@ def test_the_chunk_of_positions_swept_at_once_changes_no_placement_coverage_or_b
     all at once give the same placement, coverage, bound and proof, by greedy and by the optimum's
     path (its LP rounds, the support's search and the steps), with mixed models and a target.
     (The sets' own runs are compared chunk by chunk in tests/optimum/test_streamed.py.)"""
-    from jaxlidar.visibility import los_sets
 
     for _ in range(2):
         site = tiny_site(rng, (7, 8))
@@ -446,7 +446,7 @@ def test_the_chunk_of_positions_swept_at_once_changes_no_placement_coverage_or_b
         )
         whole = sites.build_sets(problem)
         with monkeypatch.context() as patch:
-            patch.setattr(los_sets, "CHUNK_BYTES", 4 * whole.words * 3)
+            patch.setattr(memory, "LOS_SETS_CHUNK_BYTES", 4 * whole.words * 3)
             chunked = sites.build_sets(problem)
         assert len(whole.positions) > 3  # so that the chunks are several
         for method in ("greedy", "optimum"):
@@ -590,7 +590,7 @@ def test_visibility_plan_streams_where_the_table_would_not_fit_and_refuses_what_
 
     site = Site(np.full((40, 40), FREE, np.uint8), MapFrame(0.3))  # the table 7.7 MB with its copies, the sets 1.5 MB
     problem = make_problem(site, [(NARROW, 2)], n_dirs=N_DIRS)
-    table = 6 * sites.table_bytes(problem)
+    table = 6 * sites.site_table_bytes(problem)
     assert sites.visibility_plan(problem) == ("table", table)
     with memory_budget(table - 1):
         kind, need = sites.visibility_plan(problem)

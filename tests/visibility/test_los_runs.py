@@ -9,7 +9,7 @@ import pytest
 
 from jaxlidar.env import EnvConfig, LidarEnv, stack_maps
 from jaxlidar.reference import visibility as ref_vis
-from jaxlidar.visibility import SensorConfig, los_runs, memory_budget, visibility_table
+from jaxlidar.visibility import SensorConfig, los_runs, memory, memory_budget, visibility_table
 from jaxlidar.visibility.bits import np_pack_bits
 from tests.helpers import random_grid
 
@@ -126,17 +126,16 @@ def test_bad_input_is_refused_before_the_sweep(rng):
 
 
 def test_the_budget_counts_the_runs_three_times_over(rng):
-    """The plan: the sweep's own memory (los_sets.build_bytes without runs) plus 24 bytes a run
+    """The plan: the sweep's own memory (memory.los_sets_bytes without runs) plus 24 bytes a run
     (the host's runs, their padded copy, the device's) for the estimated runs (every cell is
     sampled on a small map, so the estimate is the count and the streamed margin, 125%): a budget
     holding 16 bytes a run is refused before the sweep, one holding 30 (24 x 1.25) is enough."""
-    from jaxlidar.visibility import los_sets
 
     cfg = SENSORS["paper"]
     grid, mount, _ = site(rng, (12, 12))
     built = los_runs.build(grid, cfg, mount=mount)
     n_runs = int(built.start[-1])
-    base = los_sets.build_bytes(grid.shape, int(mount.sum()), 0, 1, cfg.n_dirs)
+    base = memory.los_sets_bytes(grid.shape, int(mount.sum()), 0, 1, cfg.n_dirs)
     with memory_budget(base + 16 * n_runs), pytest.raises(ValueError, match="runs-backed env's line-of-sight sets"):
         los_runs.build(grid, cfg, mount=mount)
     with memory_budget(base + 30 * n_runs + 24):
