@@ -17,6 +17,7 @@ import numpy as np
 import experiments.cpu_devices  # noqa: F401  (must precede jax: one XLA device per core)
 from experiments.common import print_header
 from experiments.reproduce import settings
+from jaxlidar import cli
 from jaxlidar.paper import methods, protocol, reported
 from jaxlidar.paper.methods import METHODS
 
@@ -54,12 +55,12 @@ def summarise(method, records):
     print(line + (f"   paper {ref['average'][0]:.1f} +- {ref['average'][1]:.1f}" if ref else ""))
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def main(argv=None) -> None:
+    ap = cli.Parser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     learners = methods.learners() + methods.learners(in_paper=False)
     ap.add_argument("--methods", nargs="+", default=list(learners), choices=list(learners))
     ap.add_argument("--seeds", type=int, default=5)
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     st = settings(False, args.seeds)  # the paper's budgets
     print_header("algorithms on the paper grid: 3 maps x K=1..5")
     t0 = time.perf_counter()
@@ -78,4 +79,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    cli.run(main, "experiments.bench_algorithms", compile_cache=False)  # its compile times are compiling, not loading

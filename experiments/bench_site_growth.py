@@ -143,8 +143,8 @@ def main(argv=None) -> None:
     from jaxlidar.io import atomic_write_text
 
     print_header(
-        f"streamed placement: growth with the side ({args.k} {SENSOR}, mounted within {NEAR_WALLS} m of a wall, 24 "
-        "headings)"
+        f"streamed placement: growth with the side ({args.k} {SENSOR}, mounted within {NEAR_WALLS} m of a wall, "
+        "24 headings)"
     )
     print(
         f"{'side':>5} {'positions':>9} {'sets s':>7} {'solve s':>8} {'coverage':>9} {'bound':>7} {'gap':>6} "

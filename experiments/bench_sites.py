@@ -1,6 +1,6 @@
 """Benchmark: placement with a proven bound on sites too large for the dense table, through
 ``jaxlidar.sites.solver`` on its streamed path (one line-of-sight set per mountable cell,
-:mod:`jaxlidar.optimum.streamed`).
+:mod:`jaxlidar.visibility.los_sets`).
 
     python -m experiments.bench_sites [--sites office 256 512] [--time-limit S]
     python -m experiments.bench_sites --via-place FOLDER [--sites ...]   # the same rows through `jaxlidar place`

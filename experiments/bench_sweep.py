@@ -38,8 +38,8 @@ def main() -> None:
     params = env.make_params(paper_map(1))
     per_run = args.k * 60 * 60 * 24 * 11 * 4
     print(
-        f"{mesh.size} device(s); Q-tables {per_run / 2**20:.1f} MiB per run; budget {args.memory_budget_mb} MiB per "
-        "device"
+        f"{mesh.size} device(s); Q-tables {per_run / 2**20:.1f} MiB per run; budget {args.memory_budget_mb} MiB "
+        "per device"
     )
     print(
         f"{'seeds':>6} {'chunk':>6} {'MiB/device':>11} {'compile s':>10} {'run s':>8} {'runs/s':>8} "

@@ -85,13 +85,13 @@ def main() -> None:
         )
     table_ms = {}
     for side in args.sides:
-        geometry = _geometry_seconds(side, cfg)
+        geometry_s = _geometry_seconds(side, cfg)
         grid = room(side)
         rows = table_rows_per_chunk((side, side), cfg)
         first, best, table = time_call(visibility_table, grid, cfg, repeats=2)
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         print(
-            f"{side:>5} {geometry:>11.1f} {first:>13.1f} {best:>8.2f} {rows:>11} {table.nbytes / 1e6:>9.0f} "
+            f"{side:>5} {geometry_s:>11.1f} {first:>13.1f} {best:>8.2f} {rows:>11} {table.nbytes / 1e6:>9.0f} "
             f"{table_build_bytes((side, side), cfg) / 1e6:>12.0f} "
             f"{peak:>12.0f}",
             flush=True,

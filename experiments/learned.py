@@ -65,13 +65,13 @@ from jaxlidar.io import atomic_write_text
 from jaxlidar.maps.floor_plans import random_rooms
 from jaxlidar.optimum.heuristics import greedy_then_swap, lazy_greedy, swap_search
 from jaxlidar.optimum.records import run_optimum
-from jaxlidar.paper import protocol, statistics
+from jaxlidar.paper import gain_runs, statistics
 from jaxlidar.validation import check_int
 from jaxlidar.visibility import SensorConfig, visibility_rows, visibility_table
 
 TEST_OBSTACLES = (1, 2, 4)
 TIMING_SIDES = (60, 120, 256)  # square random floor plans the placement time is measured on, K = 8
-TIMING_SEED = 30_000  # their seeds: TIMING_SEED + side (the training plans draw from gain_data.ROOMS_SEED)
+TIMING_SEED = 30_000  # their seeds: TIMING_SEED + side (the training plans draw from jaxlidar.gain.ROOMS_SEED)
 VERIFY = 32  # positions checked exactly a step by the verified variant
 SETS = {
     "(a) zero-shot test maps": lambda name: name.startswith("random-"),
@@ -165,11 +165,11 @@ def trained_networks(args, config):
         if stored is not None and stored.get("settings") == meta:
             print(f"networks: {path} (trained earlier with these settings)")
             return params, np.asarray(stored["loss"])
-    # the protocol's recipe (protocol.train_gain_nets): seed s trains from split(key(0), seeds)[s]
-    nets, loss, info = protocol.train_gain_nets(args.seeds, config, args.train_maps, data_seed=0, base_seed=0)
+    # the protocol's recipe (gain_runs.train_gain_nets): seed s trains from split(key(0), seeds)[s]
+    nets, loss, info = gain_runs.train_gain_nets(args.seeds, config, args.train_maps, data_seed=0, base_seed=0)
     print(
-        f"trained {args.seeds} network(s) on {info['n_states']} states of {args.train_maps} maps ({info['data_s']:.1f} "
-        "s of "
+        f"trained {args.seeds} network(s) on {info['n_states']} states of {args.train_maps} maps "
+        f"({info['data_s']:.1f} s of "
         f"data), {config.steps} steps, in {info['train_s']:.1f} s (compile included); loss {loss[:, 0].mean():.4f} -> "
         f"{loss[:, -1].mean():.4f}",
         flush=True,

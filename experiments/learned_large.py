@@ -7,7 +7,7 @@ the paper: learned placement that transfers"; (a) and (b) are ``experiments.lear
 
 * (c) ``--maps`` random floor plans of 120 x 120 cells of 10 cm (12 m x 12 m:
   :func:`jaxlidar.maps.floor_plans.random_rooms` with its defaults, seeds ``LARGE_SEED + i``, disjoint
-  from the training plans' ``gain_data.ROOMS_SEED + i``), every free cell mountable and a target,
+  from the training plans' ``jaxlidar.gain.ROOMS_SEED + i``), every free cell mountable and a target,
   Livox Mid-70 sensors (the paper's sensor: 70.4 degrees, 90 m; it does not see its own cell);
 * (d) the three example sites (:mod:`jaxlidar.sites.example_sites`) with their mount rule, cell size and
   spacing, and the network's sensor in place of theirs: livox-mid70 (office, warehouse),

@@ -136,6 +136,14 @@ def recorded_sensor(sensor: dict) -> dict:
     return {k: v for k, v in sensor.items() if (k, v) not in (("min_range", 0.0), ("beam_step_deg", None))}
 
 
+def recorded_env(env: dict) -> dict:
+    """An env config as sweep records store it: its visibility as the two flags the records held
+    before it was one field (use_table, los_runs), so older sweeps resume."""
+    env = dict(env)
+    visibility = env.pop("visibility")
+    return env | {"use_table": visibility == "table", "los_runs": visibility == "runs"}
+
+
 def run_settings(args, grid: np.ndarray) -> dict:
     """Everything that determines a run's numbers besides (map spec, K, seed), as JSON values.
     (The chunk size and device count do not: tested bit for bit for greedy and IQL.)"""
@@ -156,6 +164,7 @@ def run_settings(args, grid: np.ndarray) -> dict:
     for field in ("n_agents", "height", "width"):  # K is part of the record's key; the size is map_shape
         env.pop(field)
     env["sensor"] = recorded_sensor(env["sensor"])
+    env = recorded_env(env)
     return json.loads(
         json.dumps(
             dict(

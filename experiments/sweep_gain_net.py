@@ -1,6 +1,6 @@
 """``experiments.sweep --method gain_net``: the gain network (beyond the paper) as a seed sweep.
 
-Run (map, K, seed) is network ``seed`` (trained on random maps only, :func:`jaxlidar.paper.protocol.
+Run (map, K, seed) is network ``seed`` (trained on random maps only, :func:`jaxlidar.paper.gain_runs.
 train_gain_nets`, so the same network serves every map and K) placing K sensors on the map,
 frozen: alone (``coverage``) and with its ``--verify`` best positions a step checked exactly
 (``checked_coverage``), both over the map's free cells; ``wall_s`` is the two placements' time.
@@ -9,7 +9,7 @@ The networks are kept beside the records, ``<out>.nets/seed-S.npz`` in the packa
 chunk of seeds (``--chunk``, one vmapped training program) is trained, and reused by a rerun with
 the same settings, so an interrupted sweep never trains a finished network again. A network's
 random draws do not depend on the chunk; its weights may in the last bits (see
-:func:`jaxlidar.paper.protocol.train_gain_nets`), and so, rarely, a placement that ties. Training is
+:func:`jaxlidar.paper.gain_runs.train_gain_nets`), and so, rarely, a placement that ties. Training is
 host-driven, in this process: one process only (not under ``experiments.launch``).
 """
 
@@ -23,7 +23,7 @@ import jax
 from tqdm import tqdm
 
 from jaxlidar import gain
-from jaxlidar.paper import protocol
+from jaxlidar.paper import gain_runs
 from jaxlidar.validation import check_int
 from jaxlidar.visibility import SensorConfig
 
@@ -70,7 +70,7 @@ def networks(args, out: Path, learner: dict, seeds, writer: bool) -> dict:
     for i in range(0, len(missing), args.chunk):
         chunk = missing[i : i + args.chunk]
         tqdm.write(f"training gain networks for seeds {chunk[0]}..{chunk[-1]} ({len(chunk)}) on {args.train_maps} maps")
-        nets, loss, info = protocol.train_gain_nets(
+        nets, loss, info = gain_runs.train_gain_nets(
             chunk, config, args.train_maps, data_seed=0, base_seed=args.base_seed
         )
         for j, s in enumerate(chunk):
@@ -110,7 +110,7 @@ def sweep(args, grids, settings, done, out: Path, writer: bool, append, finish) 
         rows = []
         for s in need:
             t0 = time.perf_counter()
-            fields = protocol.gain_net_record(nets[s], config, grids[spec], k, args.verify)
+            fields = gain_runs.gain_net_record(nets[s], config, grids[spec], k, args.verify)
             rows.append(
                 dict(
                     method="gain_net",

@@ -16,12 +16,8 @@ import os
 import sys
 from pathlib import Path
 
-from jaxlidar import sites
 from jaxlidar.cli import contract
 from jaxlidar.io import check_output_dir
-from jaxlidar.sites import assemble
-from jaxlidar.sites.bounds import CG_RESERVE_BYTES
-from jaxlidar.sites.sensors import preset
 
 DEFAULT_MEMORY_BUDGET_MB = 4096  # jaxlidar place's, where neither --memory-budget-mb nor JAXLIDAR_MEMORY_BUDGET_MB says
 
@@ -56,6 +52,8 @@ one sensor fails, the solver's status and time) and plan.png into --out.
 
 def _fixed(text: str):
     """(model name, x, y, yaw) of a --fixed MODEL@X,Y,YAW."""
+    from jaxlidar.sites.sensors import preset
+
     name, at, rest = text.partition("@")
     parts = rest.split(",")
     if not at or len(parts) != 3:
@@ -175,6 +173,8 @@ def _parser() -> contract.Parser:
 def _network(args, problem):
     """The gain network of --method learned, loaded and checked against the problem (None for the
     other methods, which take neither --network nor --verify)."""
+    from jaxlidar import sites
+
     if args.method != "learned":
         for flag, value in (("--network", args.network), ("--verify", args.verify)):
             if value is not None:
@@ -196,7 +196,9 @@ def _network(args, problem):
 
 
 def place(args) -> None:
+    from jaxlidar import sites
     from jaxlidar.visibility import memory_budget, memory_budget_bytes
+    from jaxlidar.visibility.memory import CG_RESERVE_BYTES
 
     site, res, problem = _problem_of(args)  # everything is read and checked before the work starts
     args.network_loaded = _network(args, problem)
@@ -236,12 +238,16 @@ def place_problem(argv: list[str]):
     """The :class:`~jaxlidar.sites.SiteProblem` that ``jaxlidar place ARGV`` would solve (the
     map read and every flag checked, nothing computed): what a benchmark or a test compares with
     the problem it builds itself."""
+
     return _problem_of(_parser().parse_args(["place", *argv]))[2]
 
 
 def _problem_of(args):
     """(site, metres per cell, :class:`~jaxlidar.sites.SiteProblem`) of ``jaxlidar place``'s
     parsed arguments: the map read and every flag checked, nothing computed yet."""
+    from jaxlidar import sites
+    from jaxlidar.sites import assemble
+
     if args.min_spacing < 0:
         raise ValueError(f"--min-spacing must be >= 0 metres, got {args.min_spacing}")
     if not args.out.strip():
@@ -291,6 +297,7 @@ def _problem_of(args):
 def _solve_and_write(args, site, res, problem, out, kind) -> None:
     from tqdm import tqdm
 
+    from jaxlidar import sites
     from jaxlidar.sites import plan_files
 
     with tqdm(total=3, desc="jaxlidar place", unit="step", leave=False, file=sys.stderr) as bar:
@@ -335,6 +342,7 @@ def _solve_and_write(args, site, res, problem, out, kind) -> None:
 
 
 def main(argv=None) -> None:
+
     args = _parser().parse_args(argv)
     if args.command == "sensors":
         from jaxlidar.sites.sensors import PRESETS, describe_presets

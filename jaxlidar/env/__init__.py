@@ -13,13 +13,10 @@ hashable :class:`EnvConfig`; everything tunable (the map, its table, reward weig
 traced leaf of :class:`EnvParams`, so one compiled step serves many maps/weights under ``vmap``.
 
 The pieces are module-level pure functions: :func:`visible_masks`, :func:`state_from_pose`,
-:func:`transition` (movement, :mod:`jaxlidar.env.actions`, then the new coverage), :func:`step_reward`
-(Eq. 8, :mod:`jaxlidar.env.reward`) and :func:`observe` (:mod:`jaxlidar.env.observation`); the class only
-validates input (:mod:`jaxlidar.env.checks`: shapes always, values out of jit) and composes them.
-The module-level pieces check no values of their own (only :func:`~jaxlidar.visibility.pose_index`
-range-checks concrete poses): they are what runs inside compiled programs. Sensors may share a cell; each pair that
-does is a
-collision (Xi) and each sensor in such a pair pays w_collide.
+:func:`transition` (movement, :mod:`jaxlidar.env.actions`, then the new coverage),
+:func:`~jaxlidar.env.environment.step_reward` (Eq. 8, :mod:`jaxlidar.env.reward`) and
+:func:`observe` (:mod:`jaxlidar.env.observation`); the class only validates input
+(:mod:`jaxlidar.env.checks`: shapes always, values out of jit) and composes them.
 
 * :mod:`~jaxlidar.env.types`: :class:`EnvConfig`, :class:`EnvParams`, :class:`EnvState`.
 * :mod:`~jaxlidar.env.environment`: :class:`LidarEnv` and the pure pieces it composes.

@@ -10,8 +10,8 @@ The env's public methods call these before any compute. Two kinds of check:
   ``jit`` is stated where it matters: an unknown action leaves the sensor in place and counts as
   invalid (:mod:`jaxlidar.env.actions`); an out-of-range pose reads a clamped table row (XLA's gather
   semantics), a wrong but finite number; a NaN reward weight that enters the reward (the
-penalty weights, and the band and proximity terms where they apply) makes it NaN, never a silent 0,
-and a learner's whole result NaN (:func:`jaxlidar.env.reward.nan_unless_finite`).
+  penalty weights, and the band and proximity terms where they apply) makes it NaN, never a
+  silent 0, and a learner's whole result NaN (:func:`jaxlidar.env.reward.nan_unless_finite`).
 """
 
 from __future__ import annotations

@@ -128,7 +128,7 @@ class LidarEnv:
         agent_model=None,
     ) -> EnvParams:
         """Validated params for one map. Builds the visibility table when ``visibility`` is "table" and none is
-        given, the line-of-sight runs when ``los_runs``. ``reward`` fields may be arrays (a batch
+        given, the line-of-sight runs when it is "runs". ``reward`` fields may be arrays (a batch
         of settings to vmap over, see :func:`reward_axes`); every value is checked.
 
         A site's rules (:mod:`jaxlidar.sites` builds them): ``mount`` bool[H, W] the cells a

@@ -108,10 +108,11 @@ def coverage_counts(masks: jax.Array) -> tuple[jax.Array, jax.Array]:
     return popcount(once), popcount(twice)
 
 
-def coverage_and_overlap(masks: jax.Array, n_free: jax.Array) -> tuple[jax.Array, jax.Array]:
-    """(C, O) of Eq. 4: covered / |F| and multiply-covered / covered (0 when nothing is covered)."""
+def coverage_and_overlap(masks: jax.Array, n_target: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """(C, O) of Eq. 4: covered / ``n_target`` (|F|, the cells coverage counts) and multiply-covered / covered (0 when
+    nothing is covered)."""
     covered, multi = coverage_counts(masks)
-    c = rounded(covered.astype(jnp.float32) * (1.0 / jnp.asarray(n_free, jnp.float32)))
+    c = rounded(covered.astype(jnp.float32) * (1.0 / jnp.asarray(n_target, jnp.float32)))
     o = jnp.where(covered > 0, multi.astype(jnp.float32) / jnp.maximum(covered, 1).astype(jnp.float32), 0.0)
     return c, o
 

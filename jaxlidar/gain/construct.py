@@ -187,7 +187,7 @@ def check_net_params(net_params, config: GainNetConfig) -> None:
     if not ok:
         raise ValueError(
             f"net_params must be the parameters of a GainNet with widths {config.widths} and n_dirs {config.n_dirs} "
-            f"(gain_net.init_net or a trained network of that config)"
+            f"(gain.init_net or a trained network of that config)"
         )
 
 

@@ -8,10 +8,8 @@
 * :mod:`~jaxlidar.learners.replay`: the ring replay buffer DQN uses.
 * :mod:`~jaxlidar.learners.rollout`: epsilon-greedy, best-state tracking, the greedy evaluation rollout.
 * :mod:`~jaxlidar.learners.keys`: how a run's key splits into start, training and evaluation streams.
-* :mod:`~jaxlidar.gain.network`, :mod:`~jaxlidar.gain.data`, :mod:`~jaxlidar.gain.construct`:
-  beyond the paper, a learned constructive placement that transfers: a convolutional network
-  trained on random maps (``make_train(config) -> train(key, data)``) to score every pose of an
-  unseen map by its marginal gain, and placement by it (``experiments.learned``).
+
+Beyond the paper, the gain network that transfers to unseen maps lives in :mod:`jaxlidar.gain`.
 
 Certified optimisers (host-side, with time limits and proofs) live apart, in :mod:`jaxlidar.optimum`.
 """

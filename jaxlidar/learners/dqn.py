@@ -3,9 +3,9 @@
 * One MLP per agent (K parameter sets, vmapped) over the agent's rich observation (pooled
   obstacle / team coverage / own coverage / own position image, plus its pose and C, O).
 * Uniform replay of observations, the pooled image stored exactly as uint8 block counts (a
-  pooled cell is a fraction of obs_pool**2 cells), a hard-updated target network, epsilon-greedy with a linear decay,
-  Huber loss, Adam with
-  gradient clipping; Double DQN on by default (``double=False`` gives the plain DQN target).
+  pooled cell is a fraction of obs_pool**2 cells), a hard-updated target network, epsilon-greedy
+  with a linear decay, Huber loss, Adam with gradient clipping; Double DQN on by default (``double=False`` gives the
+  plain DQN target).
 * ``n_envs`` env copies step in parallel and auto-reset after T steps: to the run's start poses on
   its one map (``train_start="fixed"``, map-specific), or to a random map of the training set and
   random start poses (``"random"``, zero-shot); the run's budget is ``total_steps`` env steps

@@ -140,8 +140,8 @@ def band_max_coverage(
     check_int(seed, "seed", 0)
     if len(unconstrained.pose) != k:
         raise ValueError(
-            f"unconstrained must be max_coverage of this map for k = {k}, got a placement of {len(unconstrained.pose)} "
-            "poses"
+            f"unconstrained must be max_coverage of this map for k = {k}, got a placement of "
+            f"{len(unconstrained.pose)} poses"
         )
     check_real(low, "low", 0.0, 1.0)
     check_real(high, "high", low, 1.0)

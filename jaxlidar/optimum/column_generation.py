@@ -1,5 +1,5 @@
 """The Lagrangian bound of max coverage by column generation, where every pose's sets cannot sit
-side by side (the streamed sets of :mod:`jaxlidar.optimum.streamed`).
+side by side (the streamed sets of :mod:`jaxlidar.visibility.los_sets`).
 
 The bound is :mod:`jaxlidar.optimum.lagrangian`'s: for *any* multipliers lambda_c in [0, w_c], one
 per cell,

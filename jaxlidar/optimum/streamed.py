@@ -1,17 +1,7 @@
-"""Greedy placement with a proven bound where the dense table does not fit: one line-of-sight set
-per allowed position, the headings' fields of view applied while counting.
-
-The dense table holds a row per pose, (H W)^2 n_dirs / 8 bytes (12.9 GB at 256 x 256). Here each
-allowed position keeps its line of sight cut to the target cells as runs of consecutive cells
-(:class:`LosSets`, 8 bytes a run: a position near a wall of a floor plan sees about a room's
-worth, some 1,800 cells in 50 to 90 runs whatever the floor's size, where a bit set of the whole
-floor would take H W / 8 bytes; ``python -m experiments.bench_site_growth``), built by the exact
-angular sweep (:mod:`jaxlidar.visibility.line_of_sight`) a chunk of positions at a time; a pose's visible
-set is that set within the heading's field of view and range, read from the same per-offset
-heading masks as the table's, so every count here is the table's count of the same pose. Several sensor models share
-one set per position (line of
-sight does not depend on the model); their poses are (position i, model m, heading d), in the
-order i M n_dirs + m n_dirs + d of a site's table (:mod:`jaxlidar.sites`).
+"""Greedy placement with a proven bound where the dense table does not fit, over the streamed
+line-of-sight sets of :mod:`jaxlidar.visibility.los_sets` (every count here is the table's count
+of the same pose; poses (position i, model m, heading d) in the order i M n_dirs + m n_dirs + d
+of a site's table).
 
 * :func:`gains` - the marginal gain of every pose of chosen positions given a cover (Numba,
   one pass over each position's uncovered cells in sight); :func:`weighted_gains` the same pass

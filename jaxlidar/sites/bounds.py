@@ -26,6 +26,7 @@ from jaxlidar.optimum.search import far_from
 from jaxlidar.optimum.support_swap import support_swap
 from jaxlidar.visibility import memory_budget_bytes, pose_index
 from jaxlidar.visibility.bits import np_pack_bits, np_popcount, np_unpack_bits
+from jaxlidar.visibility.memory import CG_RESERVE_BYTES
 
 
 def partition_bound(problem, search, targets, placed_rows, time_limit, max_nonzeros: int = 150_000) -> tuple[int, str]:
@@ -96,7 +97,7 @@ def streamed_bound(search, targets, placed_rows, time_limit) -> tuple[int, str, 
     master's support guides a search for a better placement (:func:`_support_placement`, until
     :data:`SUPPORT_SHARE` of the time left has passed, checked between its moves), which the
     descent then has as its placement. The memory budget, less what the sets hold and
-    :data:`CG_RESERVE_BYTES`, bounds the working set and its LP."""
+    :data:`~jaxlidar.visibility.memory.CG_RESERVE_BYTES`, bounds the working set and its LP."""
     src, n_cells = search.source, targets.shape[0]
     uncovered = targets & ~np_unpack_bits(search.cover(placed_rows), n_cells)
     weights = targets.astype(np.float64)
@@ -224,20 +225,15 @@ def _support_placement(
     )
 
 
-SUPPORT_SHARE = (
-    0.1  # of the bound's time left after the rounds, at most, for the pair swap and kicks over the LP's support
-)
+# of the bound's time left after the rounds, at most, for the pair swap and kicks over the LP's support
+SUPPORT_SHARE = 0.1
 
 
 SUPPORT_MAX = 1200  # poses of the support it searches at most (those of largest x): the search's memory is their cells
 
 
-CG_SHARE = (
-    0.8  # of the bound's time, for the rounds once the LP is above the placement (the search and steps: the rest)
-)
-
-
-CG_RESERVE_BYTES = 2**30  # the process itself (Python, NumPy, the search's arrays) beside the column generation's
+# of the bound's time, for the rounds once the LP is above the placement (the search and steps: the rest)
+CG_SHARE = 0.8
 
 
 def robust_swap(search, full: np.ndarray, fixed: np.ndarray, picks: list, max_rounds: int = 50) -> list:

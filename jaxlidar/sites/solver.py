@@ -54,11 +54,6 @@ from jaxlidar.validation import check_int, check_real, check_type
 from jaxlidar.visibility import los_sets
 from jaxlidar.visibility.bits import n_words, np_pack_bits
 
-# ---------------------------------------------------------------- tables
-
-
-# ---------------------------------------------------------------- the plan
-
 
 def solve(
     problem: SiteProblem,

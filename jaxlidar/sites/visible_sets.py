@@ -36,9 +36,9 @@ def check_site_table(problem: SiteProblem) -> None:
     need, budget = table_need(problem), memory_budget_bytes()
     if need > budget:
         raise ValueError(
-            f"the site's table needs about {need / 2**20:,.0f} MiB with the solvers' copies (a {problem.grid.shape[0]} "
-            "x "
-            f"{problem.grid.shape[1]} map, {len(problem.sensors)} model(s) x {problem.n_dirs} headings), over the "
+            f"the site's table needs about {need / 2**20:,.0f} MiB with the solvers' copies "
+            f"(a {problem.grid.shape[0]} x {problem.grid.shape[1]} map, {len(problem.sensors)} model(s) x "
+            f"{problem.n_dirs} headings), over the "
             f"memory budget of {budget / 2**20:,.0f} MiB: use a coarser cell, fewer headings or a larger budget "
             f"(--memory-budget-mb, JAXLIDAR_MEMORY_BUDGET_MB)"
         )
@@ -82,7 +82,7 @@ def residual_target(problem: SiteProblem) -> np.ndarray:
 def visibility_plan(problem: SiteProblem, method: str = "optimum", objective: str = "coverage") -> tuple[str, int]:
     """("table", bytes) where the dense table, with the solvers' copies, fits the memory budget;
     else ("streamed", bytes): the site's visible sets as one line-of-sight set per mountable cell
-    (:mod:`jaxlidar.optimum.streamed`), where those fit. ValueError, before anything is built,
+    (:mod:`jaxlidar.visibility.los_sets`), where those fit. ValueError, before anything is built,
     where neither fits, or where ``method`` / ``objective`` needs the table and it does not fit
     (the learners train on it; the worst-failure search reads it whole). On the streamed path
     ``method="optimum"`` is greedy + 1-swap and the streamed Lagrangian bound (no certified
@@ -95,8 +95,8 @@ def visibility_plan(problem: SiteProblem, method: str = "optimum", objective: st
     )
     if needs_table:
         raise ValueError(
-            f"{' with '.join(needs_table)} needs the site's dense table, about {table_need(problem) / 2**20:,.0f} MiB "
-            "with "
+            f"{' with '.join(needs_table)} needs the site's dense table, about {table_need(problem) / 2**20:,.0f} "
+            "MiB with "
             f"the solvers' copies, over the memory budget of {budget / 2**20:,.0f} MiB: use a coarser cell, fewer "
             f"headings or a larger budget (--memory-budget-mb, JAXLIDAR_MEMORY_BUDGET_MB); the coverage objective "
             f"with --method greedy or optimum streams the visible sets instead"

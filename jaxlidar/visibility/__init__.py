@@ -3,9 +3,9 @@
 Semantics (see README, "Exact semantics"): pose (r, c, d) with heading theta_d = d * 360 / n_dirs
 degrees; the bearing of target (r', c') is atan2(r' - r, c' - c). A **free** target is visible iff it
 is the sensor's own cell (unless min_range > 0), or (a) |wrap(bearing - theta_d)| <= fov / 2 (+1e-9
-rad), (b) the squared distance is <= max_range**2 (cells; None = unlimited) and >= min_range**2, and (c) the closed
-segment between the two
-cell centres meets the interior of no obstacle cell (grazing an edge or a corner does not block).
+rad), (b) the squared distance is <= max_range**2 (cells; None = unlimited) and >= min_range**2,
+and (c) the closed segment between the two cell centres meets the interior of no obstacle cell (grazing an edge or a
+corner does not block).
 Obstacle cells are never visible; a pose on an obstacle sees nothing.
 
 Entry points (the modules below hold the rest):

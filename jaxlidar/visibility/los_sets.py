@@ -1,4 +1,17 @@
-"""TODO docstring."""
+"""Visible sets where the dense table does not fit: one line-of-sight set per allowed position,
+the headings' fields of view applied while counting.
+
+The dense table holds a row per pose, (H W)^2 n_dirs / 8 bytes (12.9 GB at 256 x 256). Here each
+allowed position keeps its line of sight cut to the target cells as runs of consecutive cells
+(:class:`LosSets`, 8 bytes a run: a position near a wall of a floor plan sees about a room's
+worth of cells in a few dozen runs whatever the floor's size, where a bit set of the whole floor
+would take H W / 8 bytes; ``python -m experiments.bench_site_growth`` prints both), built by the
+exact angular sweep (:mod:`jaxlidar.visibility.line_of_sight`) a chunk of positions at a time
+(:func:`build`); a pose's visible set is that set within the heading's field of view and range,
+read from the same per-offset heading masks as the table's (:func:`model_masks`,
+:func:`heading_runs`), so every count is the table's count of the same pose. Several sensor
+models share one set per position (line of sight does not depend on the model).
+:func:`estimate_spans` estimates the runs from a sample of positions, for the memory plan."""
 
 from __future__ import annotations
 
@@ -211,8 +224,8 @@ def _sweep(grid, cfgs, positions, target_bits, capacity=None, max_spans=None, on
         if total + n > limit:
             raise ValueError(
                 f"the line-of-sight sets outgrow the memory budget: {total + n:,} runs of cells in sight after "
-                f"{lo + len(part):,} of {len(positions):,} positions, over the {limit:,} it holds (the plan's "
-                "estimate, "
+                f"{lo + len(part):,} of {len(positions):,} positions, over the {limit:,} it holds (the "
+                "plan's estimate, "
                 f"from a sample of positions, was lower); use a larger budget, a coarser cell or a tighter mount rule"
             )
         if total + n > len(span_first):

@@ -100,6 +100,7 @@ def check_table_memory(shape: tuple[int, int], cfg: SensorConfig) -> None:
 
 
 LOS_SETS_CHUNK_BYTES = 32 * 2**20  # the bit sets of one chunk of positions, swept together before their runs are listed
+CG_RESERVE_BYTES = 2**30  # the process itself (Python, NumPy, the search's arrays) beside a column generation's LP
 SEARCH_BYTES_PER_POSE = 128  # a site search's per-pose arrays (rows, models, cells, sizes) and a pass's temporaries
 # a site's table, its residual, the search's rows, the optimiser's 64-bit copy (2x) and its device copy
 SOLVER_TABLE_COPIES = 6

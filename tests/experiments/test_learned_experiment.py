@@ -7,7 +7,6 @@ import pytest
 
 from experiments import learned
 from jaxlidar import gain
-from jaxlidar.paper import protocol
 
 
 def test_the_one_command_writes_every_step_and_the_table_and_resumes(tmp_path, capsys, monkeypatch):
@@ -103,7 +102,7 @@ def test_the_one_command_writes_every_step_and_the_table_and_resumes(tmp_path, c
     capsys.readouterr()
     for module, name in [
         (learned, "evaluate_map"),
-        (protocol.gain, "training_maps"),
+        (gain, "training_maps"),
         (learned_large, "evaluate"),
         (learned_baselines.protocol, "run_iql_per_map"),
         (learned_baselines.protocol, "run_dqn_zero_shot"),
@@ -154,7 +153,7 @@ def test_quick_keeps_the_flags_given_and_other_records_are_refused_before_traini
     def no_training(*a, **k):
         raise AssertionError("training started")
 
-    monkeypatch.setattr(protocol.gain, "training_maps", no_training)
+    monkeypatch.setattr(gain, "training_maps", no_training)
     with pytest.raises(ValueError, match="other settings"):
         learned.main(["--quick", "--out", str(tmp_path)])
 

@@ -14,6 +14,7 @@ import pytest
 from experiments import sweep
 from jaxlidar import cli
 from jaxlidar.maps import save_map
+from jaxlidar.paper import gain_runs
 from tests.helpers import iql_sweep_args, sweep_records
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -305,14 +306,13 @@ def test_a_vdn_sweep_is_its_runs_one_by_one_and_feeds_the_report(tmp_path, capsy
 
 
 def test_a_gain_net_sweep_keeps_its_networks_and_places_as_the_protocol(tmp_path, monkeypatch):
-    """--method gain_net: the networks beside the records are protocol.train_gain_nets', each run is
-    protocol.run_gain_net's placement by that seed's network; a rerun trains and adds nothing, and
+    """--method gain_net: the networks beside the records are gain_runs.train_gain_nets', each run is
+    gain_runs.run_gain_net's placement by that seed's network; a rerun trains and adds nothing, and
     records lost with their networks kept come back the same without training."""
     import jax
     import jax.numpy as jnp
 
     from jaxlidar import gain
-    from jaxlidar.paper import protocol
     from jaxlidar.reference import visibility as ref_vis
 
     grid = np.zeros((10, 10), bool)
@@ -343,12 +343,12 @@ def test_a_gain_net_sweep_keeps_its_networks_and_places_as_the_protocol(tmp_path
     records = sweep_records(out)
     assert [(r["K"], r["seed"]) for r in records] == [(1, 0), (1, 1), (2, 0), (2, 1)]
     nets = [gain.load_network(tmp_path / "gain.jsonl.nets" / f"seed-{s}.npz") for s in (0, 1)]
-    trained, _, _ = protocol.train_gain_nets([0, 1], nets[0].config, 2)
+    trained, _, _ = gain_runs.train_gain_nets([0, 1], nets[0].config, 2)
     for s, net in enumerate(nets):  # bit for bit (other chunk sizes round differently: tests/gain/test_network.py)
         for a, b in zip(jax.tree.leaves(net.net_params), jax.tree.leaves(trained)):
             np.testing.assert_array_equal(np.asarray(a), np.asarray(b)[s])
     stacked = jax.tree.map(lambda *x: jnp.stack(x), *[n.net_params for n in nets])
-    expected = protocol.run_gain_net({0: (grid, None)}, ks=(1, 2), n_seeds=2, config=nets[0].config, nets=stacked)
+    expected = gain_runs.run_gain_net({0: (grid, None)}, ks=(1, 2), n_seeds=2, config=nets[0].config, nets=stacked)
     for r, e in zip(records, expected):
         assert (r["K"], r["seed"]) == (e["K"], e["seed"])
         assert (r["coverage"], r["checked_coverage"], r["pose"], r["checked_pose"]) == (
@@ -363,7 +363,7 @@ def test_a_gain_net_sweep_keeps_its_networks_and_places_as_the_protocol(tmp_path
             seen = np.any([ref_vis.visible_mask(grid, p, 24, 70.4) for p in poses], axis=0)
             assert r[field] == seen.sum() / (~grid).sum(), (field, r)
 
-    monkeypatch.setattr(protocol, "train_gain_nets", lambda *a, **k: pytest.fail("a saved network was trained again"))
+    monkeypatch.setattr(gain_runs, "train_gain_nets", lambda *a, **k: pytest.fail("a saved network was trained again"))
     sweep.main(argv)
     assert sweep_records(out) == records
     out.unlink()
@@ -374,3 +374,17 @@ def test_a_gain_net_sweep_keeps_its_networks_and_places_as_the_protocol(tmp_path
     (tmp_path / "file.jsonl.nets").write_text("")
     with pytest.raises(ValueError, match="is a file"):
         sweep.main(argv[:-1] + [str(tmp_path / "file.jsonl")])
+
+
+def test_the_settings_id_of_a_sweep_is_the_one_older_sweeps_recorded():
+    """Sweeps written before EnvConfig's visibility was one field resume: the ids below were
+    printed by the sweep at 660cf0c (use_table and los_runs then) for the same arguments."""
+    grid = np.zeros((10, 10), bool)
+    grid[3:6, 4:7] = True
+    ids = {}
+    for method in ("iql", "greedy", "dqn_map"):
+        args = sweep.parse_args(
+            ["--method", method, "--maps", "paper:1", "--ks", "1", "--seeds", "2", "--out", "x.jsonl"]
+        )
+        ids[method] = sweep.settings_id(sweep.run_settings(args, grid))
+    assert ids == {"iql": "29adca0ec28a", "greedy": "9e38e0efcd3f", "dqn_map": "e5c1b09d26c3"}

@@ -44,3 +44,10 @@ def test_place_and_the_core_modules_import_without_the_extras():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     assert "livox-mid70" in done.stdout
+
+
+def test_the_command_line_loads_no_jax_before_it_has_work():
+    """`jaxlidar --help` and a bad flag's one-line error come before JAX, Numba and SciPy load."""
+    code = "import sys, jaxlidar.cli.commands; print(sorted({'jax', 'numba', 'scipy'} & set(sys.modules)))"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert done.returncode == 0 and done.stdout.strip() == "[]", (done.stdout, done.stderr[-2000:])
