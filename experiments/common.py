@@ -12,8 +12,6 @@ from pathlib import Path
 import jax
 import numpy as np
 
-from jaxlidar.paper.methods import METHODS
-
 
 def cpu_name() -> str:
     try:
@@ -73,6 +71,8 @@ def method_settings(method: str, settings: dict, runs: bool = True) -> dict:
     """The part of a reproduce settings dict that determines ``method``'s records (its budgets,
     :attr:`jaxlidar.paper.methods.Method.budget`, and the episode length); with ``runs``
     also the seed count and K values (which runs there are), else only how each run is made."""
+    from jaxlidar.paper.methods import METHODS  # the paper extra's: only the scripts that run methods ask
+
     keys = (
         set(METHODS[method].budget if method in METHODS else ())
         | {"episode_len"}

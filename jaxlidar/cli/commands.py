@@ -50,6 +50,20 @@ one sensor fails, the solver's status and time) and plan.png into --out.
 """
 
 
+# jaxlidar.sites.site_problem's parameters by the flags that give them, for its errors
+FLAGS = {
+    "min_spacing": "--min-spacing",
+    "n_dirs": "--n-dirs",
+    "sensors": "--sensor",
+    "mount": "--mount",
+    "target": "--target",
+    "map": "--map",
+    "resolution": "--resolution",
+    "threshold": "--threshold",
+    "cell": "--cell",
+}
+
+
 def _fixed(text: str):
     """(model name, x, y, yaw) of a --fixed MODEL@X,Y,YAW."""
     from jaxlidar.sites.sensors import preset
@@ -238,7 +252,6 @@ def place_problem(argv: list[str]):
     """The :class:`~jaxlidar.sites.SiteProblem` that ``jaxlidar place ARGV`` would solve (the
     map read and every flag checked, nothing computed): what a benchmark or a test compares with
     the problem it builds itself."""
-
     return _problem_of(_parser().parse_args(["place", *argv]))[2]
 
 
@@ -262,36 +275,22 @@ def _problem_of(args):
         raise ValueError(f"--memory-budget-mb must be >= 1 MiB, got {args.memory_budget_mb}")
     sensors = [assemble.sensor_count(s, "--sensor") for s in args.sensor]
     contract.check_unique([m.name for m, _ in sensors], "--sensor")
-    fixed_specs = [_fixed(f) for f in args.fixed]
-    mount_rule = assemble.parse_rule(args.mount, "--mount", near_walls=True)
-    target_rule = assemble.parse_rule(args.target, "--target", near_walls=False)
-    flags = {"resolution": "--resolution", "threshold": "--threshold", "cell": "--cell", "map": "--map"}
-    site, read = assemble.load_site(
-        args.map, resolution=args.resolution, threshold=args.threshold, cell=args.cell, names=flags
-    )
-    res = site.frame.resolution
-    mount, target = (
-        assemble.rule_mask(rule, site, read, args.cell, unknown=args.unknown, name=flag)
-        for rule, flag in ((mount_rule, "--mount"), (target_rule, "--target"))
-    )
-    fixed = [
-        assemble.fixed_sensor(site, model, x, y, yaw, args.n_dirs, unknown=args.unknown, name=f"--fixed {text}")
-        for text, (model, x, y, yaw) in zip(args.fixed, fixed_specs)
-    ]
-    diagonal = math.hypot(*site.shape) * res
-    if args.min_spacing > diagonal:
-        raise ValueError(f"--min-spacing {args.min_spacing:g} m is longer than the map's diagonal ({diagonal:.2f} m)")
-    problem = sites.make_problem(
-        site,
+    fixed = [_fixed(f) for f in args.fixed]
+    problem = assemble.site_problem(
+        args.map,
         sensors,
-        mount=mount,
-        target=target,
+        resolution=args.resolution,
+        threshold=args.threshold,
+        cell=args.cell,
+        mount=args.mount,
+        target=args.target,
         fixed=fixed,
-        min_spacing=args.min_spacing / res,
+        min_spacing=args.min_spacing,
         n_dirs=args.n_dirs,
         unknown=args.unknown,
+        names=FLAGS | {"fixed": [f"--fixed {text}" for text in args.fixed]},
     )
-    return site, res, problem
+    return problem.site, problem.site.frame.resolution, problem
 
 
 def _solve_and_write(args, site, res, problem, out, kind) -> None:
@@ -342,7 +341,6 @@ def _solve_and_write(args, site, res, problem, out, kind) -> None:
 
 
 def main(argv=None) -> None:
-
     args = _parser().parse_args(argv)
     if args.command == "sensors":
         from jaxlidar.sites.sensors import PRESETS, describe_presets

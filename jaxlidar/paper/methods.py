@@ -13,9 +13,6 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 
-from jaxlidar.optimum.records import run_optimum
-from jaxlidar.paper import protocol
-
 
 @dataclasses.dataclass(frozen=True)
 class Method:
@@ -57,6 +54,19 @@ def learners(in_paper: bool = True) -> tuple[str, ...]:
     return tuple(m.id for m in METHODS.values() if m.id != "optimum" and m.in_paper == in_paper)
 
 
+def _protocol():
+    # imported when a method runs: the table itself (labels, fields) is what report and figures read
+    from jaxlidar.paper import protocol
+
+    return protocol
+
+
+def _run_optimum(tables, st, *, ks, on_k=None, **_):
+    from jaxlidar.optimum.records import run_optimum
+
+    return run_optimum(tables, ks=ks, on_k=on_k, **st["optimum"])
+
+
 def _dqn_point(st) -> int:
     return st["dqn"].total_steps // st["dqn"].curve_points
 
@@ -70,7 +80,7 @@ register(
         "coverage",
         budget=("greedy",),
         in_paper=True,
-        run=lambda tables, st, **common: protocol.run_greedy(tables, config=st["greedy"], **common),
+        run=lambda tables, st, **common: _protocol().run_greedy(tables, config=st["greedy"], **common),
     )
 )
 register(
@@ -84,7 +94,7 @@ register(
         frozen_policy="final_coverage",
         curve_steps=lambda st: st["episode_len"],
         in_paper=True,
-        run=lambda tables, st, **common: protocol.run_iql(tables, config=st["iql"], **common),
+        run=lambda tables, st, **common: _protocol().run_iql(tables, config=st["iql"], **common),
     )
 )
 register(
@@ -98,7 +108,7 @@ register(
         frozen_policy="final_coverage",
         curve_steps=_dqn_point,
         in_paper=True,
-        run=lambda tables, st, **common: protocol.run_dqn_map_specific(tables, config=st["dqn"], **common),
+        run=lambda tables, st, **common: _protocol().run_dqn_map_specific(tables, config=st["dqn"], **common),
     )
 )
 register(
@@ -110,7 +120,7 @@ register(
         "best_coverage",
         budget=("dqn", "n_train_maps", "n_test_maps"),
         in_paper=True,
-        run=lambda tables, st, **common: protocol.run_dqn_zero_shot(
+        run=lambda tables, st, **common: _protocol().run_dqn_zero_shot(
             tables, config=st["dqn"], n_train_maps=st["n_train_maps"], n_test_maps=st["n_test_maps"], **common
         ),
     )
@@ -125,7 +135,7 @@ register(
         budget=("dqn",),
         frozen_policy="final_coverage",
         curve_steps=_dqn_point,
-        run=lambda tables, st, **common: protocol.run_vdn(tables, config=st["dqn"], **common),
+        run=lambda tables, st, **common: _protocol().run_vdn(tables, config=st["dqn"], **common),
     )
 )
 register(
@@ -136,6 +146,6 @@ register(
         "black",
         "coverage",
         budget=("optimum",),
-        run=lambda tables, st, *, ks, on_k=None, **_: run_optimum(tables, ks=ks, on_k=on_k, **st["optimum"]),
+        run=_run_optimum,
     )
 )

@@ -146,36 +146,44 @@ def site_problem(
     min_spacing: float = 0.0,
     n_dirs: int = 24,
     unknown: str = "opaque",
+    names: dict | None = None,
 ) -> SiteProblem:
     """The placement problem ``jaxlidar place`` solves, from a map file (see :func:`load_site` for
     ``resolution``, ``threshold`` and ``cell``), ``sensors`` ("NAME[:COUNT]" texts or (name,
     count) pairs), ``mount`` / ``target`` rules (:func:`parse_rule`; "near-walls:D" mounts within
     D metres of a wall), pre-placed sensors ``fixed`` as (name, x, y, yaw_deg) in map-frame metres
     and degrees, ``min_spacing`` in metres and ``n_dirs`` headings. Every input is checked before
-    anything is computed::
+    anything is computed; ``names`` ({parameter: its name in errors}, "fixed" a name per
+    pre-placed sensor) lets a caller's errors say its own names (the CLI's flags)::
 
         problem = site_problem("office.yaml", ["livox-mid70:2", "vlp16"], cell=0.1, mount="near-walls:0.3",
                                min_spacing=1.5, fixed=[("vlp16", 2.0, 3.5, 90.0)])
         plan = jaxlidar.sites.solve(problem)
     """
-    min_spacing = check_real(min_spacing, "min_spacing", 0.0, math.inf, high_open=True)
-    n_dirs = check_int(n_dirs, "n_dirs", 1, MAX_N_DIRS)
+    keys = ("min_spacing", "n_dirs", "sensors", "mount", "target", "map", "resolution", "threshold", "cell")
+    names = {k: k for k in keys} | (names or {})
+    min_spacing = check_real(min_spacing, names["min_spacing"], 0.0, math.inf, high_open=True)
+    n_dirs = check_int(n_dirs, names["n_dirs"], 1, MAX_N_DIRS)
     specs = list(sensors) if isinstance(sensors, (list, tuple)) else [sensors]
-    models = [sensor_count(s) for s in specs]
-    rules = [parse_rule(mount, "mount"), parse_rule(target, "target", near_walls=False)]
+    models = [sensor_count(s, names["sensors"]) for s in specs]
+    rules = [parse_rule(mount, names["mount"]), parse_rule(target, names["target"], near_walls=False)]
     if not isinstance(fixed, (list, tuple)) or not all(isinstance(f, (list, tuple)) and len(f) == 4 for f in fixed):
         raise ValueError(f"fixed must be a list of (name, x, y, yaw_deg), got {fixed!r}")
-    site, read = load_site(map_path, resolution=resolution, threshold=threshold, cell=cell)
+    fixed_names = names.get("fixed", [f"fixed[{i}]" for i in range(len(fixed))])
+    site, read = load_site(map_path, resolution=resolution, threshold=threshold, cell=cell, names=names)
     mount_mask, target_mask = (
-        rule_mask(rule, site, read, cell, unknown=unknown, name=what) for rule, what in zip(rules, ("mount", "target"))
+        rule_mask(rule, site, read, cell, unknown=unknown, name=names[what])
+        for rule, what in zip(rules, ("mount", "target"))
     )
     pre_placed = [
-        fixed_sensor(site, m, x, y, yaw, n_dirs, unknown=unknown, name=f"fixed[{i}]")
-        for i, (m, x, y, yaw) in enumerate(fixed)
+        fixed_sensor(site, m, x, y, yaw, n_dirs, unknown=unknown, name=name)
+        for name, (m, x, y, yaw) in zip(fixed_names, fixed)
     ]
     diagonal = math.hypot(*site.shape) * site.frame.resolution
     if min_spacing > diagonal:
-        raise ValueError(f"min_spacing {min_spacing:g} m is longer than the map's diagonal ({diagonal:.2f} m)")
+        raise ValueError(
+            f"{names['min_spacing']} {min_spacing:g} m is longer than the map's diagonal ({diagonal:.2f} m)"
+        )
     return make_problem(
         site,
         models,
